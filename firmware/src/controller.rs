@@ -1,0 +1,282 @@
+//! The [`Firmware`]: one control tick from a sensor sample to a motor command.
+
+use crate::leg::SwingControl;
+use crate::phase::{GaitPhase, PhaseMachine};
+use crate::schedule::ControllerSchedule;
+use crate::spine::SpineControl;
+use crate::stance::force_direction_torque;
+use crate::RobotLink;
+use canid_shared::kinematics::Kinematics;
+use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
+
+/// What the firmware is built from: the model it controls and its gains.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FirmwareConfig {
+    /// Model parameters (masses, springs, geometry).
+    pub params: ModelParams,
+    /// Control gains.
+    pub gains: ControlGains,
+}
+
+/// Telemetry: what the firmware is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FirmwareStatus {
+    /// The controller of the current step.
+    pub controller: ControllerId,
+    /// The gait phase.
+    pub phase: GaitPhase,
+    /// Apexes seen since start.
+    pub apex_count: u32,
+    /// Ticks served.
+    pub ticks: u32,
+    /// Sensor samples refused (non-finite values).
+    pub rejected_samples: u32,
+    /// Ticks with no valid sensor sample (safe state commanded).
+    pub missing_samples: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct LegSpring {
+    stiffness: f32,
+    damping: f32,
+    rest_length: f32,
+}
+
+impl LegSpring {
+    /// Radial leg force of eq. (15), positive in compression.
+    fn force(&self, length: f32, rate: f32) -> f32 {
+        -self.stiffness * (length - self.rest_length) - self.damping * rate
+    }
+}
+
+/// The bounding controller.
+#[derive(Debug, Clone)]
+pub struct Firmware {
+    kinematics: Kinematics<f32>,
+    spine: SpineControl,
+    rear_swing: SwingControl,
+    front_swing: SwingControl,
+    rear_spring: LegSpring,
+    front_spring: LegSpring,
+    phase: PhaseMachine,
+    schedule: ControllerSchedule,
+    active: ControllerId,
+    status: FirmwareStatus,
+}
+
+/// The safe state: all three motors unpowered (zero torque), which leaves the
+/// legs and spine to their passive springs.
+pub const SAFE_COMMAND: CommandFrame = CommandFrame {
+    rear_hip_torque: 0.0,
+    front_hip_torque: 0.0,
+    spine_torque: 0.0,
+    rear_leg_target: 0.0,
+    front_leg_target: 0.0,
+};
+
+impl Firmware {
+    /// A firmware that starts at a flight apex with u1.
+    pub fn new(config: &FirmwareConfig) -> Firmware {
+        let p = &config.params;
+        let (spine_kp, spine_kd) = config.gains.spine_pd();
+        let (leg_kp, leg_kd) = config.gains.leg_pd();
+        let swing = |leg_mass: f64, offset: f64, toe_mass: f64| SwingControl {
+            leg_mass: leg_mass as f32,
+            leg_mass_offset: offset as f32,
+            toe_mass: toe_mass as f32,
+            kp: leg_kp as f32,
+            kd: leg_kd as f32,
+        };
+        let spring = |k: f64, c: f64| LegSpring {
+            stiffness: k as f32,
+            damping: c as f32,
+            rest_length: p.leg_rest_length as f32,
+        };
+        Firmware {
+            kinematics: Kinematics::new(p),
+            spine: SpineControl {
+                k3: p.k3 as f32,
+                c3: p.c3 as f32,
+                effective_inertia: p.spine_effective_inertia() as f32,
+                kp: spine_kp as f32,
+                kd: spine_kd as f32,
+            },
+            rear_swing: swing(p.m1, p.d1, p.m0),
+            front_swing: swing(p.m4, p.d4, p.m5),
+            rear_spring: spring(p.k1, p.c1),
+            front_spring: spring(p.k4, p.c4),
+            phase: PhaseMachine::at_apex(),
+            schedule: ControllerSchedule::new(),
+            active: ControllerId::PRIMARY,
+            status: FirmwareStatus {
+                controller: ControllerId::PRIMARY,
+                phase: GaitPhase::Descending,
+                apex_count: 0,
+                ticks: 0,
+                rejected_samples: 0,
+                missing_samples: 0,
+            },
+        }
+    }
+
+    /// Restarts the step logic at a flight apex with `controller` active for
+    /// the step that begins now (the apex map's initial condition).
+    pub fn start_at_apex(&mut self, controller: ControllerId) {
+        self.phase = PhaseMachine::at_apex();
+        self.active = controller;
+        self.status.controller = controller;
+        self.status.phase = self.phase.phase();
+    }
+
+    /// The planned controller sequence (popped one per apex).
+    pub fn schedule_mut(&mut self) -> &mut ControllerSchedule {
+        &mut self.schedule
+    }
+
+    /// Telemetry.
+    pub fn status(&self) -> FirmwareStatus {
+        self.status
+    }
+
+    /// One control tick through the link: read, compute, send. With no valid
+    /// sample the safe command goes out (never one built from old data).
+    pub fn service<L: RobotLink>(&mut self, link: &mut L) {
+        let command = match link.receive_sensors() {
+            Some(sample) => self.tick(&sample),
+            None => {
+                self.status.ticks = self.status.ticks.wrapping_add(1);
+                self.status.missing_samples = self.status.missing_samples.wrapping_add(1);
+                SAFE_COMMAND
+            }
+        };
+        link.send_command(&command);
+    }
+
+    /// One control tick: the motor command for this sensor sample.
+    ///
+    /// A sample with a non-finite value is refused and the safe command
+    /// returned; the phase machine does not advance on it.
+    pub fn tick(&mut self, s: &SensorFrame) -> CommandFrame {
+        self.status.ticks = self.status.ticks.wrapping_add(1);
+        if !s.is_finite() {
+            self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
+            return SAFE_COMMAND;
+        }
+        let th1 = s.rear_leg_angle();
+        let th4 = s.front_leg_angle();
+        let q: [f32; DOF] = [
+            th1,
+            s.rear_body_angle,
+            s.front_body_angle,
+            th4,
+            s.rear_leg_length,
+            s.front_leg_length,
+            0.0, // horizontal position does not enter velocities
+            s.hip_height,
+        ];
+        let qd: [f32; DOF] = [
+            s.rear_leg_rate_abs(),
+            s.rear_body_rate,
+            s.front_body_rate,
+            s.front_leg_rate_abs(),
+            s.rear_leg_rate,
+            s.front_leg_rate,
+            s.hip_velocity_x,
+            s.hip_velocity_y,
+        ];
+        let com_vy = self.kinematics.com_velocity(&q, &qd)[1];
+        if self.phase.update(s.contact.rear, s.contact.front, com_vy) {
+            self.active = self.schedule.next_step();
+            self.status.apex_count = self.status.apex_count.wrapping_add(1);
+        }
+        self.status.phase = self.phase.phase();
+        self.status.controller = self.active;
+
+        let u = self.active.controller();
+        let rear_target = u.rear_touchdown_deg.to_radians();
+        let front_target = u.front_touchdown_deg.to_radians();
+        let force_angle = u.force_angle_deg.to_radians();
+
+        let spine_torque = self.spine.torque(
+            s.front_body_angle - s.rear_body_angle,
+            s.front_body_rate - s.rear_body_rate,
+        );
+        let rear_hip_torque = if s.contact.rear {
+            let f1 = self.rear_spring.force(s.rear_leg_length, s.rear_leg_rate);
+            let f4 = self.front_spring.force(s.front_leg_length, s.front_leg_rate);
+            force_direction_torque(s.rear_leg_length, th1, f1, th4, f4, force_angle)
+        } else {
+            self.rear_swing
+                .torque(th1, s.rear_leg_rate_abs(), rear_target, s.rear_leg_length)
+        };
+        // The front leg only catches the fall: passive in stance.
+        let front_hip_torque = if s.contact.front {
+            0.0
+        } else {
+            self.front_swing
+                .torque(th4, s.front_leg_rate_abs(), front_target, s.front_leg_length)
+        };
+        let command = CommandFrame {
+            rear_hip_torque,
+            front_hip_torque,
+            spine_torque,
+            rear_leg_target: rear_target,
+            front_leg_target: front_target,
+        };
+        if command.is_finite() {
+            command
+        } else {
+            self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
+            SAFE_COMMAND
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flight_sample() -> SensorFrame {
+        SensorFrame {
+            rear_hip_joint: -1.0,
+            front_hip_joint: -1.2,
+            rear_leg_length: 0.3,
+            front_leg_length: 0.3,
+            hip_height: 0.35,
+            hip_velocity_x: 2.0,
+            ..SensorFrame::default()
+        }
+    }
+
+    #[test]
+    fn non_finite_samples_get_the_safe_command_and_are_counted() {
+        let mut fw = Firmware::new(&FirmwareConfig::default());
+        let mut s = flight_sample();
+        s.hip_velocity_y = f32::NAN;
+        assert_eq!(fw.tick(&s), SAFE_COMMAND);
+        assert_eq!(fw.status().rejected_samples, 1);
+        let ok = fw.tick(&flight_sample());
+        assert!(ok.rear_hip_torque != 0.0);
+    }
+
+    #[test]
+    fn switches_controller_at_the_apex_only() {
+        let mut fw = Firmware::new(&FirmwareConfig::default());
+        let next = ControllerId::new(2).unwrap();
+        fw.schedule_mut().push(next).unwrap();
+        let mut s = flight_sample();
+        s.hip_velocity_y = -0.5;
+        fw.tick(&s);
+        assert_eq!(fw.status().controller, ControllerId::PRIMARY);
+        s.contact.rear = true;
+        fw.tick(&s);
+        s.contact.rear = false;
+        s.hip_velocity_y = 0.5;
+        fw.tick(&s);
+        assert_eq!(fw.status().phase, GaitPhase::Ascending);
+        s.hip_velocity_y = -0.1;
+        fw.tick(&s);
+        assert_eq!(fw.status().controller, next);
+        assert_eq!(fw.status().apex_count, 1);
+    }
+}

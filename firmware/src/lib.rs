@@ -1,0 +1,31 @@
+//! canid firmware: the low-level bounding controllers of paper Sec. IV-B/C,
+//! the gait phase machine and per-step controller switching.
+//!
+//! `#![no_std]`, f32, no heap. The firmware knows the robot only through a
+//! [`SensorFrame`](canid_shared::SensorFrame) in and a
+//! [`CommandFrame`](canid_shared::CommandFrame) out, exchanged through the
+//! [`RobotLink`] trait; the simulator implements that trait in-process, the
+//! CAN transport and a board implement it over their buses.
+//!
+//! * [`spine`]: feedback linearization + PD of the spine (eq. 24).
+//! * [`leg`]: swing-leg PD to the touchdown angle (eq. 26).
+//! * [`stance`]: rear-stance ground-force direction control (eq. 27).
+//! * [`phase`]: the gait phase machine and the apex (Poincare section) detector.
+//! * [`schedule`]: which controller runs in each step.
+//! * [`controller`]: the [`Firmware`] that ties them together once per control tick.
+#![cfg_attr(not(any(test, feature = "std")), no_std)]
+
+pub mod controller;
+pub mod error;
+pub mod leg;
+pub mod link;
+pub mod phase;
+pub mod schedule;
+pub mod spine;
+pub mod stance;
+
+pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
+pub use error::FirmwareError;
+pub use link::RobotLink;
+pub use phase::{GaitPhase, PhaseMachine};
+pub use schedule::ControllerSchedule;

@@ -1,0 +1,128 @@
+//! The controller vector u = [th_rl_TD, th_fl_TD, th_f] (paper eq. 28) and the
+//! seven controllers of paper Sec. IV-D: the stable primary controller u1 and
+//! six maneuvers, each changing one entry of u1 by +-5 deg (leg touchdown
+//! angles) or +-2 deg (force direction).
+
+use crate::SharedError;
+use serde::{Deserialize, Serialize};
+
+/// One low-level controller: what the firmware's flight and stance laws aim for.
+///
+/// Angles are absolute, from +x, counter-clockwise positive, in degrees as the
+/// paper gives them (all seven are exact in f32).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Controller {
+    /// Rear leg touchdown angle th_rl_TD, deg.
+    pub rear_touchdown_deg: f32,
+    /// Front leg touchdown angle th_fl_TD, deg.
+    pub front_touchdown_deg: f32,
+    /// Rear-stance ground force direction th_f, deg (eq. 27).
+    pub force_angle_deg: f32,
+}
+
+impl Controller {
+    /// `[th_rl_TD, th_fl_TD, th_f]` in degrees.
+    pub fn as_degrees(&self) -> [f32; 3] {
+        [
+            self.rear_touchdown_deg,
+            self.front_touchdown_deg,
+            self.force_angle_deg,
+        ]
+    }
+}
+
+/// Index of one of the seven controllers in [`CONTROLLERS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct ControllerId(u8);
+
+impl ControllerId {
+    /// The primary, stable controller u1.
+    pub const PRIMARY: ControllerId = ControllerId(0);
+
+    /// The id for index `i`, if there is such a controller.
+    pub fn new(i: u8) -> Result<Self, SharedError> {
+        if (i as usize) < CONTROLLERS.len() {
+            Ok(ControllerId(i))
+        } else {
+            Err(SharedError::UnknownController(i))
+        }
+    }
+
+    /// All seven ids in table order.
+    pub fn all() -> impl Iterator<Item = ControllerId> {
+        (0..CONTROLLERS.len() as u8).map(ControllerId)
+    }
+
+    /// The index into [`CONTROLLERS`].
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// The controller's parameters.
+    pub fn controller(self) -> Controller {
+        CONTROLLERS[self.index()].1
+    }
+
+    /// The controller's short name (`u1`, `rl+5`, ...).
+    pub fn name(self) -> &'static str {
+        CONTROLLERS[self.index()].0
+    }
+
+    /// Looks a controller up by its short name.
+    pub fn from_name(name: &str) -> Result<Self, SharedError> {
+        CONTROLLERS
+            .iter()
+            .position(|(n, _)| *n == name)
+            .map(|i| ControllerId(i as u8))
+            .ok_or(SharedError::UnknownControllerName)
+    }
+}
+
+const fn u(rear: f32, front: f32, force: f32) -> Controller {
+    Controller {
+        rear_touchdown_deg: rear,
+        front_touchdown_deg: front,
+        force_angle_deg: force,
+    }
+}
+
+/// The seven controllers, by name: u1 = [-59.5, -66.5, 86] deg and the six
+/// maneuvers of paper Sec. IV-D.
+pub const CONTROLLERS: [(&str, Controller); 7] = [
+    ("u1", u(-59.5, -66.5, 86.0)),
+    ("rl+5", u(-54.5, -66.5, 86.0)),
+    ("rl-5", u(-64.5, -66.5, 86.0)),
+    ("fl+5", u(-59.5, -61.5, 86.0)),
+    ("fl-5", u(-59.5, -71.5, 86.0)),
+    ("f+2", u(-59.5, -66.5, 88.0)),
+    ("f-2", u(-59.5, -66.5, 84.0)),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_maneuver_changes_one_entry_of_u1_by_the_papers_step() {
+        let u1 = ControllerId::PRIMARY.controller().as_degrees();
+        assert_eq!(u1, [-59.5, -66.5, 86.0]);
+        for id in ControllerId::all().skip(1) {
+            let c = id.controller().as_degrees();
+            let changed: [f32; 3] = core::array::from_fn(|k| c[k] - u1[k]);
+            let nonzero: usize = changed.iter().filter(|d| **d != 0.0).count();
+            assert_eq!(nonzero, 1, "{}", id.name());
+            let step = changed.iter().map(|d| d.abs()).fold(0.0, f32::max);
+            let expected = if changed[2] != 0.0 { 2.0 } else { 5.0 };
+            assert_eq!(step, expected, "{}", id.name());
+        }
+    }
+
+    #[test]
+    fn names_round_trip_and_bad_ids_are_refused() {
+        for id in ControllerId::all() {
+            assert_eq!(ControllerId::from_name(id.name()), Ok(id));
+        }
+        assert_eq!(ControllerId::new(7), Err(SharedError::UnknownController(7)));
+        assert!(ControllerId::from_name("u9").is_err());
+    }
+}

@@ -1,0 +1,24 @@
+//! Types and model facts that every part of canid agrees on.
+//!
+//! * [`params`]: the 8-DOF model parameters of SPEC section 2 (paper Fig. 6)
+//!   and the low-level control gains of SPEC section 3.
+//! * [`kinematics`]: the one description of where the point masses are, generic
+//!   over the float type, so the simulator (f64) and the firmware (f32) use the
+//!   same geometry.
+//! * [`controller`]: the controller vector u = [th_rl_TD, th_fl_TD, th_f] (eq. 28)
+//!   and the seven controllers of paper Sec. IV-D.
+//! * [`frames`]: what crosses between the robot and the firmware: the
+//!   [`SensorFrame`] and the [`CommandFrame`].
+#![cfg_attr(not(any(test, feature = "std")), no_std)]
+
+pub mod controller;
+pub mod error;
+pub mod frames;
+pub mod kinematics;
+pub mod params;
+
+pub use controller::{Controller, ControllerId, CONTROLLERS};
+pub use error::SharedError;
+pub use frames::{CommandFrame, Contact, SensorFrame, TerrainAhead};
+pub use kinematics::{Coordinate, Kinematics, DOF};
+pub use params::{ControlGains, ModelParams};
