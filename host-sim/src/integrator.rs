@@ -1,0 +1,386 @@
+//! Adaptive Dormand-Prince 5(4) integration with dense output and exact
+//! location of guard crossings.
+//!
+//! Hybrid-system events are expressed as *guards*: functions of the state that
+//! stay non-negative while the current mode holds (toe height in flight,
+//! vertical ground force in stance, ...). After every accepted step the guards
+//! are evaluated; any that went negative is located on the step's continuous
+//! extension (Hairer's 4th-order dense output) by the Illinois method to
+//! [`EVENT_TIME_TOLERANCE`], and the earliest crossing ends the integration.
+//! A guard that is already negative at the start fires at the start.
+
+/// How precisely an event time is located, s.
+pub const EVENT_TIME_TOLERANCE: f64 = 1e-12;
+
+/// Error tolerances and step limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance per component.
+    pub relative: f64,
+    /// Absolute tolerance per component.
+    pub absolute: f64,
+    /// Largest step, s.
+    pub max_step: f64,
+    /// Smallest step before giving up, s.
+    pub min_step: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            relative: 1e-7,
+            absolute: 1e-9,
+            max_step: 5e-3,
+            min_step: 1e-12,
+        }
+    }
+}
+
+/// Why an integration stopped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stop<const N: usize> {
+    /// Reached the requested end time.
+    Reached,
+    /// Guard `index` crossed zero at `time`; `state` is the state there.
+    Guard {
+        /// Which guard.
+        index: usize,
+        /// When.
+        time: f64,
+        /// The state at that time.
+        state: [f64; N],
+    },
+    /// The step size fell below the minimum or the state became non-finite.
+    Failed,
+}
+
+/// The integrator: remembers its step size and the FSAL derivative.
+#[derive(Debug, Clone)]
+pub struct Dopri5<const N: usize> {
+    /// Tolerances in use.
+    pub tolerances: Tolerances,
+    step: f64,
+    /// Accepted steps so far.
+    pub accepted_steps: u64,
+    /// Rejected steps so far.
+    pub rejected_steps: u64,
+    /// Derivative evaluations so far.
+    pub evaluations: u64,
+}
+
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+];
+/// 5th-order minus embedded 4th-order weights.
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+/// Dense output coefficients (Hairer, Norsett, Wanner: DOPRI5 contd5).
+const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
+/// One accepted step's continuous extension.
+struct DenseStep<const N: usize> {
+    t0: f64,
+    h: f64,
+    r: [[f64; N]; 5],
+}
+
+impl<const N: usize> DenseStep<N> {
+    fn new(t0: f64, h: f64, y0: &[f64; N], y1: &[f64; N], k: &[[f64; N]; 7]) -> Self {
+        let mut r = [[0.0; N]; 5];
+        for i in 0..N {
+            let dy = y1[i] - y0[i];
+            let bspl = h * k[0][i] - dy;
+            r[0][i] = y0[i];
+            r[1][i] = dy;
+            r[2][i] = bspl;
+            r[3][i] = dy - h * k[6][i] - bspl;
+            let mut d = 0.0;
+            for s in 0..7 {
+                d += D[s] * k[s][i];
+            }
+            r[4][i] = h * d;
+        }
+        DenseStep { t0, h, r }
+    }
+
+    fn at(&self, t: f64) -> [f64; N] {
+        let th = ((t - self.t0) / self.h).clamp(0.0, 1.0);
+        let th1 = 1.0 - th;
+        core::array::from_fn(|i| {
+            self.r[0][i]
+                + th * (self.r[1][i] + th1 * (self.r[2][i] + th * (self.r[3][i] + th1 * self.r[4][i])))
+        })
+    }
+}
+
+impl<const N: usize> Dopri5<N> {
+    /// A new integrator with a first step guess of `first_step` seconds.
+    pub fn new(tolerances: Tolerances, first_step: f64) -> Self {
+        Dopri5 {
+            tolerances,
+            step: first_step,
+            accepted_steps: 0,
+            rejected_steps: 0,
+            evaluations: 0,
+        }
+    }
+
+    /// Integrates the autonomous system `y' = f(y)` from `(t, y)` towards
+    /// `t_end`, stopping at the first guard crossing. `guards(y, out)` writes
+    /// `G` guard values; a value stays `>= 0` while nothing happens. On return
+    /// `t` and `y` hold the end point (for `Reached`) or are unchanged (for
+    /// `Guard`, whose state is in the variant).
+    pub fn integrate<const G: usize>(
+        &mut self,
+        f: &impl Fn(&[f64; N]) -> [f64; N],
+        guards: &impl Fn(&[f64; N]) -> [f64; G],
+        t: &mut f64,
+        y: &mut [f64; N],
+        t_end: f64,
+    ) -> Stop<N> {
+        let mut g0 = guards(y);
+        if let Some(index) = (0..G).find(|&i| g0[i] < 0.0) {
+            return Stop::Guard {
+                index,
+                time: *t,
+                state: *y,
+            };
+        }
+        let mut k = [[0.0; N]; 7];
+        k[0] = f(y);
+        self.evaluations += 1;
+        let tol = self.tolerances;
+        while *t < t_end {
+            let remaining = t_end - *t;
+            let mut h = self.step.min(tol.max_step);
+            // Land exactly on t_end rather than leave a sliver.
+            if h >= remaining || remaining - h < 1e-3 * h {
+                h = remaining;
+            }
+            let mut y1 = [0.0; N];
+            let err = self.attempt(f, y, h, &mut k, &mut y1);
+            if !err.is_finite() {
+                if h <= tol.min_step {
+                    return Stop::Failed;
+                }
+                self.step = h * 0.1;
+                self.rejected_steps += 1;
+                continue;
+            }
+            // Standard controller: safety 0.9, growth within [0.2, 5].
+            let factor = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            };
+            if err > 1.0 {
+                self.rejected_steps += 1;
+                self.step = h * factor.min(1.0);
+                if self.step < tol.min_step {
+                    return Stop::Failed;
+                }
+                continue;
+            }
+            self.accepted_steps += 1;
+            // Keep the step-size estimate if this step was shortened to hit t_end.
+            if h == remaining && h < self.step {
+                self.step = self.step.max(h * factor);
+            } else {
+                self.step = h * factor;
+            }
+            let g1 = guards(&y1);
+            let t1 = *t + h;
+            let mut earliest: Option<(f64, usize)> = None;
+            let mut dense: Option<DenseStep<N>> = None;
+            for i in 0..G {
+                if g1[i] < 0.0 {
+                    let d = dense.get_or_insert_with(|| DenseStep::new(*t, h, y, &y1, &k));
+                    let te = locate(d, guards, i, *t, g0[i], t1, g1[i]);
+                    if earliest.is_none_or(|(tb, _)| te < tb) {
+                        earliest = Some((te, i));
+                    }
+                }
+            }
+            if let (Some((time, index)), Some(d)) = (earliest, dense.as_ref()) {
+                return Stop::Guard {
+                    index,
+                    time,
+                    state: d.at(time),
+                };
+            }
+            *t = t1;
+            *y = y1;
+            g0 = g1;
+            k[0] = k[6];
+        }
+        Stop::Reached
+    }
+
+    /// One trial step; returns the scaled error norm and fills `y1` and the stages.
+    fn attempt(
+        &mut self,
+        f: &impl Fn(&[f64; N]) -> [f64; N],
+        y: &[f64; N],
+        h: f64,
+        k: &mut [[f64; N]; 7],
+        y1: &mut [f64; N],
+    ) -> f64 {
+        for s in 1..7 {
+            let mut ys = *y;
+            for i in 0..N {
+                let mut acc = 0.0;
+                for (j, a) in A[s][..s].iter().enumerate() {
+                    acc += a * k[j][i];
+                }
+                ys[i] += h * acc;
+            }
+            if s == 6 {
+                *y1 = ys;
+            }
+            k[s] = f(&ys);
+            self.evaluations += 1;
+        }
+        let tol = self.tolerances;
+        let mut sum = 0.0;
+        for i in 0..N {
+            let mut e = 0.0;
+            for s in 0..7 {
+                e += E[s] * k[s][i];
+            }
+            let scale = tol.absolute + tol.relative * y[i].abs().max(y1[i].abs());
+            let r = h * e / scale;
+            sum += r * r;
+        }
+        let norm = (sum / N as f64).sqrt();
+        if y1.iter().all(|v| v.is_finite()) {
+            norm
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Illinois (modified regula falsi) on the dense output for guard `i`, which
+/// is `g0 >= 0` at `t0` and `g1 < 0` at `t1`.
+fn locate<const N: usize, const G: usize>(
+    dense: &DenseStep<N>,
+    guards: &impl Fn(&[f64; N]) -> [f64; G],
+    i: usize,
+    t0: f64,
+    g0: f64,
+    t1: f64,
+    g1: f64,
+) -> f64 {
+    let (mut a, mut fa, mut b, mut fb) = (t0, g0, t1, g1);
+    let mut side = 0i8;
+    for _ in 0..100 {
+        if b - a <= EVENT_TIME_TOLERANCE {
+            break;
+        }
+        let mut c = (a * fb - b * fa) / (fb - fa);
+        if !(c > a && c < b) {
+            c = 0.5 * (a + b);
+        }
+        let fc = guards(&dense.at(c))[i];
+        if fc < 0.0 {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    // The first time at which the guard is negative (within tolerance).
+    b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn harmonic_oscillator_matches_the_analytic_solution() {
+        let w = 7.0;
+        let f = |y: &[f64; 2]| [y[1], -w * w * y[0]];
+        let none = |_: &[f64; 2]| [0.0_f64; 0];
+        let tol = Tolerances {
+            relative: 1e-10,
+            absolute: 1e-12,
+            ..Tolerances::default()
+        };
+        let mut int = Dopri5::new(tol, 1e-4);
+        let (mut t, mut y) = (0.0, [1.0, 0.0]);
+        // Many sub-intervals, as the control ticks cut the integration.
+        for k in 1..=2000 {
+            let stop = int.integrate(&f, &none, &mut t, &mut y, k as f64 * 1e-3);
+            assert_eq!(stop, Stop::Reached);
+        }
+        assert!((t - 2.0).abs() < 1e-12);
+        assert!((y[0] - (w * 2.0).cos()).abs() < 1e-8, "{}", y[0]);
+        assert!((y[1] + w * (w * 2.0).sin()).abs() < 1e-7);
+    }
+
+    #[test]
+    fn locates_a_falling_ball_touchdown_exactly() {
+        // y = 1 - g t^2 / 2 reaches 0 at sqrt(2/g).
+        let g = 9.81;
+        let f = |y: &[f64; 2]| [y[1], -g];
+        let guard = |y: &[f64; 2]| [y[0]];
+        let mut int = Dopri5::new(Tolerances::default(), 1e-3);
+        let (mut t, mut y) = (0.0, [1.0, 0.0]);
+        match int.integrate(&f, &guard, &mut t, &mut y, 2.0) {
+            Stop::Guard { index, time, state } => {
+                assert_eq!(index, 0);
+                assert!((time - (2.0 / g).sqrt()).abs() < 1e-11, "{time}");
+                assert!(state[0].abs() < 1e-10);
+            }
+            other => panic!("no touchdown: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_guard_negative_at_the_start_fires_at_the_start() {
+        let f = |y: &[f64; 1]| [y[0]];
+        let guard = |y: &[f64; 1]| [y[0] - 2.0];
+        let mut int = Dopri5::new(Tolerances::default(), 1e-3);
+        let (mut t, mut y) = (0.5, [1.0]);
+        let stop = int.integrate(&f, &guard, &mut t, &mut y, 1.0);
+        assert_eq!(
+            stop,
+            Stop::Guard {
+                index: 0,
+                time: 0.5,
+                state: [1.0]
+            }
+        );
+    }
+}

@@ -1,0 +1,25 @@
+//! canid host simulator.
+//!
+//! * [`model`]: the 8-DOF Lagrangian model, `M(q) qddot = Q` (SPEC section 2).
+//! * [`integrator`]: adaptive Dormand-Prince 5(4) with exact guard location.
+//! * [`simulation`]: the hybrid system: touchdown, liftoff, swing clearance,
+//!   apex, failures.
+//! * [`closed_loop`]: the firmware in the loop at a fixed control rate.
+//! * [`apex`]: the Poincare section coordinates.
+//! * [`sensing`]: state to sensor frame.
+//! * [`terrain`]: flat ground with gaps.
+//! * [`output`]: trajectory CSV and plot.
+
+pub mod apex;
+pub mod closed_loop;
+pub mod integrator;
+pub mod model;
+pub mod sensing;
+pub mod simulation;
+pub mod terrain;
+
+pub use apex::ApexState;
+pub use closed_loop::{apex_map, ClosedLoop, StepRecord};
+pub use model::{Actuation, Leg, Model, State};
+pub use simulation::{Failure, SimConfig, Simulator};
+pub use terrain::{Gap, Terrain};

@@ -1,0 +1,260 @@
+//! The 8-DOF equations of motion (SPEC section 2, paper Sec. IV-A):
+//! `M(q) qddot = Q(q, qdot, tau, ground)`, from the Lagrangian of the six point
+//! masses and the two body inertias of [`Kinematics`].
+//!
+//! `M = sum_i m_i J_i^T J_i + diag(J2 on th2, J3 on th3)`, and the
+//! velocity-product and gravity terms are `-sum_i m_i J_i^T (Jdot_i qdot + g y^)`.
+//! Passive leg and spine forces, actuator torques and the Kelvin-Voigt ground
+//! (eqs. 15-17) enter Q.
+
+use canid_shared::kinematics::{mass_index, Kinematics};
+use canid_shared::{Coordinate, ModelParams, DOF};
+use nalgebra::{SMatrix, SVector};
+
+/// The full state x = [q, qdot].
+pub type State = [f64; 2 * DOF];
+
+/// Which leg.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Leg {
+    /// Rear leg (th1, r1, toe m0).
+    Rear,
+    /// Front leg (th4, r4, toe m5).
+    Front,
+}
+
+impl Leg {
+    /// Both legs, rear first.
+    pub const BOTH: [Leg; 2] = [Leg::Rear, Leg::Front];
+
+    /// 0 for rear, 1 for front.
+    pub fn index(self) -> usize {
+        match self {
+            Leg::Rear => 0,
+            Leg::Front => 1,
+        }
+    }
+
+    /// The leg angle coordinate.
+    pub fn angle(self) -> Coordinate {
+        match self {
+            Leg::Rear => Coordinate::Th1,
+            Leg::Front => Coordinate::Th4,
+        }
+    }
+
+    /// The leg length coordinate.
+    pub fn length(self) -> Coordinate {
+        match self {
+            Leg::Rear => Coordinate::R1,
+            Leg::Front => Coordinate::R4,
+        }
+    }
+
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Leg::Rear => "rear",
+            Leg::Front => "front",
+        }
+    }
+}
+
+/// Actuator torques held over one control period, and the swing targets the
+/// leg's clearance model uses.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Actuation {
+    /// Rear hip torque (+ th1, - th2), N m.
+    pub rear_hip: f64,
+    /// Front hip torque (+ th4, - th3), N m.
+    pub front_hip: f64,
+    /// Spine torque (+ th3, - th2), N m.
+    pub spine: f64,
+    /// Commanded touchdown angles [rear, front], rad.
+    pub leg_targets: [f64; 2],
+}
+
+/// Ground anchors of the toes in contact: where each touched down.
+pub type Anchors = [Option<[f64; 2]>; 2];
+
+/// The model: parameters and geometry.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// Physical parameters.
+    pub params: ModelParams,
+    /// Geometry in f64.
+    pub kinematics: Kinematics<f64>,
+}
+
+/// Everything the dynamics evaluation produced beyond qddot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics {
+    /// Generalized accelerations.
+    pub qdd: [f64; DOF],
+    /// Ground force on each toe (zero when not in contact), N.
+    pub ground_forces: [[f64; 2]; 2],
+}
+
+/// Splits a state into (q, qdot).
+pub fn split(x: &State) -> ([f64; DOF], [f64; DOF]) {
+    let mut q = [0.0; DOF];
+    let mut qd = [0.0; DOF];
+    q.copy_from_slice(&x[..DOF]);
+    qd.copy_from_slice(&x[DOF..]);
+    (q, qd)
+}
+
+impl Model {
+    /// The model for these parameters.
+    pub fn new(params: ModelParams) -> Model {
+        Model {
+            kinematics: Kinematics::new(&params),
+            params,
+        }
+    }
+
+    /// The toe point mass index of a leg.
+    fn toe_mass(leg: Leg) -> usize {
+        match leg {
+            Leg::Rear => mass_index::REAR_TOE,
+            Leg::Front => mass_index::FRONT_TOE,
+        }
+    }
+
+    /// Toe position of a leg.
+    pub fn toe_position(&self, leg: Leg, q: &[f64; DOF]) -> [f64; 2] {
+        self.kinematics.toes[leg.index()].position(q)
+    }
+
+    /// Toe velocity of a leg.
+    pub fn toe_velocity(&self, leg: Leg, q: &[f64; DOF], qd: &[f64; DOF]) -> [f64; 2] {
+        self.kinematics.toes[leg.index()].velocity(q, qd)
+    }
+
+    /// Kelvin-Voigt ground force on a toe anchored at `anchor` (eqs. 16-17).
+    pub fn ground_force(&self, position: [f64; 2], velocity: [f64; 2], anchor: [f64; 2]) -> [f64; 2] {
+        let (k, c) = (self.params.k_ground, self.params.c_ground);
+        [
+            -k * (position[0] - anchor[0]) - c * velocity[0],
+            -k * (position[1] - anchor[1]) - c * velocity[1],
+        ]
+    }
+
+    /// Radial leg force (eq. 15) on r_i, positive in compression.
+    pub fn leg_force(&self, leg: Leg, q: &[f64; DOF], qd: &[f64; DOF]) -> f64 {
+        let i = leg.length().index();
+        self.params.leg_force(leg == Leg::Front, q[i], qd[i])
+    }
+
+    /// The mass matrix M(q).
+    pub fn mass_matrix(&self, q: &[f64; DOF]) -> SMatrix<f64, DOF, DOF> {
+        self.forces(q, &[0.0; DOF], &Actuation::default(), &[None; 2]).0
+    }
+
+    /// Generalized forces Q (everything on the right of `M qddot = Q`) and the
+    /// ground forces. The mass matrix is assembled in the same pass.
+    pub fn forces(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        actuation: &Actuation,
+        anchors: &Anchors,
+    ) -> (SMatrix<f64, DOF, DOF>, SVector<f64, DOF>, [[f64; 2]; 2]) {
+        let p = &self.params;
+        let mut m = SMatrix::<f64, DOF, DOF>::zeros();
+        let mut h = SVector::<f64, DOF>::zeros();
+        let mut ground_forces = [[0.0; 2]; 2];
+        for (index, pm) in self.kinematics.masses.iter().enumerate() {
+            let j = pm.point.jacobian(q);
+            let acc = pm.point.velocity_product_acceleration(q, qd);
+            // External force on this point: gravity, inertial velocity terms, ground.
+            let mut f = [-pm.mass * acc[0], -pm.mass * (acc[1] + p.gravity)];
+            for leg in Leg::BOTH {
+                if index == Self::toe_mass(leg) {
+                    if let Some(anchor) = anchors[leg.index()] {
+                        let pos = pm.point.position(q);
+                        let vel = pm.point.velocity(q, qd);
+                        let g = self.ground_force(pos, vel, anchor);
+                        ground_forces[leg.index()] = g;
+                        f[0] += g[0];
+                        f[1] += g[1];
+                    }
+                }
+            }
+            for (a, ca) in j.as_slice() {
+                h[*a] += ca[0] * f[0] + ca[1] * f[1];
+                for (b, cb) in j.as_slice() {
+                    m[(*a, *b)] += pm.mass * (ca[0] * cb[0] + ca[1] * cb[1]);
+                }
+            }
+        }
+        for (c, inertia) in &self.kinematics.body_inertias {
+            m[(c.index(), c.index())] += inertia;
+        }
+        use Coordinate::*;
+        h[R1.index()] += self.leg_force(Leg::Rear, q, qd);
+        h[R4.index()] += self.leg_force(Leg::Front, q, qd);
+        let spine = -p.k3 * (q[Th3.index()] - q[Th2.index()])
+            - p.c3 * (qd[Th3.index()] - qd[Th2.index()])
+            + actuation.spine;
+        h[Th3.index()] += spine;
+        h[Th2.index()] -= spine;
+        h[Th1.index()] += actuation.rear_hip;
+        h[Th2.index()] -= actuation.rear_hip;
+        h[Th4.index()] += actuation.front_hip;
+        h[Th3.index()] -= actuation.front_hip;
+        (m, h, ground_forces)
+    }
+
+    /// Solves the equations of motion. A mass matrix that is not positive
+    /// definite (never for a finite state) gives NaN accelerations, which the
+    /// simulator reports as a non-finite failure.
+    pub fn dynamics(&self, x: &State, actuation: &Actuation, anchors: &Anchors) -> Dynamics {
+        let (q, qd) = split(x);
+        let (m, h, ground_forces) = self.forces(&q, &qd, actuation, anchors);
+        let qdd = match m.cholesky() {
+            Some(ch) => {
+                let s = ch.solve(&h);
+                core::array::from_fn(|i| s[i])
+            }
+            None => [f64::NAN; DOF],
+        };
+        Dynamics { qdd, ground_forces }
+    }
+
+    /// x' = f(x).
+    pub fn derivative(&self, x: &State, actuation: &Actuation, anchors: &Anchors) -> State {
+        let d = self.dynamics(x, actuation, anchors);
+        let mut dx = [0.0; 2 * DOF];
+        dx[..DOF].copy_from_slice(&x[DOF..]);
+        dx[DOF..].copy_from_slice(&d.qdd);
+        dx
+    }
+
+    /// Energy stored in the ground springs of the toes in contact, J.
+    pub fn ground_spring_energy(&self, q: &[f64; DOF], anchors: &Anchors) -> f64 {
+        let mut e = 0.0;
+        for leg in Leg::BOTH {
+            if let Some(a) = anchors[leg.index()] {
+                let p = self.toe_position(leg, q);
+                let (dx, dy) = (p[0] - a[0], p[1] - a[1]);
+                e += 0.5 * self.params.k_ground * (dx * dx + dy * dy);
+            }
+        }
+        e
+    }
+
+    /// Total mechanical energy: kinetic, gravity, leg and spine springs and
+    /// the ground springs in contact, J.
+    pub fn energy(&self, x: &State, anchors: &Anchors) -> f64 {
+        let (q, qd) = split(x);
+        let p = &self.params;
+        let r1 = q[Coordinate::R1.index()] - p.leg_rest_length;
+        let r4 = q[Coordinate::R4.index()] - p.leg_rest_length;
+        let spine = q[Coordinate::Th3.index()] - q[Coordinate::Th2.index()];
+        self.kinematics.kinetic_energy(&q, &qd)
+            + self.kinematics.gravitational_energy(&q, p.gravity)
+            + 0.5 * (p.k1 * r1 * r1 + p.k4 * r4 * r4 + p.k3 * spine * spine)
+            + self.ground_spring_energy(&q, anchors)
+    }
+}

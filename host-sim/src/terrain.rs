@@ -1,0 +1,76 @@
+//! Flat ground at y = 0 with gaps `[start, start + width)`.
+
+use serde::{Deserialize, Serialize};
+
+/// One gap in the ground.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Gap {
+    /// Near edge, m (world x).
+    pub start: f64,
+    /// Width, m.
+    pub width: f64,
+}
+
+impl Gap {
+    /// Far edge, m.
+    pub fn end(&self) -> f64 {
+        self.start + self.width
+    }
+
+    /// True when `x` lies in `[start, end)`.
+    pub fn contains(&self, x: f64) -> bool {
+        x >= self.start && x < self.end()
+    }
+}
+
+/// The ground: flat, with gaps sorted by their near edge.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Terrain {
+    gaps: Vec<Gap>,
+}
+
+impl Terrain {
+    /// Flat ground without gaps.
+    pub fn flat() -> Terrain {
+        Terrain::default()
+    }
+
+    /// Ground with these gaps (sorted by near edge).
+    pub fn with_gaps(mut gaps: Vec<Gap>) -> Terrain {
+        gaps.sort_by(|a, b| a.start.total_cmp(&b.start));
+        Terrain { gaps }
+    }
+
+    /// The gaps.
+    pub fn gaps(&self) -> &[Gap] {
+        &self.gaps
+    }
+
+    /// The gap containing `x`, if any.
+    pub fn gap_at(&self, x: f64) -> Option<Gap> {
+        self.gaps.iter().copied().find(|g| g.contains(x))
+    }
+
+    /// The first gap whose far edge is still ahead of `x`.
+    pub fn next_gap(&self, x: f64) -> Option<Gap> {
+        self.gaps.iter().copied().find(|g| g.end() > x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_are_half_open_and_found_in_order() {
+        let t = Terrain::with_gaps(vec![
+            Gap { start: 3.0, width: 0.2 },
+            Gap { start: 1.0, width: 0.5 },
+        ]);
+        assert!(t.gap_at(1.0).is_some());
+        assert!(t.gap_at(1.5).is_none());
+        assert_eq!(t.next_gap(0.0).map(|g| g.start), Some(1.0));
+        assert_eq!(t.next_gap(1.6).map(|g| g.start), Some(3.0));
+        assert!(t.next_gap(3.3).is_none());
+    }
+}

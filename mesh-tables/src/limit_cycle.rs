@@ -1,0 +1,263 @@
+//! Limit cycles of the apex-to-apex map P(x; u) (SPEC section 4).
+//!
+//! The fixed point solves `P(x) - x = 0` over the 15 section coordinates
+//! (the apex state without x1) by Newton-Raphson with a central
+//! finite-difference Jacobian and step halving; stability follows from the
+//! eigenvalues of that Jacobian at the fixed point. Because the section is
+//! defined by `vy_COM = 0`, one eigenvalue is (numerically) zero: a
+//! perturbation along the flow lands back on the same apex.
+//!
+//! The map is computed with the firmware in the loop, in f32: its torques
+//! carry rounding noise of ~1e-7 relative, which puts a floor of ~1e-8 under
+//! `|P(x) - x|`. Hence the Newton tolerance of 1e-6 and finite-difference
+//! steps of 1e-4 (relative, central), large against that noise and small
+//! against the curvature. Contact changes tick the firmware at once (see
+//! `canid_host_sim::closed_loop`), which keeps the map continuous.
+
+use canid_firmware::FirmwareConfig;
+use canid_host_sim::apex::APEX_DIM;
+use canid_host_sim::closed_loop::{apex_map, com_velocity};
+use canid_host_sim::{ApexState, Failure, Model, SimConfig, StepRecord};
+use canid_shared::ControllerId;
+use nalgebra::SMatrix;
+use serde::Serialize;
+
+type Jacobian = SMatrix<f64, APEX_DIM, APEX_DIM>;
+
+/// Newton-Raphson settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonSettings {
+    /// Largest number of Newton iterations.
+    pub max_iterations: usize,
+    /// Converged when `max |P(x) - x|` falls below this.
+    pub tolerance: f64,
+    /// Relative finite-difference step.
+    pub fd_step: f64,
+    /// Control rate, Hz.
+    pub control_rate_hz: f64,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        NewtonSettings {
+            max_iterations: 25,
+            tolerance: 1e-6,
+            fd_step: 1e-4,
+            control_rate_hz: 1000.0,
+        }
+    }
+}
+
+/// One controller's limit cycle, as written to `results/limit-cycles.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LimitCycle {
+    /// Controller name.
+    pub name: String,
+    /// u = [th_rl_TD, th_fl_TD, th_f], deg.
+    pub u_deg: [f32; 3],
+    /// Newton reached the tolerance.
+    pub converged: bool,
+    /// Final `max |P(x) - x|`.
+    pub residual: f64,
+    /// Newton iterations used.
+    pub iterations: usize,
+    /// The apex state (fixed point or last iterate).
+    pub fixed_point: ApexState,
+    /// COM forward velocity in flight, m/s.
+    pub flight_velocity_mps: f64,
+    /// Rear hip advance per apex-to-apex step, m.
+    pub step_length_m: f64,
+    /// Apex-to-apex time, s.
+    pub period_s: f64,
+    /// |eigenvalues| of dP/dx, sorted descending.
+    pub eigenvalue_abs: Vec<f64>,
+    /// All |lambda| < 1 (and converged).
+    pub stable: bool,
+    /// Why the search failed, when it did.
+    pub failure: Option<String>,
+}
+
+struct MapContext<'a> {
+    model: &'a Model,
+    config: &'a SimConfig,
+    firmware: &'a FirmwareConfig,
+    controller: ControllerId,
+    rate: f64,
+}
+
+impl MapContext<'_> {
+    fn step(&self, x: &[f64; APEX_DIM]) -> Result<StepRecord, Failure> {
+        apex_map(
+            self.model,
+            self.config,
+            self.firmware,
+            self.controller,
+            &ApexState::from_vector(x),
+            self.rate,
+        )
+    }
+
+    fn map(&self, x: &[f64; APEX_DIM]) -> Result<[f64; APEX_DIM], Failure> {
+        Ok(self.step(x)?.end_apex().to_vector())
+    }
+
+    fn jacobian(&self, x: &[f64; APEX_DIM], rel: f64) -> Result<Jacobian, Failure> {
+        let mut j = Jacobian::zeros();
+        for c in 0..APEX_DIM {
+            let h = rel * x[c].abs().max(1.0);
+            let mut xp = *x;
+            let mut xm = *x;
+            xp[c] += h;
+            xm[c] -= h;
+            let (fp, fm) = (self.map(&xp)?, self.map(&xm)?);
+            for r in 0..APEX_DIM {
+                j[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
+            }
+        }
+        Ok(j)
+    }
+}
+
+fn max_abs(v: &[f64; APEX_DIM]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Finds the limit cycle of `controller` from the initial apex guess.
+pub fn find_limit_cycle(
+    model: &Model,
+    config: &SimConfig,
+    firmware: &FirmwareConfig,
+    controller: ControllerId,
+    guess: &ApexState,
+    settings: &NewtonSettings,
+) -> LimitCycle {
+    let ctx = MapContext {
+        model,
+        config,
+        firmware,
+        controller,
+        rate: settings.control_rate_hz,
+    };
+    let mut x = guess.to_vector();
+    let mut residual = f64::INFINITY;
+    let mut iterations = 0;
+    let mut failure = None;
+    let mut last_jacobian = None;
+    for it in 0..settings.max_iterations {
+        iterations = it;
+        let fx = match ctx.map(&x) {
+            Ok(p) => p,
+            Err(e) => {
+                failure = Some(e.to_string());
+                break;
+            }
+        };
+        let f: [f64; APEX_DIM] = core::array::from_fn(|i| fx[i] - x[i]);
+        residual = max_abs(&f);
+        if residual < settings.tolerance {
+            break;
+        }
+        let j = match ctx.jacobian(&x, settings.fd_step) {
+            Ok(j) => j,
+            Err(e) => {
+                failure = Some(e.to_string());
+                break;
+            }
+        };
+        let a = j - Jacobian::identity();
+        let rhs = nalgebra::SVector::<f64, APEX_DIM>::from_iterator(f.iter().map(|v| -v));
+        last_jacobian = Some(j);
+        let Some(dx) = a.lu().solve(&rhs) else {
+            failure = Some("singular Newton matrix (an eigenvalue at 1)".into());
+            break;
+        };
+        // Step halving: accept the first step that lowers the residual.
+        let mut accepted = false;
+        let mut scale = 1.0;
+        for _ in 0..8 {
+            let trial: [f64; APEX_DIM] = core::array::from_fn(|i| x[i] + scale * dx[i]);
+            if let Ok(p) = ctx.map(&trial) {
+                let r = max_abs(&core::array::from_fn(|i| p[i] - trial[i]));
+                if r < residual {
+                    x = trial;
+                    accepted = true;
+                    break;
+                }
+            }
+            scale *= 0.5;
+        }
+        if !accepted {
+            break;
+        }
+        iterations = it + 1;
+    }
+    let converged = failure.is_none() && residual < settings.tolerance;
+    let step = ctx.step(&x);
+    let jacobian = match (converged, ctx.jacobian(&x, settings.fd_step)) {
+        (true, Ok(j)) => Some(j),
+        _ => last_jacobian,
+    };
+    let mut eigenvalue_abs: Vec<f64> = jacobian
+        .map(|j| j.complex_eigenvalues().iter().map(|c| c.norm()).collect())
+        .unwrap_or_default();
+    eigenvalue_abs.sort_by(|a, b| b.total_cmp(a));
+    let u = controller.controller();
+    let (flight_velocity_mps, step_length_m, period_s) = match &step {
+        Ok(s) => (com_velocity(model, &s.end)[0], s.hip_advance(), s.period()),
+        Err(e) => {
+            failure.get_or_insert(e.to_string());
+            (f64::NAN, f64::NAN, f64::NAN)
+        }
+    };
+    let stable = converged && eigenvalue_abs.first().is_some_and(|l| *l < 1.0);
+    LimitCycle {
+        name: controller.name().to_string(),
+        u_deg: u.as_degrees(),
+        converged,
+        residual,
+        iterations,
+        fixed_point: ApexState::from_vector(&x),
+        flight_velocity_mps,
+        step_length_m,
+        period_s,
+        eigenvalue_abs,
+        stable,
+        failure,
+    }
+}
+
+/// The starting guess for u1's search: body level, legs at u1's touchdown
+/// angles and at rest length, hip 0.40 m up, 2.1 m/s forward, at rest
+/// otherwise. `settle` steps of the map are run before Newton.
+pub fn settle_guess(
+    model: &Model,
+    config: &SimConfig,
+    firmware: &FirmwareConfig,
+    controller: ControllerId,
+    settle: usize,
+    rate: f64,
+) -> Result<ApexState, Failure> {
+    let u = controller.controller();
+    let rest = model.params.leg_rest_length;
+    let mut a = ApexState::from_vector(&[
+        (u.rear_touchdown_deg as f64).to_radians(),
+        0.0,
+        0.0,
+        (u.front_touchdown_deg as f64).to_radians(),
+        rest,
+        rest,
+        0.40,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        2.1,
+        0.0,
+    ]);
+    for _ in 0..settle {
+        a = apex_map(model, config, firmware, controller, &a, rate)?.end_apex();
+    }
+    Ok(a)
+}
