@@ -49,6 +49,8 @@ pub struct TickSample {
     pub command: CommandFrame,
     /// Contact [rear, front].
     pub contact: [bool; 2],
+    /// Ground force on [rear, front] toe at the tick, N.
+    pub ground_forces: [[f64; 2]; 2],
     /// Active controller.
     pub controller: ControllerId,
     /// Firmware gait phase code.
@@ -165,6 +167,7 @@ impl ClosedLoop {
                     .state
                     .legs
                     .map(|m| matches!(m, LegMode::Stance { .. })),
+                ground_forces: self.sim.ground_forces(&self.held),
                 controller: status.controller,
                 phase: status.phase.code(),
             });

@@ -8,10 +8,12 @@
 //! * [`apex`]: the Poincare section coordinates.
 //! * [`sensing`]: state to sensor frame.
 //! * [`terrain`]: flat ground with gaps.
+//! * [`cycles`]: the committed limit cycles.
 //! * [`output`]: trajectory CSV and plot.
 
 pub mod apex;
 pub mod closed_loop;
+pub mod cycles;
 pub mod integrator;
 pub mod model;
 pub mod sensing;

@@ -130,6 +130,9 @@ pub struct SimConfig {
     pub step_time_limit: f64,
     /// Model the swing clearance (off only for conservation tests).
     pub swing_clearance: bool,
+    /// Check for body points on the ground and the pitch limit (off only for
+    /// conservation tests, where an unactuated robot may fold up).
+    pub failure_checks: bool,
 }
 
 impl Default for SimConfig {
@@ -139,6 +142,7 @@ impl Default for SimConfig {
             pitch_limit: 60f64.to_radians(),
             step_time_limit: 2.0,
             swing_clearance: true,
+            failure_checks: true,
         }
     }
 }
@@ -271,13 +275,15 @@ impl Simulator {
                 }
             }
         }
-        for (k, point) in self.model.kinematics.body_points.iter().enumerate() {
-            g[GUARD_BODY + k] = point.position(&q)[1];
+        if self.config.failure_checks {
+            for (k, point) in self.model.kinematics.body_points.iter().enumerate() {
+                g[GUARD_BODY + k] = point.position(&q)[1];
+            }
+            g[GUARD_PITCH] = self.config.pitch_limit
+                - q[Coordinate::Th2.index()]
+                    .abs()
+                    .max(q[Coordinate::Th3.index()].abs());
         }
-        g[GUARD_PITCH] = self.config.pitch_limit
-            - q[Coordinate::Th2.index()]
-                .abs()
-                .max(q[Coordinate::Th3.index()].abs());
         if self.state.phase.phase() == canid_firmware::GaitPhase::Ascending
             && self.state.legs.iter().all(|m| matches!(m, LegMode::Swing { .. }))
         {

@@ -1,0 +1,46 @@
+//! Reading the limit cycles that `canid-mesh-tables limit-cycle` writes
+//! (`results/limit-cycles.json`).
+
+use crate::ApexState;
+use serde::Deserialize;
+use std::path::Path;
+
+/// The fields of one limit-cycle record that the simulator needs.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct CycleRecord {
+    /// Controller name.
+    pub name: String,
+    /// Whether Newton converged.
+    pub converged: bool,
+    /// The apex fixed point.
+    pub fixed_point: ApexState,
+}
+
+/// The committed limit-cycle file, relative to the workspace root.
+pub const DEFAULT_PATH: &str = "results/limit-cycles.json";
+
+/// The converged fixed point of controller `name` in the file at `path`.
+pub fn load_fixed_point(path: &Path, name: &str) -> Result<ApexState, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        format!(
+            "cannot read {}: {e} (run `cargo run --release -p canid-mesh-tables -- limit-cycle` to make it)",
+            path.display()
+        )
+    })?;
+    let records: Vec<CycleRecord> =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not a limit-cycle file: {e}", path.display()))?;
+    let record = records
+        .into_iter()
+        .find(|r| r.name == name)
+        .ok_or_else(|| format!("{}: no limit cycle for controller {name}", path.display()))?;
+    if !record.converged || !record.fixed_point.is_finite() {
+        return Err(format!("{}: the {name} limit cycle did not converge", path.display()));
+    }
+    Ok(record.fixed_point)
+}
+
+/// The u1 fixed point from the committed file (for tests and benchmarks).
+pub fn committed_u1() -> Result<ApexState, String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(DEFAULT_PATH);
+    load_fixed_point(&root, "u1")
+}

@@ -1,0 +1,198 @@
+//! The physics is proven, not assumed: energy conservation through contact,
+//! momentum conservation in flight, the equations of motion against a
+//! finite-difference Lagrangian, and the sign conventions of eq. (27).
+
+use canid_host_sim::integrator::Tolerances;
+use canid_host_sim::model::{split, Actuation, State};
+use canid_host_sim::simulation::{Advance, LegMode};
+use canid_host_sim::{Leg, Model, SimConfig, Simulator, Terrain};
+use canid_shared::{ModelParams, DOF};
+
+fn conservative_params() -> ModelParams {
+    ModelParams {
+        c1: 0.0,
+        c4: 0.0,
+        c3: 0.0,
+        c_ground: 0.0,
+        ..ModelParams::CANID
+    }
+}
+
+fn tight() -> SimConfig {
+    SimConfig {
+        tolerances: Tolerances {
+            relative: 1e-11,
+            absolute: 1e-13,
+            ..Tolerances::default()
+        },
+        swing_clearance: false,
+        failure_checks: false,
+        ..SimConfig::default()
+    }
+}
+
+/// Legs straight down, body level, drifting forward and falling from 0.3 m:
+/// a passive pronk with touchdowns and liftoffs of both legs. Unactuated legs
+/// are free hinges, so the body slowly folds over them; the failure checks
+/// are off so that the 2 s run goes on regardless (they are policy, not
+/// physics: the ground acts on the toes only).
+fn drop_state() -> State {
+    let mut x = [0.0; 2 * DOF];
+    x[0] = (-90.0f64).to_radians();
+    x[1] = 0.0;
+    x[2] = 0.0;
+    x[3] = (-90.0f64).to_radians();
+    x[4] = 0.3;
+    x[5] = 0.3;
+    x[6] = 0.0;
+    x[7] = 0.6;
+    x[8 + 6] = 0.02;
+    x
+}
+
+#[test]
+fn energy_is_conserved_through_touchdowns_and_liftoffs() {
+    let model = Model::new(conservative_params());
+    let mut sim = Simulator::new(model, Terrain::flat(), tight(), 0.0, drop_state());
+    let e0 = sim.energy_with_released();
+    let off = Actuation::default();
+    let mut worst: f64 = 0.0;
+    let mut t_end = 0.0;
+    while sim.state.time < 2.0 {
+        t_end = (t_end + 1e-3_f64).min(2.0);
+        loop {
+            match sim.advance(t_end, &off) {
+                Ok(Advance::Reached) => break,
+                Ok(_) => continue,
+                Err(e) => panic!("passive hop failed at t = {}: {e}", sim.state.time),
+            }
+        }
+        worst = worst.max(((sim.energy_with_released() - e0) / e0).abs());
+    }
+    let touchdowns = sim.contact_log.iter().filter(|e| e.touchdown).count();
+    let liftoffs = sim.contact_log.len() - touchdowns;
+    eprintln!(
+        "energy: {touchdowns} touchdowns, {liftoffs} liftoffs, {:.3e} J released at liftoffs, worst relative drift {worst:.2e} of {e0:.3} J",
+        sim.state.released_ground_energy
+    );
+    assert!(touchdowns >= 4 && liftoffs >= 3, "{touchdowns} touchdowns, {liftoffs} liftoffs");
+    assert!(sim.state.released_ground_energy > 0.0, "liftoffs released no ground energy");
+    assert!(worst < 1e-6, "relative energy drift {worst:e}");
+}
+
+#[test]
+fn horizontal_momentum_is_conserved_in_flight_with_internal_torques() {
+    let model = Model::new(ModelParams::CANID);
+    let mut x = drop_state();
+    x[7] = 2.0; // high enough to stay in flight
+    x[8 + 7] = 0.0;
+    let mut sim = Simulator::new(model.clone(), Terrain::flat(), tight(), 0.0, x);
+    let momentum = |s: &State| {
+        let (q, qd) = split(s);
+        model.kinematics.com_velocity(&q, &qd)[0] * model.params.total_mass()
+    };
+    let p0 = momentum(&sim.state.x);
+    let torques = Actuation {
+        rear_hip: 3.0,
+        front_hip: -2.0,
+        spine: 1.5,
+        leg_targets: [0.0; 2],
+    };
+    let mut worst: f64 = 0.0;
+    for k in 1..=300 {
+        let r = sim.advance(k as f64 * 1e-3, &torques).expect("flight");
+        assert_eq!(r, Advance::Reached, "left flight");
+        worst = worst.max((momentum(&sim.state.x) - p0).abs());
+    }
+    assert!(sim.state.legs.iter().all(|m| matches!(m, LegMode::Swing { .. })));
+    assert!(worst < 1e-9 * p0.abs(), "momentum drift {worst:e} of {p0}");
+}
+
+/// Kinetic and potential energy as the Lagrangian sees them.
+fn lagrangian_parts(model: &Model, q: &[f64; DOF], qd: &[f64; DOF]) -> (f64, f64) {
+    let kinetic = model.kinematics.kinetic_energy(q, qd);
+    let mut x = [0.0; 2 * DOF];
+    x[..DOF].copy_from_slice(q);
+    x[DOF..].copy_from_slice(qd);
+    (kinetic, model.energy(&x, &[None; 2]) - kinetic)
+}
+
+#[test]
+fn equations_of_motion_agree_with_a_finite_difference_lagrangian() {
+    // Conservative, free flight: M qdd = dT/dq - dV/dq - Mdot qd.
+    let model = Model::new(conservative_params());
+    let q = [-1.3, 0.12, -0.07, -1.9, 0.285, 0.31, 0.2, 0.33];
+    let qd = [4.0, -0.8, 1.3, -2.5, 0.6, -0.4, 2.1, -0.7];
+    let (m, h, _) = model.forces(&q, &qd, &Actuation::default(), &[None; 2]);
+    let t = |q: &[f64; DOF], qd: &[f64; DOF]| lagrangian_parts(&model, q, qd).0;
+    let v = |q: &[f64; DOF]| lagrangian_parts(&model, q, &[0.0; DOF]).1;
+    let unit = |i: usize, s: f64| -> [f64; DOF] { core::array::from_fn(|k| if k == i { s } else { 0.0 }) };
+    let add = |a: &[f64; DOF], b: &[f64; DOF]| -> [f64; DOF] { core::array::from_fn(|k| a[k] + b[k]) };
+    // M_ij = d2T / dqd_i dqd_j (T is quadratic in qd: central differences are exact).
+    let d = 1e-3;
+    for i in 0..DOF {
+        for j in 0..DOF {
+            let f = |si: f64, sj: f64| t(&q, &add(&add(&qd, &unit(i, si)), &unit(j, sj)));
+            let fd = (f(d, d) - f(d, -d) - f(-d, d) + f(-d, -d)) / (4.0 * d * d);
+            assert!((fd - m[(i, j)]).abs() < 1e-7, "M[{i}][{j}] = {} vs {fd}", m[(i, j)]);
+        }
+    }
+    // dT/dqd by differences in qd, then its derivative along qd in q (Mdot qd).
+    let momentum = |q: &[f64; DOF]| -> [f64; DOF] {
+        core::array::from_fn(|i| (t(q, &add(&qd, &unit(i, d))) - t(q, &add(&qd, &unit(i, -d)))) / (2.0 * d))
+    };
+    let e = 1e-6;
+    let shifted = |s: f64| -> [f64; DOF] { core::array::from_fn(|k| q[k] + s * qd[k]) };
+    let (pp, pm) = (momentum(&shifted(e)), momentum(&shifted(-e)));
+    for i in 0..DOF {
+        let mdot_qd = (pp[i] - pm[i]) / (2.0 * e);
+        let dt_dq = (t(&add(&q, &unit(i, e)), &qd) - t(&add(&q, &unit(i, -e)), &qd)) / (2.0 * e);
+        let dv_dq = (v(&add(&q, &unit(i, e))) - v(&add(&q, &unit(i, -e)))) / (2.0 * e);
+        let expected = dt_dq - dv_dq - mdot_qd;
+        let scale = expected.abs().max(1.0);
+        assert!((h[i] - expected).abs() < 1e-5 * scale, "Q[{i}] = {} vs Lagrangian {expected}", h[i]);
+    }
+}
+
+#[test]
+fn rear_stance_ground_force_points_along_th_f() {
+    use canid_firmware::FirmwareConfig;
+    use canid_host_sim::closed_loop::ClosedLoop;
+    use canid_shared::ControllerId;
+    let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let mut cl = ClosedLoop::new(
+        Model::new(ModelParams::CANID),
+        Terrain::flat(),
+        SimConfig::default(),
+        &FirmwareConfig::default(),
+        &start,
+        ControllerId::PRIMARY,
+        1000.0,
+    )
+    .with_trajectory();
+    for _ in 0..3 {
+        cl.run_step().expect("u1 bounds");
+    }
+    // The simulated ground force on the rear toe in rear single stance, as
+    // the simulator computes it (eqs. 16-17), at every tick.
+    let log = cl.trajectory.take().expect("logged");
+    let (mut sum_w, mut sum_wa, mut n) = (0.0, 0.0, 0);
+    let mut worst: f64 = 0.0;
+    let weight = cl.sim.model.params.total_mass() * cl.sim.model.params.gravity;
+    for s in log.iter().filter(|s| s.contact == [true, false]) {
+        let [fx, fy] = s.ground_forces[0];
+        // Where the toe carries real load (over a quarter of body weight).
+        if fy > 0.25 * weight {
+            let angle = fy.atan2(fx).to_degrees();
+            sum_w += fy;
+            sum_wa += fy * angle;
+            worst = worst.max((angle - 86.0).abs());
+            n += 1;
+        }
+    }
+    assert!(n > 10, "only {n} loaded rear-stance ticks");
+    let mean = sum_wa / sum_w;
+    eprintln!("rear stance: load-weighted force direction {mean:.3} deg, worst {worst:.2} deg off, {n} ticks");
+    assert!((mean - 86.0).abs() < 1.0, "mean ground force direction {mean} deg");
+    assert!(worst < 5.0, "a loaded tick {worst} deg off th_f");
+}
