@@ -16,6 +16,7 @@ pub mod closed_loop;
 pub mod cycles;
 pub mod integrator;
 pub mod model;
+pub mod output;
 pub mod sensing;
 pub mod simulation;
 pub mod terrain;

@@ -20,7 +20,7 @@ impl fmt::Display for SharedError {
             }
             SharedError::UnknownControllerName => write!(
                 f,
-                "unknown controller name (expected one of u1, rl+, rl-, fl+, fl-, f+, f-)"
+                "unknown controller name (expected one of u1, rl+5, rl-5, fl+5, fl-5, f+2, f-2)"
             ),
         }
     }
