@@ -203,7 +203,9 @@ impl Firmware {
         );
         let rear_hip_torque = if s.contact.rear {
             let f1 = self.rear_spring.force(s.rear_leg_length, s.rear_leg_rate);
-            let f4 = self.front_spring.force(s.front_leg_length, s.front_leg_rate);
+            let f4 = self
+                .front_spring
+                .force(s.front_leg_length, s.front_leg_rate);
             force_direction_torque(s.rear_leg_length, th1, f1, th4, f4, force_angle)
         } else {
             self.rear_swing
@@ -213,8 +215,12 @@ impl Firmware {
         let front_hip_torque = if s.contact.front {
             0.0
         } else {
-            self.front_swing
-                .torque(th4, s.front_leg_rate_abs(), front_target, s.front_leg_length)
+            self.front_swing.torque(
+                th4,
+                s.front_leg_rate_abs(),
+                front_target,
+                s.front_leg_length,
+            )
         };
         let command = CommandFrame {
             rear_hip_torque,

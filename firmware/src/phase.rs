@@ -52,7 +52,12 @@ impl PhaseMachine {
 
     /// Advances the machine with one sensor sample; returns true when this
     /// sample is the first one past an apex.
-    pub fn update(&mut self, rear_contact: bool, front_contact: bool, com_vertical_velocity: f32) -> bool {
+    pub fn update(
+        &mut self,
+        rear_contact: bool,
+        front_contact: bool,
+        com_vertical_velocity: f32,
+    ) -> bool {
         if rear_contact || front_contact {
             self.phase = GaitPhase::Stance;
             self.rear_stance_seen |= rear_contact;

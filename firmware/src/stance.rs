@@ -5,8 +5,10 @@
 //! the hip torque. The rear hip torque is chosen so that the total ground force
 //! of both legs points along th_f.
 
-/// Eq. (27), `tau_rl = r1 [f1 (cos th1 tan th_f - sin th1) + f4 (cos th4 tan th_f
-/// - sin th4)] / (sin th1 tan th_f + cos th1)`, evaluated in the equivalent form
+/// Eq. (27),
+/// `tau_rl = r1 [f1 (cos th1 tan th_f - sin th1) + f4 (cos th4 tan th_f - sin th4)]
+/// / (sin th1 tan th_f + cos th1)`,
+/// evaluated in the equivalent form
 /// `r1 [f1 sin(th_f - th1) + f4 sin(th_f - th4)] / cos(th1 - th_f)` (numerator
 /// and denominator multiplied by cos th_f), which has no pole at th_f = 90 deg.
 ///
@@ -50,7 +52,11 @@ mod tests {
             let g1 = ground_force(r1, th1, f1, tau);
             let g4 = ground_force(1.0, th4, f4, 0.0);
             let angle = (g1.1 + g4.1).atan2(g1.0 + g4.0);
-            assert!((angle - th_f).abs() < 1e-4, "{th_f_deg}: {}", angle.to_degrees());
+            assert!(
+                (angle - th_f).abs() < 1e-4,
+                "{th_f_deg}: {}",
+                angle.to_degrees()
+            );
         }
     }
 

@@ -42,8 +42,20 @@ impl ApexState {
     /// As a vector.
     pub fn to_vector(&self) -> [f64; APEX_DIM] {
         [
-            self.th1, self.th2, self.th3, self.th4, self.r1, self.r4, self.y1, self.th1_dot,
-            self.th2_dot, self.th3_dot, self.th4_dot, self.r1_dot, self.r4_dot, self.x1_dot,
+            self.th1,
+            self.th2,
+            self.th3,
+            self.th4,
+            self.r1,
+            self.r4,
+            self.y1,
+            self.th1_dot,
+            self.th2_dot,
+            self.th3_dot,
+            self.th4_dot,
+            self.r1_dot,
+            self.r4_dot,
+            self.x1_dot,
             self.y1_dot,
         ]
     }

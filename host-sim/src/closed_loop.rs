@@ -16,6 +16,7 @@ use crate::sensing::sense;
 use crate::simulation::{Advance, ContactEvent, Failure, LegMode, SimConfig, Simulator};
 use crate::terrain::Terrain;
 use canid_firmware::{Firmware, FirmwareConfig, RobotLink};
+use canid_shared::kinematics::Pose;
 use canid_shared::{CommandFrame, ControllerId, SensorFrame, DOF};
 
 /// The default control rate, Hz.
@@ -154,7 +155,10 @@ impl ClosedLoop {
             rear_hip: command.rear_hip_torque as f64,
             front_hip: command.front_hip_torque as f64,
             spine: command.spine_torque as f64,
-            leg_targets: [command.rear_leg_target as f64, command.front_leg_target as f64],
+            leg_targets: [
+                command.rear_leg_target as f64,
+                command.front_leg_target as f64,
+            ],
         };
         if let Some(log) = self.trajectory.as_mut() {
             let status = self.firmware.status();
@@ -282,5 +286,5 @@ pub fn com_position(model: &Model, x: &State) -> [f64; 2] {
 /// Hip height of the given leg's hip, m.
 pub fn hip_height(model: &Model, x: &State, leg: Leg) -> f64 {
     let q: [f64; DOF] = split(x).0;
-    model.kinematics.hips[leg.index()].position(&q)[1]
+    model.kinematics.hips[leg.index()].position(&Pose::new(&q))[1]
 }

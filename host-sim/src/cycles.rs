@@ -27,20 +27,25 @@ pub fn load_fixed_point(path: &Path, name: &str) -> Result<ApexState, String> {
             path.display()
         )
     })?;
-    let records: Vec<CycleRecord> =
-        serde_json::from_str(&text).map_err(|e| format!("{}: not a limit-cycle file: {e}", path.display()))?;
+    let records: Vec<CycleRecord> = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not a limit-cycle file: {e}", path.display()))?;
     let record = records
         .into_iter()
         .find(|r| r.name == name)
         .ok_or_else(|| format!("{}: no limit cycle for controller {name}", path.display()))?;
     if !record.converged || !record.fixed_point.is_finite() {
-        return Err(format!("{}: the {name} limit cycle did not converge", path.display()));
+        return Err(format!(
+            "{}: the {name} limit cycle did not converge",
+            path.display()
+        ));
     }
     Ok(record.fixed_point)
 }
 
 /// The u1 fixed point from the committed file (for tests and benchmarks).
 pub fn committed_u1() -> Result<ApexState, String> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(DEFAULT_PATH);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(DEFAULT_PATH);
     load_fixed_point(&root, "u1")
 }

@@ -14,7 +14,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "canid-host-sim", about = "canid: 8-DOF bounding simulator with the firmware in the loop")]
+#[command(
+    name = "canid-host-sim",
+    about = "canid: 8-DOF bounding simulator with the firmware in the loop"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -52,8 +55,14 @@ fn parse_gap(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s
         .split_once(':')
         .ok_or_else(|| format!("'{s}': expected X_NEAR:WIDTH, e.g. 1.0:0.3"))?;
-    let x_near: f64 = a.trim().parse().map_err(|_| format!("'{a}': X_NEAR is not a number"))?;
-    let width: f64 = b.trim().parse().map_err(|_| format!("'{b}': WIDTH is not a number"))?;
+    let x_near: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{a}': X_NEAR is not a number"))?;
+    let width: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{b}': WIDTH is not a number"))?;
     if !(x_near.is_finite() && (0.0..=100.0).contains(&x_near)) {
         return Err(format!("X_NEAR {x_near}: must be between 0 and 100 m"));
     }
@@ -68,7 +77,9 @@ fn parse_rate(s: &str) -> Result<f64, String> {
     if r.is_finite() && (100.0..=100_000.0).contains(&r) {
         Ok(r)
     } else {
-        Err(format!("{r} Hz: the control rate must be between 100 and 100000 Hz"))
+        Err(format!(
+            "{r} Hz: the control rate must be between 100 and 100000 Hz"
+        ))
     }
 }
 
@@ -116,7 +127,8 @@ fn bound(
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
-    let front_toe_x = model.toe_position(Leg::Front, &canid_host_sim::model::split(&start_state).0)[0];
+    let front_toe_x =
+        model.toe_position(Leg::Front, &canid_host_sim::model::split(&start_state).0)[0];
     let terrain = Terrain::with_gaps(
         gaps.iter()
             .map(|(x_near, width)| Gap {
@@ -143,11 +155,23 @@ fn bound(
             .map_err(|e| format!("--plan: {e}"))?;
     }
     for g in terrain.gaps() {
-        println!("gap from x = {:.3} m to {:.3} m (front toe starts at {front_toe_x:.3} m)", g.start, g.end());
+        println!(
+            "gap from x = {:.3} m to {:.3} m (front toe starts at {front_toe_x:.3} m)",
+            g.start,
+            g.end()
+        );
     }
     println!(
         "{:>4} {:>8} {:>6} {:>9} {:>8} {:>8} {:>9} {:>9} {:>6}",
-        "step", "t_apex s", "ctrl", "apex y m", "vx m/s", "step m", "rear x m", "front x m", "|fx/fy|"
+        "step",
+        "t_apex s",
+        "ctrl",
+        "apex y m",
+        "vx m/s",
+        "step m",
+        "rear x m",
+        "front x m",
+        "|fx/fy|"
     );
     let wall = std::time::Instant::now();
     let mut records = Vec::new();
@@ -179,7 +203,8 @@ fn bound(
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let samples = cl.trajectory.take().unwrap_or_default();
     let csv_path = out.join("trajectory.csv");
-    std::fs::write(&csv_path, trajectory_csv(&samples)).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    std::fs::write(&csv_path, trajectory_csv(&samples))
+        .map_err(|e| format!("{}: {e}", csv_path.display()))?;
     let png_path = out.join("bound.png");
     plot_run(&png_path, &model, &samples, &records, &terrain)?;
     println!("wrote {} and {}", csv_path.display(), png_path.display());

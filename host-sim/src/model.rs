@@ -7,9 +7,9 @@
 //! Passive leg and spine forces, actuator torques and the Kelvin-Voigt ground
 //! (eqs. 15-17) enter Q.
 
-use canid_shared::kinematics::{mass_index, Kinematics};
+use canid_shared::kinematics::{mass_index, Kinematics, Pose};
 use canid_shared::{Coordinate, ModelParams, DOF};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 
 /// The full state x = [q, qdot].
 pub type State = [f64; 2 * DOF];
@@ -74,6 +74,50 @@ pub struct Actuation {
     pub leg_targets: [f64; 2],
 }
 
+/// A dense 8x8 matrix, row-major.
+pub type Matrix8 = [[f64; DOF]; DOF];
+
+/// Solves `M x = b` for symmetric positive definite `M` by Cholesky
+/// factorisation, in place on fixed arrays (the model's hot path: nalgebra's
+/// generic version cost 3x more here). `None` when M is not positive definite.
+pub fn cholesky_solve(mut m: Matrix8, mut b: [f64; DOF]) -> Option<[f64; DOF]> {
+    for j in 0..DOF {
+        let mut d = m[j][j];
+        for k in 0..j {
+            d -= m[j][k] * m[j][k];
+        }
+        // Also refuses NaN.
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        let d = d.sqrt();
+        m[j][j] = d;
+        for i in j + 1..DOF {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s -= m[i][k] * m[j][k];
+            }
+            m[i][j] = s / d;
+        }
+    }
+    // L y = b, then L^T x = y.
+    for i in 0..DOF {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= m[i][k] * b[k];
+        }
+        b[i] = s / m[i][i];
+    }
+    for i in (0..DOF).rev() {
+        let mut s = b[i];
+        for k in i + 1..DOF {
+            s -= m[k][i] * b[k];
+        }
+        b[i] = s / m[i][i];
+    }
+    Some(b)
+}
+
 /// Ground anchors of the toes in contact: where each touched down.
 pub type Anchors = [Option<[f64; 2]>; 2];
 
@@ -123,16 +167,21 @@ impl Model {
 
     /// Toe position of a leg.
     pub fn toe_position(&self, leg: Leg, q: &[f64; DOF]) -> [f64; 2] {
-        self.kinematics.toes[leg.index()].position(q)
+        self.kinematics.toes[leg.index()].position(&Pose::new(q))
     }
 
     /// Toe velocity of a leg.
     pub fn toe_velocity(&self, leg: Leg, q: &[f64; DOF], qd: &[f64; DOF]) -> [f64; 2] {
-        self.kinematics.toes[leg.index()].velocity(q, qd)
+        self.kinematics.toes[leg.index()].velocity(&Pose::new(q), qd)
     }
 
     /// Kelvin-Voigt ground force on a toe anchored at `anchor` (eqs. 16-17).
-    pub fn ground_force(&self, position: [f64; 2], velocity: [f64; 2], anchor: [f64; 2]) -> [f64; 2] {
+    pub fn ground_force(
+        &self,
+        position: [f64; 2],
+        velocity: [f64; 2],
+        anchor: [f64; 2],
+    ) -> [f64; 2] {
         let (k, c) = (self.params.k_ground, self.params.c_ground);
         [
             -k * (position[0] - anchor[0]) - c * velocity[0],
@@ -148,48 +197,57 @@ impl Model {
 
     /// The mass matrix M(q).
     pub fn mass_matrix(&self, q: &[f64; DOF]) -> SMatrix<f64, DOF, DOF> {
-        self.forces(q, &[0.0; DOF], &Actuation::default(), &[None; 2]).0
+        let (m, _, _) = self.forces(q, &[0.0; DOF], &Actuation::default(), &[None; 2]);
+        SMatrix::from_fn(|r, c| m[r][c])
     }
 
-    /// Generalized forces Q (everything on the right of `M qddot = Q`) and the
-    /// ground forces. The mass matrix is assembled in the same pass.
+    /// Generalized forces Q (everything on the right of `M qddot = Q`), the
+    /// mass matrix (assembled in the same pass) and the ground forces.
     pub fn forces(
         &self,
         q: &[f64; DOF],
         qd: &[f64; DOF],
         actuation: &Actuation,
         anchors: &Anchors,
-    ) -> (SMatrix<f64, DOF, DOF>, SVector<f64, DOF>, [[f64; 2]; 2]) {
+    ) -> (Matrix8, [f64; DOF], [[f64; 2]; 2]) {
         let p = &self.params;
-        let mut m = SMatrix::<f64, DOF, DOF>::zeros();
-        let mut h = SVector::<f64, DOF>::zeros();
+        let mut m = [[0.0; DOF]; DOF];
+        let mut h = [0.0; DOF];
         let mut ground_forces = [[0.0; 2]; 2];
+        let pose = Pose::new(q);
         for (index, pm) in self.kinematics.masses.iter().enumerate() {
-            let j = pm.point.jacobian(q);
-            let acc = pm.point.velocity_product_acceleration(q, qd);
+            let motion = pm.point.motion(&pose, qd);
+            let acc = motion.velocity_product_acceleration;
             // External force on this point: gravity, inertial velocity terms, ground.
             let mut f = [-pm.mass * acc[0], -pm.mass * (acc[1] + p.gravity)];
             for leg in Leg::BOTH {
                 if index == Self::toe_mass(leg) {
                     if let Some(anchor) = anchors[leg.index()] {
-                        let pos = pm.point.position(q);
-                        let vel = pm.point.velocity(q, qd);
-                        let g = self.ground_force(pos, vel, anchor);
+                        let g = self.ground_force(motion.position, motion.velocity, anchor);
                         ground_forces[leg.index()] = g;
                         f[0] += g[0];
                         f[1] += g[1];
                     }
                 }
             }
-            for (a, ca) in j.as_slice() {
+            let cols = motion.jacobian.as_slice();
+            for (i, (a, ca)) in cols.iter().enumerate() {
                 h[*a] += ca[0] * f[0] + ca[1] * f[1];
-                for (b, cb) in j.as_slice() {
-                    m[(*a, *b)] += pm.mass * (ca[0] * cb[0] + ca[1] * cb[1]);
+                let (mx, my) = (pm.mass * ca[0], pm.mass * ca[1]);
+                // Upper triangle only; mirrored below.
+                for (b, cb) in &cols[i..] {
+                    let (r, c) = if a <= b { (*a, *b) } else { (*b, *a) };
+                    m[r][c] += mx * cb[0] + my * cb[1];
                 }
             }
         }
         for (c, inertia) in &self.kinematics.body_inertias {
-            m[(c.index(), c.index())] += inertia;
+            m[c.index()][c.index()] += inertia;
+        }
+        for r in 0..DOF {
+            for c in 0..r {
+                m[r][c] = m[c][r];
+            }
         }
         use Coordinate::*;
         h[R1.index()] += self.leg_force(Leg::Rear, q, qd);
@@ -212,13 +270,7 @@ impl Model {
     pub fn dynamics(&self, x: &State, actuation: &Actuation, anchors: &Anchors) -> Dynamics {
         let (q, qd) = split(x);
         let (m, h, ground_forces) = self.forces(&q, &qd, actuation, anchors);
-        let qdd = match m.cholesky() {
-            Some(ch) => {
-                let s = ch.solve(&h);
-                core::array::from_fn(|i| s[i])
-            }
-            None => [f64::NAN; DOF],
-        };
+        let qdd = cholesky_solve(m, h).unwrap_or([f64::NAN; DOF]);
         Dynamics { qdd, ground_forces }
     }
 
@@ -256,5 +308,33 @@ impl Model {
             + self.kinematics.gravitational_energy(&q, p.gravity)
             + 0.5 * (p.k1 * r1 * r1 + p.k4 * r4 * r4 + p.k3 * spine * spine)
             + self.ground_spring_energy(&q, anchors)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solve_agrees_with_nalgebra_and_refuses_indefinite_matrices() {
+        let model = Model::new(ModelParams::CANID);
+        let q = [-1.1, 0.05, -0.02, -1.2, 0.29, 0.3, 0.4, 0.3];
+        let m = model.mass_matrix(&q);
+        let b: [f64; DOF] = core::array::from_fn(|i| (i as f64 - 3.0) * 1.7);
+        let ours = cholesky_solve(
+            core::array::from_fn(|r| core::array::from_fn(|c| m[(r, c)])),
+            b,
+        )
+        .expect("M is positive definite");
+        let theirs = m
+            .cholesky()
+            .expect("spd")
+            .solve(&nalgebra::SVector::from(b));
+        for i in 0..DOF {
+            assert!((ours[i] - theirs[i]).abs() < 1e-9 * theirs[i].abs().max(1.0));
+        }
+        let mut bad = [[0.0; DOF]; DOF];
+        bad[0][0] = -1.0;
+        assert!(cholesky_solve(bad, b).is_none());
     }
 }

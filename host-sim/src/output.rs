@@ -6,6 +6,7 @@
 use crate::closed_loop::{StepRecord, TickSample};
 use crate::model::{split, Leg, Model};
 use crate::terrain::Terrain;
+use canid_shared::kinematics::Pose;
 use canid_shared::Coordinate;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -31,7 +32,11 @@ pub fn trajectory_csv(samples: &[TickSample]) -> String {
         let _ = write!(
             out,
             ",{},{},{},{},{}",
-            c.rear_hip_torque, c.front_hip_torque, c.spine_torque, s.contact[0] as u8, s.contact[1] as u8
+            c.rear_hip_torque,
+            c.front_hip_torque,
+            c.spine_torque,
+            s.contact[0] as u8,
+            s.contact[1] as u8
         );
         for f in s.ground_forces {
             let _ = write!(out, ",{},{}", f[0], f[1]);
@@ -49,6 +54,9 @@ fn register_font() -> Result<(), String> {
 }
 
 type Series = Vec<(f64, f64)>;
+
+/// One panel: title, unit, and its labelled, coloured lines.
+type Panel<'a> = (&'a str, &'a str, Vec<(&'a str, &'a Series, RGBColor)>);
 
 fn range(series: &[&Series]) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -82,21 +90,42 @@ pub fn plot_run(
     let panels = root.split_evenly((5, 1));
     let t_end = samples.last().map(|s| s.time).unwrap_or(1.0).max(1e-3);
     let deg = |v: f64| v.to_degrees();
-    let col = |c: Coordinate| -> Series {
-        samples.iter().map(|s| (s.time, s.x[c.index()])).collect()
-    };
-    let pitch_rear: Series = col(Coordinate::Th2).into_iter().map(|(t, v)| (t, deg(v))).collect();
-    let pitch_front: Series = col(Coordinate::Th3).into_iter().map(|(t, v)| (t, deg(v))).collect();
+    let col =
+        |c: Coordinate| -> Series { samples.iter().map(|s| (s.time, s.x[c.index()])).collect() };
+    let pitch_rear: Series = col(Coordinate::Th2)
+        .into_iter()
+        .map(|(t, v)| (t, deg(v)))
+        .collect();
+    let pitch_front: Series = col(Coordinate::Th3)
+        .into_iter()
+        .map(|(t, v)| (t, deg(v)))
+        .collect();
     let hip_rear = col(Coordinate::Y1);
     let hip_front: Series = samples
         .iter()
-        .map(|s| (s.time, crate::closed_loop::hip_height(model, &s.x, Leg::Front)))
+        .map(|s| {
+            (
+                s.time,
+                crate::closed_loop::hip_height(model, &s.x, Leg::Front),
+            )
+        })
         .collect();
-    let leg_rear: Series = col(Coordinate::Th1).into_iter().map(|(t, v)| (t, deg(v))).collect();
-    let leg_front: Series = col(Coordinate::Th4).into_iter().map(|(t, v)| (t, deg(v))).collect();
+    let leg_rear: Series = col(Coordinate::Th1)
+        .into_iter()
+        .map(|(t, v)| (t, deg(v)))
+        .collect();
+    let leg_front: Series = col(Coordinate::Th4)
+        .into_iter()
+        .map(|(t, v)| (t, deg(v)))
+        .collect();
     let spine: Series = samples
         .iter()
-        .map(|s| (s.time, deg(s.x[Coordinate::Th3.index()] - s.x[Coordinate::Th2.index()])))
+        .map(|s| {
+            (
+                s.time,
+                deg(s.x[Coordinate::Th3.index()] - s.x[Coordinate::Th2.index()]),
+            )
+        })
         .collect();
     let touchdowns: Vec<(f64, Leg)> = steps
         .iter()
@@ -104,11 +133,36 @@ pub fn plot_run(
         .collect();
     let leg_color = |leg: Leg| if leg == Leg::Rear { RED } else { BLUE };
 
-    let time_panels: [(&str, &str, Vec<(&str, &Series, RGBColor)>); 4] = [
-        ("Body pitch", "deg", vec![("rear th2", &pitch_rear, RED), ("front th3", &pitch_front, BLUE)]),
-        ("Hip heights (touchdowns marked)", "m", vec![("rear hip", &hip_rear, RED), ("front hip", &hip_front, BLUE)]),
-        ("Leg angles", "deg", vec![("rear th1", &leg_rear, RED), ("front th4", &leg_front, BLUE)]),
-        ("Spine angle th3 - th2", "deg", vec![("spine", &spine, BLACK)]),
+    let time_panels: [Panel; 4] = [
+        (
+            "Body pitch",
+            "deg",
+            vec![
+                ("rear th2", &pitch_rear, RED),
+                ("front th3", &pitch_front, BLUE),
+            ],
+        ),
+        (
+            "Hip heights (touchdowns marked)",
+            "m",
+            vec![
+                ("rear hip", &hip_rear, RED),
+                ("front hip", &hip_front, BLUE),
+            ],
+        ),
+        (
+            "Leg angles",
+            "deg",
+            vec![
+                ("rear th1", &leg_rear, RED),
+                ("front th4", &leg_front, BLUE),
+            ],
+        ),
+        (
+            "Spine angle th3 - th2",
+            "deg",
+            vec![("spine", &spine, BLACK)],
+        ),
     ];
     for (k, (title, unit, lines)) in time_panels.iter().enumerate() {
         let all: Vec<&Series> = lines.iter().map(|l| l.1).collect();
@@ -133,7 +187,9 @@ pub fn plot_run(
                 .draw_series(LineSeries::new(series.iter().copied(), c.stroke_width(2)))
                 .map_err(|e| err(&e))?
                 .label(*name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
         }
         if k == 1 {
             chart
@@ -152,18 +208,24 @@ pub fn plot_run(
 
     // Side view: hip paths over x, footholds on the ground, gaps shaded.
     let x_of = |s: &TickSample| split(&s.x).0;
-    let rear_path: Series = samples.iter().map(|s| (x_of(s)[Coordinate::X1.index()], s.x[Coordinate::Y1.index()])).collect();
+    let rear_path: Series = samples
+        .iter()
+        .map(|s| (x_of(s)[Coordinate::X1.index()], s.x[Coordinate::Y1.index()]))
+        .collect();
     let front_path: Series = samples
         .iter()
         .map(|s| {
-            let p = model.kinematics.hips[1].position(&x_of(s));
+            let p = model.kinematics.hips[1].position(&Pose::new(&x_of(s)));
             (p[0], p[1])
         })
         .collect();
     let x_lo = rear_path.first().map(|p| p.0).unwrap_or(0.0) - 0.3;
     let x_hi = front_path.last().map(|p| p.0).unwrap_or(1.0) + 0.5;
     let mut chart = ChartBuilder::on(&panels[4])
-        .caption("Side view: hip paths, footholds (triangles), gaps (grey)", ("sans-serif", 22))
+        .caption(
+            "Side view: hip paths, footholds (triangles), gaps (grey)",
+            ("sans-serif", 22),
+        )
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(60)
@@ -177,7 +239,10 @@ pub fn plot_run(
         .map_err(|e| err(&e))?;
     chart
         .draw_series(terrain.gaps().iter().map(|g| {
-            Rectangle::new([(g.start, -0.1), (g.end(), 0.0)], RGBColor(160, 160, 160).filled())
+            Rectangle::new(
+                [(g.start, -0.1), (g.end(), 0.0)],
+                RGBColor(160, 160, 160).filled(),
+            )
         }))
         .map_err(|e| err(&e))?;
     chart
@@ -185,7 +250,10 @@ pub fn plot_run(
         .map_err(|e| err(&e))?;
     for (series, color) in [(&rear_path, RED), (&front_path, BLUE)] {
         chart
-            .draw_series(LineSeries::new(series.iter().copied(), color.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                series.iter().copied(),
+                color.stroke_width(2),
+            ))
             .map_err(|e| err(&e))?;
     }
     chart

@@ -3,6 +3,7 @@
 
 use crate::model::{split, Leg};
 use crate::simulation::{LegMode, Simulator};
+use canid_shared::kinematics::Pose;
 use canid_shared::{Contact, Coordinate, SensorFrame, TerrainAhead};
 
 /// The sensor sample for the simulator's current state.
@@ -12,7 +13,7 @@ pub fn sense(sim: &Simulator) -> SensorFrame {
     let g = |c: Coordinate| q[c.index()] as f32;
     let gd = |c: Coordinate| qd[c.index()] as f32;
     let stance = |leg: Leg| matches!(sim.state.legs[leg.index()], LegMode::Stance { .. });
-    let front_hip_x = sim.model.kinematics.hips[1].position(&q)[0];
+    let front_hip_x = sim.model.kinematics.hips[1].position(&Pose::new(&q))[0];
     let terrain = sim.terrain.next_gap(front_hip_x).map(|gap| TerrainAhead {
         distance_to_near_edge: (gap.start - front_hip_x) as f32,
         width: gap.width as f32,

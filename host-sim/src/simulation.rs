@@ -21,7 +21,7 @@ use crate::integrator::{Dopri5, Stop, Tolerances};
 use crate::model::{split, Actuation, Anchors, Leg, Model, State};
 use crate::terrain::Terrain;
 use canid_firmware::PhaseMachine;
-use canid_shared::kinematics::BODY_POINT_NAMES;
+use canid_shared::kinematics::{Pose, BODY_POINT_NAMES};
 use canid_shared::{Coordinate, DOF};
 use core::fmt;
 
@@ -61,7 +61,11 @@ pub enum Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Failure::ToeInGap { leg, x } => write!(f, "{} toe touched down in a gap at x = {x:.3} m", leg.name()),
+            Failure::ToeInGap { leg, x } => write!(
+                f,
+                "{} toe touched down in a gap at x = {x:.3} m",
+                leg.name()
+            ),
             Failure::BodyOnGround { point } => write!(f, "{point} reached the ground"),
             Failure::PitchLimit { segment, angle } => write!(
                 f,
@@ -199,7 +203,13 @@ pub struct Simulator {
 
 impl Simulator {
     /// A simulator starting in flight at `x` (both legs swinging), at a flight apex.
-    pub fn new(model: Model, terrain: Terrain, config: SimConfig, time: f64, x: State) -> Simulator {
+    pub fn new(
+        model: Model,
+        terrain: Terrain,
+        config: SimConfig,
+        time: f64,
+        x: State,
+    ) -> Simulator {
         let full = !config.swing_clearance;
         Simulator {
             model,
@@ -242,33 +252,30 @@ impl Simulator {
         self.model.energy(&self.state.x, &self.anchors()) + self.state.released_ground_energy
     }
 
-    /// Contact height of a swinging leg: its toe height, raised by the
-    /// retraction outside the clearance window.
-    fn contact_height(&self, leg: Leg, q: &[f64; DOF], full_length: bool) -> f64 {
-        let toe = self.model.toe_position(leg, q);
-        if full_length {
-            toe[1]
-        } else {
-            toe[1] - self.model.params.swing_retraction * q[leg.angle().index()].sin()
-        }
-    }
-
     fn guards(&self, x: &State, actuation: &Actuation) -> [f64; GUARDS] {
         let (q, qd) = split(x);
+        // One pose for every point evaluated here.
+        let pose = Pose::new(&q);
+        let kin = &self.model.kinematics;
         let mut g = [f64::INFINITY; GUARDS];
         for leg in Leg::BOTH {
             let i = leg.index();
+            let toe = &kin.toes[i];
             match self.state.legs[i] {
                 LegMode::Stance { anchor } => {
-                    let p = self.model.toe_position(leg, &q);
-                    let v = self.model.toe_velocity(leg, &q, &qd);
+                    let p = toe.position(&pose);
+                    let v = toe.velocity(&pose, &qd);
                     g[i] = self.model.ground_force(p, v, anchor)[1];
                 }
                 LegMode::Swing { armed, full_length } => {
-                    let h = self.contact_height(leg, &q, full_length);
+                    let angle = leg.angle().index();
+                    let mut h = toe.position(&pose)[1];
+                    if !full_length {
+                        h -= self.model.params.swing_retraction * q[angle].sin();
+                    }
                     g[i] = if armed { h } else { -h };
                     if self.config.swing_clearance {
-                        let off = (q[leg.angle().index()] - actuation.leg_targets[i]).abs()
+                        let off = (q[angle] - actuation.leg_targets[i]).abs()
                             - self.model.params.swing_clearance_window;
                         g[GUARD_CLEARANCE + i] = if full_length { -off } else { off };
                     }
@@ -276,8 +283,8 @@ impl Simulator {
             }
         }
         if self.config.failure_checks {
-            for (k, point) in self.model.kinematics.body_points.iter().enumerate() {
-                g[GUARD_BODY + k] = point.position(&q)[1];
+            for (k, point) in kin.body_points.iter().enumerate() {
+                g[GUARD_BODY + k] = point.position(&pose)[1];
             }
             g[GUARD_PITCH] = self.config.pitch_limit
                 - q[Coordinate::Th2.index()]
@@ -285,9 +292,13 @@ impl Simulator {
                     .max(q[Coordinate::Th3.index()].abs());
         }
         if self.state.phase.phase() == canid_firmware::GaitPhase::Ascending
-            && self.state.legs.iter().all(|m| matches!(m, LegMode::Swing { .. }))
+            && self
+                .state
+                .legs
+                .iter()
+                .all(|m| matches!(m, LegMode::Swing { .. }))
         {
-            g[GUARD_APEX] = self.model.kinematics.com_velocity(&q, &qd)[1];
+            g[GUARD_APEX] = kin.com_velocity(&q, &qd)[1];
         }
         g
     }
@@ -321,14 +332,18 @@ impl Simulator {
                         let anchors = self.anchors();
                         let mut only = [None; 2];
                         only[index] = anchors[index];
-                        self.state.released_ground_energy += self.model.ground_spring_energy(&q, &only);
+                        self.state.released_ground_energy +=
+                            self.model.ground_spring_energy(&q, &only);
                         self.state.legs[index] = LegMode::Swing {
                             armed: false,
                             full_length: self.in_window(leg, &q, actuation),
                         };
                         self.log(leg, false);
                     }
-                    LegMode::Swing { armed: false, full_length } => {
+                    LegMode::Swing {
+                        armed: false,
+                        full_length,
+                    } => {
                         self.state.legs[index] = LegMode::Swing {
                             armed: true,
                             full_length,

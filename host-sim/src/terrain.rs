@@ -64,8 +64,14 @@ mod tests {
     #[test]
     fn gaps_are_half_open_and_found_in_order() {
         let t = Terrain::with_gaps(vec![
-            Gap { start: 3.0, width: 0.2 },
-            Gap { start: 1.0, width: 0.5 },
+            Gap {
+                start: 3.0,
+                width: 0.2,
+            },
+            Gap {
+                start: 1.0,
+                width: 0.5,
+            },
         ]);
         assert!(t.gap_at(1.0).is_some());
         assert!(t.gap_at(1.5).is_none());

@@ -5,7 +5,7 @@
 use canid_host_sim::integrator::Tolerances;
 use canid_host_sim::model::{split, Actuation, State};
 use canid_host_sim::simulation::{Advance, LegMode};
-use canid_host_sim::{Leg, Model, SimConfig, Simulator, Terrain};
+use canid_host_sim::{Model, SimConfig, Simulator, Terrain};
 use canid_shared::{ModelParams, DOF};
 
 fn conservative_params() -> ModelParams {
@@ -75,8 +75,14 @@ fn energy_is_conserved_through_touchdowns_and_liftoffs() {
         "energy: {touchdowns} touchdowns, {liftoffs} liftoffs, {:.3e} J released at liftoffs, worst relative drift {worst:.2e} of {e0:.3} J",
         sim.state.released_ground_energy
     );
-    assert!(touchdowns >= 4 && liftoffs >= 3, "{touchdowns} touchdowns, {liftoffs} liftoffs");
-    assert!(sim.state.released_ground_energy > 0.0, "liftoffs released no ground energy");
+    assert!(
+        touchdowns >= 4 && liftoffs >= 3,
+        "{touchdowns} touchdowns, {liftoffs} liftoffs"
+    );
+    assert!(
+        sim.state.released_ground_energy > 0.0,
+        "liftoffs released no ground energy"
+    );
     assert!(worst < 1e-6, "relative energy drift {worst:e}");
 }
 
@@ -104,7 +110,11 @@ fn horizontal_momentum_is_conserved_in_flight_with_internal_torques() {
         assert_eq!(r, Advance::Reached, "left flight");
         worst = worst.max((momentum(&sim.state.x) - p0).abs());
     }
-    assert!(sim.state.legs.iter().all(|m| matches!(m, LegMode::Swing { .. })));
+    assert!(sim
+        .state
+        .legs
+        .iter()
+        .all(|m| matches!(m, LegMode::Swing { .. })));
     assert!(worst < 1e-9 * p0.abs(), "momentum drift {worst:e} of {p0}");
 }
 
@@ -126,20 +136,28 @@ fn equations_of_motion_agree_with_a_finite_difference_lagrangian() {
     let (m, h, _) = model.forces(&q, &qd, &Actuation::default(), &[None; 2]);
     let t = |q: &[f64; DOF], qd: &[f64; DOF]| lagrangian_parts(&model, q, qd).0;
     let v = |q: &[f64; DOF]| lagrangian_parts(&model, q, &[0.0; DOF]).1;
-    let unit = |i: usize, s: f64| -> [f64; DOF] { core::array::from_fn(|k| if k == i { s } else { 0.0 }) };
-    let add = |a: &[f64; DOF], b: &[f64; DOF]| -> [f64; DOF] { core::array::from_fn(|k| a[k] + b[k]) };
+    let unit =
+        |i: usize, s: f64| -> [f64; DOF] { core::array::from_fn(|k| if k == i { s } else { 0.0 }) };
+    let add =
+        |a: &[f64; DOF], b: &[f64; DOF]| -> [f64; DOF] { core::array::from_fn(|k| a[k] + b[k]) };
     // M_ij = d2T / dqd_i dqd_j (T is quadratic in qd: central differences are exact).
     let d = 1e-3;
     for i in 0..DOF {
         for j in 0..DOF {
             let f = |si: f64, sj: f64| t(&q, &add(&add(&qd, &unit(i, si)), &unit(j, sj)));
             let fd = (f(d, d) - f(d, -d) - f(-d, d) + f(-d, -d)) / (4.0 * d * d);
-            assert!((fd - m[(i, j)]).abs() < 1e-7, "M[{i}][{j}] = {} vs {fd}", m[(i, j)]);
+            assert!(
+                (fd - m[i][j]).abs() < 1e-7,
+                "M[{i}][{j}] = {} vs {fd}",
+                m[i][j]
+            );
         }
     }
     // dT/dqd by differences in qd, then its derivative along qd in q (Mdot qd).
     let momentum = |q: &[f64; DOF]| -> [f64; DOF] {
-        core::array::from_fn(|i| (t(q, &add(&qd, &unit(i, d))) - t(q, &add(&qd, &unit(i, -d)))) / (2.0 * d))
+        core::array::from_fn(|i| {
+            (t(q, &add(&qd, &unit(i, d))) - t(q, &add(&qd, &unit(i, -d)))) / (2.0 * d)
+        })
     };
     let e = 1e-6;
     let shifted = |s: f64| -> [f64; DOF] { core::array::from_fn(|k| q[k] + s * qd[k]) };
@@ -150,7 +168,11 @@ fn equations_of_motion_agree_with_a_finite_difference_lagrangian() {
         let dv_dq = (v(&add(&q, &unit(i, e))) - v(&add(&q, &unit(i, -e)))) / (2.0 * e);
         let expected = dt_dq - dv_dq - mdot_qd;
         let scale = expected.abs().max(1.0);
-        assert!((h[i] - expected).abs() < 1e-5 * scale, "Q[{i}] = {} vs Lagrangian {expected}", h[i]);
+        assert!(
+            (h[i] - expected).abs() < 1e-5 * scale,
+            "Q[{i}] = {} vs Lagrangian {expected}",
+            h[i]
+        );
     }
 }
 
@@ -193,6 +215,9 @@ fn rear_stance_ground_force_points_along_th_f() {
     assert!(n > 10, "only {n} loaded rear-stance ticks");
     let mean = sum_wa / sum_w;
     eprintln!("rear stance: load-weighted force direction {mean:.3} deg, worst {worst:.2} deg off, {n} ticks");
-    assert!((mean - 86.0).abs() < 1.0, "mean ground force direction {mean} deg");
+    assert!(
+        (mean - 86.0).abs() < 1.0,
+        "mean ground force direction {mean} deg"
+    );
     assert!(worst < 5.0, "a loaded tick {worst} deg off th_f");
 }

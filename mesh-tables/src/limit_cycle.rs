@@ -40,7 +40,7 @@ pub struct NewtonSettings {
 impl Default for NewtonSettings {
     fn default() -> Self {
         NewtonSettings {
-            max_iterations: 25,
+            max_iterations: 40,
             tolerance: 1e-6,
             fd_step: 1e-4,
             control_rate_hz: 1000.0,
@@ -193,11 +193,15 @@ pub fn find_limit_cycle(
     }
     let converged = failure.is_none() && residual < settings.tolerance;
     let step = ctx.step(&x);
-    let jacobian = match (converged, ctx.jacobian(&x, settings.fd_step)) {
-        (true, Ok(j)) => Some(j),
-        _ => last_jacobian,
+    let jacobian = if converged {
+        ctx.jacobian(&x, settings.fd_step).ok()
+    } else {
+        None
     };
+    let _ = last_jacobian;
+    // Eigenvalues mean stability only at a fixed point.
     let mut eigenvalue_abs: Vec<f64> = jacobian
+        .filter(|_| converged)
         .map(|j| j.complex_eigenvalues().iter().map(|c| c.norm()).collect())
         .unwrap_or_default();
     eigenvalue_abs.sort_by(|a, b| b.total_cmp(a));
@@ -226,20 +230,12 @@ pub fn find_limit_cycle(
     }
 }
 
-/// The starting guess for u1's search: body level, legs at u1's touchdown
-/// angles and at rest length, hip 0.40 m up, 2.1 m/s forward, at rest
-/// otherwise. `settle` steps of the map are run before Newton.
-pub fn settle_guess(
-    model: &Model,
-    config: &SimConfig,
-    firmware: &FirmwareConfig,
-    controller: ControllerId,
-    settle: usize,
-    rate: f64,
-) -> Result<ApexState, Failure> {
+/// A crude apex for `controller`: body level, legs at its touchdown angles
+/// and at rest length, hip 0.40 m up, 2.1 m/s forward, at rest otherwise.
+pub fn crude_apex(model: &Model, controller: ControllerId) -> ApexState {
     let u = controller.controller();
     let rest = model.params.leg_rest_length;
-    let mut a = ApexState::from_vector(&[
+    ApexState::from_vector(&[
         (u.rear_touchdown_deg as f64).to_radians(),
         0.0,
         0.0,
@@ -255,7 +251,22 @@ pub fn settle_guess(
         0.0,
         2.1,
         0.0,
-    ]);
+    ])
+}
+
+/// Runs `settle` steps of `controller`'s map from `start` and returns the
+/// last apex: a guess for Newton that is already on (or near) the
+/// controller's attractor when it has one. Fails if any step fails.
+pub fn settle_guess(
+    model: &Model,
+    config: &SimConfig,
+    firmware: &FirmwareConfig,
+    controller: ControllerId,
+    start: &ApexState,
+    settle: usize,
+    rate: f64,
+) -> Result<ApexState, Failure> {
+    let mut a = *start;
     for _ in 0..settle {
         a = apex_map(model, config, firmware, controller, &a, rate)?.end_apex();
     }

@@ -3,7 +3,7 @@
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::integrator::Tolerances;
 use canid_host_sim::{Model, SimConfig};
-use canid_mesh_tables::limit_cycle::settle_guess;
+use canid_mesh_tables::limit_cycle::{crude_apex, settle_guess};
 use canid_mesh_tables::{find_limit_cycle, LimitCycle, NewtonSettings};
 use canid_shared::{ControllerId, ModelParams};
 use clap::{Parser, Subcommand};
@@ -11,7 +11,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "canid-mesh-tables", about = "canid offline tools: limit cycles (meshing and sweeps follow)")]
+#[command(
+    name = "canid-mesh-tables",
+    about = "canid offline tools: limit cycles (meshing and sweeps follow)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -34,7 +37,7 @@ enum Command {
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::LimitCycle { out, rate } => {
-            if !(rate.is_finite() && rate >= 100.0 && rate <= 100_000.0) {
+            if !(rate.is_finite() && (100.0..=100_000.0).contains(&rate)) {
                 return Err(format!("--rate {rate}: must be between 100 and 100000 Hz"));
             }
             let model = Model::new(ModelParams::CANID);
@@ -54,13 +57,56 @@ fn run(cli: Cli) -> Result<(), String> {
                 ..NewtonSettings::default()
             };
             let start = std::time::Instant::now();
-            let guess = settle_guess(&model, &config, &firmware, ControllerId::PRIMARY, 30, rate)
-                .map_err(|e| format!("u1 fell while settling the initial guess: {e}"))?;
-            let primary = find_limit_cycle(&model, &config, &firmware, ControllerId::PRIMARY, &guess, &settings);
+            let crude = crude_apex(&model, ControllerId::PRIMARY);
+            let guess = settle_guess(
+                &model,
+                &config,
+                &firmware,
+                ControllerId::PRIMARY,
+                &crude,
+                30,
+                rate,
+            )
+            .map_err(|e| format!("u1 fell from the crude initial guess: {e}"))?;
+            let primary = find_limit_cycle(
+                &model,
+                &config,
+                &firmware,
+                ControllerId::PRIMARY,
+                &guess,
+                &settings,
+            );
             let mut cycles: Vec<LimitCycle> = vec![primary.clone()];
             for id in ControllerId::all().skip(1) {
-                // Each maneuver starts from u1's fixed point.
-                cycles.push(find_limit_cycle(&model, &config, &firmware, id, &primary.fixed_point, &settings));
+                // Newton from u1's fixed point, and from where the maneuver
+                // settles when run 30 steps from there without falling. A
+                // maneuver may have more than one fixed point: keep a stable
+                // one first, then a converged one, then the smaller residual.
+                let rank = |c: &LimitCycle| (c.stable, c.converged, -c.residual);
+                let mut best = find_limit_cycle(
+                    &model,
+                    &config,
+                    &firmware,
+                    id,
+                    &primary.fixed_point,
+                    &settings,
+                );
+                if let Ok(settled) = settle_guess(
+                    &model,
+                    &config,
+                    &firmware,
+                    id,
+                    &primary.fixed_point,
+                    30,
+                    rate,
+                ) {
+                    let other =
+                        find_limit_cycle(&model, &config, &firmware, id, &settled, &settings);
+                    if rank(&other).partial_cmp(&rank(&best)) == Some(std::cmp::Ordering::Greater) {
+                        best = other;
+                    }
+                }
+                cycles.push(best);
             }
             println!(
                 "{:<6} {:>22} {:>5} {:>9} {:>7} {:>7} {:>7} {:>8} {:>6}",
@@ -78,7 +124,10 @@ fn run(cli: Cli) -> Result<(), String> {
                     c.period_s,
                     c.eigenvalue_abs.first().copied().unwrap_or(f64::NAN),
                     c.stable,
-                    c.failure.as_deref().map(|f| format!("  ({f})")).unwrap_or_default()
+                    c.failure
+                        .as_deref()
+                        .map(|f| format!("  ({f})"))
+                        .unwrap_or_default()
                 );
             }
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -86,7 +135,11 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             let json = serde_json::to_string_pretty(&cycles).map_err(|e| e.to_string())?;
             std::fs::write(&out, json + "\n").map_err(|e| format!("{}: {e}", out.display()))?;
-            println!("wrote {} in {:.1} s", out.display(), start.elapsed().as_secs_f64());
+            println!(
+                "wrote {} in {:.1} s",
+                out.display(),
+                start.elapsed().as_secs_f64()
+            );
             if !cycles[0].stable {
                 return Err("u1 did not come out stable".into());
             }

@@ -84,6 +84,40 @@ impl<T: Float> JacobianColumns<T> {
     }
 }
 
+/// A configuration q with the sines and cosines of its four angles, computed
+/// once: every point of the model reuses them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose<T> {
+    /// The generalized coordinates.
+    pub q: [T; DOF],
+    cos: [T; 4],
+    sin: [T; 4],
+}
+
+impl<T: Float> Pose<T> {
+    /// The pose of configuration `q`.
+    pub fn new(q: &[T; DOF]) -> Pose<T> {
+        Pose {
+            q: *q,
+            cos: core::array::from_fn(|i| q[i].cos()),
+            sin: core::array::from_fn(|i| q[i].sin()),
+        }
+    }
+}
+
+/// Everything about one point's motion at once (one pass over its arms).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointMotion<T> {
+    /// Position.
+    pub position: [T; 2],
+    /// Velocity.
+    pub velocity: [T; 2],
+    /// Jacobian dp/dq.
+    pub jacobian: JacobianColumns<T>,
+    /// `Jdot qdot`.
+    pub velocity_product_acceleration: [T; 2],
+}
+
 fn real<T: Float>(x: f64) -> T {
     // f64 -> f32/f64 conversion never fails for finite model constants.
     T::from(x).unwrap_or_else(T::nan)
@@ -115,20 +149,62 @@ impl<T: Float> Point<T> {
         &self.arms[..self.count]
     }
 
-    fn arm_terms(arm: &Arm<T>, q: &[T; DOF]) -> (T, T, T) {
-        let phi = q[arm.angle.index()];
+    fn arm_terms(arm: &Arm<T>, pose: &Pose<T>) -> (T, T, T) {
+        // Angle coordinates are th1..th4, indices 0..4 of q.
+        let k = arm.angle.index();
         let a = match arm.length {
             ArmLength::Fixed(l) => l,
-            ArmLength::Variable(c) => q[c.index()],
+            ArmLength::Variable(c) => pose.q[c.index()],
         };
-        (a, phi.cos(), phi.sin())
+        (a, pose.cos[k], pose.sin[k])
+    }
+
+    /// Position, velocity, Jacobian and `Jdot qdot` in one pass.
+    pub fn motion(&self, pose: &Pose<T>, qd: &[T; DOF]) -> PointMotion<T> {
+        let q = &pose.q;
+        let two = T::one() + T::one();
+        let mut m = PointMotion {
+            position: [q[Coordinate::X1.index()], q[Coordinate::Y1.index()]],
+            velocity: [qd[Coordinate::X1.index()], qd[Coordinate::Y1.index()]],
+            jacobian: JacobianColumns {
+                columns: [(0, [T::zero(); 2]); 6],
+                len: 2,
+            },
+            velocity_product_acceleration: [T::zero(); 2],
+        };
+        m.jacobian.columns[0] = (Coordinate::X1.index(), [T::one(), T::zero()]);
+        m.jacobian.columns[1] = (Coordinate::Y1.index(), [T::zero(), T::one()]);
+        for arm in self.arms() {
+            let (a, c, s) = Self::arm_terms(arm, pose);
+            let w = qd[arm.angle.index()];
+            let a_dot = match arm.length {
+                ArmLength::Fixed(_) => T::zero(),
+                ArmLength::Variable(k) => qd[k.index()],
+            };
+            m.position[0] = m.position[0] + a * c;
+            m.position[1] = m.position[1] + a * s;
+            m.velocity[0] = m.velocity[0] + a_dot * c - a * w * s;
+            m.velocity[1] = m.velocity[1] + a_dot * s + a * w * c;
+            let j = &mut m.jacobian;
+            j.columns[j.len] = (arm.angle.index(), [-a * s, a * c]);
+            j.len += 1;
+            if let ArmLength::Variable(k) = arm.length {
+                j.columns[j.len] = (k.index(), [c, s]);
+                j.len += 1;
+            }
+            let acc = &mut m.velocity_product_acceleration;
+            acc[0] = acc[0] - a * w * w * c - two * a_dot * w * s;
+            acc[1] = acc[1] - a * w * w * s + two * a_dot * w * c;
+        }
+        m
     }
 
     /// Position in the world frame.
-    pub fn position(&self, q: &[T; DOF]) -> [T; 2] {
+    pub fn position(&self, pose: &Pose<T>) -> [T; 2] {
+        let q = &pose.q;
         let mut p = [q[Coordinate::X1.index()], q[Coordinate::Y1.index()]];
         for arm in self.arms() {
-            let (a, c, s) = Self::arm_terms(arm, q);
+            let (a, c, s) = Self::arm_terms(arm, pose);
             p[0] = p[0] + a * c;
             p[1] = p[1] + a * s;
         }
@@ -136,10 +212,10 @@ impl<T: Float> Point<T> {
     }
 
     /// Velocity in the world frame.
-    pub fn velocity(&self, q: &[T; DOF], qd: &[T; DOF]) -> [T; 2] {
+    pub fn velocity(&self, pose: &Pose<T>, qd: &[T; DOF]) -> [T; 2] {
         let mut v = [qd[Coordinate::X1.index()], qd[Coordinate::Y1.index()]];
         for arm in self.arms() {
-            let (a, c, s) = Self::arm_terms(arm, q);
+            let (a, c, s) = Self::arm_terms(arm, pose);
             let w = qd[arm.angle.index()];
             let a_dot = match arm.length {
                 ArmLength::Fixed(_) => T::zero(),
@@ -152,7 +228,7 @@ impl<T: Float> Point<T> {
     }
 
     /// The Jacobian dp/dq as its nonzero columns.
-    pub fn jacobian(&self, q: &[T; DOF]) -> JacobianColumns<T> {
+    pub fn jacobian(&self, pose: &Pose<T>) -> JacobianColumns<T> {
         let mut j = JacobianColumns {
             columns: [(0, [T::zero(); 2]); 6],
             len: 2,
@@ -160,7 +236,7 @@ impl<T: Float> Point<T> {
         j.columns[0] = (Coordinate::X1.index(), [T::one(), T::zero()]);
         j.columns[1] = (Coordinate::Y1.index(), [T::zero(), T::one()]);
         for arm in self.arms() {
-            let (a, c, s) = Self::arm_terms(arm, q);
+            let (a, c, s) = Self::arm_terms(arm, pose);
             j.columns[j.len] = (arm.angle.index(), [-a * s, a * c]);
             j.len += 1;
             if let ArmLength::Variable(k) = arm.length {
@@ -173,11 +249,11 @@ impl<T: Float> Point<T> {
 
     /// The velocity-product acceleration `Jdot qdot`: the point's acceleration
     /// when qddot = 0 (centripetal `-a w^2 e` and Coriolis `2 adot w e_perp` terms).
-    pub fn velocity_product_acceleration(&self, q: &[T; DOF], qd: &[T; DOF]) -> [T; 2] {
+    pub fn velocity_product_acceleration(&self, pose: &Pose<T>, qd: &[T; DOF]) -> [T; 2] {
         let mut acc = [T::zero(); 2];
         let two = T::one() + T::one();
         for arm in self.arms() {
-            let (a, c, s) = Self::arm_terms(arm, q);
+            let (a, c, s) = Self::arm_terms(arm, pose);
             let w = qd[arm.angle.index()];
             let a_dot = match arm.length {
                 ArmLength::Fixed(_) => T::zero(),
@@ -280,9 +356,10 @@ impl<T: Float> Kinematics<T> {
 
     /// Centre of mass position.
     pub fn com_position(&self, q: &[T; DOF]) -> [T; 2] {
+        let pose = Pose::new(q);
         let mut c = [T::zero(); 2];
         for m in &self.masses {
-            let p = m.point.position(q);
+            let p = m.point.position(&pose);
             let w = m.mass;
             c[0] = c[0] + w * p[0];
             c[1] = c[1] + w * p[1];
@@ -292,9 +369,10 @@ impl<T: Float> Kinematics<T> {
 
     /// Centre of mass velocity.
     pub fn com_velocity(&self, q: &[T; DOF], qd: &[T; DOF]) -> [T; 2] {
+        let pose = Pose::new(q);
         let mut c = [T::zero(); 2];
         for m in &self.masses {
-            let v = m.point.velocity(q, qd);
+            let v = m.point.velocity(&pose, qd);
             let w = m.mass;
             c[0] = c[0] + w * v[0];
             c[1] = c[1] + w * v[1];
@@ -305,9 +383,10 @@ impl<T: Float> Kinematics<T> {
     /// Kinetic energy `1/2 sum m |v|^2 + 1/2 J w^2`.
     pub fn kinetic_energy(&self, q: &[T; DOF], qd: &[T; DOF]) -> T {
         let half: T = real(0.5);
+        let pose = Pose::new(q);
         let mut e = T::zero();
         for m in &self.masses {
-            let v = m.point.velocity(q, qd);
+            let v = m.point.velocity(&pose, qd);
             e = e + half * m.mass * (v[0] * v[0] + v[1] * v[1]);
         }
         for (c, j) in &self.body_inertias {
@@ -319,9 +398,10 @@ impl<T: Float> Kinematics<T> {
 
     /// Gravitational potential energy `sum m g y`.
     pub fn gravitational_energy(&self, q: &[T; DOF], gravity: T) -> T {
+        let pose = Pose::new(q);
         let mut e = T::zero();
         for m in &self.masses {
-            e = e + m.mass * gravity * m.point.position(q)[1];
+            e = e + m.mass * gravity * m.point.position(&pose)[1];
         }
         e
     }
@@ -349,10 +429,14 @@ mod tests {
         let m3 = [hf[0] - p.d3 * e(q[2])[0], hf[1] - p.d3 * e(q[2])[1]];
         let toe_f = [hf[0] + q[5] * e(q[3])[0], hf[1] + q[5] * e(q[3])[1]];
         let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() + (a[1] - b[1]).abs() < 1e-14;
-        assert!(close(k.body_points[1].position(&q), s));
-        assert!(close(k.body_points[2].position(&q), hf));
-        assert!(close(k.masses[mass_index::FRONT_BODY].point.position(&q), m3));
-        assert!(close(k.toes[1].position(&q), toe_f));
+        let pose = Pose::new(&q);
+        assert!(close(k.body_points[1].position(&pose), s));
+        assert!(close(k.body_points[2].position(&pose), hf));
+        assert!(close(
+            k.masses[mass_index::FRONT_BODY].point.position(&pose),
+            m3
+        ));
+        assert!(close(k.toes[1].position(&pose), toe_f));
     }
 
     #[test]
@@ -360,25 +444,32 @@ mod tests {
         let k = Kinematics::<f64>::new(&ModelParams::CANID);
         let (q, qd) = sample_q();
         let h = 1e-6;
+        let pose = Pose::new(&q);
         for m in &k.masses {
             // velocity = J qd
-            let j = m.point.jacobian(&q);
+            let j = m.point.jacobian(&pose);
             let mut v = [0.0; 2];
             for (i, col) in j.as_slice() {
                 v[0] += col[0] * qd[*i];
                 v[1] += col[1] * qd[*i];
             }
-            let v_direct = m.point.velocity(&q, &qd);
+            let v_direct = m.point.velocity(&pose, &qd);
             assert!((v[0] - v_direct[0]).abs() < 1e-12 && (v[1] - v_direct[1]).abs() < 1e-12);
             // Jdot qd = d/dt (J qd) at qdd = 0, by a central difference along qd.
             let shift = |sign: f64| {
                 let qs: [f64; DOF] = core::array::from_fn(|i| q[i] + sign * h * qd[i]);
-                m.point.velocity(&qs, &qd)
+                m.point.velocity(&Pose::new(&qs), &qd)
             };
             let (vp, vm) = (shift(1.0), shift(-1.0));
             let fd = [(vp[0] - vm[0]) / (2.0 * h), (vp[1] - vm[1]) / (2.0 * h)];
-            let a = m.point.velocity_product_acceleration(&q, &qd);
+            let a = m.point.velocity_product_acceleration(&pose, &qd);
             assert!((fd[0] - a[0]).abs() < 1e-6 && (fd[1] - a[1]).abs() < 1e-6);
+            // The one-pass evaluation agrees with the separate ones.
+            let all = m.point.motion(&pose, &qd);
+            assert_eq!(all.position, m.point.position(&pose));
+            assert_eq!(all.velocity, v_direct);
+            assert_eq!(all.jacobian, j);
+            assert_eq!(all.velocity_product_acceleration, a);
         }
     }
 

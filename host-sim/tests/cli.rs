@@ -1,0 +1,109 @@
+//! The main job from the command line: it runs, writes its files, is
+//! deterministic, and refuses bad input with a clear message.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_canid-host-sim"));
+    // The committed limit cycles, wherever the test runs from.
+    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    c
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("canid-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn bound_prints_a_table_and_writes_csv_and_png_deterministically() {
+    let (a, b) = (scratch("a"), scratch("b"));
+    for dir in [&a, &b] {
+        let out = bin()
+            .args(["bound", "--steps", "4", "--out"])
+            .arg(dir)
+            .output()
+            .expect("runs");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            stdout.lines().filter(|l| l.contains(" u1 ")).count(),
+            4,
+            "{stdout}"
+        );
+        assert!(stdout.contains("real time"), "{stdout}");
+    }
+    let csv_a = std::fs::read(a.join("trajectory.csv")).expect("csv");
+    let csv_b = std::fs::read(b.join("trajectory.csv")).expect("csv");
+    assert!(csv_a.len() > 100_000, "{} bytes", csv_a.len());
+    assert_eq!(csv_a, csv_b, "two runs gave different trajectories");
+    let png = std::fs::read(a.join("bound.png")).expect("png");
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+#[test]
+fn a_gap_under_the_feet_ends_the_run_with_the_reason_and_status_3() {
+    let dir = scratch("gap");
+    let out = bin()
+        .args(["bound", "--steps", "10", "--gap", "1.0:0.3", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(3), "{stdout}");
+    assert!(
+        stdout.contains("FELL") && stdout.contains("gap"),
+        "{stdout}"
+    );
+    assert!(
+        dir.join("trajectory.csv").exists(),
+        "the partial run is still written"
+    );
+}
+
+#[test]
+fn bad_arguments_are_refused_with_a_clear_message() {
+    for (args, expect) in [
+        (vec!["bound", "--gap", "1.0"], "X_NEAR:WIDTH"),
+        (vec!["bound", "--gap", "x:0.3"], "not a number"),
+        (vec!["bound", "--gap", "1.0:-2"], "WIDTH"),
+        (vec!["bound", "--gap", "inf:0.3"], "X_NEAR"),
+        (vec!["bound", "--steps", "0"], "steps"),
+        (vec!["bound", "--rate", "nan"], "control rate"),
+        (vec!["bound", "--plan", "u1,warp"], "unknown controller"),
+        (vec!["jump"], "unrecognized subcommand"),
+    ] {
+        let out = bin().args(&args).output().expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expect), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn a_missing_or_corrupt_limit_cycle_file_is_an_error_not_a_panic() {
+    let dir = scratch("lc");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let corrupt = dir.join("corrupt.json");
+    std::fs::write(&corrupt, "[{\"name\": \"u1\", \"conv").expect("write");
+    for (file, expect) in [
+        (dir.join("missing.json"), "cannot read"),
+        (corrupt, "not a limit-cycle file"),
+    ] {
+        let out = bin()
+            .args(["bound", "--steps", "1", "--limit-cycles"])
+            .arg(&file)
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains(expect), "{stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
