@@ -10,6 +10,37 @@ pub enum SharedError {
     UnknownController(u8),
     /// A controller name that is not one of the seven.
     UnknownControllerName,
+    /// A mesh table shorter than its fixed parts.
+    TableTruncated,
+    /// Not a canid mesh table (wrong magic bytes).
+    TableBadMagic,
+    /// A mesh table of a format version this build does not read.
+    TableVersion {
+        /// The version found.
+        found: u16,
+        /// The version this build reads.
+        supported: u16,
+    },
+    /// The table header does not decode or is inconsistent.
+    TableHeader,
+    /// The table's length does not match its header.
+    TableLength {
+        /// Bytes the header implies.
+        expected: usize,
+        /// Bytes present.
+        found: usize,
+    },
+    /// The table's CRC-32 does not match its contents.
+    TableChecksum {
+        /// CRC stored in the table.
+        stored: u32,
+        /// CRC of the contents.
+        computed: u32,
+    },
+    /// A value does not fit the table's fixed-point encoding.
+    TableValueRange,
+    /// A transition points at a node that does not exist.
+    TableSuccessor,
 }
 
 impl fmt::Display for SharedError {
@@ -22,6 +53,27 @@ impl fmt::Display for SharedError {
                 f,
                 "unknown controller name (expected one of u1, rl+5, rl-5, fl+5, fl-5, f+2, f-2)"
             ),
+            SharedError::TableTruncated => write!(f, "mesh table truncated"),
+            SharedError::TableBadMagic => write!(f, "not a canid mesh table (bad magic)"),
+            SharedError::TableVersion { found, supported } => write!(
+                f,
+                "mesh table format version {found}, this build reads version {supported}"
+            ),
+            SharedError::TableHeader => write!(f, "mesh table header corrupt or inconsistent"),
+            SharedError::TableLength { expected, found } => write!(
+                f,
+                "mesh table length {found} bytes, header implies {expected}"
+            ),
+            SharedError::TableChecksum { stored, computed } => write!(
+                f,
+                "mesh table checksum mismatch: stored {stored:#010x}, computed {computed:#010x}"
+            ),
+            SharedError::TableValueRange => {
+                write!(f, "a value does not fit the mesh table's fixed-point encoding")
+            }
+            SharedError::TableSuccessor => {
+                write!(f, "a mesh transition points at a node that does not exist")
+            }
         }
     }
 }

@@ -7,6 +7,7 @@
 //!   same geometry.
 //! * [`controller`]: the controller vector u = [th_rl_TD, th_fl_TD, th_f] (eq. 28)
 //!   and the seven controllers of paper Sec. IV-D.
+//! * [`mesh_table`]: the compact mesh table the planner reads in place.
 //! * [`frames`]: what crosses between the robot and the firmware: the
 //!   [`SensorFrame`] and the [`CommandFrame`].
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
@@ -15,6 +16,7 @@ pub mod controller;
 pub mod error;
 pub mod frames;
 pub mod kinematics;
+pub mod mesh_table;
 pub mod params;
 
 pub use controller::{Controller, ControllerId, CONTROLLERS};
