@@ -32,10 +32,78 @@ enum Command {
         #[arg(long, default_value_t = 1000.0)]
         rate: f64,
     },
+    /// Mesh the reachable apex states (paper Alg. 1) and write the compact
+    /// table the planner and the firmware read.
+    Mesh {
+        /// Distance threshold d_thr of eq. (1), in units of sigma.
+        #[arg(long, default_value_t = 0.5)]
+        dthr: f64,
+        /// Where to write the table.
+        #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
+        out: PathBuf,
+        /// The limit-cycle file whose u1 fixed point seeds the mesh.
+        #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+        limit_cycles: PathBuf,
+    },
+}
+
+struct Bar(indicatif::ProgressBar);
+
+impl canid_mesh_tables::mesh::Progress for Bar {
+    fn update(&self, done: u64, total: u64, nodes: usize) {
+        self.0.set_length(total);
+        self.0.set_position(done);
+        self.0.set_message(format!("{nodes} nodes"));
+    }
+}
+
+fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf) -> Result<(), String> {
+    use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext};
+    if !(dthr.is_finite() && dthr > 0.0 && dthr <= 100.0) {
+        return Err(format!("--dthr {dthr}: must be above 0 and at most 100"));
+    }
+    let seed = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
+    let ctx = StepContext {
+        model: Model::new(ModelParams::CANID),
+        config: SimConfig::default(),
+        firmware: FirmwareConfig::default(),
+        rate: 1000.0,
+    };
+    let start = std::time::Instant::now();
+    let (mean, sigma) = pilot_scaling(&ctx, &seed);
+    let pilot_s = start.elapsed().as_secs_f64();
+    let bar = indicatif::ProgressBar::new(7);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps, {msg}")
+            .map_err(|e| e.to_string())?,
+    );
+    let mesh = generate(&ctx, &seed, dthr, mean, sigma, &Bar(bar.clone()))?;
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let bytes = canid_shared::mesh_table::encode(&mesh.table_contents()).map_err(|e| e.to_string())?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+    println!("d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail", mesh.nodes.len(), mesh.transitions.len(), 100.0 * mesh.failure_fraction());
+    println!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
+    println!("wall time {wall:.1} s ({pilot_s:.1} s pilot for sigma) on {} threads", rayon::current_num_threads());
+    println!("table {} bytes ({:.1} KiB) -> {}", bytes.len(), bytes.len() as f64 / 1024.0, out.display());
+    let own = mesh.own_sigma();
+    println!("{:<8} {:>12} {:>12}", "", "sigma pilot", "sigma mesh");
+    for (k, name) in canid_host_sim::ApexState::NAMES.iter().enumerate() {
+        println!("{name:<8} {:>12.4e} {:>12.4e}", mesh.sigma[k], own[k]);
+    }
+    Ok(())
 }
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
+        Command::Mesh {
+            dthr,
+            out,
+            limit_cycles,
+        } => mesh(dthr, out, limit_cycles),
         Command::LimitCycle { out, rate } => {
             if !(rate.is_finite() && (100.0..=100_000.0).contains(&rate)) {
                 return Err(format!("--rate {rate}: must be between 100 and 100000 Hz"));
