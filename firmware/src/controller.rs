@@ -1,12 +1,14 @@
 //! The [`Firmware`]: one control tick from a sensor sample to a motor command.
 
 use crate::leg::SwingControl;
+use crate::navigator::{ApexObservation, ApexPlanner, NoPlanner};
+use crate::planner::GapTask;
 use crate::phase::{GaitPhase, PhaseMachine};
 use crate::schedule::ControllerSchedule;
 use crate::spine::SpineControl;
 use crate::stance::force_direction_torque;
 use crate::RobotLink;
-use canid_shared::kinematics::Kinematics;
+use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
 
 /// What the firmware is built from: the model it controls and its gains.
@@ -49,9 +51,9 @@ impl LegSpring {
     }
 }
 
-/// The bounding controller.
+/// The bounding controller, consulting `P` at every apex.
 #[derive(Debug, Clone)]
-pub struct Firmware {
+pub struct Firmware<P = NoPlanner> {
     kinematics: Kinematics<f32>,
     spine: SpineControl,
     rear_swing: SwingControl,
@@ -62,6 +64,8 @@ pub struct Firmware {
     schedule: ControllerSchedule,
     active: ControllerId,
     status: FirmwareStatus,
+    planner: P,
+    plan_at_next_tick: bool,
 }
 
 /// The safe state: all three motors unpowered (zero torque), which leaves the
@@ -74,9 +78,17 @@ pub const SAFE_COMMAND: CommandFrame = CommandFrame {
     front_leg_target: 0.0,
 };
 
-impl Firmware {
-    /// A firmware that starts at a flight apex with u1.
-    pub fn new(config: &FirmwareConfig) -> Firmware {
+impl Firmware<NoPlanner> {
+    /// A firmware without a planner that starts at a flight apex with u1.
+    pub fn new(config: &FirmwareConfig) -> Firmware<NoPlanner> {
+        Firmware::with_planner(config, NoPlanner)
+    }
+}
+
+impl<P: ApexPlanner> Firmware<P> {
+    /// A firmware that consults `planner` at every apex, starting at a
+    /// flight apex with u1.
+    pub fn with_planner(config: &FirmwareConfig, planner: P) -> Firmware<P> {
         let p = &config.params;
         let (spine_kp, spine_kd) = config.gains.spine_pd();
         let (leg_kp, leg_kd) = config.gains.leg_pd();
@@ -116,12 +128,68 @@ impl Firmware {
                 rejected_samples: 0,
                 missing_samples: 0,
             },
+            planner,
+            plan_at_next_tick: true,
+        }
+    }
+
+    /// The planner.
+    pub fn planner(&self) -> &P {
+        &self.planner
+    }
+
+    /// The planner, mutably.
+    pub fn planner_mut(&mut self) -> &mut P {
+        &mut self.planner
+    }
+
+    /// The apex observation of a sensor sample: the 15 apex components and
+    /// the gap relative to the rear hip.
+    pub fn observe(&self, s: &SensorFrame) -> ApexObservation {
+        let q = [
+            s.rear_leg_angle(),
+            s.rear_body_angle,
+            s.front_body_angle,
+            s.front_leg_angle(),
+            s.rear_leg_length,
+            s.front_leg_length,
+            0.0,
+            s.hip_height,
+        ];
+        let front_hip_offset = self.kinematics.hips[1].position(&Pose::new(&q))[0];
+        let gap = s.terrain.map(|t| {
+            let near_edge = front_hip_offset + t.distance_to_near_edge;
+            GapTask {
+                near_edge,
+                far_edge: near_edge + t.width,
+            }
+        });
+        ApexObservation {
+            state: [
+                q[0],
+                q[1],
+                q[2],
+                q[3],
+                q[4],
+                q[5],
+                q[7],
+                s.rear_leg_rate_abs(),
+                s.rear_body_rate,
+                s.front_body_rate,
+                s.front_leg_rate_abs(),
+                s.rear_leg_rate,
+                s.front_leg_rate,
+                s.hip_velocity_x,
+                s.hip_velocity_y,
+            ],
+            gap,
         }
     }
 
     /// Restarts the step logic at a flight apex with `controller` active for
     /// the step that begins now (the apex map's initial condition).
     pub fn start_at_apex(&mut self, controller: ControllerId) {
+        self.plan_at_next_tick = true;
         self.phase = PhaseMachine::at_apex();
         self.active = controller;
         self.status.controller = controller;
@@ -186,9 +254,19 @@ impl Firmware {
         ];
         let com_vy = self.kinematics.com_velocity(&q, &qd)[1];
         if self.phase.update(s.contact.rear, s.contact.front, com_vy) {
+            let observation = self.observe(s);
+            self.planner.at_apex(&observation, &mut self.schedule);
             self.active = self.schedule.next_step();
             self.status.apex_count = self.status.apex_count.wrapping_add(1);
+        } else if self.plan_at_next_tick {
+            // The start is an apex too: plan for the first step; without a
+            // plan the given first controller stays.
+            let observation = self.observe(s);
+            if self.planner.at_apex(&observation, &mut self.schedule) && !self.schedule.is_empty() {
+                self.active = self.schedule.next_step();
+            }
         }
+        self.plan_at_next_tick = false;
         self.status.phase = self.phase.phase();
         self.status.controller = self.active;
 

@@ -12,6 +12,7 @@
 //! * [`stance`]: rear-stance ground-force direction control (eq. 27).
 //! * [`phase`]: the gait phase machine and the apex (Poincare section) detector.
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30), bounded memory.
+//! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
 //! * [`controller`]: the [`Firmware`] that ties them together once per control tick.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
@@ -20,6 +21,7 @@ pub mod controller;
 pub mod error;
 pub mod leg;
 pub mod link;
+pub mod navigator;
 pub mod phase;
 pub mod planner;
 pub mod schedule;
@@ -29,6 +31,8 @@ pub mod stance;
 pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
 pub use error::FirmwareError;
 pub use link::RobotLink;
+pub use navigator::{ApexObservation, ApexPlanner, Navigator, NoPlanner, PlanMode};
 pub use phase::{GaitPhase, PhaseMachine};
 pub use planner::{GapTask, NoPlan, Plan, Planner, PlannerConfig};
 pub use schedule::ControllerSchedule;
+pub use navigator::NavigatorStats;

@@ -15,7 +15,8 @@ use crate::model::{split, Actuation, Leg, Model, State};
 use crate::sensing::sense;
 use crate::simulation::{Advance, ContactEvent, Failure, LegMode, SimConfig, Simulator};
 use crate::terrain::Terrain;
-use canid_firmware::{Firmware, FirmwareConfig, RobotLink};
+use canid_firmware::{ApexObservation, ApexPlanner, ControllerSchedule, Firmware, FirmwareConfig, Navigator, RobotLink};
+use canid_shared::mesh_table::MeshTable;
 use canid_shared::kinematics::Pose;
 use canid_shared::{CommandFrame, ControllerId, SensorFrame, DOF};
 
@@ -95,13 +96,51 @@ impl StepRecord {
     }
 }
 
+/// The navigator the host runs inside the firmware (search room for 16384 nodes).
+pub type HostNavigator = Navigator<'static, 16384>;
+
+/// The firmware's planner on the host: a boxed navigator, or none.
+#[derive(Default)]
+pub struct HostPlanner(pub Option<Box<HostNavigator>>);
+
+impl ApexPlanner for HostPlanner {
+    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool {
+        match self.0.as_deref_mut() {
+            Some(n) => n.at_apex(observation, schedule),
+            None => false,
+        }
+    }
+}
+
+impl std::fmt::Debug for HostPlanner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            Some(n) => write!(f, "HostPlanner({} nodes, {:?})", n.table().node_count(), n.stats),
+            None => write!(f, "HostPlanner(none)"),
+        }
+    }
+}
+
+/// Reads a mesh table for the lifetime of the process (a tool loads one
+/// table and keeps it, as a board keeps it in flash).
+pub fn load_table(path: &std::path::Path) -> Result<MeshTable<'static>, String> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        format!(
+            "cannot read mesh table {}: {e} (make it with `cargo run --release -p canid-mesh-tables -- mesh`)",
+            path.display()
+        )
+    })?;
+    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    MeshTable::parse(bytes).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 /// The closed loop.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct ClosedLoop {
     /// The simulator.
     pub sim: Simulator,
     /// The firmware.
-    pub firmware: Firmware,
+    pub firmware: Firmware<HostPlanner>,
     /// Control period, s.
     pub control_period: f64,
     next_tick: u64,
@@ -123,7 +162,7 @@ impl ClosedLoop {
         controller: ControllerId,
         control_rate_hz: f64,
     ) -> ClosedLoop {
-        let mut fw = Firmware::new(firmware);
+        let mut fw = Firmware::with_planner(firmware, HostPlanner(None));
         fw.start_at_apex(controller);
         ClosedLoop {
             sim: Simulator::new(model, terrain, config, 0.0, start.to_state(0.0)),
@@ -134,6 +173,12 @@ impl ClosedLoop {
             link: InProcessLink::default(),
             trajectory: None,
         }
+    }
+
+    /// Puts a navigator (mesh table and planner) into the firmware.
+    pub fn with_navigator(mut self, navigator: Box<HostNavigator>) -> ClosedLoop {
+        self.firmware.planner_mut().0 = Some(navigator);
+        self
     }
 
     /// Turns per-tick logging on.

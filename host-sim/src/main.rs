@@ -5,7 +5,8 @@
 //! I/O and input-file errors.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
+use canid_firmware::{Navigator, PlanMode, PlannerConfig};
+use canid_host_sim::closed_loop::{com_position, com_velocity, load_table, ClosedLoop, StepRecord};
 use canid_host_sim::output::{plot_run, trajectory_csv};
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::{ControllerId, ModelParams};
@@ -48,8 +49,18 @@ enum Command {
         /// The limit-cycle file to start from.
         #[arg(long, default_value = cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
+        /// The mesh table the firmware plans with when a gap is ahead.
+        #[arg(long, default_value = DEFAULT_MESH)]
+        mesh: PathBuf,
+        /// Plan once when the gap comes into view and run the plan open loop
+        /// (the paper's way) instead of replanning at every apex.
+        #[arg(long)]
+        open_loop: bool,
     },
 }
+
+/// The committed mesh table.
+const DEFAULT_MESH: &str = "mesh-tables/tables/canid8.mesh";
 
 fn parse_gap(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s
@@ -116,14 +127,28 @@ enum Outcome {
     Fell,
 }
 
-fn bound(
+struct BoundArgs {
     steps: u32,
     out: PathBuf,
     gaps: Vec<(f64, f64)>,
     rate: f64,
     plan: Vec<ControllerId>,
     limit_cycles: PathBuf,
-) -> Result<Outcome, String> {
+    mesh: PathBuf,
+    open_loop: bool,
+}
+
+fn bound(a: BoundArgs) -> Result<Outcome, String> {
+    let BoundArgs {
+        steps,
+        out,
+        gaps,
+        rate,
+        plan,
+        limit_cycles,
+        mesh,
+        open_loop,
+    } = a;
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
@@ -148,6 +173,17 @@ fn bound(
         rate,
     )
     .with_trajectory();
+    if !gaps.is_empty() {
+        let table = load_table(&mesh)?;
+        let mode = if open_loop { PlanMode::OpenLoop } else { PlanMode::Replan };
+        println!(
+            "planning with {} ({} nodes), {}",
+            mesh.display(),
+            table.node_count(),
+            if open_loop { "open loop (plan once)" } else { "replanning at every apex" }
+        );
+        cl = cl.with_navigator(Box::new(Navigator::new(table, PlannerConfig::default(), mode)));
+    }
     if plan.len() > 1 {
         cl.firmware
             .schedule_mut()
@@ -194,6 +230,15 @@ fn bound(
         }
     }
     let wall_s = wall.elapsed().as_secs_f64();
+    if let Some(nav) = cl.firmware.planner().0.as_deref() {
+        let st = nav.stats;
+        println!(
+            "navigator: {} plans, {} searches without a plan{}",
+            st.plans,
+            st.no_plans,
+            st.last_failure.map(|f| format!(" (last: {f})")).unwrap_or_default()
+        );
+    }
     let sim_s = cl.sim.state.time;
     let (accepted, rejected, evaluations) = cl.sim.integrator_stats();
     println!(
@@ -221,7 +266,18 @@ fn main() -> ExitCode {
             rate,
             plan,
             limit_cycles,
-        } => bound(steps, out, gap, rate, plan, limit_cycles),
+            mesh,
+            open_loop,
+        } => bound(BoundArgs {
+            steps,
+            out,
+            gaps: gap,
+            rate,
+            plan,
+            limit_cycles,
+            mesh,
+            open_loop,
+        }),
     };
     match result {
         Ok(Outcome::Completed) => ExitCode::SUCCESS,

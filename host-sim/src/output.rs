@@ -48,7 +48,8 @@ pub fn trajectory_csv(samples: &[TickSample]) -> String {
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
-fn register_font() -> Result<(), String> {
+/// Registers the embedded DejaVu Sans as "sans-serif" for plotters.
+pub fn register_font() -> Result<(), String> {
     plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
         .map_err(|_| "embedded font is not a valid TTF".to_string())
 }

@@ -13,8 +13,10 @@ pub fn sense(sim: &Simulator) -> SensorFrame {
     let g = |c: Coordinate| q[c.index()] as f32;
     let gd = |c: Coordinate| qd[c.index()] as f32;
     let stance = |leg: Leg| matches!(sim.state.legs[leg.index()], LegMode::Stance { .. });
+    // The next gap the rear hip has not yet passed, measured from the front hip
+    // (so the distance goes negative while the body is over it).
     let front_hip_x = sim.model.kinematics.hips[1].position(&Pose::new(&q))[0];
-    let terrain = sim.terrain.next_gap(front_hip_x).map(|gap| TerrainAhead {
+    let terrain = sim.terrain.next_gap(q[X1.index()]).map(|gap| TerrainAhead {
         distance_to_near_edge: (gap.start - front_hip_x) as f32,
         width: gap.width as f32,
     });

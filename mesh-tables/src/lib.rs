@@ -3,8 +3,12 @@
 //! * [`limit_cycle`]: fixed points of the apex-to-apex map by Newton-Raphson
 //!   and their stability (paper Sec. IV-C, SPEC section 4).
 //! * [`mesh`]: the reachable apex states (paper Alg. 1).
+//! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
+//! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
 
 pub mod limit_cycle;
+pub mod figures;
 pub mod mesh;
+pub mod sweep;
 
 pub use limit_cycle::{find_limit_cycle, LimitCycle, NewtonSettings};

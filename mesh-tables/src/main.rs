@@ -45,6 +45,97 @@ enum Command {
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
     },
+    /// The gap feasibility sweep (paper Fig. 9): plan, then verify in closed
+    /// loop open loop and replanning; writes sweep.json and the figures.
+    Sweep {
+        /// Output directory.
+        #[arg(long, default_value = "results/sweep")]
+        out: PathBuf,
+        /// The mesh table.
+        #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
+        mesh: PathBuf,
+        /// Grid step, m.
+        #[arg(long, default_value_t = 0.05)]
+        step: f64,
+        /// The limit-cycle file (the start apex).
+        #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+        limit_cycles: PathBuf,
+    },
+}
+
+#[derive(serde::Serialize)]
+struct SweepSummary {
+    cases: usize,
+    planned: usize,
+    open_loop_success: usize,
+    replan_success: usize,
+    mean_plan_length: f64,
+    astar_mean_s: f64,
+    astar_max_s: f64,
+    guaranteed_width_open_loop: Vec<(f64, f64)>,
+    guaranteed_width_replan: Vec<(f64, f64)>,
+}
+
+#[derive(serde::Serialize)]
+struct SweepFile {
+    summary: SweepSummary,
+    cases: Vec<canid_mesh_tables::sweep::SweepCase>,
+}
+
+fn sweep(out: PathBuf, mesh: PathBuf, step: f64, limit_cycles: PathBuf) -> Result<(), String> {
+    use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
+    use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
+    if !(step.is_finite() && (0.01..=0.7).contains(&step)) {
+        return Err(format!("--step {step}: must be between 0.01 and 0.7 m"));
+    }
+    let table = canid_host_sim::closed_loop::load_table(&mesh)?;
+    let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
+    let cases = grid(step);
+    let t0 = std::time::Instant::now();
+    let results = run_sweep(table, &start, &cases);
+    let wall = t0.elapsed().as_secs_f64();
+    let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
+    let ok = |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
+    let summary = SweepSummary {
+        cases: results.len(),
+        planned: planned.len(),
+        open_loop_success: results.iter().filter(|c| ok(&c.open_loop)).count(),
+        replan_success: results.iter().filter(|c| ok(&c.replan)).count(),
+        mean_plan_length: planned.iter().map(|c| c.plan_length as f64).sum::<f64>() / planned.len().max(1) as f64,
+        astar_mean_s: results.iter().map(|c| c.astar_s).sum::<f64>() / results.len().max(1) as f64,
+        astar_max_s: results.iter().map(|c| c.astar_s).fold(0.0, f64::max),
+        guaranteed_width_open_loop: guaranteed_width(&results, |c| ok(&c.open_loop)),
+        guaranteed_width_replan: guaranteed_width(&results, |c| ok(&c.replan)),
+    };
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    println!(
+        "{} cases in {wall:.1} s: {} planned (mean {:.1} steps), crossed open loop {}, with replanning {}",
+        summary.cases, summary.planned, summary.mean_plan_length, summary.open_loop_success, summary.replan_success
+    );
+    println!("A* mean {:.2} ms, max {:.2} ms (wall, not a benchmark)", summary.astar_mean_s * 1e3, summary.astar_max_s * 1e3);
+    let at = |line: &[(f64, f64)], l: f64| line.iter().find(|p| p.0 >= l - 1e-9).map(|p| p.1).unwrap_or(0.0);
+    for l in [0.0, 0.5, 1.0, 1.5, 2.0, 2.5] {
+        println!(
+            "guaranteed width from lookahead {l:.1} m: open loop {:.2} m, replanning {:.2} m",
+            at(&summary.guaranteed_width_open_loop, l),
+            at(&summary.guaranteed_width_replan, l)
+        );
+    }
+    feasibility_map(&out.join("fig9-open-loop.png"), "A* plans run open loop (the paper's way)", &results, |c| c.open_loop.as_ref())?;
+    feasibility_map(&out.join("fig9-replan.png"), "Replanning at every apex", &results, |c| c.replan.as_ref())?;
+    guaranteed_width_plot(
+        &out.join("fig10-guaranteed-width.png"),
+        &[
+            ("open loop", &summary.guaranteed_width_open_loop, plotters::style::RGBColor(0, 0, 0)),
+            ("replanning", &summary.guaranteed_width_replan, plotters::style::RGBColor(200, 30, 30)),
+        ],
+    )?;
+    // A* times are wall-clock and vary run to run; everything else is deterministic.
+    let file = SweepFile { summary, cases: results };
+    let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("sweep.json"), json + "\n").map_err(|e| e.to_string())?;
+    println!("wrote {}/sweep.json and three figures", out.display());
+    Ok(())
 }
 
 struct Bar(indicatif::ProgressBar);
@@ -104,6 +195,12 @@ fn run(cli: Cli) -> Result<(), String> {
             out,
             limit_cycles,
         } => mesh(dthr, out, limit_cycles),
+        Command::Sweep {
+            out,
+            mesh,
+            step,
+            limit_cycles,
+        } => sweep(out, mesh, step, limit_cycles),
         Command::LimitCycle { out, rate } => {
             if !(rate.is_finite() && (100.0..=100_000.0).contains(&rate)) {
                 return Err(format!("--rate {rate}: must be between 100 and 100000 Hz"));

@@ -27,7 +27,7 @@ impl Contact {
     }
 }
 
-/// The terrain sensor's report of the next gap ahead.
+/// The terrain sensor's report of the next gap the rear hip has not passed.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TerrainAhead {
     /// Horizontal distance from the front hip to the gap's near edge, m

@@ -1,0 +1,154 @@
+//! Table-driven switching (paper Sec. IV-D, and beyond it): at every apex the
+//! firmware finds the mesh node nearest its measured apex state, plans across
+//! the gap its terrain sensor reports, and queues the plan, one controller a
+//! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
+//! plans again at every apex from the measured state. With no plan, u1.
+
+use crate::planner::{GapTask, NoPlan, Planner, PlannerConfig};
+use crate::schedule::ControllerSchedule;
+use canid_shared::mesh_table::{MeshTable, STATE_DIM};
+
+/// What the firmware knows at an apex.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ApexObservation {
+    /// The measured apex state (th1..th4, r1, r4, y1 and the eight rates).
+    pub state: [f32; STATE_DIM],
+    /// The gap ahead relative to the rear hip, if the terrain sensor sees one.
+    pub gap: Option<GapTask>,
+}
+
+/// A planner the firmware consults at each apex.
+pub trait ApexPlanner {
+    /// Called at each apex, and once at start, before the step's controller
+    /// is chosen. Returns true when it replaced the schedule.
+    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool;
+}
+
+/// No planner: the schedule is left as the user set it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoPlanner;
+
+impl ApexPlanner for NoPlanner {
+    fn at_apex(&mut self, _: &ApexObservation, _: &mut ControllerSchedule) -> bool {
+        false
+    }
+}
+
+impl<T: ApexPlanner> ApexPlanner for Option<T> {
+    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool {
+        match self {
+            Some(p) => p.at_apex(observation, schedule),
+            None => false,
+        }
+    }
+}
+
+/// Plan once per gap (the paper's way) or at every apex.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanMode {
+    /// Plan when a gap first comes into view, then run the plan open loop.
+    OpenLoop,
+    /// Plan again at every apex from the measured state.
+    Replan,
+}
+
+/// Counters of the navigator.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NavigatorStats {
+    /// Plans found.
+    pub plans: u32,
+    /// Searches without a plan.
+    pub no_plans: u32,
+    /// The last search's failure, if it failed.
+    pub last_failure: Option<NoPlan>,
+    /// Length of the last plan, steps.
+    pub last_plan_steps: u8,
+    /// Scaled distance of the last measured apex to its nearest mesh node.
+    pub last_node_distance: f32,
+}
+
+/// The mesh, the planner and the policy.
+pub struct Navigator<'t, const N: usize> {
+    table: MeshTable<'t>,
+    planner: Planner<N>,
+    /// Planner weights.
+    pub config: PlannerConfig,
+    /// Open loop or replanning.
+    pub mode: PlanMode,
+    planned: bool,
+    /// Counters.
+    pub stats: NavigatorStats,
+}
+
+impl<'t, const N: usize> Navigator<'t, N> {
+    /// A navigator over `table`.
+    pub fn new(table: MeshTable<'t>, config: PlannerConfig, mode: PlanMode) -> Self {
+        Navigator {
+            table,
+            planner: Planner::new(),
+            config,
+            mode,
+            planned: false,
+            stats: NavigatorStats::default(),
+        }
+    }
+
+    /// The mesh table.
+    pub fn table(&self) -> &MeshTable<'t> {
+        &self.table
+    }
+}
+
+impl<const N: usize> ApexPlanner for Navigator<'_, N> {
+    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool {
+        let gap = match observation.gap.filter(|g| g.far_edge > 0.0) {
+            Some(gap) => gap,
+            None if self.mode == PlanMode::Replan && self.planned => {
+                // Beyond the paper: after a gap, steer back to the limit
+                // cycle through the mesh until the measured state is there.
+                let (node, _) = self.table.nearest(&observation.state);
+                let lc = self.table.header().limit_cycle_node as usize;
+                let radius = self.config.goal_radius.unwrap_or(self.table.header().distance_threshold);
+                let z = self.table.scaled_state(node);
+                let d2 = canid_shared::mesh_table::scaled_distance(&z, &self.table.scaled_state(lc));
+                if d2 <= radius * radius {
+                    self.planned = false;
+                    let _ = schedule.set(&[]);
+                    return true;
+                }
+                GapTask {
+                    near_edge: f32::NEG_INFINITY,
+                    far_edge: f32::NEG_INFINITY,
+                }
+            }
+            None => {
+                // Nothing ahead (or the gap is behind the rear hip): u1.
+                self.planned = false;
+                return false;
+            }
+        };
+        if self.mode == PlanMode::OpenLoop && self.planned {
+            return false;
+        }
+        let (start, distance) = self.table.nearest(&observation.state);
+        self.stats.last_node_distance = distance;
+        let steps: heapless::Vec<_, { crate::planner::MAX_PLAN_STEPS }> =
+            match self.planner.plan(&self.table, start, &gap, &self.config) {
+                Ok(plan) => {
+                    self.stats.plans += 1;
+                    self.stats.last_failure = None;
+                    self.stats.last_plan_steps = plan.steps.len() as u8;
+                    plan.steps.iter().map(|s| s.controller).collect()
+                }
+                Err(e) => {
+                    self.stats.no_plans += 1;
+                    self.stats.last_failure = Some(e);
+                    heapless::Vec::new()
+                }
+            };
+        self.planned = true;
+        // A plan cannot be longer than the schedule: both hold MAX_PLAN_STEPS.
+        let _ = schedule.set(&steps);
+        true
+    }
+}
