@@ -2,8 +2,8 @@
 
 use crate::leg::SwingControl;
 use crate::navigator::{ApexObservation, ApexPlanner, NoPlanner};
-use crate::planner::GapTask;
 use crate::phase::{GaitPhase, PhaseMachine};
+use crate::planner::GapTask;
 use crate::schedule::ControllerSchedule;
 use crate::spine::SpineControl;
 use crate::stance::force_direction_torque;

@@ -21,7 +21,8 @@ pub struct ApexObservation {
 pub trait ApexPlanner {
     /// Called at each apex, and once at start, before the step's controller
     /// is chosen. Returns true when it replaced the schedule.
-    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool;
+    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule)
+        -> bool;
 }
 
 /// No planner: the schedule is left as the user set it.
@@ -35,7 +36,11 @@ impl ApexPlanner for NoPlanner {
 }
 
 impl<T: ApexPlanner> ApexPlanner for Option<T> {
-    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool {
+    fn at_apex(
+        &mut self,
+        observation: &ApexObservation,
+        schedule: &mut ControllerSchedule,
+    ) -> bool {
         match self {
             Some(p) => p.at_apex(observation, schedule),
             None => false,
@@ -75,6 +80,9 @@ pub struct Navigator<'t, const N: usize> {
     pub config: PlannerConfig,
     /// Open loop or replanning.
     pub mode: PlanMode,
+    /// In replanning mode, after the gap, keep planning back to the limit
+    /// cycle until the measured state's node is within d_thr of it.
+    pub recover: bool,
     planned: bool,
     /// Counters.
     pub stats: NavigatorStats,
@@ -88,6 +96,7 @@ impl<'t, const N: usize> Navigator<'t, N> {
             planner: Planner::new(),
             config,
             mode,
+            recover: true,
             planned: false,
             stats: NavigatorStats::default(),
         }
@@ -100,17 +109,25 @@ impl<'t, const N: usize> Navigator<'t, N> {
 }
 
 impl<const N: usize> ApexPlanner for Navigator<'_, N> {
-    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool {
+    fn at_apex(
+        &mut self,
+        observation: &ApexObservation,
+        schedule: &mut ControllerSchedule,
+    ) -> bool {
         let gap = match observation.gap.filter(|g| g.far_edge > 0.0) {
             Some(gap) => gap,
-            None if self.mode == PlanMode::Replan && self.planned => {
+            None if self.mode == PlanMode::Replan && self.recover && self.planned => {
                 // Beyond the paper: after a gap, steer back to the limit
                 // cycle through the mesh until the measured state is there.
                 let (node, _) = self.table.nearest(&observation.state);
                 let lc = self.table.header().limit_cycle_node as usize;
-                let radius = self.config.goal_radius.unwrap_or(self.table.header().distance_threshold);
+                let radius = self
+                    .config
+                    .goal_radius
+                    .unwrap_or(self.table.header().distance_threshold);
                 let z = self.table.scaled_state(node);
-                let d2 = canid_shared::mesh_table::scaled_distance(&z, &self.table.scaled_state(lc));
+                let d2 =
+                    canid_shared::mesh_table::scaled_distance(&z, &self.table.scaled_state(lc));
                 if d2 <= radius * radius {
                     self.planned = false;
                     let _ = schedule.set(&[]);

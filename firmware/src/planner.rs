@@ -142,7 +142,9 @@ const ROOT: u16 = u16::MAX;
 fn clearance(footholds: &[Option<f32>; 2], gap: &GapTask) -> f32 {
     let mut d = f32::INFINITY;
     for x in footholds.iter().flatten() {
-        d = d.min(libm::fabsf(x - gap.near_edge)).min(libm::fabsf(x - gap.far_edge));
+        d = d
+            .min(libm::fabsf(x - gap.near_edge))
+            .min(libm::fabsf(x - gap.far_edge));
     }
     d
 }
@@ -164,7 +166,15 @@ impl<const N: usize> Planner<N> {
         }
     }
 
-    fn heuristic(&self, z: &[f32; STATE_DIM], goal: &[f32; STATE_DIM], hip: f32, gap: &GapTask, beta: f32, mu: f32) -> f32 {
+    fn heuristic(
+        &self,
+        z: &[f32; STATE_DIM],
+        goal: &[f32; STATE_DIM],
+        hip: f32,
+        gap: &GapTask,
+        beta: f32,
+        mu: f32,
+    ) -> f32 {
         let mut h = beta * libm::sqrtf(scaled_distance(z, goal));
         if hip < gap.far_edge {
             h += (gap.far_edge - hip) / mu;
@@ -173,7 +183,13 @@ impl<const N: usize> Planner<N> {
     }
 
     /// Plans from mesh node `start` across `gap`.
-    pub fn plan(&mut self, table: &MeshTable<'_>, start: usize, gap: &GapTask, config: &PlannerConfig) -> Result<Plan, NoPlan> {
+    pub fn plan(
+        &mut self,
+        table: &MeshTable<'_>,
+        start: usize,
+        gap: &GapTask,
+        config: &PlannerConfig,
+    ) -> Result<Plan, NoPlan> {
         if start >= table.node_count() {
             return Err(NoPlan::BadStart);
         }
@@ -185,7 +201,10 @@ impl<const N: usize> Planner<N> {
         let goal_z = table.scaled_state(goal_node);
         let radius = config.goal_radius.unwrap_or(header.distance_threshold);
         let radius2 = radius * radius;
-        let mu = config.mean_advance.unwrap_or(header.mean_hip_advance).max(1e-3);
+        let mu = config
+            .mean_advance
+            .unwrap_or(header.mean_hip_advance)
+            .max(1e-3);
         let controllers = table.controller_count();
         let root = SearchNode {
             node: start as u16,
@@ -196,8 +215,17 @@ impl<const N: usize> Planner<N> {
             g: 0.0,
             footholds: [None, None],
         };
-        let h0 = self.heuristic(&table.scaled_state(start), &goal_z, 0.0, gap, config.beta, mu);
-        self.pool.push(root).map_err(|_| NoPlan::SearchMemoryExhausted)?;
+        let h0 = self.heuristic(
+            &table.scaled_state(start),
+            &goal_z,
+            0.0,
+            gap,
+            config.beta,
+            mu,
+        );
+        self.pool
+            .push(root)
+            .map_err(|_| NoPlan::SearchMemoryExhausted)?;
         self.open
             .push(OpenEntry {
                 f_bits: h0.max(0.0).to_bits(),
@@ -211,7 +239,9 @@ impl<const N: usize> Planner<N> {
             if self.closed.contains(&key) {
                 continue; // a stale duplicate
             }
-            self.closed.insert(key).map_err(|_| NoPlan::SearchMemoryExhausted)?;
+            self.closed
+                .insert(key)
+                .map_err(|_| NoPlan::SearchMemoryExhausted)?;
             let z = table.scaled_state(current.node as usize);
             if current.hip >= gap.far_edge && scaled_distance(&z, &goal_z) <= radius2 {
                 return Ok(self.unwind(entry.index, gap, expanded, current.g));
@@ -233,12 +263,22 @@ impl<const N: usize> Planner<N> {
                     continue;
                 }
                 let hip = current.hip + t.hip_advance;
-                if self.closed.contains(&(next, libm::roundf(hip * 100.0) as i32)) {
+                if self
+                    .closed
+                    .contains(&(next, libm::roundf(hip * 100.0) as i32))
+                {
                     continue;
                 }
                 let dx = clearance(&footholds, gap).max(1e-3);
                 let g = current.g + 1.0 + config.alpha / dx;
-                let h = self.heuristic(&table.scaled_state(next as usize), &goal_z, hip, gap, config.beta, mu);
+                let h = self.heuristic(
+                    &table.scaled_state(next as usize),
+                    &goal_z,
+                    hip,
+                    gap,
+                    config.beta,
+                    mu,
+                );
                 let index = self.pool.len() as u16;
                 self.pool
                     .push(SearchNode {

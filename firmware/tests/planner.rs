@@ -5,13 +5,18 @@
 //! table's millimetres and in f32, so both searches see the same states.
 
 use canid_firmware::planner::{GapTask, NoPlan, Planner, PlannerConfig};
-use canid_shared::mesh_table::{encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM};
+use canid_shared::mesh_table::{
+    encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM,
+};
 
 struct Lcg(u64);
 
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     fn pick(&mut self, n: usize) -> usize {
@@ -73,18 +78,27 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, alpha: f64) -> Option<f64> {
         let hip = hip8 as f64 / 8.0;
         for u in 0..t.controller_count() {
             let tr = t.transition(node as usize, u);
-            let Successor::Node(next) = tr.successor else { continue };
+            let Successor::Node(next) = tr.successor else {
+                continue;
+            };
             let feet: Vec<f64> = [tr.rear_foothold, tr.front_foothold]
                 .iter()
                 .flatten()
                 .map(|x| hip + *x as f64)
                 .collect();
-            if feet.iter().any(|x| *x >= gap.near_edge as f64 && *x < gap.far_edge as f64) {
+            if feet
+                .iter()
+                .any(|x| *x >= gap.near_edge as f64 && *x < gap.far_edge as f64)
+            {
                 continue;
             }
             let dx = feet
                 .iter()
-                .map(|x| (x - gap.near_edge as f64).abs().min((x - gap.far_edge as f64).abs()))
+                .map(|x| {
+                    (x - gap.near_edge as f64)
+                        .abs()
+                        .min((x - gap.far_edge as f64).abs())
+                })
                 .fold(f64::INFINITY, f64::min)
                 .max(1e-3);
             let cost = 1.0 + alpha / dx;
@@ -93,7 +107,8 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, alpha: f64) -> Option<f64> {
         }
         out
     };
-    pathfinding::prelude::dijkstra(&(0u16, 0i32, 0u8), successors, is_goal).map(|(_, c)| c as f64 / 1e6)
+    pathfinding::prelude::dijkstra(&(0u16, 0i32, 0u8), successors, is_goal)
+        .map(|(_, c)| c as f64 / 1e6)
 }
 
 #[test]
@@ -124,13 +139,19 @@ fn a_star_finds_the_same_optimum_as_an_independent_dijkstra() {
         let theirs = reference_cost(&table, &gap, 1.0);
         match (ours, theirs) {
             (Ok(plan), Some(cost)) => {
-                assert!((plan.cost as f64 - cost).abs() < 1e-3 * cost, "seed {seed}: {} vs {cost}", plan.cost);
+                assert!(
+                    (plan.cost as f64 - cost).abs() < 1e-3 * cost,
+                    "seed {seed}: {} vs {cost}",
+                    plan.cost
+                );
                 // The plan is consistent with the table: replay it.
                 let mut hip = 0.0;
                 let mut node = 0usize;
                 for s in &plan.steps {
                     let t = table.transition(node, s.controller.index());
-                    let Successor::Node(next) = t.successor else { panic!("plan through a failure") };
+                    let Successor::Node(next) = t.successor else {
+                        panic!("plan through a failure")
+                    };
                     hip += t.hip_advance;
                     node = next as usize;
                     assert_eq!(s.hip_after, hip);
@@ -142,7 +163,10 @@ fn a_star_finds_the_same_optimum_as_an_independent_dijkstra() {
             (o, t) => panic!("seed {seed}: planner {o:?}, reference {t:?}"),
         }
     }
-    assert!(compared >= 20, "only {compared} feasible cases ({infeasible} infeasible)");
+    assert!(
+        compared >= 20,
+        "only {compared} feasible cases ({infeasible} infeasible)"
+    );
 }
 
 #[test]
@@ -158,5 +182,8 @@ fn bounded_memory_runs_out_cleanly() {
         tiny.plan(&table, 0, &gap, &PlannerConfig::default()).err(),
         Some(NoPlan::SearchMemoryExhausted)
     );
-    assert_eq!(tiny.plan(&table, 99, &gap, &PlannerConfig::default()).err(), Some(NoPlan::BadStart));
+    assert_eq!(
+        tiny.plan(&table, 99, &gap, &PlannerConfig::default()).err(),
+        Some(NoPlan::BadStart)
+    );
 }

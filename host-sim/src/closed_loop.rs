@@ -15,9 +15,12 @@ use crate::model::{split, Actuation, Leg, Model, State};
 use crate::sensing::sense;
 use crate::simulation::{Advance, ContactEvent, Failure, LegMode, SimConfig, Simulator};
 use crate::terrain::Terrain;
-use canid_firmware::{ApexObservation, ApexPlanner, ControllerSchedule, Firmware, FirmwareConfig, Navigator, RobotLink};
-use canid_shared::mesh_table::MeshTable;
+use canid_firmware::{
+    ApexObservation, ApexPlanner, ControllerSchedule, Firmware, FirmwareConfig, Navigator,
+    RobotLink,
+};
 use canid_shared::kinematics::Pose;
+use canid_shared::mesh_table::MeshTable;
 use canid_shared::{CommandFrame, ControllerId, SensorFrame, DOF};
 
 /// The default control rate, Hz.
@@ -104,7 +107,11 @@ pub type HostNavigator = Navigator<'static, 16384>;
 pub struct HostPlanner(pub Option<Box<HostNavigator>>);
 
 impl ApexPlanner for HostPlanner {
-    fn at_apex(&mut self, observation: &ApexObservation, schedule: &mut ControllerSchedule) -> bool {
+    fn at_apex(
+        &mut self,
+        observation: &ApexObservation,
+        schedule: &mut ControllerSchedule,
+    ) -> bool {
         match self.0.as_deref_mut() {
             Some(n) => n.at_apex(observation, schedule),
             None => false,
@@ -115,7 +122,12 @@ impl ApexPlanner for HostPlanner {
 impl std::fmt::Debug for HostPlanner {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match &self.0 {
-            Some(n) => write!(f, "HostPlanner({} nodes, {:?})", n.table().node_count(), n.stats),
+            Some(n) => write!(
+                f,
+                "HostPlanner({} nodes, {:?})",
+                n.table().node_count(),
+                n.stats
+            ),
             None => write!(f, "HostPlanner(none)"),
         }
     }

@@ -14,6 +14,17 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Prints a line to stdout; a closed stdout (`| head`) ends the program
+/// quietly instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(141);
+        }
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "canid-host-sim",
@@ -108,7 +119,7 @@ fn print_row(model: &Model, index: usize, s: &StepRecord) {
             .map(|f| format!("{:.3}", f.position[0]))
             .unwrap_or_else(|| "-".into())
     };
-    println!(
+    say!(
         "{:>4} {:>8.4} {:>6} {:>9.4} {:>8.4} {:>8.4} {:>9} {:>9} {:>6.2}",
         index + 1,
         s.end_time,
@@ -175,14 +186,26 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
     .with_trajectory();
     if !gaps.is_empty() {
         let table = load_table(&mesh)?;
-        let mode = if open_loop { PlanMode::OpenLoop } else { PlanMode::Replan };
-        println!(
+        let mode = if open_loop {
+            PlanMode::OpenLoop
+        } else {
+            PlanMode::Replan
+        };
+        say!(
             "planning with {} ({} nodes), {}",
             mesh.display(),
             table.node_count(),
-            if open_loop { "open loop (plan once)" } else { "replanning at every apex" }
+            if open_loop {
+                "open loop (plan once)"
+            } else {
+                "replanning at every apex"
+            }
         );
-        cl = cl.with_navigator(Box::new(Navigator::new(table, PlannerConfig::default(), mode)));
+        cl = cl.with_navigator(Box::new(Navigator::new(
+            table,
+            PlannerConfig::default(),
+            mode,
+        )));
     }
     if plan.len() > 1 {
         cl.firmware
@@ -191,13 +214,13 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
             .map_err(|e| format!("--plan: {e}"))?;
     }
     for g in terrain.gaps() {
-        println!(
+        say!(
             "gap from x = {:.3} m to {:.3} m (front toe starts at {front_toe_x:.3} m)",
             g.start,
             g.end()
         );
     }
-    println!(
+    say!(
         "{:>4} {:>8} {:>6} {:>9} {:>8} {:>8} {:>9} {:>9} {:>6}",
         "step",
         "t_apex s",
@@ -219,7 +242,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 records.push(s);
             }
             Err(failure) => {
-                println!(
+                say!(
                     "step {}: FELL at t = {:.4} s: {failure}",
                     k + 1,
                     cl.sim.state.time
@@ -232,16 +255,18 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
     let wall_s = wall.elapsed().as_secs_f64();
     if let Some(nav) = cl.firmware.planner().0.as_deref() {
         let st = nav.stats;
-        println!(
+        say!(
             "navigator: {} plans, {} searches without a plan{}",
             st.plans,
             st.no_plans,
-            st.last_failure.map(|f| format!(" (last: {f})")).unwrap_or_default()
+            st.last_failure
+                .map(|f| format!(" (last: {f})"))
+                .unwrap_or_default()
         );
     }
     let sim_s = cl.sim.state.time;
     let (accepted, rejected, evaluations) = cl.sim.integrator_stats();
-    println!(
+    say!(
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
@@ -252,7 +277,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         .map_err(|e| format!("{}: {e}", csv_path.display()))?;
     let png_path = out.join("bound.png");
     plot_run(&png_path, &model, &samples, &records, &terrain)?;
-    println!("wrote {} and {}", csv_path.display(), png_path.display());
+    say!("wrote {} and {}", csv_path.display(), png_path.display());
     Ok(outcome)
 }
 

@@ -107,3 +107,30 @@ fn a_missing_or_corrupt_limit_cycle_file_is_an_error_not_a_panic() {
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
 }
+
+#[test]
+fn a_corrupt_mesh_table_is_refused_with_the_reason() {
+    let dir = scratch("mesh");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let good = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../mesh-tables/tables/canid8.mesh"
+    ))
+    .expect("table");
+    let mut bad = good.clone();
+    bad[1000] ^= 0x40;
+    let corrupt = dir.join("corrupt.mesh");
+    std::fs::write(&corrupt, &bad).expect("write");
+    let truncated = dir.join("truncated.mesh");
+    std::fs::write(&truncated, &good[..good.len() / 2]).expect("write");
+    for (file, expect) in [(corrupt, "checksum"), (truncated, "length")] {
+        let out = bin()
+            .args(["bound", "--steps", "1", "--gap", "1.0:0.2", "--mesh"])
+            .arg(&file)
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains(expect), "{stderr}");
+    }
+}

@@ -18,9 +18,10 @@ pub fn feasibility_map(
     pick: impl Fn(&SweepCase) -> Option<&Verification>,
 ) -> Result<(), String> {
     canid_host_sim::output::register_font()?;
-    let root = BitMapBackend::new(path, (1100, 520)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let mut chart = ChartBuilder::on(&root)
+    let (area, legend) = root.split_vertically(520);
+    let mut chart = ChartBuilder::on(&area)
         .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
@@ -36,7 +37,11 @@ pub fn feasibility_map(
     // Clearance colour scale: 0 m yellow to 0.25 m and more dark green.
     let colour = |c: f64| {
         let t = (c / 0.25).clamp(0.0, 1.0);
-        RGBColor((230.0 * (1.0 - t)) as u8, (200.0 - 80.0 * t) as u8, (40.0 * (1.0 - t)) as u8)
+        RGBColor(
+            (230.0 * (1.0 - t)) as u8,
+            (200.0 - 80.0 * t) as u8,
+            (40.0 * (1.0 - t)) as u8,
+        )
     };
     for c in cases {
         let p = (c.x_near, c.w_gap);
@@ -59,21 +64,28 @@ pub fn feasibility_map(
             }
         }
     }
-    root.titled(
-        "circles: crossed (yellow 0 m .. green >= 0.25 m clearance); black triangles: failed in simulation; grey x: not run / no plan",
-        ("sans-serif", 14),
-    )
-    .map_err(|e| err(path, e))?;
+    legend
+        .titled(
+            "circles: crossed (yellow 0 m .. green >= 0.25 m foothold clearance); black triangles: failed in simulation; grey x: no plan",
+            ("sans-serif", 15),
+        )
+        .map_err(|e| err(path, e))?;
     root.present().map_err(|e| err(path, e))
 }
 
+/// One labelled, coloured line of (lookahead, width) points.
+pub type WidthLine<'a> = (&'a str, &'a [(f64, f64)], RGBColor);
+
 /// Fig. 10's line for both modes.
-pub fn guaranteed_width_plot(path: &Path, lines: &[(&str, &[(f64, f64)], RGBColor)]) -> Result<(), String> {
+pub fn guaranteed_width_plot(path: &Path, lines: &[WidthLine]) -> Result<(), String> {
     canid_host_sim::output::register_font()?;
     let root = BitMapBackend::new(path, (900, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption("Largest gap guaranteed crossed from a lookahead", ("sans-serif", 22))
+        .caption(
+            "Largest gap guaranteed crossed from a lookahead",
+            ("sans-serif", 22),
+        )
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(55)

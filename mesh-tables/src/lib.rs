@@ -6,8 +6,8 @@
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
 //! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
 
-pub mod limit_cycle;
 pub mod figures;
+pub mod limit_cycle;
 pub mod mesh;
 pub mod sweep;
 

@@ -10,6 +10,17 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// Prints a line to stdout; a closed stdout (`| head`) ends the program
+/// quietly instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(141);
+        }
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "canid-mesh-tables",
@@ -60,6 +71,10 @@ enum Command {
         /// The limit-cycle file (the start apex).
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
+        /// Replanning runs stop planning once the gap is behind (no steering
+        /// back to the limit cycle through the mesh).
+        #[arg(long)]
+        no_recovery: bool,
     },
 }
 
@@ -82,7 +97,13 @@ struct SweepFile {
     cases: Vec<canid_mesh_tables::sweep::SweepCase>,
 }
 
-fn sweep(out: PathBuf, mesh: PathBuf, step: f64, limit_cycles: PathBuf) -> Result<(), String> {
+fn sweep(
+    out: PathBuf,
+    mesh: PathBuf,
+    step: f64,
+    limit_cycles: PathBuf,
+    recover: bool,
+) -> Result<(), String> {
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
     if !(step.is_finite() && (0.01..=0.7).contains(&step)) {
@@ -92,49 +113,81 @@ fn sweep(out: PathBuf, mesh: PathBuf, step: f64, limit_cycles: PathBuf) -> Resul
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let cases = grid(step);
     let t0 = std::time::Instant::now();
-    let results = run_sweep(table, &start, &cases);
+    let results = run_sweep(table, &start, &cases, recover);
     let wall = t0.elapsed().as_secs_f64();
     let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
-    let ok = |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
+    let ok =
+        |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
     let summary = SweepSummary {
         cases: results.len(),
         planned: planned.len(),
         open_loop_success: results.iter().filter(|c| ok(&c.open_loop)).count(),
         replan_success: results.iter().filter(|c| ok(&c.replan)).count(),
-        mean_plan_length: planned.iter().map(|c| c.plan_length as f64).sum::<f64>() / planned.len().max(1) as f64,
+        mean_plan_length: planned.iter().map(|c| c.plan_length as f64).sum::<f64>()
+            / planned.len().max(1) as f64,
         astar_mean_s: results.iter().map(|c| c.astar_s).sum::<f64>() / results.len().max(1) as f64,
         astar_max_s: results.iter().map(|c| c.astar_s).fold(0.0, f64::max),
         guaranteed_width_open_loop: guaranteed_width(&results, |c| ok(&c.open_loop)),
         guaranteed_width_replan: guaranteed_width(&results, |c| ok(&c.replan)),
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    println!(
+    say!(
         "{} cases in {wall:.1} s: {} planned (mean {:.1} steps), crossed open loop {}, with replanning {}",
         summary.cases, summary.planned, summary.mean_plan_length, summary.open_loop_success, summary.replan_success
     );
-    println!("A* mean {:.2} ms, max {:.2} ms (wall, not a benchmark)", summary.astar_mean_s * 1e3, summary.astar_max_s * 1e3);
-    let at = |line: &[(f64, f64)], l: f64| line.iter().find(|p| p.0 >= l - 1e-9).map(|p| p.1).unwrap_or(0.0);
+    say!(
+        "A* mean {:.2} ms, max {:.2} ms (wall, not a benchmark)",
+        summary.astar_mean_s * 1e3,
+        summary.astar_max_s * 1e3
+    );
+    let at = |line: &[(f64, f64)], l: f64| {
+        line.iter()
+            .find(|p| p.0 >= l - 1e-9)
+            .map(|p| p.1)
+            .unwrap_or(0.0)
+    };
     for l in [0.0, 0.5, 1.0, 1.5, 2.0, 2.5] {
-        println!(
+        say!(
             "guaranteed width from lookahead {l:.1} m: open loop {:.2} m, replanning {:.2} m",
             at(&summary.guaranteed_width_open_loop, l),
             at(&summary.guaranteed_width_replan, l)
         );
     }
-    feasibility_map(&out.join("fig9-open-loop.png"), "A* plans run open loop (the paper's way)", &results, |c| c.open_loop.as_ref())?;
-    feasibility_map(&out.join("fig9-replan.png"), "Replanning at every apex", &results, |c| c.replan.as_ref())?;
+    feasibility_map(
+        &out.join("fig9-open-loop.png"),
+        "A* plans run open loop (the paper's way)",
+        &results,
+        |c| c.open_loop.as_ref(),
+    )?;
+    feasibility_map(
+        &out.join("fig9-replan.png"),
+        "Replanning at every apex",
+        &results,
+        |c| c.replan.as_ref(),
+    )?;
     guaranteed_width_plot(
         &out.join("fig10-guaranteed-width.png"),
         &[
-            ("open loop", &summary.guaranteed_width_open_loop, plotters::style::RGBColor(0, 0, 0)),
-            ("replanning", &summary.guaranteed_width_replan, plotters::style::RGBColor(200, 30, 30)),
+            (
+                "open loop",
+                &summary.guaranteed_width_open_loop,
+                plotters::style::RGBColor(0, 0, 0),
+            ),
+            (
+                "replanning",
+                &summary.guaranteed_width_replan,
+                plotters::style::RGBColor(200, 30, 30),
+            ),
         ],
     )?;
     // A* times are wall-clock and vary run to run; everything else is deterministic.
-    let file = SweepFile { summary, cases: results };
+    let file = SweepFile {
+        summary,
+        cases: results,
+    };
     let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
     std::fs::write(out.join("sweep.json"), json + "\n").map_err(|e| e.to_string())?;
-    println!("wrote {}/sweep.json and three figures", out.display());
+    say!("wrote {}/sweep.json and three figures", out.display());
     Ok(())
 }
 
@@ -165,25 +218,41 @@ fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf) -> Result<(), String> {
     let pilot_s = start.elapsed().as_secs_f64();
     let bar = indicatif::ProgressBar::new(7);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} steps, {msg}")
-            .map_err(|e| e.to_string())?,
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} steps, {msg}",
+        )
+        .map_err(|e| e.to_string())?,
     );
     let mesh = generate(&ctx, &seed, dthr, mean, sigma, &Bar(bar.clone()))?;
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    let bytes = canid_shared::mesh_table::encode(&mesh.table_contents()).map_err(|e| e.to_string())?;
+    let bytes =
+        canid_shared::mesh_table::encode(&mesh.table_contents()).map_err(|e| e.to_string())?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
     std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
-    println!("d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail", mesh.nodes.len(), mesh.transitions.len(), 100.0 * mesh.failure_fraction());
-    println!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
-    println!("wall time {wall:.1} s ({pilot_s:.1} s pilot for sigma) on {} threads", rayon::current_num_threads());
-    println!("table {} bytes ({:.1} KiB) -> {}", bytes.len(), bytes.len() as f64 / 1024.0, out.display());
+    say!(
+        "d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail",
+        mesh.nodes.len(),
+        mesh.transitions.len(),
+        100.0 * mesh.failure_fraction()
+    );
+    say!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
+    say!(
+        "wall time {wall:.1} s ({pilot_s:.1} s pilot for sigma) on {} threads",
+        rayon::current_num_threads()
+    );
+    say!(
+        "table {} bytes ({:.1} KiB) -> {}",
+        bytes.len(),
+        bytes.len() as f64 / 1024.0,
+        out.display()
+    );
     let own = mesh.own_sigma();
-    println!("{:<8} {:>12} {:>12}", "", "sigma pilot", "sigma mesh");
+    say!("{:<8} {:>12} {:>12}", "", "sigma pilot", "sigma mesh");
     for (k, name) in canid_host_sim::ApexState::NAMES.iter().enumerate() {
-        println!("{name:<8} {:>12.4e} {:>12.4e}", mesh.sigma[k], own[k]);
+        say!("{name:<8} {:>12.4e} {:>12.4e}", mesh.sigma[k], own[k]);
     }
     Ok(())
 }
@@ -200,7 +269,8 @@ fn run(cli: Cli) -> Result<(), String> {
             mesh,
             step,
             limit_cycles,
-        } => sweep(out, mesh, step, limit_cycles),
+            no_recovery,
+        } => sweep(out, mesh, step, limit_cycles, !no_recovery),
         Command::LimitCycle { out, rate } => {
             if !(rate.is_finite() && (100.0..=100_000.0).contains(&rate)) {
                 return Err(format!("--rate {rate}: must be between 100 and 100000 Hz"));
@@ -273,12 +343,20 @@ fn run(cli: Cli) -> Result<(), String> {
                 }
                 cycles.push(best);
             }
-            println!(
+            say!(
                 "{:<6} {:>22} {:>5} {:>9} {:>7} {:>7} {:>7} {:>8} {:>6}",
-                "name", "u_deg", "conv", "residual", "v m/s", "step m", "T s", "|l|max", "stable"
+                "name",
+                "u_deg",
+                "conv",
+                "residual",
+                "v m/s",
+                "step m",
+                "T s",
+                "|l|max",
+                "stable"
             );
             for c in &cycles {
-                println!(
+                say!(
                     "{:<6} {:>22} {:>5} {:>9.1e} {:>7.3} {:>7.3} {:>7.4} {:>8.3} {:>6}{}",
                     c.name,
                     format!("{:?}", c.u_deg),
@@ -300,7 +378,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             let json = serde_json::to_string_pretty(&cycles).map_err(|e| e.to_string())?;
             std::fs::write(&out, json + "\n").map_err(|e| format!("{}: {e}", out.display()))?;
-            println!(
+            say!(
                 "wrote {} in {:.1} s",
                 out.display(),
                 start.elapsed().as_secs_f64()

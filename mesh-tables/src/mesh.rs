@@ -70,7 +70,14 @@ pub struct StepContext {
 impl StepContext {
     /// One apex-to-apex step from `start` (rear hip at x = 0).
     pub fn step(&self, start: &ApexState, controller: ControllerId) -> Result<StepRecord, Failure> {
-        apex_map(&self.model, &self.config, &self.firmware, controller, start, self.rate)
+        apex_map(
+            &self.model,
+            &self.config,
+            &self.firmware,
+            controller,
+            start,
+            self.rate,
+        )
     }
 }
 
@@ -143,7 +150,11 @@ fn distance2(a: &[f64; APEX_DIM], b: &[f64; APEX_DIM]) -> f64 {
 }
 
 /// Nearest of `nodes[range]` to `z`: (index, squared distance).
-fn nearest_in(nodes: &[[f64; APEX_DIM]], range: std::ops::Range<usize>, z: &[f64; APEX_DIM]) -> (usize, f64) {
+fn nearest_in(
+    nodes: &[[f64; APEX_DIM]],
+    range: std::ops::Range<usize>,
+    z: &[f64; APEX_DIM],
+) -> (usize, f64) {
     let mut best = (usize::MAX, f64::INFINITY);
     for i in range {
         let d = distance2(z, &nodes[i]);
@@ -153,6 +164,14 @@ fn nearest_in(nodes: &[[f64; APEX_DIM]], range: std::ops::Range<usize>, z: &[f64
     }
     best
 }
+
+/// One simulated transition: the step, its scaled end state, and its nearest
+/// node among those that existed before the layer (index, squared distance).
+type Simulated = (
+    Result<StepRecord, Failure>,
+    Option<[f64; APEX_DIM]>,
+    (usize, f64),
+);
 
 /// Progress reporting for [`generate`].
 pub trait Progress: Sync {
@@ -185,13 +204,18 @@ pub fn generate(
         let frozen = nodes.len();
         // Simulate the layer in parallel; nearest neighbours among the nodes
         // that existed before the layer, in parallel too.
-        let results: Vec<(Result<StepRecord, Failure>, Option<[f64; APEX_DIM]>, (usize, f64))> = layer
+        let results: Vec<Simulated> = layer
             .par_iter()
             .flat_map_iter(|&i| controllers.iter().map(move |&u| (i, u)))
             .map(|(i, u)| {
                 let r = ctx.step(&nodes[i], u);
-                let z = r.as_ref().ok().map(|s| scaled(&s.end_apex(), &mean, &sigma));
-                let near = z.map_or((usize::MAX, f64::INFINITY), |z| nearest_in(&zs, 0..frozen, &z));
+                let z = r
+                    .as_ref()
+                    .ok()
+                    .map(|s| scaled(&s.end_apex(), &mean, &sigma));
+                let near = z.map_or((usize::MAX, f64::INFINITY), |z| {
+                    nearest_in(&zs, 0..frozen, &z)
+                });
                 (r, z, near)
             })
             .collect();

@@ -3,12 +3,12 @@
 //! limit cycle), plan with A* and verify the plan in closed loop, both open
 //! loop (the paper's way: plan once) and replanning at every apex.
 
-use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig};
 use canid_firmware::planner::GapTask;
+use canid_firmware::FirmwareConfig;
+use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig};
 use canid_host_sim::closed_loop::ClosedLoop;
 use canid_host_sim::model::split;
 use canid_host_sim::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
-use canid_firmware::FirmwareConfig;
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::{ControllerId, ModelParams};
 use rayon::prelude::*;
@@ -42,8 +42,10 @@ pub struct SweepCase {
     pub predicted_min_clearance_m: Option<f64>,
     /// Why there was no plan.
     pub no_plan_reason: Option<String>,
-    /// A* wall time, s.
+    /// A* wall time, s (the one field that is not deterministic).
     pub astar_s: f64,
+    /// Search nodes A* expanded.
+    pub astar_expanded: u32,
     /// The plan run open loop.
     pub open_loop: Option<Verification>,
     /// Replanning at every apex.
@@ -52,10 +54,18 @@ pub struct SweepCase {
 
 /// Steps run after the rear hip has passed the far edge, to see the robot
 /// back on its feet.
-pub const STEPS_AFTER_GAP: usize = 3;
+pub const STEPS_AFTER_GAP: usize = 8;
 
-fn verify(table: MeshTable<'static>, start: &ApexState, terrain: &Terrain, far: f64, mode: PlanMode) -> Verification {
-    let navigator = Box::new(Navigator::new(table, PlannerConfig::default(), mode));
+fn verify(
+    table: MeshTable<'static>,
+    start: &ApexState,
+    terrain: &Terrain,
+    far: f64,
+    mode: PlanMode,
+    recover: bool,
+) -> Verification {
+    let mut navigator = Box::new(Navigator::new(table, PlannerConfig::default(), mode));
+    navigator.recover = recover;
     let mut cl = ClosedLoop::new(
         Model::new(ModelParams::CANID),
         terrain.clone(),
@@ -71,13 +81,15 @@ fn verify(table: MeshTable<'static>, start: &ApexState, terrain: &Terrain, far: 
     let mut after = 0;
     let mut steps = 0;
     let mut failure = None;
-    while steps < 30 {
+    while steps < 40 {
         match cl.run_step() {
             Ok(step) => {
                 steps += 1;
                 for f in &step.footholds {
                     for g in &gaps {
-                        clearance = clearance.min((f.position[0] - g.start).abs()).min((f.position[0] - g.end()).abs());
+                        clearance = clearance
+                            .min((f.position[0] - g.start).abs())
+                            .min((f.position[0] - g.end()).abs());
                     }
                 }
                 if step.end[canid_shared::Coordinate::X1.index()] > far {
@@ -91,7 +103,9 @@ fn verify(table: MeshTable<'static>, start: &ApexState, terrain: &Terrain, far: 
                 // Footholds of the failing step count too (a toe in the gap).
                 for e in cl.sim.contact_log.iter().filter(|e| e.touchdown) {
                     for g in &gaps {
-                        clearance = clearance.min((e.position[0] - g.start).abs()).min((e.position[0] - g.end()).abs());
+                        clearance = clearance
+                            .min((e.position[0] - g.start).abs())
+                            .min((e.position[0] - g.end()).abs());
                     }
                 }
                 failure = Some(e.to_string());
@@ -101,14 +115,22 @@ fn verify(table: MeshTable<'static>, start: &ApexState, terrain: &Terrain, far: 
     }
     Verification {
         success: failure.is_none() && after >= STEPS_AFTER_GAP,
-        failure: failure.or_else(|| (after < STEPS_AFTER_GAP).then(|| "did not pass the gap in 30 steps".into())),
+        failure: failure.or_else(|| {
+            (after < STEPS_AFTER_GAP).then(|| "did not pass the gap in 40 steps".into())
+        }),
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
     }
 }
 
-/// Runs one case.
-pub fn run_case(table: MeshTable<'static>, start: &ApexState, x_near: f64, w_gap: f64) -> SweepCase {
+/// Runs one case; `recover` as [`Navigator::recover`] in the replanning runs.
+pub fn run_case(
+    table: MeshTable<'static>,
+    start: &ApexState,
+    x_near: f64,
+    w_gap: f64,
+    recover: bool,
+) -> SweepCase {
     let model = Model::new(ModelParams::CANID);
     let x = start.to_state(0.0);
     let front_toe = model.toe_position(Leg::Front, &split(&x).0)[0];
@@ -124,22 +146,57 @@ pub fn run_case(table: MeshTable<'static>, start: &ApexState, x_near: f64, w_gap
     let plan = planner.plan(&table, start_node, &gap, &PlannerConfig::default());
     let astar_s = t0.elapsed().as_secs_f64();
     let terrain = if w_gap > 0.0 {
-        Terrain::with_gaps(vec![Gap { start: near, width: w_gap }])
+        Terrain::with_gaps(vec![Gap {
+            start: near,
+            width: w_gap,
+        }])
     } else {
         Terrain::flat()
     };
+    let astar_expanded = plan.as_ref().map(|p| p.expanded).unwrap_or(0);
     let (planned, plan_length, predicted, reason) = match &plan {
-        Ok(p) => (true, p.steps.len(), p.min_clearance.is_finite().then_some(p.min_clearance as f64), None),
+        Ok(p) => (
+            true,
+            p.steps.len(),
+            p.min_clearance
+                .is_finite()
+                .then_some(p.min_clearance as f64),
+            None,
+        ),
         Err(e) => (false, 0, None, Some(e.to_string())),
     };
     let (open_loop, replan) = if planned {
         (
-            Some(verify(table, start, &terrain, far, PlanMode::OpenLoop)),
-            Some(verify(table, start, &terrain, far, PlanMode::Replan)),
+            Some(verify(
+                table,
+                start,
+                &terrain,
+                far,
+                PlanMode::OpenLoop,
+                recover,
+            )),
+            Some(verify(
+                table,
+                start,
+                &terrain,
+                far,
+                PlanMode::Replan,
+                recover,
+            )),
         )
     } else {
         // Replanning may still find a way once the robot is under way.
-        (None, Some(verify(table, start, &terrain, far, PlanMode::Replan)))
+        (
+            None,
+            Some(verify(
+                table,
+                start,
+                &terrain,
+                far,
+                PlanMode::Replan,
+                recover,
+            )),
+        )
     };
     SweepCase {
         x_near,
@@ -149,6 +206,7 @@ pub fn run_case(table: MeshTable<'static>, start: &ApexState, x_near: f64, w_gap
         predicted_min_clearance_m: predicted,
         no_plan_reason: reason,
         astar_s,
+        astar_expanded,
         open_loop,
         replan,
     }
@@ -162,17 +220,25 @@ pub fn grid(step: f64) -> Vec<(f64, f64)> {
     let mut cases = Vec::new();
     for i in 0..=nx {
         for j in 1..=nw {
-            cases.push(((i as f64 * step * 1e6).round() / 1e6, (j as f64 * step * 1e6).round() / 1e6));
+            cases.push((
+                (i as f64 * step * 1e6).round() / 1e6,
+                (j as f64 * step * 1e6).round() / 1e6,
+            ));
         }
     }
     cases
 }
 
 /// Runs the sweep in parallel; results in grid order.
-pub fn run_sweep(table: MeshTable<'static>, start: &ApexState, cases: &[(f64, f64)]) -> Vec<SweepCase> {
+pub fn run_sweep(
+    table: MeshTable<'static>,
+    start: &ApexState,
+    cases: &[(f64, f64)],
+    recover: bool,
+) -> Vec<SweepCase> {
     cases
         .par_iter()
-        .map(|&(x, w)| run_case(table, start, x, w))
+        .map(|&(x, w)| run_case(table, start, x, w, recover))
         .collect()
 }
 
@@ -190,7 +256,10 @@ pub fn guaranteed_width(cases: &[SweepCase], ok: impl Fn(&SweepCase) -> bool) ->
         .map(|&l| {
             let mut best = 0.0;
             for &w in &ws {
-                let all = cases.iter().filter(|c| c.x_near >= l && c.w_gap <= w).all(&ok);
+                let all = cases
+                    .iter()
+                    .filter(|c| c.x_near >= l && c.w_gap <= w)
+                    .all(&ok);
                 if all {
                     best = w;
                 } else {

@@ -69,7 +69,10 @@ impl fmt::Display for SharedError {
                 "mesh table checksum mismatch: stored {stored:#010x}, computed {computed:#010x}"
             ),
             SharedError::TableValueRange => {
-                write!(f, "a value does not fit the mesh table's fixed-point encoding")
+                write!(
+                    f,
+                    "a value does not fit the mesh table's fixed-point encoding"
+                )
             }
             SharedError::TableSuccessor => {
                 write!(f, "a mesh transition points at a node that does not exist")

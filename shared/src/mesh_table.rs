@@ -131,7 +131,11 @@ pub fn crc32(bytes: &[u8]) -> u32 {
             let mut c = i as u32;
             let mut k = 0;
             while k < 8 {
-                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
                 k += 1;
             }
             t[i] = c;
@@ -329,7 +333,8 @@ fn to_i16(v: f64) -> Result<i16, SharedError> {
 #[cfg(any(test, feature = "std"))]
 pub fn encode(c: &TableContents) -> Result<Vec<u8>, SharedError> {
     let n = c.nodes.len();
-    if n == 0 || n >= FAILED_BASE as usize || c.transitions.len() != n * c.controller_count as usize {
+    if n == 0 || n >= FAILED_BASE as usize || c.transitions.len() != n * c.controller_count as usize
+    {
         return Err(SharedError::TableHeader);
     }
     let header = TableHeader {
@@ -415,12 +420,18 @@ mod tests {
         let node0 = &bytes[2 + header_len..2 + header_len + 4];
         assert_eq!(node0, &[0x0C, 0xFE, 0x0C, 0xFE]); // -500 = 0xFE0C
         let tr0 = 2 + header_len + 2 * NODE_RECORD_LEN;
-        assert_eq!(&bytes[tr0..tr0 + 8], &[1, 0, 0xF4, 0x01, 0xFA, 0x00, 0x00, 0x80]);
+        assert_eq!(
+            &bytes[tr0..tr0 + 8],
+            &[1, 0, 0xF4, 0x01, 0xFA, 0x00, 0x00, 0x80]
+        );
         assert_eq!(bytes.len(), 2 + header_len + 2 * 30 + 4 * 8 + 4);
         let t = MeshTable::parse(&bytes).unwrap();
         assert_eq!(t.node_count(), 2);
         assert_eq!(t.state(1)[3], 0.5);
-        assert_eq!(t.transition(0, 1).successor, Successor::Failed(FailureCode::PitchLimit));
+        assert_eq!(
+            t.transition(0, 1).successor,
+            Successor::Failed(FailureCode::PitchLimit)
+        );
         assert_eq!(t.transition(1, 0).successor, Successor::Node(0));
         assert_eq!(t.transition(1, 1).hip_advance, -0.01);
         assert_eq!(t.transition(0, 0).rear_foothold, Some(0.25));
@@ -433,16 +444,28 @@ mod tests {
         let good = encode(&small()).unwrap();
         let mut flipped = good.clone();
         flipped[40] ^= 0x10;
-        assert!(matches!(MeshTable::parse(&flipped), Err(SharedError::TableChecksum { .. })));
+        assert!(matches!(
+            MeshTable::parse(&flipped),
+            Err(SharedError::TableChecksum { .. })
+        ));
         assert!(matches!(
             MeshTable::parse(&good[..good.len() - 9]),
             Err(SharedError::TableLength { .. })
         ));
-        assert_eq!(MeshTable::parse(&good[..3]).err(), Some(SharedError::TableTruncated));
-        assert_eq!(MeshTable::parse(&[]).err(), Some(SharedError::TableTruncated));
+        assert_eq!(
+            MeshTable::parse(&good[..3]).err(),
+            Some(SharedError::TableTruncated)
+        );
+        assert_eq!(
+            MeshTable::parse(&[]).err(),
+            Some(SharedError::TableTruncated)
+        );
         let mut foreign = good.clone();
         foreign[2] = b'X';
-        assert_eq!(MeshTable::parse(&foreign).err(), Some(SharedError::TableBadMagic));
+        assert_eq!(
+            MeshTable::parse(&foreign).err(),
+            Some(SharedError::TableBadMagic)
+        );
         // A version this build does not read, with a valid checksum.
         let mut future = good.clone();
         future[10] = 2;
@@ -451,7 +474,10 @@ mod tests {
         future[end..].copy_from_slice(&crc.to_le_bytes());
         assert_eq!(
             MeshTable::parse(&future).err(),
-            Some(SharedError::TableVersion { found: 2, supported: 1 })
+            Some(SharedError::TableVersion {
+                found: 2,
+                supported: 1
+            })
         );
         // A successor beyond the nodes, with a valid checksum.
         let mut dangling = good;
@@ -461,7 +487,10 @@ mod tests {
         let end = dangling.len() - 4;
         let crc = crc32(&dangling[..end]);
         dangling[end..].copy_from_slice(&crc.to_le_bytes());
-        assert_eq!(MeshTable::parse(&dangling).err(), Some(SharedError::TableSuccessor));
+        assert_eq!(
+            MeshTable::parse(&dangling).err(),
+            Some(SharedError::TableSuccessor)
+        );
     }
 
     #[test]

@@ -1,0 +1,57 @@
+//! One A* query on the committed mesh, and generating a coarse mesh.
+
+use canid_firmware::planner::GapTask;
+use canid_firmware::{Planner, PlannerConfig};
+use canid_host_sim::{cycles, Model, SimConfig};
+use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext};
+use canid_shared::mesh_table::MeshTable;
+use canid_shared::ModelParams;
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+
+fn planning(c: &mut Criterion) {
+    let Ok(bytes) = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/canid8.mesh"))
+    else {
+        eprintln!("mesh-tables/tables/canid8.mesh missing: run the mesh command first");
+        return;
+    };
+    let Ok(table) = MeshTable::parse(&bytes) else {
+        eprintln!("the committed table does not parse");
+        return;
+    };
+    let mut planner: Box<Planner<16384>> = Box::new(Planner::new());
+    // A 0.4 m gap 1.2 m ahead of the front toe (the README's example): the
+    // front toe is about 0.6 m ahead of the rear hip at the apex.
+    let gap = GapTask {
+        near_edge: 1.8,
+        far_edge: 2.2,
+    };
+    let config = PlannerConfig::default();
+    c.bench_function("astar_gap_1.2m_0.4m", |b| {
+        b.iter(|| black_box(planner.plan(&table, 0, black_box(&gap), &config)))
+    });
+    let state = table.state(17);
+    c.bench_function("nearest_node_linear_scan", |b| {
+        b.iter(|| black_box(table.nearest(black_box(&state))))
+    });
+
+    let Ok(seed) = cycles::committed_u1() else {
+        return;
+    };
+    let ctx = StepContext {
+        model: Model::new(ModelParams::CANID),
+        config: SimConfig::default(),
+        firmware: canid_firmware::FirmwareConfig::default(),
+        rate: 1000.0,
+    };
+    let (mean, sigma) = pilot_scaling(&ctx, &seed);
+    let mut group = c.benchmark_group("mesh");
+    group.sample_size(10);
+    group.bench_function("generate_dthr_2.0", |b| {
+        b.iter(|| black_box(generate(&ctx, &seed, 2.0, mean, sigma, &())))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, planning);
+criterion_main!(benches);
