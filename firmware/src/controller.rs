@@ -51,6 +51,21 @@ impl LegSpring {
     }
 }
 
+/// The configuration q a sensor sample gives, with the rear hip at x = 0
+/// (the horizontal position enters no velocity and no control law).
+fn configuration(s: &SensorFrame) -> [f32; DOF] {
+    [
+        s.rear_leg_angle(),
+        s.rear_body_angle,
+        s.front_body_angle,
+        s.front_leg_angle(),
+        s.rear_leg_length,
+        s.front_leg_length,
+        0.0,
+        s.hip_height,
+    ]
+}
+
 /// The bounding controller, consulting `P` at every apex.
 #[derive(Debug, Clone)]
 pub struct Firmware<P = NoPlanner> {
@@ -146,16 +161,7 @@ impl<P: ApexPlanner> Firmware<P> {
     /// The apex observation of a sensor sample: the 15 apex components and
     /// the gap relative to the rear hip.
     pub fn observe(&self, s: &SensorFrame) -> ApexObservation {
-        let q = [
-            s.rear_leg_angle(),
-            s.rear_body_angle,
-            s.front_body_angle,
-            s.front_leg_angle(),
-            s.rear_leg_length,
-            s.front_leg_length,
-            0.0,
-            s.hip_height,
-        ];
+        let q = configuration(s);
         let front_hip_offset = self.kinematics.hips[1].position(&Pose::new(&q))[0];
         let gap = s.terrain.map(|t| {
             let near_edge = front_hip_offset + t.distance_to_near_edge;
@@ -230,18 +236,8 @@ impl<P: ApexPlanner> Firmware<P> {
             self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
             return SAFE_COMMAND;
         }
-        let th1 = s.rear_leg_angle();
-        let th4 = s.front_leg_angle();
-        let q: [f32; DOF] = [
-            th1,
-            s.rear_body_angle,
-            s.front_body_angle,
-            th4,
-            s.rear_leg_length,
-            s.front_leg_length,
-            0.0, // horizontal position does not enter velocities
-            s.hip_height,
-        ];
+        let q = configuration(s);
+        let (th1, th4) = (q[0], q[3]);
         let qd: [f32; DOF] = [
             s.rear_leg_rate_abs(),
             s.rear_body_rate,

@@ -135,15 +135,17 @@ impl std::fmt::Debug for HostPlanner {
 
 /// Reads a mesh table for the lifetime of the process (a tool loads one
 /// table and keeps it, as a board keeps it in flash).
-pub fn load_table(path: &std::path::Path) -> Result<MeshTable<'static>, String> {
-    let bytes = std::fs::read(path).map_err(|e| {
-        format!(
-            "cannot read mesh table {}: {e} (make it with `cargo run --release -p canid-mesh-tables -- mesh`)",
-            path.display()
-        )
+pub fn load_table(path: &std::path::Path) -> Result<MeshTable<'static>, crate::SimError> {
+    let bytes = std::fs::read(path).map_err(|e| crate::SimError::Io {
+        path: path.into(),
+        message: e.to_string(),
+        hint: "make it with `cargo run --release -p canid-mesh-tables -- mesh`",
     })?;
     let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    MeshTable::parse(bytes).map_err(|e| format!("{}: {e}", path.display()))
+    MeshTable::parse(bytes).map_err(|e| crate::SimError::Format {
+        path: path.into(),
+        message: e.to_string(),
+    })
 }
 
 /// The closed loop.

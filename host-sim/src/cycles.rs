@@ -1,7 +1,7 @@
 //! Reading the limit cycles that `canid-mesh-tables limit-cycle` writes
 //! (`results/limit-cycles.json`).
 
-use crate::ApexState;
+use crate::{ApexState, SimError};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -20,30 +20,30 @@ pub struct CycleRecord {
 pub const DEFAULT_PATH: &str = "results/limit-cycles.json";
 
 /// The converged fixed point of controller `name` in the file at `path`.
-pub fn load_fixed_point(path: &Path, name: &str) -> Result<ApexState, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        format!(
-            "cannot read {}: {e} (run `cargo run --release -p canid-mesh-tables -- limit-cycle` to make it)",
-            path.display()
-        )
+pub fn load_fixed_point(path: &Path, name: &str) -> Result<ApexState, SimError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+        path: path.into(),
+        message: e.to_string(),
+        hint: "run `cargo run --release -p canid-mesh-tables -- limit-cycle` to make it",
     })?;
-    let records: Vec<CycleRecord> = serde_json::from_str(&text)
-        .map_err(|e| format!("{}: not a limit-cycle file: {e}", path.display()))?;
+    let format = |message: String| SimError::Format {
+        path: path.into(),
+        message,
+    };
+    let records: Vec<CycleRecord> =
+        serde_json::from_str(&text).map_err(|e| format(format!("not a limit-cycle file: {e}")))?;
     let record = records
         .into_iter()
         .find(|r| r.name == name)
-        .ok_or_else(|| format!("{}: no limit cycle for controller {name}", path.display()))?;
+        .ok_or_else(|| format(format!("no limit cycle for controller {name}")))?;
     if !record.converged || !record.fixed_point.is_finite() {
-        return Err(format!(
-            "{}: the {name} limit cycle did not converge",
-            path.display()
-        ));
+        return Err(format(format!("the {name} limit cycle did not converge")));
     }
     Ok(record.fixed_point)
 }
 
 /// The u1 fixed point from the committed file (for tests and benchmarks).
-pub fn committed_u1() -> Result<ApexState, String> {
+pub fn committed_u1() -> Result<ApexState, SimError> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("..")
         .join(DEFAULT_PATH);

@@ -14,6 +14,7 @@
 pub mod apex;
 pub mod closed_loop;
 pub mod cycles;
+pub mod error;
 pub mod integrator;
 pub mod model;
 pub mod output;
@@ -23,6 +24,20 @@ pub mod terrain;
 
 pub use apex::ApexState;
 pub use closed_loop::{apex_map, ClosedLoop, StepRecord};
+pub use error::SimError;
 pub use model::{Actuation, Leg, Model, State};
 pub use simulation::{Failure, SimConfig, Simulator};
 pub use terrain::{Gap, Terrain};
+
+/// Prints a line to stdout for the command-line tools; a closed stdout
+/// (`| head`) ends the program quietly (status 141, as SIGPIPE would)
+/// instead of panicking.
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(141);
+        }
+    }};
+}

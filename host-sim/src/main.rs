@@ -14,17 +14,6 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Prints a line to stdout; a closed stdout (`| head`) ends the program
-/// quietly instead of panicking.
-macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        if writeln!(std::io::stdout(), $($t)*).is_err() {
-            std::process::exit(141);
-        }
-    }};
-}
-
 #[derive(Parser)]
 #[command(
     name = "canid-host-sim",
@@ -119,7 +108,7 @@ fn print_row(model: &Model, index: usize, s: &StepRecord) {
             .map(|f| format!("{:.3}", f.position[0]))
             .unwrap_or_else(|| "-".into())
     };
-    say!(
+    canid_host_sim::say!(
         "{:>4} {:>8.4} {:>6} {:>9.4} {:>8.4} {:>8.4} {:>9} {:>9} {:>6.2}",
         index + 1,
         s.end_time,
@@ -191,7 +180,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         } else {
             PlanMode::Replan
         };
-        say!(
+        canid_host_sim::say!(
             "planning with {} ({} nodes), {}",
             mesh.display(),
             table.node_count(),
@@ -214,13 +203,13 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
             .map_err(|e| format!("--plan: {e}"))?;
     }
     for g in terrain.gaps() {
-        say!(
+        canid_host_sim::say!(
             "gap from x = {:.3} m to {:.3} m (front toe starts at {front_toe_x:.3} m)",
             g.start,
             g.end()
         );
     }
-    say!(
+    canid_host_sim::say!(
         "{:>4} {:>8} {:>6} {:>9} {:>8} {:>8} {:>9} {:>9} {:>6}",
         "step",
         "t_apex s",
@@ -242,7 +231,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 records.push(s);
             }
             Err(failure) => {
-                say!(
+                canid_host_sim::say!(
                     "step {}: FELL at t = {:.4} s: {failure}",
                     k + 1,
                     cl.sim.state.time
@@ -255,7 +244,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
     let wall_s = wall.elapsed().as_secs_f64();
     if let Some(nav) = cl.firmware.planner().0.as_deref() {
         let st = nav.stats;
-        say!(
+        canid_host_sim::say!(
             "navigator: {} plans, {} searches without a plan{}",
             st.plans,
             st.no_plans,
@@ -266,7 +255,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
     }
     let sim_s = cl.sim.state.time;
     let (accepted, rejected, evaluations) = cl.sim.integrator_stats();
-    say!(
+    canid_host_sim::say!(
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
@@ -277,7 +266,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         .map_err(|e| format!("{}: {e}", csv_path.display()))?;
     let png_path = out.join("bound.png");
     plot_run(&png_path, &model, &samples, &records, &terrain)?;
-    say!("wrote {} and {}", csv_path.display(), png_path.display());
+    canid_host_sim::say!("wrote {} and {}", csv_path.display(), png_path.display());
     Ok(outcome)
 }
 

@@ -3,7 +3,7 @@
 use canid_firmware::planner::GapTask;
 use canid_firmware::{Planner, PlannerConfig};
 use canid_host_sim::{cycles, Model, SimConfig};
-use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext};
+use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext, MAX_NODES};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::ModelParams;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -48,7 +48,7 @@ fn planning(c: &mut Criterion) {
     let mut group = c.benchmark_group("mesh");
     group.sample_size(10);
     group.bench_function("generate_dthr_2.0", |b| {
-        b.iter(|| black_box(generate(&ctx, &seed, 2.0, mean, sigma, &())))
+        b.iter(|| black_box(generate(&ctx, &seed, 2.0, mean, sigma, MAX_NODES, &())))
     });
     group.finish();
 }

@@ -10,17 +10,6 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Prints a line to stdout; a closed stdout (`| head`) ends the program
-/// quietly instead of panicking.
-macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        if writeln!(std::io::stdout(), $($t)*).is_err() {
-            std::process::exit(141);
-        }
-    }};
-}
-
 #[derive(Parser)]
 #[command(
     name = "canid-mesh-tables",
@@ -46,9 +35,13 @@ enum Command {
     /// Mesh the reachable apex states (paper Alg. 1) and write the compact
     /// table the planner and the firmware read.
     Mesh {
-        /// Distance threshold d_thr of eq. (1), in units of sigma.
-        #[arg(long, default_value_t = 0.5)]
+        /// Distance threshold d_thr of eq. (1), in units of sigma (the paper's
+        /// 0.5 makes a mesh too large for us: see the README).
+        #[arg(long, default_value_t = 1.0)]
         dthr: f64,
+        /// Stop with an error when the mesh grows past this many nodes.
+        #[arg(long, default_value_t = 65_000)]
+        max_nodes: usize,
         /// Where to write the table.
         #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
         out: PathBuf,
@@ -131,11 +124,11 @@ fn sweep(
         guaranteed_width_replan: guaranteed_width(&results, |c| ok(&c.replan)),
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    say!(
+    canid_host_sim::say!(
         "{} cases in {wall:.1} s: {} planned (mean {:.1} steps), crossed open loop {}, with replanning {}",
         summary.cases, summary.planned, summary.mean_plan_length, summary.open_loop_success, summary.replan_success
     );
-    say!(
+    canid_host_sim::say!(
         "A* mean {:.2} ms, max {:.2} ms (wall, not a benchmark)",
         summary.astar_mean_s * 1e3,
         summary.astar_max_s * 1e3
@@ -147,7 +140,7 @@ fn sweep(
             .unwrap_or(0.0)
     };
     for l in [0.0, 0.5, 1.0, 1.5, 2.0, 2.5] {
-        say!(
+        canid_host_sim::say!(
             "guaranteed width from lookahead {l:.1} m: open loop {:.2} m, replanning {:.2} m",
             at(&summary.guaranteed_width_open_loop, l),
             at(&summary.guaranteed_width_replan, l)
@@ -187,7 +180,7 @@ fn sweep(
     };
     let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
     std::fs::write(out.join("sweep.json"), json + "\n").map_err(|e| e.to_string())?;
-    say!("wrote {}/sweep.json and three figures", out.display());
+    canid_host_sim::say!("wrote {}/sweep.json and three figures", out.display());
     Ok(())
 }
 
@@ -201,7 +194,7 @@ impl canid_mesh_tables::mesh::Progress for Bar {
     }
 }
 
-fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf) -> Result<(), String> {
+fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf, max_nodes: usize) -> Result<(), String> {
     use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext};
     if !(dthr.is_finite() && dthr > 0.0 && dthr <= 100.0) {
         return Err(format!("--dthr {dthr}: must be above 0 and at most 100"));
@@ -223,7 +216,7 @@ fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf) -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?,
     );
-    let mesh = generate(&ctx, &seed, dthr, mean, sigma, &Bar(bar.clone()))?;
+    let mesh = generate(&ctx, &seed, dthr, mean, sigma, max_nodes, &Bar(bar.clone()))?;
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let bytes =
@@ -232,27 +225,27 @@ fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
     std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
-    say!(
+    canid_host_sim::say!(
         "d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail",
         mesh.nodes.len(),
         mesh.transitions.len(),
         100.0 * mesh.failure_fraction()
     );
-    say!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
-    say!(
+    canid_host_sim::say!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
+    canid_host_sim::say!(
         "wall time {wall:.1} s ({pilot_s:.1} s pilot for sigma) on {} threads",
         rayon::current_num_threads()
     );
-    say!(
+    canid_host_sim::say!(
         "table {} bytes ({:.1} KiB) -> {}",
         bytes.len(),
         bytes.len() as f64 / 1024.0,
         out.display()
     );
     let own = mesh.own_sigma();
-    say!("{:<8} {:>12} {:>12}", "", "sigma pilot", "sigma mesh");
+    canid_host_sim::say!("{:<8} {:>12} {:>12}", "", "sigma pilot", "sigma mesh");
     for (k, name) in canid_host_sim::ApexState::NAMES.iter().enumerate() {
-        say!("{name:<8} {:>12.4e} {:>12.4e}", mesh.sigma[k], own[k]);
+        canid_host_sim::say!("{name:<8} {:>12.4e} {:>12.4e}", mesh.sigma[k], own[k]);
     }
     Ok(())
 }
@@ -263,7 +256,8 @@ fn run(cli: Cli) -> Result<(), String> {
             dthr,
             out,
             limit_cycles,
-        } => mesh(dthr, out, limit_cycles),
+            max_nodes,
+        } => mesh(dthr, out, limit_cycles, max_nodes),
         Command::Sweep {
             out,
             mesh,
@@ -343,7 +337,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 }
                 cycles.push(best);
             }
-            say!(
+            canid_host_sim::say!(
                 "{:<6} {:>22} {:>5} {:>9} {:>7} {:>7} {:>7} {:>8} {:>6}",
                 "name",
                 "u_deg",
@@ -356,7 +350,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 "stable"
             );
             for c in &cycles {
-                say!(
+                canid_host_sim::say!(
                     "{:<6} {:>22} {:>5} {:>9.1e} {:>7.3} {:>7.3} {:>7.4} {:>8.3} {:>6}{}",
                     c.name,
                     format!("{:?}", c.u_deg),
@@ -378,7 +372,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             let json = serde_json::to_string_pretty(&cycles).map_err(|e| e.to_string())?;
             std::fs::write(&out, json + "\n").map_err(|e| format!("{}: {e}", out.display()))?;
-            say!(
+            canid_host_sim::say!(
                 "wrote {} in {:.1} s",
                 out.display(),
                 start.elapsed().as_secs_f64()

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 
 /// Depth of the pilot controller sequences that fix sigma.
 pub const PILOT_DEPTH: usize = 3;
-/// A mesh larger than this is refused (the table's u16 node indices).
+/// The table's u16 node indices cap any mesh at this many nodes.
 pub const MAX_NODES: usize = 65_000;
 
 /// The mesh: nodes, transitions and the scaling they were made with.
@@ -190,8 +190,10 @@ pub fn generate(
     distance_threshold: f64,
     mean: [f64; APEX_DIM],
     sigma: [f64; APEX_DIM],
+    max_nodes: usize,
     progress: &dyn Progress,
 ) -> Result<Mesh, String> {
+    let max_nodes = max_nodes.min(MAX_NODES);
     let controllers: Vec<ControllerId> = ControllerId::all().collect();
     let c = controllers.len();
     let thr2 = distance_threshold * distance_threshold;
@@ -230,8 +232,10 @@ pub fn generate(
                     let late = nearest_in(&zs, frozen..zs.len(), &z);
                     let (best, d2) = if late.1 < near.1 { late } else { near };
                     if d2 > thr2 {
-                        if nodes.len() >= MAX_NODES {
-                            return Err(format!("mesh exceeds {MAX_NODES} nodes: raise d_thr"));
+                        if nodes.len() >= max_nodes {
+                            return Err(format!(
+                                "mesh exceeds {max_nodes} nodes (after {done} simulated steps): raise d_thr"
+                            ));
                         }
                         nodes.push(step.end_apex());
                         zs.push(z);

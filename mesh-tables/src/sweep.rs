@@ -8,6 +8,7 @@ use canid_firmware::FirmwareConfig;
 use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig};
 use canid_host_sim::closed_loop::ClosedLoop;
 use canid_host_sim::model::split;
+use canid_host_sim::simulation::ContactEvent;
 use canid_host_sim::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::{ControllerId, ModelParams};
@@ -52,6 +53,19 @@ pub struct SweepCase {
     pub replan: Option<Verification>,
 }
 
+/// Least distance of the touchdowns to any gap edge, m.
+fn edge_distance<'a>(touchdowns: impl Iterator<Item = &'a ContactEvent>, gaps: &[Gap]) -> f64 {
+    let mut d = f64::INFINITY;
+    for e in touchdowns {
+        for g in gaps {
+            d = d
+                .min((e.position[0] - g.start).abs())
+                .min((e.position[0] - g.end()).abs());
+        }
+    }
+    d
+}
+
 /// Steps run after the rear hip has passed the far edge, to see the robot
 /// back on its feet.
 pub const STEPS_AFTER_GAP: usize = 8;
@@ -85,13 +99,7 @@ fn verify(
         match cl.run_step() {
             Ok(step) => {
                 steps += 1;
-                for f in &step.footholds {
-                    for g in &gaps {
-                        clearance = clearance
-                            .min((f.position[0] - g.start).abs())
-                            .min((f.position[0] - g.end()).abs());
-                    }
-                }
+                clearance = clearance.min(edge_distance(step.footholds.iter(), &gaps));
                 if step.end[canid_shared::Coordinate::X1.index()] > far {
                     after += 1;
                     if after >= STEPS_AFTER_GAP {
@@ -101,13 +109,8 @@ fn verify(
             }
             Err(e) => {
                 // Footholds of the failing step count too (a toe in the gap).
-                for e in cl.sim.contact_log.iter().filter(|e| e.touchdown) {
-                    for g in &gaps {
-                        clearance = clearance
-                            .min((e.position[0] - g.start).abs())
-                            .min((e.position[0] - g.end()).abs());
-                    }
-                }
+                let touchdowns = cl.sim.contact_log.iter().filter(|e| e.touchdown);
+                clearance = clearance.min(edge_distance(touchdowns, &gaps));
                 failure = Some(e.to_string());
                 break;
             }
