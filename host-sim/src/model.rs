@@ -7,7 +7,7 @@
 //! Passive leg and spine forces, actuator torques and the Kelvin-Voigt ground
 //! (eqs. 15-17) enter Q.
 
-use canid_shared::kinematics::{mass_index, Kinematics, Pose};
+use canid_shared::kinematics::{mass_index, ArmLength, Kinematics, Pose};
 use canid_shared::{Coordinate, ModelParams, DOF};
 use nalgebra::SMatrix;
 
@@ -215,29 +215,74 @@ impl Model {
         let mut h = [0.0; DOF];
         let mut ground_forces = [[0.0; 2]; 2];
         let pose = Pose::new(q);
+        let (x, y) = (Coordinate::X1.index(), Coordinate::Y1.index());
+        // Upper triangle only; mirrored below.
+        let mut add = |r: usize, c: usize, v: f64| {
+            if r <= c {
+                m[r][c] += v;
+            } else {
+                m[c][r] += v;
+            }
+        };
         for (index, pm) in self.kinematics.masses.iter().enumerate() {
-            let motion = pm.point.motion(&pose, qd);
-            let acc = motion.velocity_product_acceleration;
-            // External force on this point: gravity, inertial velocity terms, ground.
-            let mut f = [-pm.mass * acc[0], -pm.mass * (acc[1] + p.gravity)];
+            // The point is H_r + sum a_i e(phi_i): per arm its length, the
+            // angle's cos/sin and rate, the length's rate and coordinate.
+            let mut arms = [(0usize, 0.0, 0.0, 0.0, 0.0, 0.0, None); 3];
+            let mut n = 0;
+            let (mut pos, mut vel, mut acc) = ([q[x], q[y]], [qd[x], qd[y]], [0.0; 2]);
+            for arm in pm.point.arms() {
+                let k = arm.angle.index();
+                let (c, s) = pose.cos_sin(k);
+                let w = qd[k];
+                let (a, a_dot, var) = match arm.length {
+                    ArmLength::Fixed(l) => (l, 0.0, None),
+                    ArmLength::Variable(r) => (q[r.index()], qd[r.index()], Some(r.index())),
+                };
+                pos[0] += a * c;
+                pos[1] += a * s;
+                vel[0] += a_dot * c - a * w * s;
+                vel[1] += a_dot * s + a * w * c;
+                acc[0] += -a * w * w * c - 2.0 * a_dot * w * s;
+                acc[1] += -a * w * w * s + 2.0 * a_dot * w * c;
+                arms[n] = (k, a, c, s, w, a_dot, var);
+                n += 1;
+            }
+            let mass = pm.mass;
+            // External force on this point: gravity, velocity-product terms, ground.
+            let mut f = [-mass * acc[0], -mass * (acc[1] + p.gravity)];
             for leg in Leg::BOTH {
                 if index == Self::toe_mass(leg) {
                     if let Some(anchor) = anchors[leg.index()] {
-                        let g = self.ground_force(motion.position, motion.velocity, anchor);
+                        let g = self.ground_force(pos, vel, anchor);
                         ground_forces[leg.index()] = g;
                         f[0] += g[0];
                         f[1] += g[1];
                     }
                 }
             }
-            let cols = motion.jacobian.as_slice();
-            for (i, (a, ca)) in cols.iter().enumerate() {
-                h[*a] += ca[0] * f[0] + ca[1] * f[1];
-                let (mx, my) = (pm.mass * ca[0], pm.mass * ca[1]);
-                // Upper triangle only; mirrored below.
-                for (b, cb) in &cols[i..] {
-                    let (r, c) = if a <= b { (*a, *b) } else { (*b, *a) };
-                    m[r][c] += mx * cb[0] + my * cb[1];
+            // Q += J^T f and M += m J^T J, column by column of J: x1 (1, 0),
+            // y1 (0, 1), each angle a (-s, c), each variable length (c, s).
+            h[x] += f[0];
+            h[y] += f[1];
+            add(x, x, mass);
+            add(y, y, mass);
+            let arms = &arms[..n];
+            for (i, &(k, a, c, s, _, _, var)) in arms.iter().enumerate() {
+                h[k] += a * (-s * f[0] + c * f[1]);
+                add(x, k, -mass * a * s);
+                add(y, k, mass * a * c);
+                for &(kj, aj, cj, sj, _, _, _) in &arms[i..] {
+                    add(k, kj, mass * a * aj * (c * cj + s * sj));
+                }
+                if let Some(r) = var {
+                    h[r] += c * f[0] + s * f[1];
+                    add(x, r, mass * c);
+                    add(y, r, mass * s);
+                    add(r, r, mass);
+                    for &(kj, aj, cj, sj, _, _, _) in arms {
+                        // e_perp(phi_j) . e(phi_i)
+                        add(kj, r, mass * aj * (cj * s - sj * c));
+                    }
                 }
             }
         }

@@ -95,6 +95,11 @@ pub struct Pose<T> {
 }
 
 impl<T: Float> Pose<T> {
+    /// `(cos, sin)` of angle coordinate `k` (th1..th4 are 0..4).
+    pub fn cos_sin(&self, k: usize) -> (T, T) {
+        (self.cos[k], self.sin[k])
+    }
+
     /// The pose of configuration `q`.
     pub fn new(q: &[T; DOF]) -> Pose<T> {
         Pose {
