@@ -66,6 +66,20 @@ fn configuration(s: &SensorFrame) -> [f32; DOF] {
     ]
 }
 
+/// The generalized velocities qdot a sensor sample gives.
+fn rates(s: &SensorFrame) -> [f32; DOF] {
+    [
+        s.rear_leg_rate_abs(),
+        s.rear_body_rate,
+        s.front_body_rate,
+        s.front_leg_rate_abs(),
+        s.rear_leg_rate,
+        s.front_leg_rate,
+        s.hip_velocity_x,
+        s.hip_velocity_y,
+    ]
+}
+
 /// The bounding controller, consulting `P` at every apex.
 #[derive(Debug, Clone)]
 pub struct Firmware<P = NoPlanner> {
@@ -171,23 +185,14 @@ impl<P: ApexPlanner> Firmware<P> {
             }
         });
         ApexObservation {
-            state: [
-                q[0],
-                q[1],
-                q[2],
-                q[3],
-                q[4],
-                q[5],
-                q[7],
-                s.rear_leg_rate_abs(),
-                s.rear_body_rate,
-                s.front_body_rate,
-                s.front_leg_rate_abs(),
-                s.rear_leg_rate,
-                s.front_leg_rate,
-                s.hip_velocity_x,
-                s.hip_velocity_y,
-            ],
+            state: {
+                // The apex coordinates: q without x1, then all eight rates.
+                let qd = rates(s);
+                [
+                    q[0], q[1], q[2], q[3], q[4], q[5], q[7], qd[0], qd[1], qd[2], qd[3], qd[4],
+                    qd[5], qd[6], qd[7],
+                ]
+            },
             gap,
         }
     }
@@ -238,16 +243,7 @@ impl<P: ApexPlanner> Firmware<P> {
         }
         let q = configuration(s);
         let (th1, th4) = (q[0], q[3]);
-        let qd: [f32; DOF] = [
-            s.rear_leg_rate_abs(),
-            s.rear_body_rate,
-            s.front_body_rate,
-            s.front_leg_rate_abs(),
-            s.rear_leg_rate,
-            s.front_leg_rate,
-            s.hip_velocity_x,
-            s.hip_velocity_y,
-        ];
+        let qd = rates(s);
         let com_vy = self.kinematics.com_velocity(&q, &qd)[1];
         if self.phase.update(s.contact.rear, s.contact.front, com_vy) {
             let observation = self.observe(s);

@@ -168,39 +168,18 @@ pub fn run_case(
         ),
         Err(e) => (false, 0, None, Some(e.to_string())),
     };
-    let (open_loop, replan) = if planned {
-        (
-            Some(verify(
-                table,
-                start,
-                &terrain,
-                far,
-                PlanMode::OpenLoop,
-                recover,
-            )),
-            Some(verify(
-                table,
-                start,
-                &terrain,
-                far,
-                PlanMode::Replan,
-                recover,
-            )),
-        )
-    } else {
-        // Replanning may still find a way once the robot is under way.
-        (
-            None,
-            Some(verify(
-                table,
-                start,
-                &terrain,
-                far,
-                PlanMode::Replan,
-                recover,
-            )),
-        )
-    };
+    // Replanning runs even without a first plan: it may find a way once
+    // the robot is under way.
+    let open_loop =
+        planned.then(|| verify(table, start, &terrain, far, PlanMode::OpenLoop, recover));
+    let replan = Some(verify(
+        table,
+        start,
+        &terrain,
+        far,
+        PlanMode::Replan,
+        recover,
+    ));
     SweepCase {
         x_near,
         w_gap,
