@@ -1,0 +1,107 @@
+//! Table-driven switching: what the navigator does with the schedule at an
+//! apex, with and without a gap, open loop and replanning.
+
+use canid_firmware::planner::GapTask;
+use canid_firmware::{
+    ApexObservation, ApexPlanner, ControllerSchedule, Navigator, PlanMode, PlannerConfig,
+};
+use canid_shared::mesh_table::{
+    encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM,
+};
+use canid_shared::ControllerId;
+
+fn tr(successor: Successor, adv: f32, rear: f32, front: f32) -> Transition {
+    Transition {
+        successor,
+        hip_advance: adv,
+        rear_foothold: Some(rear),
+        front_foothold: Some(front),
+    }
+}
+
+/// Node 0 is the limit cycle (0.5 m steps under controller 0); controller 1
+/// takes a longer step to node 1, from which controller 0 returns.
+fn table_bytes() -> Vec<u8> {
+    let n = |i| Successor::Node(i);
+    let mut far = [0.0; STATE_DIM];
+    far[0] = 3.0;
+    encode(&TableContents {
+        nodes: vec![[0.0; STATE_DIM], far],
+        transitions: vec![
+            tr(n(0), 0.5, 0.25, 0.625),
+            tr(n(1), 0.875, 0.125, 0.75),
+            tr(n(0), 0.5, 0.25, 0.625),
+            tr(Successor::Failed(FailureCode::PitchLimit), 0.0, 0.0, 0.0),
+        ],
+        controller_count: 2,
+        limit_cycle_node: 0,
+        distance_threshold: 0.5,
+        mean_hip_advance: 0.5,
+        state_mean: [0.0; STATE_DIM],
+        sigma: [1.0; STATE_DIM],
+    })
+    .expect("encodes")
+}
+
+fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {
+    let mut state = [0.0; STATE_DIM];
+    state[0] = state0;
+    ApexObservation { state, gap }
+}
+
+#[test]
+fn plans_across_a_gap_and_queues_the_plan() {
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, PlannerConfig::default(), PlanMode::OpenLoop);
+    let mut schedule = ControllerSchedule::new();
+    // No gap: nothing planned, the schedule untouched.
+    schedule.push(ControllerId::PRIMARY).expect("room");
+    assert!(!nav.at_apex(&observation(None, 0.0), &mut schedule));
+    assert_eq!(schedule.len(), 1);
+    // A gap where u1's front foot lands (0.625 m): the long step avoids it.
+    let gap = GapTask {
+        near_edge: 0.56,
+        far_edge: 0.69,
+    };
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 1, "{:?}", nav.stats);
+    assert!(!schedule.is_empty());
+    assert_eq!(schedule.next_step(), ControllerId::new(1).expect("id"));
+    // Open loop: the next apex does not plan again.
+    assert!(!nav.at_apex(&observation(Some(gap), 3.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 1);
+}
+
+#[test]
+fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, PlannerConfig::default(), PlanMode::Replan);
+    let mut schedule = ControllerSchedule::new();
+    let gap = GapTask {
+        near_edge: 0.56,
+        far_edge: 0.69,
+    };
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 2);
+    // Past the gap, measured on node 1 (off the limit cycle): a plan back.
+    assert!(nav.at_apex(&observation(None, 3.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 3);
+    assert_eq!(schedule.next_step(), ControllerId::PRIMARY);
+    // Back on the limit cycle: the schedule is cleared, u1 from here.
+    assert!(nav.at_apex(&observation(None, 0.0), &mut schedule));
+    assert!(schedule.is_empty());
+    // An impossible gap: no plan, u1, and the reason is kept.
+    let wall = GapTask {
+        near_edge: 0.1,
+        far_edge: 5.0,
+    };
+    assert!(nav.at_apex(&observation(Some(wall), 0.0), &mut schedule));
+    assert!(schedule.is_empty());
+    assert_eq!(nav.stats.no_plans, 1);
+    assert!(nav.stats.last_failure.is_some());
+}
