@@ -1,6 +1,9 @@
 //! Table-driven switching: what the navigator does with the schedule at an
 //! apex, with and without a gap, open loop and replanning.
 
+// Test helpers outside #[test] functions may panic: that is a test failure.
+#![allow(clippy::expect_used)]
+
 use canid_firmware::planner::GapTask;
 use canid_firmware::{
     ApexObservation, ApexPlanner, ControllerSchedule, Navigator, PlanMode, PlannerConfig,
