@@ -41,6 +41,15 @@ pub enum SharedError {
     TableValueRange,
     /// A transition points at a node that does not exist.
     TableSuccessor,
+    /// A CAN frame of a length E2E protection does not cover (2..=8 bytes).
+    FrameLength(u8),
+    /// A CAN frame whose E2E CRC does not match.
+    FrameCrc {
+        /// CRC in the frame.
+        stored: u8,
+        /// CRC of its contents.
+        computed: u8,
+    },
 }
 
 impl fmt::Display for SharedError {
@@ -77,6 +86,13 @@ impl fmt::Display for SharedError {
             SharedError::TableSuccessor => {
                 write!(f, "a mesh transition points at a node that does not exist")
             }
+            SharedError::FrameLength(n) => {
+                write!(f, "CAN frame of {n} bytes: E2E protection needs 2 to 8")
+            }
+            SharedError::FrameCrc { stored, computed } => write!(
+                f,
+                "CAN frame CRC mismatch: stored {stored:#04x}, computed {computed:#04x}"
+            ),
         }
     }
 }

@@ -7,12 +7,14 @@
 //!   same geometry.
 //! * [`controller`]: the controller vector u = [th_rl_TD, th_fl_TD, th_f] (eq. 28)
 //!   and the seven controllers of paper Sec. IV-D.
+//! * [`e2e`]: CRC-8 (SAE J1850) and rolling-counter protection for CAN frames.
 //! * [`mesh_table`]: the compact mesh table the planner reads in place.
 //! * [`frames`]: what crosses between the robot and the firmware: the
 //!   [`SensorFrame`] and the [`CommandFrame`].
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 
 pub mod controller;
+pub mod e2e;
 pub mod error;
 pub mod frames;
 pub mod kinematics;

@@ -1,0 +1,173 @@
+//! End-to-end protection for CAN frames, after AUTOSAR E2E profile 1: a
+//! CRC-8 (SAE J1850, polynomial 0x1D) over a per-message data id and the
+//! payload, and a 4-bit rolling counter. The building block of the wire
+//! protocol (issue 3); no message layout lives here.
+//!
+//! Frame layout: byte 0 is the CRC; the low nibble of byte 1 is the counter
+//! (its high nibble and the remaining bytes are the message's). The CRC runs
+//! over the data id (low byte, then high byte) and bytes 1.. of the frame.
+
+use crate::SharedError;
+
+/// CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF
+/// (check value of "123456789": 0x4B).
+pub fn crc8_j1850(chunks: &[&[u8]]) -> u8 {
+    let mut crc: u8 = 0xFF;
+    for chunk in chunks {
+        for &b in *chunk {
+            crc ^= b;
+            for _ in 0..8 {
+                crc = if crc & 0x80 != 0 {
+                    (crc << 1) ^ 0x1D
+                } else {
+                    crc << 1
+                };
+            }
+        }
+    }
+    crc ^ 0xFF
+}
+
+fn frame_crc(data_id: u16, frame: &[u8]) -> u8 {
+    crc8_j1850(&[&data_id.to_le_bytes(), &frame[1..]])
+}
+
+/// Writes `counter` (mod 16) and the CRC into a frame of 2..=8 bytes whose
+/// message bytes (byte 1's high nibble, bytes 2..) are already in place.
+pub fn protect(data_id: u16, counter: u8, frame: &mut [u8]) -> Result<(), SharedError> {
+    if !(2..=8).contains(&frame.len()) {
+        return Err(SharedError::FrameLength(frame.len() as u8));
+    }
+    frame[1] = (frame[1] & 0xF0) | (counter & 0x0F);
+    frame[0] = frame_crc(data_id, frame);
+    Ok(())
+}
+
+/// Checks a received frame's CRC; returns its counter.
+pub fn check(data_id: u16, frame: &[u8]) -> Result<u8, SharedError> {
+    if !(2..=8).contains(&frame.len()) {
+        return Err(SharedError::FrameLength(frame.len() as u8));
+    }
+    let computed = frame_crc(data_id, frame);
+    if computed != frame[0] {
+        return Err(SharedError::FrameCrc {
+            stored: frame[0],
+            computed,
+        });
+    }
+    Ok(frame[1] & 0x0F)
+}
+
+/// What the counter of an accepted frame says about the stream.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sequence {
+    /// The first frame seen.
+    Initial,
+    /// The next frame, after `lost` missing ones (0 = none).
+    Next {
+        /// Frames missed in between.
+        lost: u8,
+    },
+    /// The same counter again: a duplicate or a replay; not fresh.
+    Repeated,
+    /// Further ahead than the tolerated loss (or a replay of an old frame).
+    OutOfSequence,
+}
+
+/// Tracks one message's rolling counter (AUTOSAR's MaxDeltaCounter check).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CounterCheck {
+    last: Option<u8>,
+    /// Largest accepted counter step (1 = no frame may be lost).
+    pub max_delta: u8,
+}
+
+impl CounterCheck {
+    /// A check that tolerates up to `max_delta - 1` lost frames (1..=14).
+    pub const fn new(max_delta: u8) -> Self {
+        CounterCheck {
+            last: None,
+            max_delta,
+        }
+    }
+
+    /// Classifies the counter of a frame whose CRC passed; a frame is fresh
+    /// only for [`Sequence::Initial`] and [`Sequence::Next`], and only then
+    /// does the check move on.
+    pub fn accept(&mut self, counter: u8) -> Sequence {
+        let counter = counter & 0x0F;
+        let Some(last) = self.last else {
+            self.last = Some(counter);
+            return Sequence::Initial;
+        };
+        let delta = counter.wrapping_sub(last) & 0x0F;
+        if delta == 0 {
+            Sequence::Repeated
+        } else if delta <= self.max_delta {
+            self.last = Some(counter);
+            Sequence::Next { lost: delta - 1 }
+        } else {
+            Sequence::OutOfSequence
+        }
+    }
+
+    /// Forgets the stream (after a timeout): the next frame is initial.
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crc8_j1850_matches_its_check_value() {
+        assert_eq!(crc8_j1850(&[b"123456789"]), 0x4B);
+        assert_eq!(crc8_j1850(&[b"1234", b"56789"]), 0x4B);
+    }
+
+    #[test]
+    fn protected_frame_bytes_are_frozen() {
+        let mut frame = [0u8, 0x50, 0x11, 0x22, 0x33, 0x44, 0x55, 0x66];
+        protect(0x0123, 7, &mut frame).unwrap();
+        let expected_crc =
+            crc8_j1850(&[&[0x23, 0x01], &[0x57, 0x11, 0x22, 0x33, 0x44, 0x55, 0x66]]);
+        assert_eq!(frame[1], 0x57);
+        assert_eq!(frame[0], expected_crc);
+        assert_eq!(frame[0], 0x48, "frozen: the CRC of this frame");
+        assert_eq!(check(0x0123, &frame), Ok(7));
+    }
+
+    #[test]
+    fn every_single_bit_flip_and_a_wrong_data_id_are_caught() {
+        let mut frame = [0u8, 0x00, 1, 2, 3, 4, 5, 6];
+        protect(0x0042, 3, &mut frame).unwrap();
+        for byte in 0..8 {
+            for bit in 0..8 {
+                let mut bad = frame;
+                bad[byte] ^= 1 << bit;
+                assert!(check(0x0042, &bad).is_err(), "flip {byte}.{bit} not caught");
+            }
+        }
+        assert!(check(0x0043, &frame).is_err());
+        assert_eq!(check(0x0042, &frame[..1]), Err(SharedError::FrameLength(1)));
+        assert_eq!(
+            protect(0, 0, &mut [0u8; 9]),
+            Err(SharedError::FrameLength(9))
+        );
+    }
+
+    #[test]
+    fn counters_classify_duplicates_losses_and_replays() {
+        let mut c = CounterCheck::new(3);
+        assert_eq!(c.accept(14), Sequence::Initial);
+        assert_eq!(c.accept(15), Sequence::Next { lost: 0 });
+        assert_eq!(c.accept(15), Sequence::Repeated);
+        assert_eq!(c.accept(1), Sequence::Next { lost: 1 }); // wraps, one lost
+        assert_eq!(c.accept(14), Sequence::OutOfSequence); // an old frame replayed
+        assert_eq!(c.accept(2), Sequence::Next { lost: 0 }); // the stream goes on
+        c.reset();
+        assert_eq!(c.accept(9), Sequence::Initial);
+    }
+}
