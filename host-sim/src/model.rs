@@ -7,7 +7,7 @@
 //! Passive leg and spine forces, actuator torques and the Kelvin-Voigt ground
 //! (eqs. 15-17) enter Q.
 
-use canid_shared::kinematics::{mass_index, ArmLength, Kinematics, Pose};
+use canid_shared::kinematics::{mass_index, Kinematics, Pose};
 use canid_shared::{Coordinate, ModelParams, DOF};
 use nalgebra::SMatrix;
 
@@ -225,28 +225,12 @@ impl Model {
             }
         };
         for (index, pm) in self.kinematics.masses.iter().enumerate() {
-            // The point is H_r + sum a_i e(phi_i): per arm its length, the
-            // angle's cos/sin and rate, the length's rate and coordinate.
-            let mut arms = [(0usize, 0.0, 0.0, 0.0, 0.0, 0.0, None); 3];
-            let mut n = 0;
-            let (mut pos, mut vel, mut acc) = ([q[x], q[y]], [qd[x], qd[y]], [0.0; 2]);
-            for arm in pm.point.arms() {
-                let k = arm.angle.index();
-                let (c, s) = pose.cos_sin(k);
-                let w = qd[k];
-                let (a, a_dot, var) = match arm.length {
-                    ArmLength::Fixed(l) => (l, 0.0, None),
-                    ArmLength::Variable(r) => (q[r.index()], qd[r.index()], Some(r.index())),
-                };
-                pos[0] += a * c;
-                pos[1] += a * s;
-                vel[0] += a_dot * c - a * w * s;
-                vel[1] += a_dot * s + a * w * c;
-                acc[0] += -a * w * w * c - 2.0 * a_dot * w * s;
-                acc[1] += -a * w * w * s + 2.0 * a_dot * w * c;
-                arms[n] = (k, a, c, s, w, a_dot, var);
-                n += 1;
-            }
+            let motion = pm.point.motion(&pose, qd);
+            let (pos, vel, acc) = (
+                motion.position,
+                motion.velocity,
+                motion.velocity_product_acceleration,
+            );
             let mass = pm.mass;
             // External force on this point: gravity, velocity-product terms, ground.
             let mut f = [-mass * acc[0], -mass * (acc[1] + p.gravity)];
@@ -266,22 +250,33 @@ impl Model {
             h[y] += f[1];
             add(x, x, mass);
             add(y, y, mass);
-            let arms = &arms[..n];
-            for (i, &(k, a, c, s, _, _, var)) in arms.iter().enumerate() {
+            let arms = motion.arms();
+            for (i, arm) in arms.iter().enumerate() {
+                let (k, a, c, s, var) = (
+                    arm.angle,
+                    arm.length,
+                    arm.cos,
+                    arm.sin,
+                    arm.length_coordinate,
+                );
                 h[k] += a * (-s * f[0] + c * f[1]);
                 add(x, k, -mass * a * s);
                 add(y, k, mass * a * c);
-                for &(kj, aj, cj, sj, _, _, _) in &arms[i..] {
-                    add(k, kj, mass * a * aj * (c * cj + s * sj));
+                for aj in &arms[i..] {
+                    add(
+                        k,
+                        aj.angle,
+                        mass * a * aj.length * (c * aj.cos + s * aj.sin),
+                    );
                 }
                 if let Some(r) = var {
                     h[r] += c * f[0] + s * f[1];
                     add(x, r, mass * c);
                     add(y, r, mass * s);
                     add(r, r, mass);
-                    for &(kj, aj, cj, sj, _, _, _) in arms {
+                    for aj in arms {
                         // e_perp(phi_j) . e(phi_i)
-                        add(kj, r, mass * aj * (cj * s - sj * c));
+                        add(aj.angle, r, mass * aj.length * (aj.cos * s - aj.sin * c));
                     }
                 }
             }

@@ -67,23 +67,6 @@ pub struct Point<T> {
     count: usize,
 }
 
-/// Nonzero columns of a point Jacobian: (coordinate index, d(x,y)/dq_i).
-/// A point depends on x1, y1 and at most three angles and one length.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JacobianColumns<T> {
-    /// The nonzero columns; only the first `len` are used.
-    pub columns: [(usize, [T; 2]); 6],
-    /// How many columns are in use.
-    pub len: usize,
-}
-
-impl<T: Float> JacobianColumns<T> {
-    /// The used columns.
-    pub fn as_slice(&self) -> &[(usize, [T; 2])] {
-        &self.columns[..self.len]
-    }
-}
-
 /// A configuration q with the sines and cosines of its four angles, computed
 /// once: every point of the model reuses them.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,11 +78,6 @@ pub struct Pose<T> {
 }
 
 impl<T: Float> Pose<T> {
-    /// `(cos, sin)` of angle coordinate `k` (th1..th4 are 0..4).
-    pub fn cos_sin(&self, k: usize) -> (T, T) {
-        (self.cos[k], self.sin[k])
-    }
-
     /// The pose of configuration `q`.
     pub fn new(q: &[T; DOF]) -> Pose<T> {
         Pose {
@@ -110,6 +88,23 @@ impl<T: Float> Pose<T> {
     }
 }
 
+/// One arm evaluated at a pose: all the Lagrangian needs of it. The arm
+/// contributes the Jacobian column `length (-sin, cos)` for its angle and,
+/// when its length is a coordinate, the column `(cos, sin)` for that length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmTerm<T> {
+    /// Index in q of the arm's angle.
+    pub angle: usize,
+    /// The arm's length now, m.
+    pub length: T,
+    /// cos of the angle.
+    pub cos: T,
+    /// sin of the angle.
+    pub sin: T,
+    /// Index in q of the length, when it is a coordinate (a leg).
+    pub length_coordinate: Option<usize>,
+}
+
 /// Everything about one point's motion at once (one pass over its arms).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointMotion<T> {
@@ -117,10 +112,19 @@ pub struct PointMotion<T> {
     pub position: [T; 2],
     /// Velocity.
     pub velocity: [T; 2],
-    /// Jacobian dp/dq.
-    pub jacobian: JacobianColumns<T>,
-    /// `Jdot qdot`.
+    /// `Jdot qdot`: the acceleration when qddot = 0 (centripetal
+    /// `-a w^2 e` and Coriolis `2 adot w e_perp` terms).
     pub velocity_product_acceleration: [T; 2],
+    arms: [ArmTerm<T>; 3],
+    count: usize,
+}
+
+impl<T> PointMotion<T> {
+    /// The evaluated arms, rear hip outwards; with the x1 and y1 columns
+    /// (1, 0) and (0, 1) they give the point's Jacobian.
+    pub fn arms(&self) -> &[ArmTerm<T>] {
+        &self.arms[..self.count]
+    }
 }
 
 fn real<T: Float>(x: f64) -> T {
@@ -164,42 +168,48 @@ impl<T: Float> Point<T> {
         (a, pose.cos[k], pose.sin[k])
     }
 
-    /// Position, velocity, Jacobian and `Jdot qdot` in one pass.
+    /// Position, velocity, `Jdot qdot` and the evaluated arms in one pass:
+    /// the simulator's equations of motion are built from this.
     pub fn motion(&self, pose: &Pose<T>, qd: &[T; DOF]) -> PointMotion<T> {
         let q = &pose.q;
         let two = T::one() + T::one();
+        let unused = ArmTerm {
+            angle: 0,
+            length: T::zero(),
+            cos: T::zero(),
+            sin: T::zero(),
+            length_coordinate: None,
+        };
         let mut m = PointMotion {
             position: [q[Coordinate::X1.index()], q[Coordinate::Y1.index()]],
             velocity: [qd[Coordinate::X1.index()], qd[Coordinate::Y1.index()]],
-            jacobian: JacobianColumns {
-                columns: [(0, [T::zero(); 2]); 6],
-                len: 2,
-            },
             velocity_product_acceleration: [T::zero(); 2],
+            arms: [unused; 3],
+            count: 0,
         };
-        m.jacobian.columns[0] = (Coordinate::X1.index(), [T::one(), T::zero()]);
-        m.jacobian.columns[1] = (Coordinate::Y1.index(), [T::zero(), T::one()]);
         for arm in self.arms() {
             let (a, c, s) = Self::arm_terms(arm, pose);
-            let w = qd[arm.angle.index()];
-            let a_dot = match arm.length {
-                ArmLength::Fixed(_) => T::zero(),
-                ArmLength::Variable(k) => qd[k.index()],
+            let k = arm.angle.index();
+            let w = qd[k];
+            let (a_dot, length_coordinate) = match arm.length {
+                ArmLength::Fixed(_) => (T::zero(), None),
+                ArmLength::Variable(r) => (qd[r.index()], Some(r.index())),
             };
             m.position[0] = m.position[0] + a * c;
             m.position[1] = m.position[1] + a * s;
-            m.velocity[0] = m.velocity[0] + a_dot * c - a * w * s;
-            m.velocity[1] = m.velocity[1] + a_dot * s + a * w * c;
-            let j = &mut m.jacobian;
-            j.columns[j.len] = (arm.angle.index(), [-a * s, a * c]);
-            j.len += 1;
-            if let ArmLength::Variable(k) = arm.length {
-                j.columns[j.len] = (k.index(), [c, s]);
-                j.len += 1;
-            }
+            m.velocity[0] = m.velocity[0] + (a_dot * c - a * w * s);
+            m.velocity[1] = m.velocity[1] + (a_dot * s + a * w * c);
             let acc = &mut m.velocity_product_acceleration;
-            acc[0] = acc[0] - a * w * w * c - two * a_dot * w * s;
-            acc[1] = acc[1] - a * w * w * s + two * a_dot * w * c;
+            acc[0] = acc[0] + (-a * w * w * c - two * a_dot * w * s);
+            acc[1] = acc[1] + (-a * w * w * s + two * a_dot * w * c);
+            m.arms[m.count] = ArmTerm {
+                angle: k,
+                length: a,
+                cos: c,
+                sin: s,
+                length_coordinate,
+            };
+            m.count += 1;
         }
         m
     }
@@ -230,44 +240,6 @@ impl<T: Float> Point<T> {
             v[1] = v[1] + a_dot * s + a * w * c;
         }
         v
-    }
-
-    /// The Jacobian dp/dq as its nonzero columns.
-    pub fn jacobian(&self, pose: &Pose<T>) -> JacobianColumns<T> {
-        let mut j = JacobianColumns {
-            columns: [(0, [T::zero(); 2]); 6],
-            len: 2,
-        };
-        j.columns[0] = (Coordinate::X1.index(), [T::one(), T::zero()]);
-        j.columns[1] = (Coordinate::Y1.index(), [T::zero(), T::one()]);
-        for arm in self.arms() {
-            let (a, c, s) = Self::arm_terms(arm, pose);
-            j.columns[j.len] = (arm.angle.index(), [-a * s, a * c]);
-            j.len += 1;
-            if let ArmLength::Variable(k) = arm.length {
-                j.columns[j.len] = (k.index(), [c, s]);
-                j.len += 1;
-            }
-        }
-        j
-    }
-
-    /// The velocity-product acceleration `Jdot qdot`: the point's acceleration
-    /// when qddot = 0 (centripetal `-a w^2 e` and Coriolis `2 adot w e_perp` terms).
-    pub fn velocity_product_acceleration(&self, pose: &Pose<T>, qd: &[T; DOF]) -> [T; 2] {
-        let mut acc = [T::zero(); 2];
-        let two = T::one() + T::one();
-        for arm in self.arms() {
-            let (a, c, s) = Self::arm_terms(arm, pose);
-            let w = qd[arm.angle.index()];
-            let a_dot = match arm.length {
-                ArmLength::Fixed(_) => T::zero(),
-                ArmLength::Variable(k) => qd[k.index()],
-            };
-            acc[0] = acc[0] - a * w * w * c - two * a_dot * w * s;
-            acc[1] = acc[1] - a * w * w * s + two * a_dot * w * c;
-        }
-        acc
     }
 }
 
@@ -451,15 +423,23 @@ mod tests {
         let h = 1e-6;
         let pose = Pose::new(&q);
         for m in &k.masses {
-            // velocity = J qd
-            let j = m.point.jacobian(&pose);
-            let mut v = [0.0; 2];
-            for (i, col) in j.as_slice() {
-                v[0] += col[0] * qd[*i];
-                v[1] += col[1] * qd[*i];
+            let motion = m.point.motion(&pose, &qd);
+            // velocity = J qd, with J from the arms.
+            let mut v = [qd[Coordinate::X1.index()], qd[Coordinate::Y1.index()]];
+            for arm in motion.arms() {
+                let w = qd[arm.angle];
+                v[0] += -arm.length * arm.sin * w;
+                v[1] += arm.length * arm.cos * w;
+                if let Some(r) = arm.length_coordinate {
+                    v[0] += arm.cos * qd[r];
+                    v[1] += arm.sin * qd[r];
+                }
             }
             let v_direct = m.point.velocity(&pose, &qd);
             assert!((v[0] - v_direct[0]).abs() < 1e-12 && (v[1] - v_direct[1]).abs() < 1e-12);
+            assert!((motion.velocity[0] - v_direct[0]).abs() < 1e-12);
+            assert!((motion.velocity[1] - v_direct[1]).abs() < 1e-12);
+            assert_eq!(motion.position, m.point.position(&pose));
             // Jdot qd = d/dt (J qd) at qdd = 0, by a central difference along qd.
             let shift = |sign: f64| {
                 let qs: [f64; DOF] = core::array::from_fn(|i| q[i] + sign * h * qd[i]);
@@ -467,14 +447,8 @@ mod tests {
             };
             let (vp, vm) = (shift(1.0), shift(-1.0));
             let fd = [(vp[0] - vm[0]) / (2.0 * h), (vp[1] - vm[1]) / (2.0 * h)];
-            let a = m.point.velocity_product_acceleration(&pose, &qd);
+            let a = motion.velocity_product_acceleration;
             assert!((fd[0] - a[0]).abs() < 1e-6 && (fd[1] - a[1]).abs() < 1e-6);
-            // The one-pass evaluation agrees with the separate ones.
-            let all = m.point.motion(&pose, &qd);
-            assert_eq!(all.position, m.point.position(&pose));
-            assert_eq!(all.velocity, v_direct);
-            assert_eq!(all.jacobian, j);
-            assert_eq!(all.velocity_product_acceleration, a);
         }
     }
 
