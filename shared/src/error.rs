@@ -50,6 +50,17 @@ pub enum SharedError {
         /// CRC of its contents.
         computed: u8,
     },
+    /// A CAN id the protocol does not define.
+    UnknownMessage(u16),
+    /// A frame of a defined message with the wrong number of bytes.
+    MessageLength {
+        /// The CAN id.
+        id: u16,
+        /// Bytes the message has.
+        expected: u8,
+        /// Bytes received.
+        found: u8,
+    },
 }
 
 impl fmt::Display for SharedError {
@@ -92,6 +103,17 @@ impl fmt::Display for SharedError {
             SharedError::FrameCrc { stored, computed } => write!(
                 f,
                 "CAN frame CRC mismatch: stored {stored:#04x}, computed {computed:#04x}"
+            ),
+            SharedError::UnknownMessage(id) => {
+                write!(f, "CAN id {id:#05x} is not a canid message")
+            }
+            SharedError::MessageLength {
+                id,
+                expected,
+                found,
+            } => write!(
+                f,
+                "CAN id {id:#05x}: {found} data bytes, the message has {expected}"
             ),
         }
     }

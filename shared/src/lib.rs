@@ -8,6 +8,7 @@
 //! * [`controller`]: the controller vector u = [th_rl_TD, th_fl_TD, th_f] (eq. 28)
 //!   and the seven controllers of paper Sec. IV-D.
 //! * [`e2e`]: CRC-8 (SAE J1850) and rolling-counter protection for CAN frames.
+//! * [`protocol`]: the CAN wire protocol: messages, codec, checked receiving.
 //! * [`mesh_table`]: the compact mesh table the planner reads in place.
 //! * [`frames`]: what crosses between the robot and the firmware: the
 //!   [`SensorFrame`] and the [`CommandFrame`].
@@ -20,6 +21,7 @@ pub mod frames;
 pub mod kinematics;
 pub mod mesh_table;
 pub mod params;
+pub mod protocol;
 
 pub use controller::{Controller, ControllerId, CONTROLLERS};
 pub use error::SharedError;

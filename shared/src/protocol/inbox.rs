@@ -1,0 +1,169 @@
+//! The receiving side of the protocol: every frame is checked (id, length,
+//! CRC, rolling counter) before its content is kept, and the newest accepted
+//! content of each message is held with its arrival time so a reader can ask
+//! for it only while it is fresh.
+
+use super::codec::{Message, Received};
+use super::frame::CanFrame;
+use super::messages::{MessageKind, Node, MESSAGES};
+use crate::e2e::{CounterCheck, Sequence};
+use crate::SharedError;
+
+/// The counter step accepted as fresh: up to two frames may be lost in
+/// between. A larger step (and a replayed frame, whose counter lies behind)
+/// is refused until the message has gone stale, when the check re-syncs.
+pub const MAX_COUNTER_DELTA: u8 = 3;
+
+/// What the receiver refused or noticed, by reason.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LinkStats {
+    /// Frames accepted.
+    pub accepted: u32,
+    /// Frames with an id canid does not define.
+    pub unknown_id: u32,
+    /// Extended-id or remote frames.
+    pub foreign_format: u32,
+    /// Frames of a defined id with the wrong length.
+    pub bad_length: u32,
+    /// Frames whose CRC failed.
+    pub bad_crc: u32,
+    /// Frames whose counter repeated the last one (duplicates).
+    pub repeated: u32,
+    /// Frames whose counter jumped too far or went backwards (replays).
+    pub out_of_sequence: u32,
+    /// Frames the counters say were lost in between accepted ones.
+    pub lost: u32,
+    /// Counter re-syncs after a message went stale.
+    pub resyncs: u32,
+}
+
+impl LinkStats {
+    /// Frames refused, all reasons together.
+    pub fn rejected(&self) -> u32 {
+        self.unknown_id
+            + self.foreign_format
+            + self.bad_length
+            + self.bad_crc
+            + self.repeated
+            + self.out_of_sequence
+    }
+}
+
+/// Why a frame was not taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refusal {
+    /// Not a classic 11-bit data frame.
+    ForeignFormat,
+    /// Length, CRC or id error.
+    Invalid(SharedError),
+    /// A valid message this receiver does not listen to (not an error).
+    NotForUs,
+    /// The counter says duplicate or replay.
+    Sequence(Sequence),
+}
+
+/// The newest accepted content of every message a node listens to.
+#[derive(Debug, Clone)]
+pub struct Inbox {
+    listens: [bool; MESSAGES.len()],
+    checks: [CounterCheck; MESSAGES.len()],
+    latest: [Option<(Message, u64, u8)>; MESSAGES.len()],
+    /// What was accepted and refused.
+    pub stats: LinkStats,
+}
+
+impl Inbox {
+    /// An inbox for the messages any of `nodes` receives.
+    pub fn for_receivers(nodes: &[Node]) -> Inbox {
+        let mut listens = [false; MESSAGES.len()];
+        for (i, m) in MESSAGES.iter().enumerate() {
+            listens[i] = m.receivers.iter().any(|r| nodes.contains(r));
+        }
+        Inbox {
+            listens,
+            checks: [CounterCheck::new(MAX_COUNTER_DELTA); MESSAGES.len()],
+            latest: [None; MESSAGES.len()],
+            stats: LinkStats::default(),
+        }
+    }
+
+    /// Checks a frame received at `now_us` and keeps its content if it is
+    /// valid, for us, and fresh by its counter.
+    pub fn accept<F: embedded_can::Frame>(
+        &mut self,
+        frame: &F,
+        now_us: u64,
+    ) -> Result<Received, Refusal> {
+        let Some(frame) = CanFrame::from_frame(frame) else {
+            self.stats.foreign_format += 1;
+            return Err(Refusal::ForeignFormat);
+        };
+        self.accept_frame(&frame, now_us)
+    }
+
+    /// [`Inbox::accept`] for a [`CanFrame`].
+    pub fn accept_frame(&mut self, frame: &CanFrame, now_us: u64) -> Result<Received, Refusal> {
+        let received = match Message::decode(frame) {
+            Ok(r) => r,
+            Err(e) => {
+                match e {
+                    SharedError::UnknownMessage(_) => self.stats.unknown_id += 1,
+                    SharedError::MessageLength { .. } => self.stats.bad_length += 1,
+                    _ => self.stats.bad_crc += 1,
+                }
+                return Err(Refusal::Invalid(e));
+            }
+        };
+        let kind = received.message.kind();
+        let i = kind.index();
+        if !self.listens[i] {
+            return Err(Refusal::NotForUs);
+        }
+        if self
+            .age_us(kind, now_us)
+            .is_none_or(|age| age > kind.spec().max_age_us as u64)
+            && self.latest[i].is_some()
+        {
+            // Stale: whatever the counter did meanwhile, start over.
+            self.checks[i].reset();
+            self.stats.resyncs += 1;
+        }
+        match self.checks[i].accept(received.counter) {
+            Sequence::Initial => {}
+            Sequence::Next { lost } => self.stats.lost += u32::from(lost),
+            s @ Sequence::Repeated => {
+                self.stats.repeated += 1;
+                return Err(Refusal::Sequence(s));
+            }
+            s @ Sequence::OutOfSequence => {
+                self.stats.out_of_sequence += 1;
+                return Err(Refusal::Sequence(s));
+            }
+        }
+        self.stats.accepted += 1;
+        self.latest[i] = Some((received.message, now_us, received.counter));
+        Ok(received)
+    }
+
+    /// How long ago the newest accepted frame of `kind` arrived, µs.
+    pub fn age_us(&self, kind: MessageKind, now_us: u64) -> Option<u64> {
+        self.latest[kind.index()].map(|(_, at, _)| now_us.saturating_sub(at))
+    }
+
+    /// The newest accepted content of `kind` if it is no older than the
+    /// message's `max_age_us`.
+    pub fn fresh(&self, kind: MessageKind, now_us: u64) -> Option<&Message> {
+        let (message, at, _) = self.latest[kind.index()].as_ref()?;
+        (now_us.saturating_sub(*at) <= kind.spec().max_age_us as u64).then_some(message)
+    }
+
+    /// The newest accepted content of `kind`, however old.
+    pub fn latest(&self, kind: MessageKind) -> Option<&Message> {
+        self.latest[kind.index()].as_ref().map(|(m, _, _)| m)
+    }
+
+    /// The counter of the newest accepted frame of `kind`.
+    pub fn counter(&self, kind: MessageKind) -> Option<u8> {
+        self.latest[kind.index()].map(|(_, _, c)| c)
+    }
+}

@@ -1,0 +1,167 @@
+//! Fixed-point signals packed little-endian ("Intel" byte order in DBC terms)
+//! into a frame's bits: bit `b` is bit `b % 8` of byte `b / 8`.
+//!
+//! A signal's raw value is `round(physical / factor)`, clamped to its range.
+//! Signed signals reserve their most negative raw value (e.g. -4096 for 13
+//! bits) for "not available": a sender writes it for a non-finite value and a
+//! receiver reads it back as NaN, so a bad number is refused by the receiver's
+//! finiteness check instead of being delivered as a plausible one.
+
+/// One field of a message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SignalSpec {
+    /// Name, as in the DBC file.
+    pub name: &'static str,
+    /// First (least significant) bit.
+    pub start: u8,
+    /// Width in bits (1..=32).
+    pub bits: u8,
+    /// Two's-complement signed raw value.
+    pub signed: bool,
+    /// Physical value of one raw count.
+    pub factor: f32,
+    /// Unit, as in the DBC file.
+    pub unit: &'static str,
+}
+
+impl SignalSpec {
+    /// The raw value reserved for "not available" (signed signals only).
+    pub const fn not_available(&self) -> Option<i32> {
+        if self.signed {
+            Some(-(1i32 << (self.bits - 1)))
+        } else {
+            None
+        }
+    }
+
+    /// The smallest and largest raw values that carry a number.
+    pub const fn raw_range(&self) -> (i32, i32) {
+        if self.signed {
+            (
+                -(1i32 << (self.bits - 1)) + 1,
+                (1i32 << (self.bits - 1)) - 1,
+            )
+        } else if self.bits >= 32 {
+            (0, i32::MAX)
+        } else {
+            (0, (1i32 << self.bits) - 1)
+        }
+    }
+
+    /// The physical range a signal carries without clamping.
+    pub fn physical_range(&self) -> (f32, f32) {
+        let (lo, hi) = self.raw_range();
+        (lo as f32 * self.factor, hi as f32 * self.factor)
+    }
+
+    /// The raw value for a physical one: rounded, clamped to the range;
+    /// "not available" for a non-finite value of a signed signal (an
+    /// unsigned one gets 0).
+    pub fn quantize(&self, value: f32) -> i32 {
+        if !value.is_finite() {
+            return self.not_available().unwrap_or(0);
+        }
+        let (lo, hi) = self.raw_range();
+        let raw = libm::roundf(value / self.factor);
+        if raw <= lo as f32 {
+            lo
+        } else if raw >= hi as f32 {
+            hi
+        } else {
+            raw as i32
+        }
+    }
+
+    /// The physical value of a raw one (NaN for "not available").
+    pub fn physical(&self, raw: i32) -> f32 {
+        if Some(raw) == self.not_available() {
+            f32::NAN
+        } else {
+            raw as f32 * self.factor
+        }
+    }
+
+    /// Writes a raw value's low `bits` bits into `data`.
+    pub fn write_raw(&self, data: &mut [u8], raw: i32) {
+        let mut value = raw as u32;
+        for i in 0..self.bits {
+            let bit = (self.start + i) as usize;
+            let mask = 1u8 << (bit % 8);
+            if value & 1 != 0 {
+                data[bit / 8] |= mask;
+            } else {
+                data[bit / 8] &= !mask;
+            }
+            value >>= 1;
+        }
+    }
+
+    /// Reads the raw value (sign-extended when signed).
+    pub fn read_raw(&self, data: &[u8]) -> i32 {
+        let mut value: u32 = 0;
+        for i in (0..self.bits).rev() {
+            let bit = (self.start + i) as usize;
+            value = (value << 1) | u32::from((data[bit / 8] >> (bit % 8)) & 1);
+        }
+        if self.signed && self.bits < 32 && value & (1 << (self.bits - 1)) != 0 {
+            (value | !((1u32 << self.bits) - 1)) as i32
+        } else {
+            value as i32
+        }
+    }
+
+    /// Quantizes and writes a physical value.
+    pub fn write(&self, data: &mut [u8], value: f32) {
+        self.write_raw(data, self.quantize(value));
+    }
+
+    /// Reads a physical value.
+    pub fn read(&self, data: &[u8]) -> f32 {
+        self.physical(self.read_raw(data))
+    }
+
+    /// Last bit used, plus one.
+    pub const fn end(&self) -> u8 {
+        self.start + self.bits
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ANGLE: SignalSpec = SignalSpec {
+        name: "a",
+        start: 12,
+        bits: 13,
+        signed: true,
+        factor: 0.0004,
+        unit: "rad",
+    };
+
+    #[test]
+    fn round_trips_within_half_a_count_and_clamps() {
+        let mut d = [0u8; 8];
+        for v in [-1.6, -0.5, -0.0002, 0.0, 0.0001, 0.7777, 1.6] {
+            ANGLE.write(&mut d, v);
+            assert!((ANGLE.read(&d) - v).abs() <= 0.0002 + 1e-6, "{v}");
+        }
+        ANGLE.write(&mut d, 10.0);
+        assert_eq!(ANGLE.read_raw(&d), 4095);
+        ANGLE.write(&mut d, -10.0);
+        assert_eq!(ANGLE.read_raw(&d), -4095);
+        ANGLE.write(&mut d, f32::NAN);
+        assert_eq!(ANGLE.read_raw(&d), -4096);
+        assert!(ANGLE.read(&d).is_nan());
+    }
+
+    #[test]
+    fn writes_only_its_own_bits() {
+        let mut d = [0xFFu8; 8];
+        ANGLE.write_raw(&mut d, 0);
+        assert_eq!(d, [0xFF, 0x0F, 0x00, 0xFE, 0xFF, 0xFF, 0xFF, 0xFF]);
+        let mut d = [0u8; 8];
+        ANGLE.write_raw(&mut d, -1);
+        assert_eq!(d, [0x00, 0xF0, 0xFF, 0x01, 0, 0, 0, 0]);
+    }
+}

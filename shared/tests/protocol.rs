@@ -1,0 +1,210 @@
+//! The wire protocol: fixed bytes freeze every message's encoding; round
+//! trips hold to half a count; the inbox refuses what it must.
+
+use canid_shared::protocol::*;
+use canid_shared::{Contact, TerrainAhead};
+
+fn samples() -> [Message; 9] {
+    [
+        Message::MotorCommand(MotorCommand {
+            controller: 5,
+            phase: 2,
+            rear_hip_torque: -12.34,
+            front_hip_torque: 56.78,
+            spine_torque: 1.5,
+        }),
+        Message::LegTargets(LegTargets {
+            rear: -1.2566,
+            front: -1.9199,
+        }),
+        Message::LegSensors(LegSensors {
+            contact: Contact {
+                rear: true,
+                front: false,
+            },
+            contact_event: true,
+            rear_length: 0.2871,
+            front_length: 0.3,
+            rear_rate: -1.234,
+            front_rate: 0.5,
+        }),
+        Message::Imu(Imu {
+            rear_angle: 0.0397,
+            front_angle: -0.0146,
+            rear_rate: -0.611,
+            front_rate: 2.5,
+        }),
+        Message::RearHipEncoder(HipEncoder {
+            angle: -1.1453,
+            rate: 5.4,
+        }),
+        Message::FrontHipEncoder(HipEncoder {
+            angle: -1.1788,
+            rate: -31.6,
+        }),
+        Message::StateEstimate(StateEstimate {
+            hip_height: 0.28958,
+            hip_velocity_x: 2.0756,
+            hip_velocity_y: -0.1166,
+        }),
+        Message::TerrainAhead(Some(TerrainAhead {
+            distance_to_near_edge: 1.234,
+            width: 0.4,
+        })),
+        Message::TerrainAhead(None),
+    ]
+}
+
+/// The bytes of `samples()` encoded with counter 5: changing the layout,
+/// a scale, the data ids or the CRC changes these and fails the test.
+const FROZEN: [(u16, &[u8]); 9] = [
+    (0x080, &[0xEF, 0x55, 0x97, 0x3D, 0x63, 0x31, 0x01]),
+    (0x090, &[0x0B, 0x05, 0xEA, 0xCE, 0x01, 0xB5]),
+    (0x100, &[0xE5, 0x55, 0x37, 0x8B, 0xBB, 0x97, 0xAD, 0x0F]),
+    (0x110, &[0xB8, 0x35, 0x06, 0xB6, 0xFF, 0xD9, 0x8F, 0x13]),
+    (0x120, &[0x00, 0x15, 0x4D, 0x8F, 0x0A]),
+    (0x121, &[0x3B, 0xD5, 0x47, 0x4B, 0xC2]),
+    (0x130, &[0x27, 0x05, 0x8F, 0x38, 0x8A, 0x28, 0x72, 0xFB]),
+    (0x140, &[0x10, 0x15, 0xD2, 0x04, 0x90, 0x01]),
+    (0x140, &[0x3B, 0x05, 0x00, 0x00, 0x00, 0x00]),
+];
+
+#[test]
+fn fixed_bytes_freeze_every_message() {
+    for (message, (id, bytes)) in samples().iter().zip(FROZEN) {
+        let frame = message.encode(5);
+        assert_eq!(
+            (frame.standard_id(), frame.bytes()),
+            (id, bytes),
+            "{message:?}: got {:02X?}",
+            frame.bytes()
+        );
+    }
+}
+
+#[test]
+fn round_trips_within_half_a_count() {
+    for message in samples() {
+        let frame = message.encode(11);
+        let back = Message::decode(&frame).unwrap();
+        assert_eq!(back.counter, 11);
+        assert_eq!(back.message.kind(), message.kind());
+        // Re-encoding the decoded message gives the same bytes: nothing is
+        // lost beyond the first quantization.
+        assert_eq!(back.message.encode(11), frame);
+        let spec = message.kind().spec();
+        let frame_values = |m: &Message| {
+            let f = m.encode(0);
+            spec.signals
+                .iter()
+                .map(|s| s.read(f.bytes()))
+                .collect::<Vec<_>>()
+        };
+        for ((s, a), b) in spec
+            .signals
+            .iter()
+            .zip(frame_values(&message))
+            .zip(frame_values(&back.message))
+        {
+            assert!((a - b).abs() <= s.factor / 2.0, "{}", s.name);
+        }
+    }
+}
+
+#[test]
+fn non_finite_values_arrive_as_nan_and_out_of_range_ones_saturate() {
+    let m = Message::Imu(Imu {
+        rear_angle: f32::NAN,
+        front_angle: 100.0,
+        rear_rate: f32::NEG_INFINITY,
+        front_rate: -100.0,
+    });
+    let Message::Imu(back) = Message::decode(&m.encode(0)).unwrap().message else {
+        panic!("kind changed")
+    };
+    assert!(back.rear_angle.is_nan() && back.rear_rate.is_nan());
+    assert!((back.front_angle - 4095.0 * 0.0004).abs() < 1e-5);
+    assert!((back.front_rate + 4095.0 * 0.004).abs() < 1e-4);
+}
+
+#[test]
+fn every_single_bit_flip_is_caught() {
+    for message in samples() {
+        let frame = message.encode(3);
+        for byte in 0..frame.bytes().len() {
+            for bit in 0..8 {
+                let mut data = frame.bytes().to_vec();
+                data[byte] ^= 1 << bit;
+                let bad = CanFrame::standard(frame.standard_id(), &data).unwrap();
+                assert!(Message::decode(&bad).is_err());
+            }
+        }
+    }
+}
+
+#[test]
+fn a_frame_moved_to_another_id_fails_its_crc() {
+    let frame = samples()[4].encode(1); // rear hip encoder
+    let moved = CanFrame::standard(0x121, frame.bytes()).unwrap();
+    assert!(matches!(
+        Message::decode(&moved),
+        Err(canid_shared::SharedError::FrameCrc { .. })
+    ));
+}
+
+fn imu(counter: u8) -> CanFrame {
+    samples()[3].encode(counter)
+}
+
+#[test]
+fn the_inbox_refuses_unknown_short_corrupt_repeated_and_replayed_frames() {
+    let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+    assert!(inbox.accept_frame(&imu(0), 0).is_ok());
+    assert!(inbox.accept_frame(&imu(1), 1000).is_ok());
+    // Duplicate.
+    assert!(inbox.accept_frame(&imu(1), 1100).is_err());
+    // Replay of an old frame (counter behind).
+    assert!(inbox.accept_frame(&imu(0), 1200).is_err());
+    // Unknown id, wrong length, corrupt CRC.
+    let unknown = CanFrame::standard(0x7FF, &[0; 8]).unwrap();
+    assert!(inbox.accept_frame(&unknown, 1300).is_err());
+    let short = CanFrame::standard(0x110, &imu(2).bytes()[..7]).unwrap();
+    assert!(inbox.accept_frame(&short, 1300).is_err());
+    let mut corrupt = imu(2).bytes().to_vec();
+    corrupt[5] ^= 0x10;
+    let corrupt = CanFrame::standard(0x110, &corrupt).unwrap();
+    assert!(inbox.accept_frame(&corrupt, 1400).is_err());
+    // One lost frame (counter 2) is tolerated and counted.
+    assert!(inbox.accept_frame(&imu(3), 2000).is_ok());
+    // A motor command is not for the firmware: ignored, not an error.
+    assert_eq!(
+        inbox.accept_frame(&samples()[0].encode(0), 2000),
+        Err(Refusal::NotForUs)
+    );
+    let s = inbox.stats;
+    assert_eq!(
+        (
+            s.accepted,
+            s.repeated,
+            s.out_of_sequence,
+            s.unknown_id,
+            s.bad_length,
+            s.bad_crc,
+            s.lost
+        ),
+        (3, 1, 1, 1, 1, 1, 1)
+    );
+    assert_eq!(s.rejected(), 5);
+}
+
+#[test]
+fn freshness_follows_the_message_age_and_a_stale_stream_resyncs() {
+    let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+    inbox.accept_frame(&imu(7), 10_000).unwrap();
+    assert!(inbox.fresh(MessageKind::Imu, 11_500).is_some());
+    assert!(inbox.fresh(MessageKind::Imu, 11_501).is_none());
+    // After a silence any counter is accepted again (re-sync), once.
+    assert!(inbox.accept_frame(&imu(2), 20_000).is_ok());
+    assert_eq!(inbox.stats.resyncs, 1);
+    assert!(inbox.accept_frame(&imu(2), 20_100).is_err());
+}
