@@ -14,11 +14,15 @@
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30), bounded memory.
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
+//! * [`bus`]: the firmware as a CAN node: checked frames in, watchdog, commands out.
 //! * [`controller`]: the [`Firmware`] that ties them together once per control tick.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 
+pub mod bus;
 pub mod controller;
 pub mod error;
+#[cfg(feature = "std")]
+pub mod host;
 pub mod leg;
 pub mod link;
 pub mod navigator;
@@ -28,6 +32,7 @@ pub mod schedule;
 pub mod spine;
 pub mod stance;
 
+pub use bus::{FirmwareNode, NodeStats, Trigger};
 pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
 pub use error::FirmwareError;
 pub use link::RobotLink;

@@ -1,0 +1,448 @@
+//! The firmware as a node on the CAN bus: every received frame goes through
+//! the checked [`Inbox`]; a control tick assembles a [`SensorFrame`] only from
+//! fresh messages, runs the [`Firmware`] through its [`RobotLink`] boundary and
+//! transmits the motor command. Generic over [`embedded_can::nb::Can`], so the
+//! loopback bus, SocketCAN and a board's CAN peripheral drive the same code.
+//!
+//! # When ticks run
+//! The Imu frame, sent last in every 1 ms sensor cycle, triggers a control
+//! tick ([`Trigger::Cycle`]); a LegSensors frame flagged as a contact event
+//! triggers an extra one at once ([`Trigger::ContactEvent`], the contact
+//! interrupt). In real time a timer runs a tick when no Imu frame has come for
+//! [`FALLBACK_TICK_US`] (and every control period after), so silence is seen.
+//!
+//! # Watchdog and safe state
+//! A tick uses a message only while it is fresh (`MessageSpec::max_age_us`:
+//! 1.5 ms for the 1 kHz messages, so one lost frame is bridged by the previous
+//! one; 2.5 ms for the 500 Hz state estimate). If any of the Imu, hip
+//! encoder, leg sensor or state estimate messages is stale the tick sends
+//! [`SAFE_COMMAND`](crate::controller::SAFE_COMMAND) — zero torque on all three
+//! motors, the legs and spine left to their springs — and clears the planned
+//! controller sequence; no command is ever built from stale data. With ticks
+//! at least every control period after [`FALLBACK_TICK_US`], the zero-torque
+//! command is on the bus at most `1.5 ms + 1 ms` after the last valid frame
+//! of the failed message. Control resumes at the first tick whose sample is
+//! complete and fresh. A stale terrain message only hides the gap (the
+//! planner then sees none) and is counted.
+
+use crate::controller::SAFE_COMMAND;
+use crate::navigator::ApexPlanner;
+use crate::{Firmware, RobotLink};
+use canid_shared::protocol::{
+    CanFrame, Inbox, LegTargets, LinkStats, Message, MessageKind, MotorCommand, Node,
+    CONTROL_PERIOD_US, SAFE_STATE_PHASE,
+};
+use canid_shared::{CommandFrame, SensorFrame};
+use embedded_can::nb::Can;
+
+/// A real-time tick runs on the timer when no Imu frame has triggered one
+/// for this long, µs; then every control period while the silence lasts.
+pub const FALLBACK_TICK_US: u64 = 1500;
+
+/// The LegTargets message is repeated this often even when unchanged, µs.
+pub const TARGET_REFRESH_US: u64 = 100_000;
+
+/// Transmit attempts on a full transmit queue before the frame is dropped
+/// (and counted).
+const TRANSMIT_ATTEMPTS: u32 = 64;
+
+/// What started a control tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Trigger {
+    /// The Imu frame closed a sensor cycle.
+    Cycle,
+    /// A contact switch changed (LegSensors event frame).
+    ContactEvent,
+    /// The real-time fallback timer: no Imu frame in time.
+    Timer,
+}
+
+/// The node's counters (the firmware's own are in `FirmwareStatus`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NodeStats {
+    /// Ticks started by an Imu frame.
+    pub cycle_ticks: u32,
+    /// Ticks started by a contact event frame.
+    pub event_ticks: u32,
+    /// Ticks started by the fallback timer.
+    pub timer_ticks: u32,
+    /// Ticks that sent the safe command because a message was stale.
+    pub safe_ticks: u32,
+    /// Times the safe state was entered.
+    pub safe_entries: u32,
+    /// Stale-message findings at ticks, per message in `MESSAGES` order.
+    pub stale: [u32; canid_shared::protocol::MESSAGES.len()],
+    /// Frames dropped because the transmit queue stayed full or failed.
+    pub transmit_failures: u32,
+}
+
+/// The firmware with its bus state.
+#[derive(Debug)]
+pub struct FirmwareNode<P> {
+    /// The control firmware.
+    pub firmware: Firmware<P>,
+    inbox: Inbox,
+    command_counter: u8,
+    targets_counter: u8,
+    sent_targets: Option<(LegTargets, u64)>,
+    cycles: u64,
+    in_safe_state: bool,
+    last_tick_us: Option<u64>,
+    last_trigger_was_timer: bool,
+    stats: NodeStats,
+}
+
+/// The messages a control tick cannot do without.
+const REQUIRED: [MessageKind; 5] = [
+    MessageKind::Imu,
+    MessageKind::RearHipEncoder,
+    MessageKind::FrontHipEncoder,
+    MessageKind::LegSensors,
+    MessageKind::StateEstimate,
+];
+
+impl<P: ApexPlanner> FirmwareNode<P> {
+    /// A node around `firmware`, with nothing received yet.
+    pub fn new(firmware: Firmware<P>) -> Self {
+        FirmwareNode {
+            firmware,
+            inbox: Inbox::for_receivers(&[Node::Firmware]),
+            command_counter: 0,
+            targets_counter: 0,
+            sent_targets: None,
+            cycles: 0,
+            in_safe_state: false,
+            last_tick_us: None,
+            last_trigger_was_timer: false,
+            stats: NodeStats::default(),
+        }
+    }
+
+    /// Sensor cycles served (Imu-triggered ticks).
+    pub fn cycles(&self) -> u64 {
+        self.cycles
+    }
+
+    /// The clock of a lockstep run, µs: one control period per sensor cycle
+    /// served (frames of cycle k arrive at k periods and are used at once).
+    pub fn lockstep_time_us(&self) -> u64 {
+        self.cycles * CONTROL_PERIOD_US as u64
+    }
+
+    /// What the inbox accepted and refused.
+    pub fn link_stats(&self) -> LinkStats {
+        self.inbox.stats
+    }
+
+    /// The node's own counters.
+    pub fn stats(&self) -> NodeStats {
+        self.stats
+    }
+
+    /// True while the last tick sent the safe command for stale data.
+    pub fn in_safe_state(&self) -> bool {
+        self.in_safe_state
+    }
+
+    /// Checks and keeps one received frame; returns the tick it triggers.
+    pub fn receive<F: embedded_can::Frame>(&mut self, frame: &F, now_us: u64) -> Option<Trigger> {
+        match self.inbox.accept(frame, now_us).ok()?.message {
+            Message::Imu(_) => Some(Trigger::Cycle),
+            Message::LegSensors(l) if l.contact_event => Some(Trigger::ContactEvent),
+            _ => None,
+        }
+    }
+
+    /// When the real-time fallback timer runs next (no tick yet: never).
+    pub fn timer_due_at(&self) -> Option<u64> {
+        let t = self.last_tick_us?;
+        Some(if self.last_trigger_was_timer {
+            t + CONTROL_PERIOD_US as u64
+        } else {
+            t + FALLBACK_TICK_US
+        })
+    }
+
+    /// True when the real-time fallback timer is due at `now_us`.
+    pub fn timer_due(&self, now_us: u64) -> bool {
+        self.timer_due_at().is_some_and(|due| now_us >= due)
+    }
+
+    /// The sensor sample of fresh messages at `now_us`, or the first
+    /// required message that is stale or missing.
+    pub fn sample(&self, now_us: u64) -> Result<SensorFrame, MessageKind> {
+        let fresh = |kind| self.inbox.fresh(kind, now_us).ok_or(kind);
+        let mut s = SensorFrame::default();
+        for kind in REQUIRED {
+            match fresh(kind)? {
+                Message::Imu(m) => {
+                    s.rear_body_angle = m.rear_angle;
+                    s.front_body_angle = m.front_angle;
+                    s.rear_body_rate = m.rear_rate;
+                    s.front_body_rate = m.front_rate;
+                }
+                Message::RearHipEncoder(m) => {
+                    s.rear_hip_joint = m.angle;
+                    s.rear_hip_joint_rate = m.rate;
+                }
+                Message::FrontHipEncoder(m) => {
+                    s.front_hip_joint = m.angle;
+                    s.front_hip_joint_rate = m.rate;
+                }
+                Message::LegSensors(m) => {
+                    s.contact = m.contact;
+                    s.rear_leg_length = m.rear_length;
+                    s.front_leg_length = m.front_length;
+                    s.rear_leg_rate = m.rear_rate;
+                    s.front_leg_rate = m.front_rate;
+                }
+                Message::StateEstimate(m) => {
+                    s.hip_height = m.hip_height;
+                    s.hip_velocity_x = m.hip_velocity_x;
+                    s.hip_velocity_y = m.hip_velocity_y;
+                }
+                _ => {}
+            }
+        }
+        if let Some(Message::TerrainAhead(t)) = self.inbox.fresh(MessageKind::TerrainAhead, now_us)
+        {
+            s.terrain = *t;
+        }
+        Ok(s)
+    }
+
+    /// One control tick at `now_us`: sample, control law (or safe state),
+    /// transmit LegTargets (when changed or due) and the MotorCommand.
+    pub fn control_tick<C: Can>(&mut self, trigger: Trigger, now_us: u64, bus: &mut C) {
+        match trigger {
+            Trigger::Cycle => self.stats.cycle_ticks += 1,
+            Trigger::ContactEvent => self.stats.event_ticks += 1,
+            Trigger::Timer => self.stats.timer_ticks += 1,
+        }
+        self.last_trigger_was_timer = trigger == Trigger::Timer;
+        self.last_tick_us = Some(now_us);
+        let sample = self.sample(now_us);
+        if self
+            .inbox
+            .fresh(MessageKind::TerrainAhead, now_us)
+            .is_none()
+        {
+            self.stats.stale[MessageKind::TerrainAhead.index()] += 1;
+        }
+        match sample {
+            Ok(_) => self.in_safe_state = false,
+            Err(kind) => {
+                self.stats.stale[kind.index()] += 1;
+                self.stats.safe_ticks += 1;
+                if !self.in_safe_state {
+                    self.stats.safe_entries += 1;
+                    // The plan was made for a state the robot may have left.
+                    let _ = self.firmware.schedule_mut().set(&[]);
+                }
+                self.in_safe_state = true;
+            }
+        }
+        let mut link = BusLink {
+            sample: sample.ok(),
+            command: None,
+        };
+        self.firmware.service(&mut link);
+        if let Some(command) = link.command {
+            self.transmit_command(&command, now_us, bus);
+        }
+        if trigger == Trigger::Cycle {
+            self.cycles += 1;
+        }
+    }
+
+    /// LegTargets (when changed or due for refresh) then the MotorCommand,
+    /// with the firmware's status after the tick.
+    fn transmit_command<C: Can>(&mut self, command: &CommandFrame, now_us: u64, bus: &mut C) {
+        // The safe command leaves the drivers' targets as they were.
+        if *command != SAFE_COMMAND {
+            let targets = LegTargets {
+                rear: command.rear_leg_target,
+                front: command.front_leg_target,
+            };
+            let due = match self.sent_targets {
+                None => true,
+                Some((sent, at)) => {
+                    sent != targets || now_us.saturating_sub(at) >= TARGET_REFRESH_US
+                }
+            };
+            if due {
+                let frame = Message::LegTargets(targets).encode(self.targets_counter);
+                self.targets_counter = (self.targets_counter + 1) & 0x0F;
+                transmit(bus, &frame, &mut self.stats.transmit_failures);
+                self.sent_targets = Some((targets, now_us));
+            }
+        }
+        let status = self.firmware.status();
+        let frame = Message::MotorCommand(MotorCommand {
+            controller: status.controller.index() as u8,
+            phase: if self.in_safe_state {
+                SAFE_STATE_PHASE
+            } else {
+                status.phase.code()
+            },
+            rear_hip_torque: command.rear_hip_torque,
+            front_hip_torque: command.front_hip_torque,
+            spine_torque: command.spine_torque,
+        })
+        .encode(self.command_counter);
+        self.command_counter = (self.command_counter + 1) & 0x0F;
+        transmit(bus, &frame, &mut self.stats.transmit_failures);
+    }
+}
+
+/// Transmits one frame, retrying a full queue a bounded number of times.
+fn transmit<C: Can>(bus: &mut C, frame: &CanFrame, failures: &mut u32) {
+    let Some(frame) = frame.to_frame::<C::Frame>() else {
+        *failures += 1;
+        return;
+    };
+    for _ in 0..TRANSMIT_ATTEMPTS {
+        match bus.transmit(&frame) {
+            Ok(_) => return,
+            Err(nb::Error::WouldBlock) => continue,
+            Err(nb::Error::Other(_)) => break,
+        }
+    }
+    *failures += 1;
+}
+
+/// The [`RobotLink`] of one tick: the assembled sample in, the command kept
+/// for the node to transmit.
+struct BusLink {
+    sample: Option<SensorFrame>,
+    command: Option<CommandFrame>,
+}
+
+impl RobotLink for BusLink {
+    fn receive_sensors(&mut self) -> Option<SensorFrame> {
+        self.sample.take()
+    }
+
+    fn send_command(&mut self, command: &CommandFrame) {
+        self.command = Some(*command);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::FirmwareConfig;
+    use canid_shared::protocol::{HipEncoder, Imu, LegSensors, StateEstimate};
+    use std::vec::Vec;
+
+    /// A bus that keeps what the node transmits.
+    #[derive(Default)]
+    struct Recorder(Vec<CanFrame>);
+
+    impl Can for Recorder {
+        type Frame = CanFrame;
+        type Error = core::convert::Infallible;
+
+        fn transmit(&mut self, f: &CanFrame) -> nb::Result<Option<CanFrame>, Self::Error> {
+            self.0.push(*f);
+            Ok(None)
+        }
+
+        fn receive(&mut self) -> nb::Result<CanFrame, Self::Error> {
+            Err(nb::Error::WouldBlock)
+        }
+    }
+
+    fn cycle(leg_sensors: bool) -> Vec<CanFrame> {
+        let mut frames = vec![
+            Message::StateEstimate(StateEstimate {
+                hip_height: 0.3,
+                hip_velocity_x: 2.0,
+                hip_velocity_y: -0.1,
+            }),
+            Message::RearHipEncoder(HipEncoder {
+                angle: -1.0,
+                rate: 0.0,
+            }),
+            Message::FrontHipEncoder(HipEncoder {
+                angle: -1.2,
+                rate: 0.0,
+            }),
+        ];
+        if leg_sensors {
+            frames.push(Message::LegSensors(LegSensors {
+                rear_length: 0.3,
+                front_length: 0.3,
+                ..LegSensors::default()
+            }));
+        }
+        frames.push(Message::Imu(Imu::default()));
+        frames.iter().map(|m| m.encode(0)).collect()
+    }
+
+    fn commands(bus: &Recorder) -> Vec<MotorCommand> {
+        bus.0
+            .iter()
+            .filter_map(|f| match Message::decode(f).ok()?.message {
+                Message::MotorCommand(c) => Some(c),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_complete_cycle_triggers_one_tick_with_targets_and_a_command() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let mut bus = Recorder::default();
+        for f in cycle(true) {
+            if let Some(t) = node.receive(&f, 0) {
+                assert_eq!(t, Trigger::Cycle);
+                node.control_tick(t, 0, &mut bus);
+            }
+        }
+        assert_eq!(node.cycles(), 1);
+        // LegTargets first, then the MotorCommand.
+        assert_eq!(bus.0.len(), 2);
+        assert_eq!(bus.0[0].standard_id(), MessageKind::LegTargets.spec().id);
+        let c = commands(&bus);
+        assert!(c[0].phase != SAFE_STATE_PHASE && c[0].rear_hip_torque != 0.0);
+    }
+
+    #[test]
+    fn a_missing_message_gives_the_safe_command_and_counts_it() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let mut bus = Recorder::default();
+        for f in cycle(false) {
+            if let Some(t) = node.receive(&f, 0) {
+                node.control_tick(t, 0, &mut bus);
+            }
+        }
+        let c = commands(&bus);
+        assert_eq!(c.len(), 1);
+        assert_eq!(c[0].phase, SAFE_STATE_PHASE);
+        assert_eq!(
+            (
+                c[0].rear_hip_torque,
+                c[0].front_hip_torque,
+                c[0].spine_torque
+            ),
+            (0.0, 0.0, 0.0)
+        );
+        assert!(node.in_safe_state());
+        assert_eq!(node.stats().stale[MessageKind::LegSensors.index()], 1);
+        // No targets go out with the safe command.
+        assert_eq!(bus.0.len(), 1);
+    }
+
+    #[test]
+    fn the_fallback_timer_runs_after_1_5_ms_then_every_period() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let mut bus = Recorder::default();
+        assert_eq!(node.timer_due_at(), None);
+        node.control_tick(Trigger::Cycle, 10_000, &mut bus);
+        assert_eq!(node.timer_due_at(), Some(11_500));
+        assert!(!node.timer_due(11_499) && node.timer_due(11_500));
+        node.control_tick(Trigger::Timer, 11_500, &mut bus);
+        assert_eq!(node.timer_due_at(), Some(12_500));
+    }
+}

@@ -1,0 +1,80 @@
+//! Host-side helpers (with the `std` feature): the boxed navigator the
+//! simulator and the firmware host process both put into the firmware.
+
+use crate::navigator::{ApexObservation, ApexPlanner, Navigator, PlanMode};
+use crate::planner::PlannerConfig;
+use crate::schedule::ControllerSchedule;
+use crate::{Firmware, FirmwareConfig, FirmwareError};
+use canid_shared::mesh_table::MeshTable;
+use canid_shared::{ControllerId, SharedError};
+use std::boxed::Box;
+use std::vec::Vec;
+
+/// The navigator a host runs inside the firmware (search room for 16384 nodes).
+pub type HostNavigator = Navigator<'static, 16384>;
+
+/// The firmware's planner on a host: a boxed navigator, or none.
+#[derive(Default)]
+pub struct HostPlanner(pub Option<Box<HostNavigator>>);
+
+impl ApexPlanner for HostPlanner {
+    fn at_apex(
+        &mut self,
+        observation: &ApexObservation,
+        schedule: &mut ControllerSchedule,
+    ) -> bool {
+        match self.0.as_deref_mut() {
+            Some(n) => n.at_apex(observation, schedule),
+            None => false,
+        }
+    }
+}
+
+impl core::fmt::Debug for HostPlanner {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match &self.0 {
+            Some(n) => write!(
+                f,
+                "HostPlanner({} nodes, {:?})",
+                n.table().node_count(),
+                n.stats
+            ),
+            None => write!(f, "HostPlanner(none)"),
+        }
+    }
+}
+
+/// Parses a mesh table kept for the rest of the process (a host loads one
+/// table and keeps it, as a board keeps it in flash).
+pub fn keep_table(bytes: Vec<u8>) -> Result<MeshTable<'static>, SharedError> {
+    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    MeshTable::parse(bytes)
+}
+
+/// The navigator over `table`: replanning at every apex, or planning once
+/// per gap (`open_loop`, the paper's way).
+pub fn navigator(table: MeshTable<'static>, open_loop: bool) -> Box<HostNavigator> {
+    let mode = if open_loop {
+        PlanMode::OpenLoop
+    } else {
+        PlanMode::Replan
+    };
+    Box::new(Navigator::new(table, PlannerConfig::default(), mode))
+}
+
+/// The firmware as every host run starts it: at a flight apex, running
+/// `plan` in the first steps (u1 when empty, and after it), with the
+/// navigator if one is given. The simulator's in-process firmware and the
+/// firmware host process are both made here, so they start the same.
+pub fn configured_firmware(
+    config: &FirmwareConfig,
+    plan: &[ControllerId],
+    navigator: Option<Box<HostNavigator>>,
+) -> Result<Firmware<HostPlanner>, FirmwareError> {
+    let mut firmware = Firmware::with_planner(config, HostPlanner(navigator));
+    firmware.start_at_apex(plan.first().copied().unwrap_or(ControllerId::PRIMARY));
+    if plan.len() > 1 {
+        firmware.schedule_mut().set(&plan[1..])?;
+    }
+    Ok(firmware)
+}
