@@ -16,7 +16,7 @@ fn stride(c: &mut Criterion) {
     let model = Model::new(ModelParams::CANID);
     let config = SimConfig::default();
     let firmware = FirmwareConfig::default();
-    let step = |m: &Model| apex_map(m, &config, &firmware, ControllerId::PRIMARY, &start, 1000.0);
+    let step = |m: &Model| apex_map(m, &config, &firmware, ControllerId::PRIMARY, &start);
     if let Ok(s) = step(&model) {
         eprintln!("one u1 stride simulates {:.4} s", s.period());
     }

@@ -1,9 +1,12 @@
-//! The firmware in closed loop with the simulator, in-process.
+//! The firmware in closed loop with the simulator.
 //!
-//! At every control tick (default 1 kHz) the simulator's state is reduced to a
-//! [`SensorFrame`](canid_shared::SensorFrame), handed to the firmware through
-//! its [`RobotLink`] boundary, and the returned command is held until the next
-//! tick, as on a board. Ticks lie on the grid `k * period` from time 0; in
+//! At every control tick (1 kHz, the bus's control period) the simulator's
+//! state is reduced to a [`SensorFrame`](canid_shared::SensorFrame), the
+//! sensor nodes encode it into CAN frames, the firmware receives them over a
+//! [`FirmwareLink`] (in-process over a loopback bus, or another process over
+//! SocketCAN), and the motor drivers apply the torques it sends back until
+//! the next tick, as on a board. Every value crosses the same codec in every
+//! mode, so tables and results are made with what the board will see. Ticks lie on the grid `k * period` from time 0; in
 //! addition the firmware runs one tick the instant a contact switch changes
 //! (the contact inputs raise an interrupt on the board), so stance control
 //! starts at touchdown rather than up to a period later. Without it the
@@ -11,37 +14,22 @@
 //! could not settle on a fixed point.
 
 use crate::apex::ApexState;
+use crate::link::{FirmwareLink, InProcess, LinkError, TickKind};
 use crate::model::{split, Actuation, Leg, Model, State};
+use crate::nodes::{Applied, MotorDrivers, SensorNodes};
 use crate::sensing::sense;
 use crate::simulation::{Advance, ContactEvent, Failure, LegMode, SimConfig, Simulator};
 use crate::terrain::Terrain;
-use canid_firmware::{
-    ApexObservation, ApexPlanner, ControllerSchedule, Firmware, FirmwareConfig, Navigator,
-    RobotLink,
-};
+use canid_firmware::host::keep_table;
+pub use canid_firmware::host::{HostNavigator, HostPlanner};
+use canid_firmware::{Firmware, FirmwareConfig, FirmwareNode};
 use canid_shared::kinematics::Pose;
 use canid_shared::mesh_table::MeshTable;
-use canid_shared::{CommandFrame, ControllerId, SensorFrame, DOF};
+use canid_shared::protocol::{CanFrame, CONTROL_PERIOD_US};
+use canid_shared::{CommandFrame, ControllerId, DOF};
 
-/// The default control rate, Hz.
-pub const DEFAULT_CONTROL_RATE_HZ: f64 = 1000.0;
-
-/// The in-process link: one sample in, one command out, per tick.
-#[derive(Debug, Clone, Default)]
-pub struct InProcessLink {
-    sample: Option<SensorFrame>,
-    command: Option<CommandFrame>,
-}
-
-impl RobotLink for InProcessLink {
-    fn receive_sensors(&mut self) -> Option<SensorFrame> {
-        self.sample.take()
-    }
-
-    fn send_command(&mut self, command: &CommandFrame) {
-        self.command = Some(*command);
-    }
-}
+/// The control period, s (the bus's 1 kHz cycle).
+pub const CONTROL_PERIOD: f64 = CONTROL_PERIOD_US as f64 * 1e-6;
 
 /// One logged control tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,40 +87,6 @@ impl StepRecord {
     }
 }
 
-/// The navigator the host runs inside the firmware (search room for 16384 nodes).
-pub type HostNavigator = Navigator<'static, 16384>;
-
-/// The firmware's planner on the host: a boxed navigator, or none.
-#[derive(Default)]
-pub struct HostPlanner(pub Option<Box<HostNavigator>>);
-
-impl ApexPlanner for HostPlanner {
-    fn at_apex(
-        &mut self,
-        observation: &ApexObservation,
-        schedule: &mut ControllerSchedule,
-    ) -> bool {
-        match self.0.as_deref_mut() {
-            Some(n) => n.at_apex(observation, schedule),
-            None => false,
-        }
-    }
-}
-
-impl std::fmt::Debug for HostPlanner {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match &self.0 {
-            Some(n) => write!(
-                f,
-                "HostPlanner({} nodes, {:?})",
-                n.table().node_count(),
-                n.stats
-            ),
-            None => write!(f, "HostPlanner(none)"),
-        }
-    }
-}
-
 /// Reads a mesh table for the lifetime of the process (a tool loads one
 /// table and keeps it, as a board keeps it in flash).
 pub fn load_table(path: &std::path::Path) -> Result<MeshTable<'static>, crate::SimError> {
@@ -141,32 +95,63 @@ pub fn load_table(path: &std::path::Path) -> Result<MeshTable<'static>, crate::S
         message: e.to_string(),
         hint: "make it with `cargo run --release -p canid-mesh-tables -- mesh`",
     })?;
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    MeshTable::parse(bytes).map_err(|e| crate::SimError::Format {
+    keep_table(bytes).map_err(|e| crate::SimError::Format {
         path: path.into(),
         message: e.to_string(),
     })
 }
 
+/// One frame on the bus, for the candump log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoggedFrame {
+    /// Simulated time, µs.
+    pub time_us: u64,
+    /// The frame.
+    pub frame: CanFrame,
+}
+
 /// The closed loop.
-#[derive(Debug)]
 pub struct ClosedLoop {
     /// The simulator.
     pub sim: Simulator,
-    /// The firmware.
-    pub firmware: Firmware<HostPlanner>,
-    /// Control period, s.
-    pub control_period: f64,
+    link: Box<dyn FirmwareLink>,
     next_tick: u64,
     held: Actuation,
-    link: InProcessLink,
+    nodes: SensorNodes,
+    /// The motor drivers.
+    pub drivers: MotorDrivers,
+    applied: Option<Applied>,
+    frames: Vec<CanFrame>,
+    answer: Vec<CanFrame>,
+    /// Why the link failed, after a [`Failure::LinkLost`].
+    pub link_error: Option<LinkError>,
     /// Logged ticks, when logging is on.
     pub trajectory: Option<Vec<TickSample>>,
+    /// Every frame on the bus, when logging is on.
+    pub bus_log: Option<Vec<LoggedFrame>>,
+}
+
+impl std::fmt::Debug for ClosedLoop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClosedLoop")
+            .field("time", &self.sim.state.time)
+            .field("next_tick", &self.next_tick)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A firmware for `config` with no planner, starting at an apex with
+/// `controller` (what every closed loop starts from).
+pub fn start_firmware(config: &FirmwareConfig, controller: ControllerId) -> Firmware<HostPlanner> {
+    let mut fw = Firmware::with_planner(config, HostPlanner(None));
+    fw.start_at_apex(controller);
+    fw
 }
 
 impl ClosedLoop {
     /// A closed loop starting at time 0 at the apex state `start` (rear hip at
-    /// x = 0), with `controller` in the firmware for the first step.
+    /// x = 0), with the firmware in-process and `controller` in it for the
+    /// first step.
     pub fn new(
         model: Model,
         terrain: Terrain,
@@ -174,24 +159,50 @@ impl ClosedLoop {
         firmware: &FirmwareConfig,
         start: &ApexState,
         controller: ControllerId,
-        control_rate_hz: f64,
     ) -> ClosedLoop {
-        let mut fw = Firmware::with_planner(firmware, HostPlanner(None));
-        fw.start_at_apex(controller);
+        let link = InProcess::new(start_firmware(firmware, controller));
+        ClosedLoop::with_link(model, terrain, config, start, Box::new(link))
+    }
+
+    /// A closed loop over `link` (the firmware is on the other side).
+    pub fn with_link(
+        model: Model,
+        terrain: Terrain,
+        config: SimConfig,
+        start: &ApexState,
+        link: Box<dyn FirmwareLink>,
+    ) -> ClosedLoop {
         ClosedLoop {
             sim: Simulator::new(model, terrain, config, 0.0, start.to_state(0.0)),
-            firmware: fw,
-            control_period: 1.0 / control_rate_hz,
+            link,
             next_tick: 0,
             held: Actuation::default(),
-            link: InProcessLink::default(),
+            nodes: SensorNodes::default(),
+            drivers: MotorDrivers::default(),
+            applied: None,
+            frames: Vec::new(),
+            answer: Vec::new(),
+            link_error: None,
             trajectory: None,
+            bus_log: None,
         }
     }
 
-    /// Puts a navigator (mesh table and planner) into the firmware.
+    /// The firmware, when it runs in this process.
+    pub fn firmware(&mut self) -> Option<&mut Firmware<HostPlanner>> {
+        self.link.local_firmware().map(|n| &mut n.firmware)
+    }
+
+    /// The firmware's bus node, when it runs in this process.
+    pub fn firmware_node(&mut self) -> Option<&mut FirmwareNode<HostPlanner>> {
+        self.link.local_firmware()
+    }
+
+    /// Puts a navigator (mesh table and planner) into the in-process firmware.
     pub fn with_navigator(mut self, navigator: Box<HostNavigator>) -> ClosedLoop {
-        self.firmware.planner_mut().0 = Some(navigator);
+        if let Some(fw) = self.firmware() {
+            fw.planner_mut().0 = Some(navigator);
+        }
         self
     }
 
@@ -201,43 +212,87 @@ impl ClosedLoop {
         self
     }
 
+    /// Turns the bus log on.
+    pub fn with_bus_log(mut self) -> ClosedLoop {
+        self.bus_log = Some(Vec::new());
+        self
+    }
+
+    /// The link's own report (timing, faults), if it has one.
+    pub fn link_report(&self) -> Option<String> {
+        self.link.report()
+    }
+
+    /// Periodic ticks run so far.
+    pub fn ticks(&self) -> u64 {
+        self.next_tick
+    }
+
     fn tick_time(&self, k: u64) -> f64 {
-        k as f64 * self.control_period
+        k as f64 * CONTROL_PERIOD
     }
 
     /// One control tick at the current time; `periodic` ticks advance the grid.
-    fn tick(&mut self, periodic: bool) {
-        self.link.sample = Some(sense(&self.sim));
-        self.firmware.service(&mut self.link);
-        let command = self.link.command.take().unwrap_or_default();
-        self.held = Actuation {
-            rear_hip: command.rear_hip_torque as f64,
-            front_hip: command.front_hip_torque as f64,
-            spine: command.spine_torque as f64,
-            leg_targets: [
-                command.rear_leg_target as f64,
-                command.front_leg_target as f64,
-            ],
+    fn tick(&mut self, periodic: bool) -> Result<(), Failure> {
+        let sample = sense(&self.sim);
+        let now_us = whole_microseconds(self.sim.state.time);
+        self.frames.clear();
+        let kind = if periodic {
+            self.nodes
+                .cycle_frames(&sample, self.next_tick, &mut self.frames);
+            TickKind::Cycle
+        } else {
+            self.nodes.contact_event(&sample, &mut self.frames);
+            TickKind::ContactEvent
         };
+        self.answer.clear();
+        if let Err(e) = self
+            .link
+            .exchange(&self.frames, kind, now_us, &mut self.answer)
+        {
+            self.link_error = Some(e);
+            return Err(Failure::LinkLost);
+        }
+        for frame in &self.answer {
+            self.drivers.receive(frame, now_us);
+        }
+        if let Some(log) = self.bus_log.as_mut() {
+            for frame in self.frames.iter().chain(&self.answer) {
+                log.push(LoggedFrame {
+                    time_us: now_us,
+                    frame: *frame,
+                });
+            }
+        }
+        let applied = self.drivers.applied(now_us);
+        self.held = applied.actuation;
+        self.applied = Some(applied);
         if let Some(log) = self.trajectory.as_mut() {
-            let status = self.firmware.status();
             log.push(TickSample {
                 time: self.sim.state.time,
                 x: self.sim.state.x,
-                command,
+                command: applied.command,
                 contact: self
                     .sim
                     .state
                     .legs
                     .map(|m| matches!(m, LegMode::Stance { .. })),
                 ground_forces: self.sim.ground_forces(&self.held),
-                controller: status.controller,
-                phase: status.phase.code(),
+                controller: applied.controller,
+                phase: applied.phase,
             });
         }
         if periodic {
             self.next_tick += 1;
         }
+        Ok(())
+    }
+
+    /// The controller the firmware reported last.
+    fn reported_controller(&self) -> ControllerId {
+        self.applied
+            .map(|a| a.controller)
+            .unwrap_or(ControllerId::PRIMARY)
     }
 
     /// Runs from the current apex to the next one.
@@ -252,8 +307,8 @@ impl ClosedLoop {
         let mut same_instant = (f64::NAN, 0u32);
         loop {
             if self.sim.state.time >= self.tick_time(self.next_tick) {
-                self.tick(true);
-                controller.get_or_insert(self.firmware.status().controller);
+                self.tick(true)?;
+                controller.get_or_insert(self.reported_controller());
                 // Friction use is judged where the toe carries real load
                 // (over a tenth of body weight), not in the first microseconds.
                 let load = 0.1 * self.sim.model.params.total_mass() * self.sim.model.params.gravity;
@@ -276,7 +331,7 @@ impl ClosedLoop {
                     if same_instant.1 > 8 {
                         return Err(Failure::EventStorm);
                     }
-                    self.tick(false);
+                    self.tick(false)?;
                 }
                 Advance::Apex => break,
             }
@@ -294,7 +349,7 @@ impl ClosedLoop {
             .copied()
             .collect();
         Ok(StepRecord {
-            controller: controller.unwrap_or(self.firmware.status().controller),
+            controller: controller.unwrap_or(self.reported_controller()),
             start_time,
             end_time: self.sim.state.time,
             start,
@@ -305,15 +360,20 @@ impl ClosedLoop {
     }
 }
 
+/// Simulated time in whole microseconds (the bus's clock).
+fn whole_microseconds(time: f64) -> u64 {
+    (time * 1e6).round().max(0.0) as u64
+}
+
 /// The apex-to-apex map P(x; u): one step from the apex `start` under
-/// `controller`, ticks starting at the apex.
+/// `controller`, ticks starting at the apex, the firmware in-process over
+/// the loopback bus.
 pub fn apex_map(
     model: &Model,
     config: &SimConfig,
     firmware: &FirmwareConfig,
     controller: ControllerId,
     start: &ApexState,
-    control_rate_hz: f64,
 ) -> Result<StepRecord, Failure> {
     if !start.is_finite() {
         return Err(Failure::NonFinite);
@@ -325,7 +385,6 @@ pub fn apex_map(
         firmware,
         start,
         controller,
-        control_rate_hz,
     );
     cl.run_step()
 }

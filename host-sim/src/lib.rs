@@ -4,7 +4,12 @@
 //! * [`integrator`]: adaptive Dormand-Prince 5(4) with exact guard location.
 //! * [`simulation`]: the hybrid system: touchdown, liftoff, swing clearance,
 //!   apex, failures.
-//! * [`closed_loop`]: the firmware in the loop at a fixed control rate.
+//! * [`closed_loop`]: the firmware in the loop at the 1 kHz control rate.
+//! * [`nodes`]: the sensor nodes and motor drivers on the bus.
+//! * [`link`]: how the loop reaches the firmware (in-process or over CAN).
+//! * [`can`]: the loop over SocketCAN, lockstep or real time.
+//! * [`faults`]: link faults injected between the nodes, for tests.
+//! * [`loopback`]: the in-memory CAN bus.
 //! * [`apex`]: the Poincare section coordinates.
 //! * [`sensing`]: state to sensor frame.
 //! * [`terrain`]: flat ground with gaps.
@@ -12,11 +17,16 @@
 //! * [`output`]: trajectory CSV and plot.
 
 pub mod apex;
+pub mod can;
 pub mod closed_loop;
 pub mod cycles;
 pub mod error;
+pub mod faults;
 pub mod integrator;
+pub mod link;
+pub mod loopback;
 pub mod model;
+pub mod nodes;
 pub mod output;
 pub mod sensing;
 pub mod simulation;

@@ -4,11 +4,17 @@
 //! reason is printed), 2 for bad arguments (clap's usage errors), 1 for
 //! I/O and input-file errors.
 
+use canid_firmware::host::{configured_firmware, navigator};
 use canid_firmware::FirmwareConfig;
-use canid_firmware::{Navigator, PlanMode, PlannerConfig};
+use canid_host_sim::can::{CanLink, Timing};
 use canid_host_sim::closed_loop::{com_position, com_velocity, load_table, ClosedLoop, StepRecord};
+use canid_host_sim::faults::{Direction, Fault, FaultyLink};
+use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess};
+use canid_host_sim::output::candump_log;
 use canid_host_sim::output::{plot_run, trajectory_csv};
+use canid_host_sim::Failure;
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
+use canid_shared::protocol::CONTROL_PERIOD_US;
 use canid_shared::{ControllerId, ModelParams};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -39,9 +45,6 @@ enum Command {
         /// at the start apex (repeatable).
         #[arg(long, value_parser = parse_gap)]
         gap: Vec<(f64, f64)>,
-        /// Firmware control rate, Hz.
-        #[arg(long, default_value_t = 1000.0, value_parser = parse_rate)]
-        rate: f64,
         /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
         /// fl+5, fl-5, f+2, f-2); u1 afterwards.
         #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
@@ -56,7 +59,53 @@ enum Command {
         /// (the paper's way) instead of replanning at every apex.
         #[arg(long)]
         open_loop: bool,
+        /// Run the firmware as another process over this SocketCAN interface
+        /// (start `canid-firmware --can IFACE` first) instead of in-process.
+        #[arg(long, value_name = "IFACE")]
+        can: Option<String>,
+        /// Timing over CAN: lockstep (deterministic, the in-process run
+        /// frame for frame) or realtime (both sides on their own 1 kHz clocks).
+        #[arg(long, value_enum, default_value_t = Timing::Lockstep, requires = "can")]
+        timing: Timing,
+        /// Lockstep over CAN: give up when the firmware has not answered a
+        /// tick for this long, ms.
+        #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
+        answer_timeout_ms: u64,
+        /// Real time slowed down by this factor (0 < S <= 1; canid-firmware
+        /// needs the same): for machines that cannot simulate in real time,
+        /// such as the emulated CPU of scripts/vm-test.
+        #[arg(long, default_value_t = 1.0, value_parser = parse_time_scale)]
+        time_scale: f64,
+        /// Inject a link fault: KIND[:MESSAGE]@START_MS+DURATION_MS, KIND one
+        /// of drop, delay=MS, duplicate, corrupt, replay, unknown, silence
+        /// (e.g. silence@1000+20). In-process, the firmware then runs on the
+        /// simulated clock with its real-time watchdog timer.
+        #[arg(long, value_parser = |s: &str| Fault::parse(s, Direction::ToFirmware))]
+        fault: Option<Fault>,
+        /// Which way the fault acts.
+        #[arg(long, value_enum, default_value_t = FaultDirection::ToFirmware, requires = "fault")]
+        fault_direction: FaultDirection,
     },
+    /// Print the bus budget: every message's worst-case frame length with
+    /// bit stuffing, frames per control cycle, and the utilisation of a
+    /// 1 Mbit/s bus at the 1 kHz control rate.
+    BusLoad,
+    /// Write the DBC description of the wire protocol (the committed one is
+    /// shared/canid.dbc).
+    Dbc {
+        /// Where to write it (stdout when absent).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// Which way an injected fault acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum FaultDirection {
+    /// On the sensor frames, before the firmware.
+    ToFirmware,
+    /// On the firmware's frames, before the motor drivers.
+    ToDrivers,
 }
 
 /// The committed mesh table.
@@ -83,14 +132,12 @@ fn parse_gap(s: &str) -> Result<(f64, f64), String> {
     Ok((x_near, width))
 }
 
-fn parse_rate(s: &str) -> Result<f64, String> {
-    let r: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
-    if r.is_finite() && (100.0..=100_000.0).contains(&r) {
-        Ok(r)
+fn parse_time_scale(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 1.0 {
+        Ok(v)
     } else {
-        Err(format!(
-            "{r} Hz: the control rate must be between 100 and 100000 Hz"
-        ))
+        Err(format!("{v}: the time scale must be above 0 and at most 1"))
     }
 }
 
@@ -131,11 +178,15 @@ struct BoundArgs {
     steps: u32,
     out: PathBuf,
     gaps: Vec<(f64, f64)>,
-    rate: f64,
     plan: Vec<ControllerId>,
     limit_cycles: PathBuf,
     mesh: PathBuf,
     open_loop: bool,
+    can: Option<String>,
+    timing: Timing,
+    answer_timeout_ms: u64,
+    time_scale: f64,
+    fault: Option<Fault>,
 }
 
 fn bound(a: BoundArgs) -> Result<Outcome, String> {
@@ -143,11 +194,15 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         steps,
         out,
         gaps,
-        rate,
         plan,
         limit_cycles,
         mesh,
         open_loop,
+        can,
+        timing,
+        answer_timeout_ms,
+        time_scale,
+        fault,
     } = a;
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
@@ -162,46 +217,64 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
             })
             .collect(),
     );
-    let first = plan.first().copied().unwrap_or(ControllerId::PRIMARY);
-    let mut cl = ClosedLoop::new(
+    let link: Box<dyn FirmwareLink> = match &can {
+        Some(interface) => {
+            canid_host_sim::say!(
+                "firmware over CAN on {interface}, {} timing (canid-firmware must run there with the same --plan, --mesh and --open-loop)",
+                match timing {
+                    Timing::Lockstep => "lockstep",
+                    Timing::Realtime => "real-time",
+                }
+            );
+            let link = CanLink::open_scaled(
+                interface,
+                timing,
+                std::time::Duration::from_millis(answer_timeout_ms),
+                time_scale,
+            )
+            .map_err(|e| e.to_string())?;
+            match fault {
+                Some(f) => Box::new(FaultyLink::new(link, f)),
+                None => Box::new(link),
+            }
+        }
+        None => {
+            let navigator = if gaps.is_empty() {
+                None
+            } else {
+                let table = load_table(&mesh)?;
+                canid_host_sim::say!(
+                    "planning with {} ({} nodes), {}",
+                    mesh.display(),
+                    table.node_count(),
+                    if open_loop {
+                        "open loop (plan once)"
+                    } else {
+                        "replanning at every apex"
+                    }
+                );
+                Some(navigator(table, open_loop))
+            };
+            let firmware = configured_firmware(&FirmwareConfig::default(), &plan, navigator)
+                .map_err(|e| format!("--plan: {e}"))?;
+            match fault {
+                Some(f) => Box::new(FaultyLink::new(
+                    InProcess::with_clock(firmware, FirmwareClock::Simulated),
+                    f,
+                )),
+                None => Box::new(InProcess::new(firmware)),
+            }
+        }
+    };
+    let mut cl = ClosedLoop::with_link(
         model.clone(),
         terrain.clone(),
         SimConfig::default(),
-        &FirmwareConfig::default(),
         &start,
-        first,
-        rate,
+        link,
     )
-    .with_trajectory();
-    if !gaps.is_empty() {
-        let table = load_table(&mesh)?;
-        let mode = if open_loop {
-            PlanMode::OpenLoop
-        } else {
-            PlanMode::Replan
-        };
-        canid_host_sim::say!(
-            "planning with {} ({} nodes), {}",
-            mesh.display(),
-            table.node_count(),
-            if open_loop {
-                "open loop (plan once)"
-            } else {
-                "replanning at every apex"
-            }
-        );
-        cl = cl.with_navigator(Box::new(Navigator::new(
-            table,
-            PlannerConfig::default(),
-            mode,
-        )));
-    }
-    if plan.len() > 1 {
-        cl.firmware
-            .schedule_mut()
-            .set(&plan[1..])
-            .map_err(|e| format!("--plan: {e}"))?;
-    }
+    .with_trajectory()
+    .with_bus_log();
     for g in terrain.gaps() {
         canid_host_sim::say!(
             "gap from x = {:.3} m to {:.3} m (front toe starts at {front_toe_x:.3} m)",
@@ -230,6 +303,18 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 print_row(&model, k, &s);
                 records.push(s);
             }
+            Err(Failure::LinkLost) => {
+                let reason = cl
+                    .link_error
+                    .as_ref()
+                    .map(|e| e.to_string())
+                    .unwrap_or_default();
+                return Err(format!(
+                    "step {}: link lost at t = {:.4} s: {reason}",
+                    k + 1,
+                    cl.sim.state.time
+                ));
+            }
             Err(failure) => {
                 canid_host_sim::say!(
                     "step {}: FELL at t = {:.4} s: {failure}",
@@ -242,7 +327,8 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         }
     }
     let wall_s = wall.elapsed().as_secs_f64();
-    if let Some(nav) = cl.firmware.planner().0.as_deref() {
+    report_link(&mut cl);
+    if let Some(nav) = cl.firmware().and_then(|f| f.planner().0.as_deref()) {
         let st = nav.stats;
         canid_host_sim::say!(
             "navigator: {} plans, {} searches without a plan{}",
@@ -264,10 +350,118 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
     let csv_path = out.join("trajectory.csv");
     std::fs::write(&csv_path, trajectory_csv(&samples))
         .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let log_path = out.join("bus.log");
+    let interface = can.as_deref().unwrap_or("loopback");
+    std::fs::write(
+        &log_path,
+        candump_log(cl.bus_log.as_deref().unwrap_or(&[]), interface),
+    )
+    .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    canid_host_sim::say!("wrote {} (candump -l format)", log_path.display());
     let png_path = out.join("bound.png");
     plot_run(&png_path, &model, &samples, &records, &terrain)?;
     canid_host_sim::say!("wrote {} and {}", csv_path.display(), png_path.display());
     Ok(outcome)
+}
+
+fn report_link(cl: &mut ClosedLoop) {
+    let d = cl.drivers.link_stats();
+    canid_host_sim::say!(
+        "drivers: {} frames accepted, {} refused ({} unknown id, {} bad length, {} bad CRC, {} repeated, {} out of sequence), {} lost; {} ticks without a fresh command (zero torque), {} safe-state commands",
+        d.accepted,
+        d.rejected(),
+        d.unknown_id + d.foreign_format,
+        d.bad_length,
+        d.bad_crc,
+        d.repeated,
+        d.out_of_sequence,
+        d.lost,
+        cl.drivers.stats.safe_ticks,
+        cl.drivers.stats.firmware_safe_commands
+    );
+    if let Some(r) = cl.link_report() {
+        canid_host_sim::say!("{r}");
+    }
+    if let Some(node) = cl.firmware_node() {
+        let l = node.link_stats();
+        let n = node.stats();
+        canid_host_sim::say!(
+            "firmware: {} frames accepted, {} refused, {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks",
+            l.accepted,
+            l.rejected(),
+            l.lost,
+            n.cycle_ticks,
+            n.event_ticks,
+            n.safe_ticks
+        );
+    }
+}
+
+fn print_bus_load() {
+    use canid_shared::protocol::bus_load;
+    use canid_shared::protocol::Transmission;
+    canid_host_sim::say!(
+        "{:<16} {:>5} {:>4} {:<16} {:>10} {:>9} {:>12} {:>10}",
+        "message",
+        "id",
+        "len",
+        "sender",
+        "period ms",
+        "frame bits",
+        "frames/cycle",
+        "kbit/s"
+    );
+    for l in bus_load::message_loads() {
+        let period = match l.spec.transmission {
+            Transmission::Periodic { period_us, .. } => format!("{}", period_us / 1000),
+            Transmission::PeriodicAndEvent {
+                period_us,
+                max_events_per_s,
+                ..
+            } => format!("{}+{}/s", period_us / 1000, max_events_per_s),
+        };
+        canid_host_sim::say!(
+            "{:<16} {:>#5x} {:>4} {:<16} {:>10} {:>9} {:>12.3} {:>10.2}",
+            l.spec.name,
+            l.spec.id,
+            l.spec.len,
+            l.spec.sender.name(),
+            period,
+            l.frame_bits,
+            l.frames_per_cycle,
+            l.bits_per_s / 1000.0
+        );
+    }
+    let u = bus_load::utilisation();
+    let cycle_bits = bus_load::BIT_RATE as u64 * CONTROL_PERIOD_US as u64 / 1_000_000;
+    canid_host_sim::say!(
+        "worst-case utilisation of a {} Mbit/s bus at 1 kHz: {:.1}% (budget {:.0}%){}",
+        bus_load::BIT_RATE / 1_000_000,
+        100.0 * u,
+        100.0 * bus_load::BUDGET,
+        if u <= bus_load::BUDGET {
+            ""
+        } else {
+            "  OVER BUDGET"
+        }
+    );
+    canid_host_sim::say!(
+        "busiest periodic cycle: {} of {} bits, plus {} bits for a contact event in it",
+        bus_load::busiest_cycle_bits(),
+        cycle_bits,
+        bus_load::contact_event_bits()
+    );
+}
+
+fn write_dbc(out: Option<PathBuf>) -> Result<Outcome, String> {
+    let text = canid_shared::protocol::dbc::dbc();
+    match out {
+        Some(path) => {
+            std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        None => canid_host_sim::say!("{}", text.trim_end()),
+    }
+    Ok(Outcome::Completed)
 }
 
 fn main() -> ExitCode {
@@ -277,21 +471,41 @@ fn main() -> ExitCode {
             steps,
             out,
             gap,
-            rate,
             plan,
             limit_cycles,
             mesh,
             open_loop,
+            can,
+            timing,
+            answer_timeout_ms,
+            time_scale,
+            fault,
+            fault_direction,
         } => bound(BoundArgs {
             steps,
             out,
             gaps: gap,
-            rate,
             plan,
             limit_cycles,
             mesh,
             open_loop,
+            can,
+            timing,
+            answer_timeout_ms,
+            time_scale,
+            fault: fault.map(|f| Fault {
+                direction: match fault_direction {
+                    FaultDirection::ToFirmware => Direction::ToFirmware,
+                    FaultDirection::ToDrivers => Direction::ToDrivers,
+                },
+                ..f
+            }),
         }),
+        Command::BusLoad => {
+            print_bus_load();
+            Ok(Outcome::Completed)
+        }
+        Command::Dbc { out } => write_dbc(out),
     };
     match result {
         Ok(Outcome::Completed) => ExitCode::SUCCESS,

@@ -267,3 +267,24 @@ pub fn plot_run(
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// The bus log in `candump -l` format: `(seconds.micros) iface ID#DATA`,
+/// stamped with simulated time (so a lockstep log is the same every run).
+pub fn candump_log(frames: &[crate::closed_loop::LoggedFrame], interface: &str) -> String {
+    use std::fmt::Write;
+    let mut out = String::with_capacity(frames.len() * 40);
+    for f in frames {
+        let _ = write!(
+            out,
+            "({}.{:06}) {interface} {:03X}#",
+            f.time_us / 1_000_000,
+            f.time_us % 1_000_000,
+            f.frame.standard_id()
+        );
+        for b in f.frame.bytes() {
+            let _ = write!(out, "{b:02X}");
+        }
+        out.push('\n');
+    }
+    out
+}

@@ -56,6 +56,9 @@ pub enum Failure {
     NonFinite,
     /// More events in one control period than a physical bound allows.
     EventStorm,
+    /// The link to the firmware failed (the closed loop holds the reason);
+    /// not a fall: the run stopped.
+    LinkLost,
 }
 
 impl fmt::Display for Failure {
@@ -75,6 +78,7 @@ impl fmt::Display for Failure {
             Failure::NoApex { limit } => write!(f, "no flight apex within {limit} s"),
             Failure::NonFinite => write!(f, "state became non-finite (integration failed)"),
             Failure::EventStorm => write!(f, "event storm: contact chattering"),
+            Failure::LinkLost => write!(f, "the link to the firmware failed"),
         }
     }
 }
@@ -89,6 +93,7 @@ impl Failure {
             Failure::NoApex { .. } => "no_apex",
             Failure::NonFinite => "non_finite",
             Failure::EventStorm => "event_storm",
+            Failure::LinkLost => "link_lost",
         }
     }
 }

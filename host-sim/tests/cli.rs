@@ -51,7 +51,8 @@ fn bound_prints_a_table_and_writes_csv_and_png_deterministically() {
 fn a_gap_under_the_feet_ends_the_run_with_the_reason_and_status_3() {
     let dir = scratch("gap");
     let out = bin()
-        .args(["bound", "--steps", "10", "--gap", "1.0:0.3", "--out"])
+        // 1 m is wider than any plan the mesh has (see the sweep).
+        .args(["bound", "--steps", "10", "--gap", "1.0:1.0", "--out"])
         .arg(&dir)
         .output()
         .expect("runs");
@@ -75,7 +76,21 @@ fn bad_arguments_are_refused_with_a_clear_message() {
         (vec!["bound", "--gap", "1.0:-2"], "WIDTH"),
         (vec!["bound", "--gap", "inf:0.3"], "X_NEAR"),
         (vec!["bound", "--steps", "0"], "steps"),
-        (vec!["bound", "--rate", "nan"], "control rate"),
+        (vec!["bound", "--timing", "realtime"], "--can"),
+        (
+            vec!["bound", "--can", "vcan0", "--time-scale", "2"],
+            "time scale",
+        ),
+        (vec!["bound", "--fault", "melt@1+2"], "KIND"),
+        (
+            vec!["bound", "--fault", "drop:Bogus@1+2"],
+            "not a canid message",
+        ),
+        (vec!["bound", "--fault", "silence@nan+2"], "must be between"),
+        (
+            vec!["bound", "--answer-timeout-ms", "0", "--can", "x"],
+            "answer-timeout-ms",
+        ),
         (vec!["bound", "--plan", "u1,warp"], "unknown controller"),
         (vec!["jump"], "unrecognized subcommand"),
     ] {

@@ -189,7 +189,6 @@ fn rear_stance_ground_force_points_along_th_f() {
         &FirmwareConfig::default(),
         &start,
         ControllerId::PRIMARY,
-        1000.0,
     )
     .with_trajectory();
     for _ in 0..3 {

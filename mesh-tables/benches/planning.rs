@@ -42,7 +42,6 @@ fn planning(c: &mut Criterion) {
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
         firmware: canid_firmware::FirmwareConfig::default(),
-        rate: 1000.0,
     };
     let (mean, sigma) = pilot_scaling(&ctx, &seed);
     let mut group = c.benchmark_group("mesh");

@@ -28,9 +28,12 @@ enum Command {
         /// Where to write the JSON.
         #[arg(long, default_value = "results/limit-cycles.json")]
         out: PathBuf,
-        /// Control rate, Hz.
-        #[arg(long, default_value_t = 1000.0)]
-        rate: f64,
+        /// Relative finite-difference step of the Jacobian.
+        #[arg(long, default_value_t = NewtonSettings::default().fd_step, value_parser = parse_positive)]
+        fd_step: f64,
+        /// Newton stops when max |P(x) - x| is below this.
+        #[arg(long, default_value_t = NewtonSettings::default().tolerance, value_parser = parse_positive)]
+        tolerance: f64,
     },
     /// Mesh the reachable apex states (paper Alg. 1) and write the compact
     /// table the planner and the firmware read.
@@ -204,7 +207,6 @@ fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf, max_nodes: usize) -> Res
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
         firmware: FirmwareConfig::default(),
-        rate: 1000.0,
     };
     let start = std::time::Instant::now();
     let (mean, sigma) = pilot_scaling(&ctx, &seed);
@@ -265,10 +267,11 @@ fn run(cli: Cli) -> Result<(), String> {
             limit_cycles,
             no_recovery,
         } => sweep(out, mesh, step, limit_cycles, !no_recovery),
-        Command::LimitCycle { out, rate } => {
-            if !(rate.is_finite() && (100.0..=100_000.0).contains(&rate)) {
-                return Err(format!("--rate {rate}: must be between 100 and 100000 Hz"));
-            }
+        Command::LimitCycle {
+            out,
+            fd_step,
+            tolerance,
+        } => {
             let model = Model::new(ModelParams::CANID);
             // Newton needs the map smooth well below its tolerance: integrate
             // far tighter than the closed-loop default.
@@ -282,7 +285,8 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let firmware = FirmwareConfig::default();
             let settings = NewtonSettings {
-                control_rate_hz: rate,
+                fd_step,
+                tolerance,
                 ..NewtonSettings::default()
             };
             let start = std::time::Instant::now();
@@ -294,7 +298,6 @@ fn run(cli: Cli) -> Result<(), String> {
                 ControllerId::PRIMARY,
                 &crude,
                 30,
-                rate,
             )
             .map_err(|e| format!("u1 fell from the crude initial guess: {e}"))?;
             let primary = find_limit_cycle(
@@ -320,15 +323,9 @@ fn run(cli: Cli) -> Result<(), String> {
                     &primary.fixed_point,
                     &settings,
                 );
-                if let Ok(settled) = settle_guess(
-                    &model,
-                    &config,
-                    &firmware,
-                    id,
-                    &primary.fixed_point,
-                    30,
-                    rate,
-                ) {
+                if let Ok(settled) =
+                    settle_guess(&model, &config, &firmware, id, &primary.fixed_point, 30)
+                {
                     let other =
                         find_limit_cycle(&model, &config, &firmware, id, &settled, &settings);
                     if rank(&other).partial_cmp(&rank(&best)) == Some(std::cmp::Ordering::Greater) {
@@ -382,6 +379,15 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+    }
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && v > 0.0 && v < 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: must be above 0 and below 1"))
     }
 }
 

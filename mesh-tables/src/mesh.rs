@@ -50,7 +50,7 @@ pub fn failure_code(f: &Failure) -> FailureCode {
         Failure::PitchLimit { .. } => FailureCode::PitchLimit,
         Failure::NoApex { .. } => FailureCode::NoApex,
         Failure::NonFinite => FailureCode::NonFinite,
-        Failure::EventStorm => FailureCode::EventStorm,
+        Failure::EventStorm | Failure::LinkLost => FailureCode::EventStorm,
     }
 }
 
@@ -63,21 +63,12 @@ pub struct StepContext {
     pub config: SimConfig,
     /// Firmware settings.
     pub firmware: FirmwareConfig,
-    /// Control rate, Hz.
-    pub rate: f64,
 }
 
 impl StepContext {
     /// One apex-to-apex step from `start` (rear hip at x = 0).
     pub fn step(&self, start: &ApexState, controller: ControllerId) -> Result<StepRecord, Failure> {
-        apex_map(
-            &self.model,
-            &self.config,
-            &self.firmware,
-            controller,
-            start,
-            self.rate,
-        )
+        apex_map(&self.model, &self.config, &self.firmware, controller, start)
     }
 }
 

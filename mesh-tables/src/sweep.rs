@@ -87,7 +87,6 @@ fn verify(
         &FirmwareConfig::default(),
         start,
         ControllerId::PRIMARY,
-        1000.0,
     )
     .with_navigator(navigator);
     let gaps = terrain.gaps().to_vec();

@@ -11,7 +11,6 @@ fn ctx() -> StepContext {
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
         firmware: FirmwareConfig::default(),
-        rate: 1000.0,
     }
 }
 

@@ -1,0 +1,204 @@
+//! `canid-firmware`: the firmware's CAN node as a host process on a
+//! SocketCAN interface, through the same `embedded_can::nb::Can` trait a
+//! board's CAN peripheral implements.
+//!
+//! Lockstep (default): a control tick runs when a sensor cycle's Imu frame
+//! (or a contact event frame) arrives, clocked by the cycles served, exactly
+//! as the simulator's in-process firmware. Real time: the same triggers on
+//! the wall clock, plus the fallback timer that runs ticks (and so the
+//! watchdog) when sensor frames stop.
+//!
+//! The process ends after `--idle-exit` seconds without a received frame
+//! and prints its counters as one `canid-firmware:` line. Exit status 0, 2
+//! for bad arguments, 1 when the interface or the mesh cannot be opened.
+
+use canid_firmware::host::{configured_firmware, keep_table, navigator, HostPlanner};
+use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
+use canid_shared::ControllerId;
+use clap::{Parser, ValueEnum};
+use embedded_can::nb::Can;
+use socketcan::{CanSocket, Socket};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Timing {
+    /// Ticks on sensor cycles, clocked by the cycles served.
+    Lockstep,
+    /// Ticks on sensor cycles and the fallback timer, on the wall clock.
+    Realtime,
+}
+
+#[derive(Parser)]
+#[command(
+    name = "canid-firmware",
+    about = "canid firmware as a host process on a SocketCAN interface"
+)]
+struct Cli {
+    /// The SocketCAN interface (e.g. vcan0).
+    #[arg(long, value_name = "IFACE")]
+    can: String,
+    /// Timing mode; must match the simulator's `--timing`.
+    #[arg(long, value_enum, default_value_t = Timing::Lockstep)]
+    timing: Timing,
+    /// Controllers for the first steps, comma separated (as `bound --plan`).
+    #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
+    plan: Vec<ControllerId>,
+    /// The mesh table to plan with when the terrain sensor reports a gap.
+    #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
+    mesh: PathBuf,
+    /// Run without a mesh table (no planning, u1 throughout).
+    #[arg(long, conflicts_with = "mesh")]
+    no_mesh: bool,
+    /// Plan once per gap instead of at every apex.
+    #[arg(long)]
+    open_loop: bool,
+    /// Real time slowed down by this factor (0 < S <= 1), as the
+    /// simulator's `--time-scale`: the firmware's clock runs at S times the
+    /// wall clock.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_time_scale)]
+    time_scale: f64,
+    /// Exit after this many seconds without a received frame.
+    #[arg(long, default_value_t = 5.0, value_parser = parse_seconds)]
+    idle_exit: f64,
+}
+
+fn parse_controller(s: &str) -> Result<ControllerId, String> {
+    ControllerId::from_name(s.trim()).map_err(|e| format!("'{s}': {e}"))
+}
+
+fn parse_time_scale(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: the time scale must be above 0 and at most 1"))
+    }
+}
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 86_400.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: must be above 0 and at most 86400 s"))
+    }
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    let navigator = if cli.no_mesh {
+        None
+    } else {
+        let bytes = std::fs::read(&cli.mesh).map_err(|e| {
+            format!(
+                "{}: {e} (make it with `cargo run --release -p canid-mesh-tables -- mesh`, or pass --no-mesh)",
+                cli.mesh.display()
+            )
+        })?;
+        let table = keep_table(bytes).map_err(|e| format!("{}: {e}", cli.mesh.display()))?;
+        Some(navigator(table, cli.open_loop))
+    };
+    let firmware = configured_firmware(&FirmwareConfig::default(), &cli.plan, navigator)
+        .map_err(|e| format!("--plan: {e}"))?;
+    let mut node: FirmwareNode<HostPlanner> = FirmwareNode::new(firmware);
+    let mut socket = CanSocket::open(&cli.can).map_err(|e| {
+        format!(
+            "cannot open CAN interface {}: {e} (on Linux: modprobe vcan; ip link add dev {0} type vcan; ip link set up {0})",
+            cli.can
+        )
+    })?;
+    // Receives wait at most this long, so the timer and the idle exit are
+    // checked between frames.
+    let poll = match cli.timing {
+        Timing::Lockstep => Duration::from_millis(50),
+        Timing::Realtime => Duration::from_secs_f64(200e-6 / cli.time_scale),
+    };
+    socket
+        .set_read_timeout(poll)
+        .map_err(|e| format!("{}: {e}", cli.can))?;
+    eprintln!(
+        "canid-firmware: on {} ({:?}), {}",
+        cli.can,
+        cli.timing,
+        if cli.no_mesh {
+            "no mesh"
+        } else {
+            "planning with the mesh"
+        }
+    );
+    let start = Instant::now();
+    let scale = cli.time_scale;
+    let wall_us = || (start.elapsed().as_secs_f64() * 1e6 * scale) as u64;
+    let idle = Duration::from_secs_f64(cli.idle_exit);
+    let mut last_frame = Instant::now();
+    let mut transport_errors = 0u32;
+    loop {
+        match socket.receive() {
+            Ok(frame) => {
+                last_frame = Instant::now();
+                let now = match cli.timing {
+                    Timing::Lockstep => node.lockstep_time_us(),
+                    Timing::Realtime => wall_us(),
+                };
+                if let Some(trigger) = node.receive(&frame, now) {
+                    node.control_tick(trigger, now, &mut socket);
+                }
+            }
+            Err(nb::Error::WouldBlock) => {}
+            // Bus error frames and socket errors are counted, not fatal.
+            Err(nb::Error::Other(_)) => transport_errors += 1,
+        }
+        if cli.timing == Timing::Realtime && node.cycles() > 0 {
+            let now = wall_us();
+            if node.timer_due(now) {
+                node.control_tick(Trigger::Timer, now, &mut socket);
+            }
+        }
+        if last_frame.elapsed() >= idle {
+            break;
+        }
+    }
+    let l = node.link_stats();
+    let n = node.stats();
+    let f = node.firmware.status();
+    println!(
+        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} out_of_sequence={} lost={} resyncs={} transmit_failures={} transport_errors={} apexes={} stale_by_message={}",
+        n.cycle_ticks,
+        n.event_ticks,
+        n.timer_ticks,
+        n.safe_ticks,
+        n.safe_entries,
+        l.accepted,
+        l.rejected(),
+        l.unknown_id,
+        l.foreign_format,
+        l.bad_length,
+        l.bad_crc,
+        l.repeated,
+        l.out_of_sequence,
+        l.lost,
+        l.resyncs,
+        n.transmit_failures,
+        transport_errors,
+        f.apex_count,
+        canid_shared::protocol::MESSAGES
+            .iter()
+            .zip(n.stale)
+            .filter(|(_, count)| *count > 0)
+            .map(|(m, count)| format!("{}:{count}", m.name))
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,268 @@
+//! Link faults injected between the nodes, for testing the checks and the
+//! watchdogs: a [`FaultyLink`] wraps any [`FirmwareLink`] (in-process or
+//! SocketCAN) and, inside a time window, drops, delays, duplicates,
+//! corrupts, replays or adds frames, or silences the bus, in one direction.
+
+use crate::link::{FirmwareLink, LinkError, TickKind};
+use canid_firmware::host::HostPlanner;
+use canid_firmware::FirmwareNode;
+use canid_shared::protocol::{CanFrame, MessageKind};
+use std::collections::VecDeque;
+
+/// What happens to the frames in the window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultKind {
+    /// The frames are not delivered.
+    Drop,
+    /// The frames are delivered this many µs late (in order).
+    Delay(u64),
+    /// Every frame is delivered twice.
+    Duplicate,
+    /// One data bit of every frame is flipped (the CRC then fails).
+    Corrupt,
+    /// After every frame, the same message's frame from 100 ms earlier is
+    /// sent again (valid CRC, old counter).
+    Replay,
+    /// A frame with an id canid does not define follows every frame.
+    Unknown,
+    /// Nothing at all is delivered in this direction.
+    Silence,
+}
+
+/// Which way the fault acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    /// On the sensor frames, before the firmware.
+    ToFirmware,
+    /// On the firmware's frames, before the motor drivers.
+    ToDrivers,
+}
+
+/// One fault: what, on which frames, when.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fault {
+    /// What happens.
+    pub kind: FaultKind,
+    /// Only this message (all messages when `None`).
+    pub message: Option<MessageKind>,
+    /// Which way.
+    pub direction: Direction,
+    /// Window start, simulated µs.
+    pub start_us: u64,
+    /// Window length, µs.
+    pub duration_us: u64,
+}
+
+impl Fault {
+    /// Parses `KIND[:MESSAGE]@START_MS+DURATION_MS`, with KIND one of drop,
+    /// delay=MS, duplicate, corrupt, replay, unknown, silence, and MESSAGE a
+    /// message name (Imu, LegSensors, MotorCommand, ...).
+    pub fn parse(text: &str, direction: Direction) -> Result<Fault, String> {
+        let usage = || {
+            format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS, e.g. silence@1000+20 or drop:LegSensors@500+5 (KIND: drop, delay=MS, duplicate, corrupt, replay, unknown, silence)")
+        };
+        let (what, when) = text.split_once('@').ok_or_else(usage)?;
+        let (start, duration) = when.split_once('+').ok_or_else(usage)?;
+        let ms = |s: &str| -> Result<u64, String> {
+            let v: f64 = s.trim().parse().map_err(|_| usage())?;
+            if v.is_finite() && (0.0..=3.6e6).contains(&v) {
+                Ok((v * 1000.0).round() as u64)
+            } else {
+                Err(format!("{v} ms: must be between 0 and 3600000"))
+            }
+        };
+        let (kind, message) = match what.split_once(':') {
+            Some((k, m)) => (k, Some(m)),
+            None => (what, None),
+        };
+        let kind = match kind.trim() {
+            "drop" => FaultKind::Drop,
+            "duplicate" => FaultKind::Duplicate,
+            "corrupt" => FaultKind::Corrupt,
+            "replay" => FaultKind::Replay,
+            "unknown" => FaultKind::Unknown,
+            "silence" => FaultKind::Silence,
+            k => match k.strip_prefix("delay=") {
+                Some(d) => FaultKind::Delay(ms(d)?),
+                None => return Err(usage()),
+            },
+        };
+        let message = match message {
+            None => None,
+            Some(name) => Some(
+                canid_shared::protocol::MESSAGES
+                    .iter()
+                    .find(|m| m.name.eq_ignore_ascii_case(name.trim()))
+                    .map(|m| m.kind)
+                    .ok_or_else(|| format!("'{name}': not a canid message name"))?,
+            ),
+        };
+        Ok(Fault {
+            kind,
+            message,
+            direction,
+            start_us: ms(start)?,
+            duration_us: ms(duration)?,
+        })
+    }
+
+    fn active(&self, now_us: u64) -> bool {
+        now_us >= self.start_us && now_us < self.start_us + self.duration_us
+    }
+
+    fn applies(&self, frame: &CanFrame) -> bool {
+        self.kind == FaultKind::Silence
+            || self
+                .message
+                .is_none_or(|m| m.spec().id == frame.standard_id())
+    }
+}
+
+/// Counters of what the injector did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FaultStats {
+    /// Frames the fault touched (dropped, delayed, duplicated, ...).
+    pub touched: u32,
+    /// Frames added (duplicates, unknown ids).
+    pub added: u32,
+}
+
+/// A link with a fault in it.
+pub struct FaultyLink<L> {
+    inner: L,
+    fault: Fault,
+    delayed: VecDeque<(u64, CanFrame)>,
+    history: VecDeque<(u64, CanFrame)>,
+    /// What the injector did.
+    pub stats: FaultStats,
+}
+
+/// How far back a replay reaches, µs.
+const REPLAY_AGE_US: u64 = 100_000;
+
+impl<L: FirmwareLink> FaultyLink<L> {
+    /// `inner` with `fault` in it.
+    pub fn new(inner: L, fault: Fault) -> Self {
+        FaultyLink {
+            inner,
+            fault,
+            delayed: VecDeque::new(),
+            history: VecDeque::new(),
+            stats: FaultStats::default(),
+        }
+    }
+
+    /// Applies the fault to `frames` at `now_us`.
+    fn distort(&mut self, frames: &[CanFrame], now_us: u64) -> Vec<CanFrame> {
+        let mut out = Vec::with_capacity(frames.len() + 2);
+        // Delayed frames come due first, in order.
+        while let Some(&(due, f)) = self.delayed.front() {
+            if due > now_us {
+                break;
+            }
+            out.push(f);
+            self.delayed.pop_front();
+        }
+        for f in frames {
+            self.history.push_back((now_us, *f));
+        }
+        while self
+            .history
+            .front()
+            .is_some_and(|(t, _)| now_us.saturating_sub(*t) > 2 * REPLAY_AGE_US)
+        {
+            self.history.pop_front();
+        }
+        for f in frames {
+            if !(self.fault.active(now_us) && self.fault.applies(f)) {
+                out.push(*f);
+                continue;
+            }
+            self.stats.touched += 1;
+            match self.fault.kind {
+                FaultKind::Drop | FaultKind::Silence => {}
+                FaultKind::Delay(d) => self.delayed.push_back((now_us + d, *f)),
+                FaultKind::Duplicate => {
+                    out.push(*f);
+                    out.push(*f);
+                    self.stats.added += 1;
+                }
+                FaultKind::Corrupt => {
+                    let mut data = f.bytes().to_vec();
+                    let last = data.len() - 1;
+                    data[last] ^= 0x04;
+                    out.extend(CanFrame::standard(f.standard_id(), &data));
+                }
+                FaultKind::Replay => {
+                    let old = self.history.iter().find(|(t, o)| {
+                        o.standard_id() == f.standard_id()
+                            && now_us.saturating_sub(*t) >= REPLAY_AGE_US
+                    });
+                    out.push(*f);
+                    if let Some((_, o)) = old {
+                        out.push(*o);
+                        self.stats.added += 1;
+                    }
+                }
+                FaultKind::Unknown => {
+                    out.push(*f);
+                    out.extend(CanFrame::standard(0x7F0, &[0xDE, 0xAD, 0xBE, 0xEF]));
+                    self.stats.added += 1;
+                }
+            }
+        }
+        out
+    }
+
+    /// The wrapped link.
+    pub fn inner_mut(&mut self) -> &mut L {
+        &mut self.inner
+    }
+}
+
+impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {
+    fn exchange(
+        &mut self,
+        frames: &[CanFrame],
+        kind: TickKind,
+        sim_time_us: u64,
+        answer: &mut Vec<CanFrame>,
+    ) -> Result<(), LinkError> {
+        match self.fault.direction {
+            Direction::ToFirmware => {
+                let frames = self.distort(frames, sim_time_us);
+                self.inner.exchange(&frames, kind, sim_time_us, answer)
+            }
+            Direction::ToDrivers => {
+                let mut raw = Vec::new();
+                self.inner.exchange(frames, kind, sim_time_us, &mut raw)?;
+                answer.extend(self.distort(&raw, sim_time_us));
+                Ok(())
+            }
+        }
+    }
+
+    fn local_firmware(&mut self) -> Option<&mut FirmwareNode<HostPlanner>> {
+        self.inner.local_firmware()
+    }
+
+    fn report(&self) -> Option<String> {
+        let own = format!(
+            "fault {:?} on {} {:?} from {} ms for {} ms: {} frames touched, {} added",
+            self.fault.kind,
+            self.fault
+                .message
+                .map(|m| m.spec().name)
+                .unwrap_or("every message"),
+            self.fault.direction,
+            self.fault.start_us / 1000,
+            self.fault.duration_us / 1000,
+            self.stats.touched,
+            self.stats.added
+        );
+        Some(match self.inner.report() {
+            Some(r) => format!("{r}\n{own}"),
+            None => own,
+        })
+    }
+}

@@ -1,0 +1,197 @@
+//! The simulator's side of the bus: the sensor nodes (IMU, hip encoders, leg
+//! sensors, state estimator, terrain sensor) that turn the simulated robot
+//! into frames, and the motor drivers that turn received commands into
+//! torques, with the same checks and watchdog the firmware has.
+
+use crate::model::Actuation;
+use canid_shared::protocol::{
+    CanFrame, HipEncoder, Imu, Inbox, LegSensors, LinkStats, Message, MessageKind, Node,
+    StateEstimate, MESSAGES, SAFE_STATE_PHASE,
+};
+use canid_shared::{CommandFrame, ControllerId, SensorFrame};
+
+/// The sensor nodes' transmit side.
+#[derive(Debug, Clone, Default)]
+pub struct SensorNodes {
+    counters: [u8; MESSAGES.len()],
+}
+
+/// The order of a sensor cycle on the bus: the slow messages first, the Imu
+/// last, because its arrival starts the firmware's control tick.
+const CYCLE_ORDER: [MessageKind; 6] = [
+    MessageKind::StateEstimate,
+    MessageKind::TerrainAhead,
+    MessageKind::RearHipEncoder,
+    MessageKind::FrontHipEncoder,
+    MessageKind::LegSensors,
+    MessageKind::Imu,
+];
+
+impl SensorNodes {
+    fn encode(&mut self, kind: MessageKind, s: &SensorFrame, contact_event: bool) -> CanFrame {
+        let message = match kind {
+            MessageKind::Imu => Message::Imu(Imu {
+                rear_angle: s.rear_body_angle,
+                front_angle: s.front_body_angle,
+                rear_rate: s.rear_body_rate,
+                front_rate: s.front_body_rate,
+            }),
+            MessageKind::RearHipEncoder => Message::RearHipEncoder(HipEncoder {
+                angle: s.rear_hip_joint,
+                rate: s.rear_hip_joint_rate,
+            }),
+            MessageKind::FrontHipEncoder => Message::FrontHipEncoder(HipEncoder {
+                angle: s.front_hip_joint,
+                rate: s.front_hip_joint_rate,
+            }),
+            MessageKind::LegSensors => Message::LegSensors(LegSensors {
+                contact: s.contact,
+                contact_event,
+                rear_length: s.rear_leg_length,
+                front_length: s.front_leg_length,
+                rear_rate: s.rear_leg_rate,
+                front_rate: s.front_leg_rate,
+            }),
+            MessageKind::StateEstimate => Message::StateEstimate(StateEstimate {
+                hip_height: s.hip_height,
+                hip_velocity_x: s.hip_velocity_x,
+                hip_velocity_y: s.hip_velocity_y,
+            }),
+            _ => Message::TerrainAhead(s.terrain),
+        };
+        let counter = &mut self.counters[kind.index()];
+        let frame = message.encode(*counter);
+        *counter = (*counter + 1) & 0x0F;
+        frame
+    }
+
+    /// The frames of periodic sensor cycle `cycle` for the sample `s`. In
+    /// cycle 0 every node sends (its first frame after power-up); after that
+    /// each message follows its period and offset.
+    pub fn cycle_frames(&mut self, s: &SensorFrame, cycle: u64, out: &mut Vec<CanFrame>) {
+        for kind in CYCLE_ORDER {
+            if cycle == 0 || kind.spec().transmission.due_in_cycle(cycle) {
+                out.push(self.encode(kind, s, false));
+            }
+        }
+    }
+
+    /// The leg sensors' out-of-cycle frame at a contact switch edge.
+    pub fn contact_event(&mut self, s: &SensorFrame, out: &mut Vec<CanFrame>) {
+        out.push(self.encode(MessageKind::LegSensors, s, true));
+    }
+}
+
+/// The motor drivers' counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DriverStats {
+    /// Ticks at which the drivers had no fresh command and applied zero torque.
+    pub safe_ticks: u32,
+    /// Commands received flagged as the firmware's safe state.
+    pub firmware_safe_commands: u32,
+}
+
+/// What the drivers apply at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Applied {
+    /// Torques and targets for the model.
+    pub actuation: Actuation,
+    /// The same in the firmware's terms (as decoded from the bus).
+    pub command: CommandFrame,
+    /// The controller the firmware reported.
+    pub controller: ControllerId,
+    /// The firmware's phase code (3: its safe state, or no fresh command).
+    pub phase: u8,
+}
+
+/// The three motor drivers: they apply the newest MotorCommand while it is
+/// fresh (1.5 ms, so one lost command is bridged), and zero torque after;
+/// the swing targets stay as last received.
+#[derive(Debug, Clone)]
+pub struct MotorDrivers {
+    inbox: Inbox,
+    last_controller: ControllerId,
+    /// Counters.
+    pub stats: DriverStats,
+}
+
+impl Default for MotorDrivers {
+    fn default() -> Self {
+        MotorDrivers {
+            inbox: Inbox::for_receivers(&[
+                Node::RearHipDriver,
+                Node::FrontHipDriver,
+                Node::SpineDriver,
+            ]),
+            last_controller: ControllerId::PRIMARY,
+            stats: DriverStats::default(),
+        }
+    }
+}
+
+impl MotorDrivers {
+    /// Checks and keeps one received frame.
+    pub fn receive(&mut self, frame: &CanFrame, now_us: u64) -> Option<Message> {
+        let received = self.inbox.accept_frame(frame, now_us).ok()?;
+        if let Message::MotorCommand(c) = received.message {
+            if c.phase == SAFE_STATE_PHASE {
+                self.stats.firmware_safe_commands += 1;
+            }
+        }
+        Some(received.message)
+    }
+
+    /// What the checks accepted and refused.
+    pub fn link_stats(&self) -> LinkStats {
+        self.inbox.stats
+    }
+
+    /// What the drivers apply from `now_us` on.
+    pub fn applied(&mut self, now_us: u64) -> Applied {
+        let targets = self.latest_targets();
+        let command = match self.inbox.fresh(MessageKind::MotorCommand, now_us) {
+            Some(Message::MotorCommand(c)) => Some(*c),
+            _ => None,
+        };
+        let (torques, phase) = match command {
+            Some(c) => {
+                if let Ok(id) = ControllerId::new(c.controller) {
+                    self.last_controller = id;
+                }
+                (
+                    [c.rear_hip_torque, c.front_hip_torque, c.spine_torque],
+                    c.phase,
+                )
+            }
+            None => {
+                self.stats.safe_ticks += 1;
+                ([0.0; 3], SAFE_STATE_PHASE)
+            }
+        };
+        let command = CommandFrame {
+            rear_hip_torque: torques[0],
+            front_hip_torque: torques[1],
+            spine_torque: torques[2],
+            rear_leg_target: targets[0],
+            front_leg_target: targets[1],
+        };
+        Applied {
+            actuation: Actuation {
+                rear_hip: f64::from(torques[0]),
+                front_hip: f64::from(torques[1]),
+                spine: f64::from(torques[2]),
+                leg_targets: [f64::from(targets[0]), f64::from(targets[1])],
+            },
+            command,
+            controller: self.last_controller,
+            phase,
+        }
+    }
+
+    fn latest_targets(&self) -> [f32; 2] {
+        match self.inbox.latest(MessageKind::LegTargets) {
+            Some(Message::LegTargets(t)) => [t.rear, t.front],
+            _ => [0.0, 0.0],
+        }
+    }
+}
