@@ -7,12 +7,15 @@
 //! defined by `vy_COM = 0`, one eigenvalue is (numerically) zero: a
 //! perturbation along the flow lands back on the same apex.
 //!
-//! The map is computed with the firmware in the loop, in f32: its torques
-//! carry rounding noise of ~1e-7 relative, which puts a floor of ~1e-8 under
-//! `|P(x) - x|`. Hence the Newton tolerance of 1e-6 and finite-difference
-//! steps of 1e-4 (relative, central), large against that noise and small
-//! against the curvature. Contact changes tick the firmware at once (see
-//! `canid_host_sim::closed_loop`), which keeps the map continuous.
+//! The map is computed with the firmware in the loop through the CAN codec:
+//! every sensor value and torque is fixed point (0.4 mrad, 0.1 mm, 0.04 N m
+//! quanta), so the map is piecewise constant at that scale and `|P(x) - x|`
+//! has a floor of ~1e-3. Hence the Newton tolerance of 2e-3 and
+//! finite-difference steps of 1e-2 (relative, central), large against the
+//! quanta; the eigenvalues are correspondingly rough (see the README).
+//! Contact changes tick the firmware at once (see
+//! `canid_host_sim::closed_loop`), which keeps the map continuous above
+//! that scale.
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::apex::APEX_DIM;
@@ -33,17 +36,21 @@ pub struct NewtonSettings {
     pub tolerance: f64,
     /// Relative finite-difference step.
     pub fd_step: f64,
-    /// Control rate, Hz.
-    pub control_rate_hz: f64,
 }
 
 impl Default for NewtonSettings {
     fn default() -> Self {
         NewtonSettings {
             max_iterations: 40,
-            tolerance: 1e-6,
-            fd_step: 1e-4,
-            control_rate_hz: 1000.0,
+            // The loop runs on the board's fixed-point CAN signals, so the
+            // apex map is piecewise constant at the scale of one quantum
+            // (0.4 mrad, 0.1 mm, 0.04 N m): Newton stalls at |P(x) - x|
+            // 7e-4..2e-3 whatever the step (measured with --fd-step 1e-3,
+            // 3e-3, 1e-2 at --tolerance 1e-6). The tolerance sits just above
+            // that floor and the difference step well above the quanta, so
+            // the Jacobian sees the slope and not the steps.
+            tolerance: 2e-3,
+            fd_step: 1e-2,
         }
     }
 }
@@ -82,7 +89,6 @@ struct MapContext<'a> {
     config: &'a SimConfig,
     firmware: &'a FirmwareConfig,
     controller: ControllerId,
-    rate: f64,
 }
 
 impl MapContext<'_> {
@@ -93,7 +99,6 @@ impl MapContext<'_> {
             self.firmware,
             self.controller,
             &ApexState::from_vector(x),
-            self.rate,
         )
     }
 
@@ -136,7 +141,6 @@ pub fn find_limit_cycle(
         config,
         firmware,
         controller,
-        rate: settings.control_rate_hz,
     };
     let mut x = guess.to_vector();
     let mut residual = f64::INFINITY;
@@ -264,11 +268,10 @@ pub fn settle_guess(
     controller: ControllerId,
     start: &ApexState,
     settle: usize,
-    rate: f64,
 ) -> Result<ApexState, Failure> {
     let mut a = *start;
     for _ in 0..settle {
-        a = apex_map(model, config, firmware, controller, &a, rate)?.end_apex();
+        a = apex_map(model, config, firmware, controller, &a)?.end_apex();
     }
     Ok(a)
 }
