@@ -15,10 +15,11 @@ fn u1_bounds_on_its_limit_cycle_for_twenty_steps() {
     }
     let end = last.expect("steps").end;
     // Back on the section near the start (x1 aside): the committed fixed
-    // point is a fixed point of the closed loop too.
+    // point is a fixed point of the closed loop too, to the ~1e-3 floor the
+    // fixed-point CAN signals put under the apex map.
     for i in (0..16).filter(|&i| i != 6) {
         assert!(
-            (end[i] - start[i]).abs() < 2e-3 * start[i].abs().max(1.0),
+            (end[i] - start[i]).abs() < 5e-3 * start[i].abs().max(1.0),
             "component {i}: {} vs {}",
             end[i],
             start[i]
@@ -42,7 +43,11 @@ fn the_same_run_gives_the_same_bytes() {
 fn a_planned_maneuver_runs_in_its_step_only() {
     let mut cl = u1_closed_loop().expect("limit cycle");
     let maneuver = ControllerId::from_name("f+2").expect("name");
-    cl.firmware.schedule_mut().push(maneuver).expect("room");
+    cl.firmware()
+        .expect("in-process")
+        .schedule_mut()
+        .push(maneuver)
+        .expect("room");
     let steps: Vec<_> = (0..3).map(|_| cl.run_step().expect("bounds")).collect();
     let names: Vec<_> = steps.iter().map(|s| s.controller.name()).collect();
     assert_eq!(names, ["u1", "f+2", "u1"]);
