@@ -112,6 +112,24 @@ fn simulate(v: &Vcan, out: &Path, args: &[&str]) -> String {
     stdout
 }
 
+/// can-utils' candump: `CANID_CANDUMP`, else on the PATH (scripts/vm-test
+/// puts it in the guest; `apt-get install can-utils` on a workstation).
+fn candump_path() -> PathBuf {
+    if let Some(p) = std::env::var_os("CANID_CANDUMP") {
+        return p.into();
+    }
+    let found = std::env::var_os("PATH").and_then(|paths| {
+        std::env::split_paths(&paths)
+            .map(|d| d.join("candump"))
+            .find(|p| p.exists())
+    });
+    found.unwrap_or_else(|| {
+        panic!(
+            "candump not found: install can-utils (apt-get install can-utils) or set CANID_CANDUMP"
+        )
+    })
+}
+
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
@@ -124,6 +142,15 @@ fn lockstep_over_vcan_is_the_in_process_run_byte_for_byte() {
     let Some(v) = env() else { return };
     let run = ["--steps", "8", "--gap", "1.2:0.4"];
     let fw = firmware(&v, &[]);
+    // can-utils' candump records the wire independently of our log (into a
+    // file: a pipe nobody reads would fill and make it drop frames).
+    let wire_log = out_dir("lockstep-candump").join("candump.log");
+    let candump = Command::new(candump_path())
+        .args(["-L", &v.interface])
+        .stdout(std::fs::File::create(&wire_log).unwrap())
+        .spawn()
+        .expect("candump starts");
+    std::thread::sleep(std::time::Duration::from_millis(300));
     let over_can = out_dir("lockstep-can");
     let can_args: Vec<&str> = run
         .iter()
@@ -132,6 +159,15 @@ fn lockstep_over_vcan_is_the_in_process_run_byte_for_byte() {
         .collect();
     simulate(&v, &over_can, &can_args);
     let stats = firmware_stats(fw);
+    // SIGTERM, not kill(): candump then flushes its output before it exits.
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let stopped = Command::new("kill")
+        .args(["-TERM", &candump.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(stopped.success());
+    candump.wait_with_output().unwrap();
+    let wire = std::fs::read(&wire_log).unwrap();
     let in_process = out_dir("lockstep-local");
     simulate(&v, &in_process, &run);
     let a = std::fs::read(in_process.join("trajectory.csv")).unwrap();
@@ -152,6 +188,21 @@ fn lockstep_over_vcan_is_the_in_process_run_byte_for_byte() {
         log_b,
         "the bus logs differ"
     );
+    // What candump saw on vcan is what the run logged, frame for frame
+    // (its time stamps are wall clock, ours simulated).
+    let frames = |log: &str| -> Vec<String> {
+        log.lines()
+            .filter_map(|l| l.split_whitespace().nth(2).map(str::to_string))
+            .collect()
+    };
+    let seen = frames(&String::from_utf8_lossy(&wire));
+    let logged = frames(&log_b);
+    eprintln!(
+        "candump saw {} frames, bus.log has {}",
+        seen.len(),
+        logged.len()
+    );
+    assert!(seen == logged, "candump and bus.log differ");
     assert_eq!(stats["rejected"], 0);
     // The run stops at the 8th apex; the firmware has seen the 7 before it.
     assert!(stats["apexes"] >= 7, "{stats:?}");
