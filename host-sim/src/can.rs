@@ -104,21 +104,13 @@ fn transport(e: impl std::fmt::Display) -> LinkError {
 
 impl CanLink {
     /// Opens `interface`; in lockstep a tick without an answer within
-    /// `answer_timeout` ends the run.
+    /// `answer_timeout` ends the run. Real time runs slowed by `time_scale`
+    /// (0 < s <= 1, 1 for real time itself): a control period then takes
+    /// `1 ms / s` of wall time, and the command deadline `500 us / s`. For
+    /// machines that cannot simulate the robot in real time (an emulated
+    /// CPU); the firmware must run with the same scale. Latencies are
+    /// reported in wall-clock microseconds.
     pub fn open(
-        interface: &str,
-        timing: Timing,
-        answer_timeout: Duration,
-    ) -> Result<CanLink, LinkError> {
-        CanLink::open_scaled(interface, timing, answer_timeout, 1.0)
-    }
-
-    /// [`CanLink::open`] with real time slowed by `time_scale` (0 < s <= 1):
-    /// a control period then takes `1 ms / s` of wall time, and the command
-    /// deadline `500 us / s`. For machines that cannot simulate the robot in
-    /// real time (an emulated CPU); the firmware must run with the same
-    /// scale. Latencies are reported in wall-clock microseconds.
-    pub fn open_scaled(
         interface: &str,
         timing: Timing,
         answer_timeout: Duration,

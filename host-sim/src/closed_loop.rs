@@ -223,11 +223,6 @@ impl ClosedLoop {
         self.link.report()
     }
 
-    /// Periodic ticks run so far.
-    pub fn ticks(&self) -> u64 {
-        self.next_tick
-    }
-
     fn tick_time(&self, k: u64) -> f64 {
         k as f64 * CONTROL_PERIOD
     }

@@ -213,11 +213,6 @@ impl<L: FirmwareLink> FaultyLink<L> {
         }
         out
     }
-
-    /// The wrapped link.
-    pub fn inner_mut(&mut self) -> &mut L {
-        &mut self.inner
-    }
 }
 
 impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {

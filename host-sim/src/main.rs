@@ -226,7 +226,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                     Timing::Realtime => "real-time",
                 }
             );
-            let link = CanLink::open_scaled(
+            let link = CanLink::open(
                 interface,
                 timing,
                 std::time::Duration::from_millis(answer_timeout_ms),

@@ -67,7 +67,7 @@ pub enum Refusal {
 pub struct Inbox {
     listens: [bool; MESSAGES.len()],
     checks: [CounterCheck; MESSAGES.len()],
-    latest: [Option<(Message, u64, u8)>; MESSAGES.len()],
+    latest: [Option<(Message, u64)>; MESSAGES.len()],
     /// What was accepted and refused.
     pub stats: LinkStats,
 }
@@ -121,8 +121,7 @@ impl Inbox {
         }
         if self
             .age_us(kind, now_us)
-            .is_none_or(|age| age > kind.spec().max_age_us as u64)
-            && self.latest[i].is_some()
+            .is_some_and(|age| age > kind.spec().max_age_us as u64)
         {
             // Stale: whatever the counter did meanwhile, start over.
             self.checks[i].reset();
@@ -141,29 +140,24 @@ impl Inbox {
             }
         }
         self.stats.accepted += 1;
-        self.latest[i] = Some((received.message, now_us, received.counter));
+        self.latest[i] = Some((received.message, now_us));
         Ok(received)
     }
 
     /// How long ago the newest accepted frame of `kind` arrived, µs.
     pub fn age_us(&self, kind: MessageKind, now_us: u64) -> Option<u64> {
-        self.latest[kind.index()].map(|(_, at, _)| now_us.saturating_sub(at))
+        self.latest[kind.index()].map(|(_, at)| now_us.saturating_sub(at))
     }
 
     /// The newest accepted content of `kind` if it is no older than the
     /// message's `max_age_us`.
     pub fn fresh(&self, kind: MessageKind, now_us: u64) -> Option<&Message> {
-        let (message, at, _) = self.latest[kind.index()].as_ref()?;
+        let (message, at) = self.latest[kind.index()].as_ref()?;
         (now_us.saturating_sub(*at) <= kind.spec().max_age_us as u64).then_some(message)
     }
 
     /// The newest accepted content of `kind`, however old.
     pub fn latest(&self, kind: MessageKind) -> Option<&Message> {
-        self.latest[kind.index()].as_ref().map(|(m, _, _)| m)
-    }
-
-    /// The counter of the newest accepted frame of `kind`.
-    pub fn counter(&self, kind: MessageKind) -> Option<u8> {
-        self.latest[kind.index()].map(|(_, _, c)| c)
+        self.latest[kind.index()].as_ref().map(|(m, _)| m)
     }
 }

@@ -48,12 +48,6 @@ impl SignalSpec {
         }
     }
 
-    /// The physical range a signal carries without clamping.
-    pub fn physical_range(&self) -> (f32, f32) {
-        let (lo, hi) = self.raw_range();
-        (lo as f32 * self.factor, hi as f32 * self.factor)
-    }
-
     /// The raw value for a physical one: rounded, clamped to the range;
     /// "not available" for a non-finite value of a signed signal (an
     /// unsigned one gets 0).
