@@ -29,7 +29,7 @@ use crate::controller::SAFE_COMMAND;
 use crate::navigator::ApexPlanner;
 use crate::{Firmware, RobotLink};
 use canid_shared::protocol::{
-    CanFrame, Inbox, LegTargets, LinkStats, Message, MessageKind, MotorCommand, Node,
+    sensor, CanFrame, Inbox, LegTargets, LinkStats, Message, MessageKind, MotorCommand, Node,
     CONTROL_PERIOD_US, SAFE_STATE_PHASE,
 };
 use canid_shared::{CommandFrame, SensorFrame};
@@ -174,39 +174,10 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         let fresh = |kind| self.inbox.fresh(kind, now_us).ok_or(kind);
         let mut s = SensorFrame::default();
         for kind in REQUIRED {
-            match fresh(kind)? {
-                Message::Imu(m) => {
-                    s.rear_body_angle = m.rear_angle;
-                    s.front_body_angle = m.front_angle;
-                    s.rear_body_rate = m.rear_rate;
-                    s.front_body_rate = m.front_rate;
-                }
-                Message::RearHipEncoder(m) => {
-                    s.rear_hip_joint = m.angle;
-                    s.rear_hip_joint_rate = m.rate;
-                }
-                Message::FrontHipEncoder(m) => {
-                    s.front_hip_joint = m.angle;
-                    s.front_hip_joint_rate = m.rate;
-                }
-                Message::LegSensors(m) => {
-                    s.contact = m.contact;
-                    s.rear_leg_length = m.rear_length;
-                    s.front_leg_length = m.front_length;
-                    s.rear_leg_rate = m.rear_rate;
-                    s.front_leg_rate = m.front_rate;
-                }
-                Message::StateEstimate(m) => {
-                    s.hip_height = m.hip_height;
-                    s.hip_velocity_x = m.hip_velocity_x;
-                    s.hip_velocity_y = m.hip_velocity_y;
-                }
-                _ => {}
-            }
+            sensor::apply(&mut s, fresh(kind)?);
         }
-        if let Some(Message::TerrainAhead(t)) = self.inbox.fresh(MessageKind::TerrainAhead, now_us)
-        {
-            s.terrain = *t;
+        if let Some(terrain) = self.inbox.fresh(MessageKind::TerrainAhead, now_us) {
+            sensor::apply(&mut s, terrain);
         }
         Ok(s)
     }

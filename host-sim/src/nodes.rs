@@ -4,9 +4,9 @@
 //! torques, with the same checks and watchdog the firmware has.
 
 use crate::model::Actuation;
+use canid_shared::protocol::sensor::{sensor_message, SENSOR_CYCLE_ORDER};
 use canid_shared::protocol::{
-    CanFrame, HipEncoder, Imu, Inbox, LegSensors, LinkStats, Message, MessageKind, Node,
-    StateEstimate, MESSAGES, SAFE_STATE_PHASE,
+    CanFrame, Inbox, LinkStats, Message, MessageKind, Node, MESSAGES, SAFE_STATE_PHASE,
 };
 use canid_shared::{CommandFrame, ControllerId, SensorFrame};
 
@@ -16,69 +16,36 @@ pub struct SensorNodes {
     counters: [u8; MESSAGES.len()],
 }
 
-/// The order of a sensor cycle on the bus: the slow messages first, the Imu
-/// last, because its arrival starts the firmware's control tick.
-const CYCLE_ORDER: [MessageKind; 6] = [
-    MessageKind::StateEstimate,
-    MessageKind::TerrainAhead,
-    MessageKind::RearHipEncoder,
-    MessageKind::FrontHipEncoder,
-    MessageKind::LegSensors,
-    MessageKind::Imu,
-];
-
 impl SensorNodes {
-    fn encode(&mut self, kind: MessageKind, s: &SensorFrame, contact_event: bool) -> CanFrame {
-        let message = match kind {
-            MessageKind::Imu => Message::Imu(Imu {
-                rear_angle: s.rear_body_angle,
-                front_angle: s.front_body_angle,
-                rear_rate: s.rear_body_rate,
-                front_rate: s.front_body_rate,
-            }),
-            MessageKind::RearHipEncoder => Message::RearHipEncoder(HipEncoder {
-                angle: s.rear_hip_joint,
-                rate: s.rear_hip_joint_rate,
-            }),
-            MessageKind::FrontHipEncoder => Message::FrontHipEncoder(HipEncoder {
-                angle: s.front_hip_joint,
-                rate: s.front_hip_joint_rate,
-            }),
-            MessageKind::LegSensors => Message::LegSensors(LegSensors {
-                contact: s.contact,
-                contact_event,
-                rear_length: s.rear_leg_length,
-                front_length: s.front_leg_length,
-                rear_rate: s.rear_leg_rate,
-                front_rate: s.front_leg_rate,
-            }),
-            MessageKind::StateEstimate => Message::StateEstimate(StateEstimate {
-                hip_height: s.hip_height,
-                hip_velocity_x: s.hip_velocity_x,
-                hip_velocity_y: s.hip_velocity_y,
-            }),
-            _ => Message::TerrainAhead(s.terrain),
-        };
+    /// The next frame of `kind` for the sample `s`, with that message's
+    /// counter.
+    fn encode(
+        &mut self,
+        kind: MessageKind,
+        s: &SensorFrame,
+        contact_event: bool,
+    ) -> Option<CanFrame> {
+        let message = sensor_message(kind, s, contact_event)?;
         let counter = &mut self.counters[kind.index()];
         let frame = message.encode(*counter);
         *counter = (*counter + 1) & 0x0F;
-        frame
+        Some(frame)
     }
 
     /// The frames of periodic sensor cycle `cycle` for the sample `s`. In
     /// cycle 0 every node sends (its first frame after power-up); after that
     /// each message follows its period and offset.
     pub fn cycle_frames(&mut self, s: &SensorFrame, cycle: u64, out: &mut Vec<CanFrame>) {
-        for kind in CYCLE_ORDER {
+        for kind in SENSOR_CYCLE_ORDER {
             if cycle == 0 || kind.spec().transmission.due_in_cycle(cycle) {
-                out.push(self.encode(kind, s, false));
+                out.extend(self.encode(kind, s, false));
             }
         }
     }
 
     /// The leg sensors' out-of-cycle frame at a contact switch edge.
     pub fn contact_event(&mut self, s: &SensorFrame, out: &mut Vec<CanFrame>) {
-        out.push(self.encode(MessageKind::LegSensors, s, true));
+        out.extend(self.encode(MessageKind::LegSensors, s, true));
     }
 }
 

@@ -5,6 +5,7 @@
 //! * [`messages`]: who sends which message, on which id, how often, in which bits.
 //! * [`signal`]: fixed-point quantization and little-endian bit packing.
 //! * [`codec`]: typed messages to and from protected [`CanFrame`]s.
+//! * [`sensor`]: which message carries which sensor field.
 //! * [`inbox`]: the checked receiving side with freshness.
 //! * [`frame`]: the frame type, an [`embedded_can::Frame`].
 //! * `dbc` (with `std`): the DBC text of the message set.
@@ -17,6 +18,7 @@ pub mod dbc;
 pub mod frame;
 pub mod inbox;
 pub mod messages;
+pub mod sensor;
 pub mod signal;
 
 pub use codec::{
