@@ -141,9 +141,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     Timing::Lockstep => node.lockstep_time_us(),
                     Timing::Realtime => wall_us(),
                 };
-                if let Some(trigger) = node.receive(&frame, now) {
-                    node.control_tick(trigger, now, &mut socket);
-                }
+                node.handle_frame(&frame, now, &mut socket);
             }
             Err(nb::Error::WouldBlock) => {}
             // Bus error frames and socket errors are counted, not fatal.

@@ -163,6 +163,19 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         })
     }
 
+    /// [`FirmwareNode::receive`], then the control tick the frame triggers,
+    /// if any; returns that trigger.
+    pub fn handle_frame<C: Can>(
+        &mut self,
+        frame: &C::Frame,
+        now_us: u64,
+        bus: &mut C,
+    ) -> Option<Trigger> {
+        let trigger = self.receive(frame, now_us)?;
+        self.control_tick(trigger, now_us, bus);
+        Some(trigger)
+    }
+
     /// True when the real-time fallback timer is due at `now_us`.
     pub fn timer_due(&self, now_us: u64) -> bool {
         self.timer_due_at().is_some_and(|due| now_us >= due)
@@ -366,9 +379,8 @@ mod tests {
         let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
         let mut bus = Recorder::default();
         for f in cycle(true) {
-            if let Some(t) = node.receive(&f, 0) {
+            if let Some(t) = node.handle_frame(&f, 0, &mut bus) {
                 assert_eq!(t, Trigger::Cycle);
-                node.control_tick(t, 0, &mut bus);
             }
         }
         assert_eq!(node.cycles(), 1);
@@ -384,9 +396,7 @@ mod tests {
         let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
         let mut bus = Recorder::default();
         for f in cycle(false) {
-            if let Some(t) = node.receive(&f, 0) {
-                node.control_tick(t, 0, &mut bus);
-            }
+            node.handle_frame(&f, 0, &mut bus);
         }
         let c = commands(&bus);
         assert_eq!(c.len(), 1);

@@ -62,6 +62,18 @@ pub fn navigator(table: MeshTable<'static>, open_loop: bool) -> Box<HostNavigato
     Box::new(Navigator::new(table, PlannerConfig::default(), mode))
 }
 
+/// A host firmware at a flight apex with `first` for the step that begins,
+/// and the navigator if one is given.
+pub fn started_firmware(
+    config: &FirmwareConfig,
+    first: ControllerId,
+    navigator: Option<Box<HostNavigator>>,
+) -> Firmware<HostPlanner> {
+    let mut firmware = Firmware::with_planner(config, HostPlanner(navigator));
+    firmware.start_at_apex(first);
+    firmware
+}
+
 /// The firmware as every host run starts it: at a flight apex, running
 /// `plan` in the first steps (u1 when empty, and after it), with the
 /// navigator if one is given. The simulator's in-process firmware and the
@@ -71,8 +83,8 @@ pub fn configured_firmware(
     plan: &[ControllerId],
     navigator: Option<Box<HostNavigator>>,
 ) -> Result<Firmware<HostPlanner>, FirmwareError> {
-    let mut firmware = Firmware::with_planner(config, HostPlanner(navigator));
-    firmware.start_at_apex(plan.first().copied().unwrap_or(ControllerId::PRIMARY));
+    let first = plan.first().copied().unwrap_or(ControllerId::PRIMARY);
+    let mut firmware = started_firmware(config, first, navigator);
     if plan.len() > 1 {
         firmware.schedule_mut().set(&plan[1..])?;
     }

@@ -20,7 +20,7 @@ use crate::nodes::{Applied, MotorDrivers, SensorNodes};
 use crate::sensing::sense;
 use crate::simulation::{Advance, ContactEvent, Failure, LegMode, SimConfig, Simulator};
 use crate::terrain::Terrain;
-use canid_firmware::host::keep_table;
+use canid_firmware::host::{keep_table, started_firmware};
 pub use canid_firmware::host::{HostNavigator, HostPlanner};
 use canid_firmware::{Firmware, FirmwareConfig, FirmwareNode};
 use canid_shared::kinematics::Pose;
@@ -140,14 +140,6 @@ impl std::fmt::Debug for ClosedLoop {
     }
 }
 
-/// A firmware for `config` with no planner, starting at an apex with
-/// `controller` (what every closed loop starts from).
-pub fn start_firmware(config: &FirmwareConfig, controller: ControllerId) -> Firmware<HostPlanner> {
-    let mut fw = Firmware::with_planner(config, HostPlanner(None));
-    fw.start_at_apex(controller);
-    fw
-}
-
 impl ClosedLoop {
     /// A closed loop starting at time 0 at the apex state `start` (rear hip at
     /// x = 0), with the firmware in-process and `controller` in it for the
@@ -160,7 +152,7 @@ impl ClosedLoop {
         start: &ApexState,
         controller: ControllerId,
     ) -> ClosedLoop {
-        let link = InProcess::new(start_firmware(firmware, controller));
+        let link = InProcess::new(started_firmware(firmware, controller, None));
         ClosedLoop::with_link(model, terrain, config, start, Box::new(link))
     }
 

@@ -114,9 +114,7 @@ fn serve<C: Can>(
 ) {
     while let Ok(frame) = bus.receive() {
         let t = now(node);
-        if let Some(trigger) = node.receive(&frame, t) {
-            node.control_tick(trigger, t, bus);
-        }
+        node.handle_frame(&frame, t, bus);
     }
 }
 
