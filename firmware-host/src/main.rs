@@ -12,7 +12,9 @@
 //! and prints its counters as one `canid-firmware:` line. Exit status 0, 2
 //! for bad arguments, 1 when the interface or the mesh cannot be opened.
 
-use canid_firmware::host::{configured_firmware, keep_table, navigator, HostPlanner};
+use canid_firmware::host::{
+    configured_firmware, keep_table, navigator, parse_controller, parse_time_scale, HostPlanner,
+};
 use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
 use canid_shared::ControllerId;
 use clap::{Parser, ValueEnum};
@@ -62,19 +64,6 @@ struct Cli {
     /// Exit after this many seconds without a received frame.
     #[arg(long, default_value_t = 5.0, value_parser = parse_seconds)]
     idle_exit: f64,
-}
-
-fn parse_controller(s: &str) -> Result<ControllerId, String> {
-    ControllerId::from_name(s.trim()).map_err(|e| format!("'{s}': {e}"))
-}
-
-fn parse_time_scale(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
-    if v.is_finite() && v > 0.0 && v <= 1.0 {
-        Ok(v)
-    } else {
-        Err(format!("{v}: the time scale must be above 0 and at most 1"))
-    }
 }
 
 fn parse_seconds(s: &str) -> Result<f64, String> {

@@ -90,3 +90,20 @@ pub fn configured_firmware(
     }
     Ok(firmware)
 }
+
+/// A controller name from a command line (`u1`, `rl+5`, ...), for the
+/// host programs' argument parsers.
+pub fn parse_controller(s: &str) -> Result<ControllerId, String> {
+    ControllerId::from_name(s.trim()).map_err(|e| format!("'{s}': {e}"))
+}
+
+/// A real-time slow-down factor from a command line (0 < S <= 1), shared by
+/// the simulator and the firmware host process, which must agree on it.
+pub fn parse_time_scale(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: the time scale must be above 0 and at most 1"))
+    }
+}

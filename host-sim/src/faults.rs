@@ -30,7 +30,7 @@ pub enum FaultKind {
 }
 
 /// Which way the fault acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Direction {
     /// On the sensor frames, before the firmware.
     ToFirmware,

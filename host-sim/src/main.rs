@@ -4,7 +4,7 @@
 //! reason is printed), 2 for bad arguments (clap's usage errors), 1 for
 //! I/O and input-file errors.
 
-use canid_firmware::host::{configured_firmware, navigator};
+use canid_firmware::host::{configured_firmware, navigator, parse_controller, parse_time_scale};
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::can::{CanLink, Timing};
 use canid_host_sim::closed_loop::{com_position, com_velocity, load_table, ClosedLoop, StepRecord};
@@ -34,58 +34,7 @@ struct Cli {
 enum Command {
     /// Bound in closed loop from the u1 limit cycle; print a table per step and
     /// write trajectory.csv and bound.png.
-    Bound {
-        /// Number of apex-to-apex steps.
-        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100_000))]
-        steps: u32,
-        /// Output directory.
-        #[arg(long, default_value = "runs/bound")]
-        out: PathBuf,
-        /// A gap ahead: X_NEAR:WIDTH in metres, X_NEAR measured from the front toe
-        /// at the start apex (repeatable).
-        #[arg(long, value_parser = parse_gap)]
-        gap: Vec<(f64, f64)>,
-        /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
-        /// fl+5, fl-5, f+2, f-2); u1 afterwards.
-        #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
-        plan: Vec<ControllerId>,
-        /// The limit-cycle file to start from.
-        #[arg(long, default_value = cycles::DEFAULT_PATH)]
-        limit_cycles: PathBuf,
-        /// The mesh table the firmware plans with when a gap is ahead.
-        #[arg(long, default_value = DEFAULT_MESH)]
-        mesh: PathBuf,
-        /// Plan once when the gap comes into view and run the plan open loop
-        /// (the paper's way) instead of replanning at every apex.
-        #[arg(long)]
-        open_loop: bool,
-        /// Run the firmware as another process over this SocketCAN interface
-        /// (start `canid-firmware --can IFACE` first) instead of in-process.
-        #[arg(long, value_name = "IFACE")]
-        can: Option<String>,
-        /// Timing over CAN: lockstep (deterministic, the in-process run
-        /// frame for frame) or realtime (both sides on their own 1 kHz clocks).
-        #[arg(long, value_enum, default_value_t = Timing::Lockstep, requires = "can")]
-        timing: Timing,
-        /// Lockstep over CAN: give up when the firmware has not answered a
-        /// tick for this long, ms.
-        #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
-        answer_timeout_ms: u64,
-        /// Real time slowed down by this factor (0 < S <= 1; canid-firmware
-        /// needs the same): for machines that cannot simulate in real time,
-        /// such as the emulated CPU of scripts/vm-test.
-        #[arg(long, default_value_t = 1.0, value_parser = parse_time_scale)]
-        time_scale: f64,
-        /// Inject a link fault: KIND[:MESSAGE]@START_MS+DURATION_MS, KIND one
-        /// of drop, delay=MS, duplicate, corrupt, replay, unknown, silence
-        /// (e.g. silence@1000+20). In-process, the firmware then runs on the
-        /// simulated clock with its real-time watchdog timer.
-        #[arg(long, value_parser = |s: &str| Fault::parse(s, Direction::ToFirmware))]
-        fault: Option<Fault>,
-        /// Which way the fault acts.
-        #[arg(long, value_enum, default_value_t = FaultDirection::ToFirmware, requires = "fault")]
-        fault_direction: FaultDirection,
-    },
+    Bound(BoundArgs),
     /// Print the bus budget: every message's worst-case frame length with
     /// bit stuffing, frames per control cycle, and the utilisation of a
     /// 1 Mbit/s bus at the 1 kHz control rate.
@@ -99,13 +48,59 @@ enum Command {
     },
 }
 
-/// Which way an injected fault acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum FaultDirection {
-    /// On the sensor frames, before the firmware.
-    ToFirmware,
-    /// On the firmware's frames, before the motor drivers.
-    ToDrivers,
+/// The `bound` command's arguments.
+#[derive(clap::Args)]
+struct BoundArgs {
+    /// Number of apex-to-apex steps.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    steps: u32,
+    /// Output directory.
+    #[arg(long, default_value = "runs/bound")]
+    out: PathBuf,
+    /// A gap ahead: X_NEAR:WIDTH in metres, X_NEAR measured from the front toe
+    /// at the start apex (repeatable).
+    #[arg(long, value_parser = parse_gap)]
+    gap: Vec<(f64, f64)>,
+    /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
+    /// fl+5, fl-5, f+2, f-2); u1 afterwards.
+    #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
+    plan: Vec<ControllerId>,
+    /// The limit-cycle file to start from.
+    #[arg(long, default_value = cycles::DEFAULT_PATH)]
+    limit_cycles: PathBuf,
+    /// The mesh table the firmware plans with when a gap is ahead.
+    #[arg(long, default_value = DEFAULT_MESH)]
+    mesh: PathBuf,
+    /// Plan once when the gap comes into view and run the plan open loop
+    /// (the paper's way) instead of replanning at every apex.
+    #[arg(long)]
+    open_loop: bool,
+    /// Run the firmware as another process over this SocketCAN interface
+    /// (start `canid-firmware --can IFACE` first) instead of in-process.
+    #[arg(long, value_name = "IFACE")]
+    can: Option<String>,
+    /// Timing over CAN: lockstep (deterministic, the in-process run
+    /// frame for frame) or realtime (both sides on their own 1 kHz clocks).
+    #[arg(long, value_enum, default_value_t = Timing::Lockstep, requires = "can")]
+    timing: Timing,
+    /// Lockstep over CAN: give up when the firmware has not answered a
+    /// tick for this long, ms.
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
+    answer_timeout_ms: u64,
+    /// Real time slowed down by this factor (0 < S <= 1; canid-firmware
+    /// needs the same): for machines that cannot simulate in real time,
+    /// such as the emulated CPU of scripts/vm-test.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_time_scale)]
+    time_scale: f64,
+    /// Inject a link fault: KIND[:MESSAGE]@START_MS+DURATION_MS, KIND one
+    /// of drop, delay=MS, duplicate, corrupt, replay, unknown, silence
+    /// (e.g. silence@1000+20). In-process, the firmware then runs on the
+    /// simulated clock with its real-time watchdog timer.
+    #[arg(long, value_parser = |s: &str| Fault::parse(s, Direction::ToFirmware))]
+    fault: Option<Fault>,
+    /// Which way the fault acts.
+    #[arg(long, value_enum, default_value_t = Direction::ToFirmware, requires = "fault")]
+    fault_direction: Direction,
 }
 
 /// The committed mesh table.
@@ -130,19 +125,6 @@ fn parse_gap(s: &str) -> Result<(f64, f64), String> {
         return Err(format!("WIDTH {width}: must be above 0 and at most 10 m"));
     }
     Ok((x_near, width))
-}
-
-fn parse_time_scale(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
-    if v.is_finite() && v > 0.0 && v <= 1.0 {
-        Ok(v)
-    } else {
-        Err(format!("{v}: the time scale must be above 0 and at most 1"))
-    }
-}
-
-fn parse_controller(s: &str) -> Result<ControllerId, String> {
-    ControllerId::from_name(s.trim()).map_err(|e| format!("'{s}': {e}"))
 }
 
 fn print_row(model: &Model, index: usize, s: &StepRecord) {
@@ -174,26 +156,11 @@ enum Outcome {
     Fell,
 }
 
-struct BoundArgs {
-    steps: u32,
-    out: PathBuf,
-    gaps: Vec<(f64, f64)>,
-    plan: Vec<ControllerId>,
-    limit_cycles: PathBuf,
-    mesh: PathBuf,
-    open_loop: bool,
-    can: Option<String>,
-    timing: Timing,
-    answer_timeout_ms: u64,
-    time_scale: f64,
-    fault: Option<Fault>,
-}
-
 fn bound(a: BoundArgs) -> Result<Outcome, String> {
     let BoundArgs {
         steps,
         out,
-        gaps,
+        gap: gaps,
         plan,
         limit_cycles,
         mesh,
@@ -203,7 +170,12 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         answer_timeout_ms,
         time_scale,
         fault,
+        fault_direction,
     } = a;
+    let fault = fault.map(|f| Fault {
+        direction: fault_direction,
+        ..f
+    });
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
@@ -467,40 +439,7 @@ fn write_dbc(out: Option<PathBuf>) -> Result<Outcome, String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Bound {
-            steps,
-            out,
-            gap,
-            plan,
-            limit_cycles,
-            mesh,
-            open_loop,
-            can,
-            timing,
-            answer_timeout_ms,
-            time_scale,
-            fault,
-            fault_direction,
-        } => bound(BoundArgs {
-            steps,
-            out,
-            gaps: gap,
-            plan,
-            limit_cycles,
-            mesh,
-            open_loop,
-            can,
-            timing,
-            answer_timeout_ms,
-            time_scale,
-            fault: fault.map(|f| Fault {
-                direction: match fault_direction {
-                    FaultDirection::ToFirmware => Direction::ToFirmware,
-                    FaultDirection::ToDrivers => Direction::ToDrivers,
-                },
-                ..f
-            }),
-        }),
+        Command::Bound(args) => bound(args),
         Command::BusLoad => {
             print_bus_load();
             Ok(Outcome::Completed)
