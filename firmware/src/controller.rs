@@ -9,6 +9,7 @@ use crate::spine::SpineControl;
 use crate::stance::force_direction_torque;
 use crate::RobotLink;
 use canid_shared::kinematics::{Kinematics, Pose};
+use canid_shared::params::within_clearance_window;
 use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
 
 /// What the firmware is built from: the model it controls and its gains.
@@ -37,17 +38,50 @@ pub struct FirmwareStatus {
     pub missing_samples: u32,
 }
 
+/// One leg's spring as the firmware models it, with the 4-bar linkage that
+/// shortens its rest length in swing (paper Sec. IV-A).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct LegSpring {
     stiffness: f32,
     damping: f32,
     rest_length: f32,
+    retracted_rest_length: f32,
+    clearance_window: f32,
+    /// In contact at the last tick.
+    in_contact: bool,
+    /// The 4-bar had the leg extended when it touched down.
+    extended_at_touchdown: bool,
 }
 
 impl LegSpring {
-    /// Radial leg force of eq. (15), positive in compression.
-    fn force(&self, length: f32, rate: f32) -> f32 {
-        -self.stiffness * (length - self.rest_length) - self.damping * rate
+    /// The ground force this leg carries along itself: the radial force of
+    /// eq. (15) (positive in compression) about the rest length the leg
+    /// touched down with, or 0 for a leg in the air, whose spring pushes
+    /// only its own toe.
+    fn ground_force(
+        &mut self,
+        contact: bool,
+        length: f32,
+        rate: f32,
+        angle: f32,
+        target: f32,
+    ) -> f32 {
+        if contact && !self.in_contact {
+            // The 4-bar keeps the rest length it had at touchdown through
+            // the stance: extended within the clearance window.
+            self.extended_at_touchdown =
+                within_clearance_window(angle, target, self.clearance_window);
+        }
+        self.in_contact = contact;
+        if !contact {
+            return 0.0;
+        }
+        let rest = if self.extended_at_touchdown {
+            self.rest_length
+        } else {
+            self.retracted_rest_length
+        };
+        -self.stiffness * (length - rest) - self.damping * rate
     }
 }
 
@@ -131,7 +165,11 @@ impl<P: ApexPlanner> Firmware<P> {
         let spring = |k: f64, c: f64| LegSpring {
             stiffness: k as f32,
             damping: c as f32,
-            rest_length: p.leg_rest_length as f32,
+            rest_length: p.spring_rest_length(true) as f32,
+            retracted_rest_length: p.spring_rest_length(false) as f32,
+            clearance_window: p.swing_clearance_window as f32,
+            in_contact: false,
+            extended_at_touchdown: true,
         };
         Firmware {
             kinematics: Kinematics::new(p),
@@ -271,11 +309,21 @@ impl<P: ApexPlanner> Firmware<P> {
             s.front_body_angle - s.rear_body_angle,
             s.front_body_rate - s.rear_body_rate,
         );
+        let f1 = self.rear_spring.ground_force(
+            s.contact.rear,
+            s.rear_leg_length,
+            s.rear_leg_rate,
+            th1,
+            rear_target,
+        );
+        let f4 = self.front_spring.ground_force(
+            s.contact.front,
+            s.front_leg_length,
+            s.front_leg_rate,
+            th4,
+            front_target,
+        );
         let rear_hip_torque = if s.contact.rear {
-            let f1 = self.rear_spring.force(s.rear_leg_length, s.rear_leg_rate);
-            let f4 = self
-                .front_spring
-                .force(s.front_leg_length, s.front_leg_rate);
             force_direction_torque(s.rear_leg_length, th1, f1, th4, f4, force_angle)
         } else {
             self.rear_swing

@@ -24,10 +24,10 @@ fn stride(c: &mut Criterion) {
         b.iter(|| black_box(step(black_box(&model))))
     });
     let x = start.to_state(0.0);
-    let none = [None; 2];
+    let flight = canid_host_sim::model::DiscreteState::flight(&model.params);
     let act = canid_host_sim::Actuation::default();
     c.bench_function("model_derivative", |b| {
-        b.iter(|| black_box(model.derivative(black_box(&x), &act, &none)))
+        b.iter(|| black_box(model.derivative(black_box(&x), &act, &flight)))
     });
 }
 

@@ -18,7 +18,7 @@ use crate::link::{FirmwareLink, InProcess, LinkError, TickKind};
 use crate::model::{split, Actuation, Leg, Model, State};
 use crate::nodes::{Applied, MotorDrivers, SensorNodes};
 use crate::sensing::sense;
-use crate::simulation::{Advance, ContactEvent, Failure, LegMode, SimConfig, Simulator};
+use crate::simulation::{Advance, ContactEvent, Failure, SimConfig, Simulator};
 use crate::terrain::Terrain;
 use canid_firmware::host::{keep_table, started_firmware};
 pub use canid_firmware::host::{HostNavigator, HostPlanner};
@@ -229,7 +229,13 @@ impl ClosedLoop {
                 .cycle_frames(&sample, self.next_tick, &mut self.frames);
             TickKind::Cycle
         } else {
-            self.nodes.contact_event(&sample, &mut self.frames);
+            // The period before periodic tick `next_tick`.
+            if !self
+                .nodes
+                .contact_event(&sample, self.next_tick, &mut self.frames)
+            {
+                return Ok(());
+            }
             TickKind::ContactEvent
         };
         self.answer.clear();
@@ -259,11 +265,7 @@ impl ClosedLoop {
                 time: self.sim.state.time,
                 x: self.sim.state.x,
                 command: applied.command,
-                contact: self
-                    .sim
-                    .state
-                    .legs
-                    .map(|m| matches!(m, LegMode::Stance { .. })),
+                contact: self.sim.state.legs.map(|m| m.in_contact()),
                 ground_forces: self.sim.ground_forces(&self.held),
                 controller: applied.controller,
                 phase: applied.phase,
@@ -289,9 +291,6 @@ impl ClosedLoop {
         self.sim.contact_log.clear();
         let mut controller = None;
         let mut max_friction_ratio: f64 = 0.0;
-        // Contact changes at one instant: a few are physical (both toes, a
-        // touchdown at a clearance edge); more is chattering.
-        let mut same_instant = (f64::NAN, 0u32);
         loop {
             if self.sim.state.time >= self.tick_time(self.next_tick) {
                 self.tick(true)?;
@@ -308,18 +307,8 @@ impl ClosedLoop {
             let until = self.tick_time(self.next_tick);
             match self.sim.advance(until, &self.held)? {
                 Advance::Reached => {}
-                Advance::ContactChange => {
-                    let now = self.sim.state.time;
-                    same_instant = if now == same_instant.0 {
-                        (now, same_instant.1 + 1)
-                    } else {
-                        (now, 1)
-                    };
-                    if same_instant.1 > 8 {
-                        return Err(Failure::EventStorm);
-                    }
-                    self.tick(false)?;
-                }
+                // The simulator bounds how many of these come at one instant.
+                Advance::ContactChange => self.tick(false)?,
                 Advance::Apex => break,
             }
             if self.sim.state.time - start_time > self.sim.config.step_time_limit {

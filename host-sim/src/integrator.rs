@@ -1,8 +1,8 @@
 //! Adaptive Dormand-Prince 5(4) integration with dense output and exact
 //! location of guard crossings.
 //!
-//! Hybrid-system events are expressed as *guards*: functions of the state that
-//! stay non-negative while the current mode holds (toe height in flight,
+//! Hybrid-system events are expressed as *guards*: functions of time and
+//! state that stay non-negative while the current mode holds (toe height in flight,
 //! vertical ground force in stance, ...). After every accepted step the guards
 //! are evaluated; any that went negative is located on the step's continuous
 //! extension (Hairer's 4th-order dense output) by the Illinois method to
@@ -176,12 +176,12 @@ impl<const N: usize> Dopri5<N> {
     pub fn integrate<const G: usize>(
         &mut self,
         f: &impl Fn(&[f64; N]) -> [f64; N],
-        guards: &impl Fn(&[f64; N]) -> [f64; G],
+        guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
         t: &mut f64,
         y: &mut [f64; N],
         t_end: f64,
     ) -> Stop<N> {
-        let mut g0 = guards(y);
+        let mut g0 = guards(*t, y);
         if let Some(index) = (0..G).find(|&i| g0[i] < 0.0) {
             return Stop::Guard {
                 index,
@@ -231,8 +231,8 @@ impl<const N: usize> Dopri5<N> {
             } else {
                 self.step = h * factor;
             }
-            let g1 = guards(&y1);
             let t1 = *t + h;
+            let g1 = guards(t1, &y1);
             let mut earliest: Option<(f64, usize)> = None;
             let mut dense: Option<DenseStep<N>> = None;
             for i in 0..G {
@@ -307,7 +307,7 @@ impl<const N: usize> Dopri5<N> {
 /// is `g0 >= 0` at `t0` and `g1 < 0` at `t1`.
 fn locate<const N: usize, const G: usize>(
     dense: &DenseStep<N>,
-    guards: &impl Fn(&[f64; N]) -> [f64; G],
+    guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
     i: usize,
     t0: f64,
     g0: f64,
@@ -324,7 +324,7 @@ fn locate<const N: usize, const G: usize>(
         if !(c > a && c < b) {
             c = 0.5 * (a + b);
         }
-        let fc = guards(&dense.at(c))[i];
+        let fc = guards(c, &dense.at(c))[i];
         if fc < 0.0 {
             b = c;
             fb = fc;
@@ -353,7 +353,7 @@ mod tests {
     fn harmonic_oscillator_matches_the_analytic_solution() {
         let w = 7.0;
         let f = |y: &[f64; 2]| [y[1], -w * w * y[0]];
-        let none = |_: &[f64; 2]| [0.0_f64; 0];
+        let none = |_: f64, _: &[f64; 2]| [0.0_f64; 0];
         let tol = Tolerances {
             relative: 1e-10,
             absolute: 1e-12,
@@ -376,7 +376,7 @@ mod tests {
         // y = 1 - g t^2 / 2 reaches 0 at sqrt(2/g).
         let g = 9.81;
         let f = |y: &[f64; 2]| [y[1], -g];
-        let guard = |y: &[f64; 2]| [y[0]];
+        let guard = |_: f64, y: &[f64; 2]| [y[0]];
         let mut int = Dopri5::new(Tolerances::default(), 1e-3);
         let (mut t, mut y) = (0.0, [1.0, 0.0]);
         match int.integrate(&f, &guard, &mut t, &mut y, 2.0) {
@@ -390,9 +390,22 @@ mod tests {
     }
 
     #[test]
+    fn locates_a_time_dependent_guard() {
+        // y = t (y' = 1) meets the moving level 0.5 - t/2 at t = 1/3.
+        let f = |_: &[f64; 1]| [1.0];
+        let guard = |t: f64, y: &[f64; 1]| [0.5 - 0.5 * t - y[0]];
+        let mut int = Dopri5::new(Tolerances::default(), 1e-3);
+        let (mut t, mut y) = (0.0, [0.0]);
+        match int.integrate(&f, &guard, &mut t, &mut y, 1.0) {
+            Stop::Guard { time, .. } => assert!((time - 1.0 / 3.0).abs() < 1e-11, "{time}"),
+            other => panic!("no crossing: {other:?}"),
+        }
+    }
+
+    #[test]
     fn a_guard_negative_at_the_start_fires_at_the_start() {
         let f = |y: &[f64; 1]| [y[0]];
-        let guard = |y: &[f64; 1]| [y[0] - 2.0];
+        let guard = |_: f64, y: &[f64; 1]| [y[0] - 2.0];
         let mut int = Dopri5::new(Tolerances::default(), 1e-3);
         let (mut t, mut y) = (0.5, [1.0]);
         let stop = int.integrate(&f, &guard, &mut t, &mut y, 1.0);

@@ -121,6 +121,28 @@ pub fn cholesky_solve(mut m: Matrix8, mut b: [f64; DOF]) -> Option<[f64; DOF]> {
 /// Ground anchors of the toes in contact: where each touched down.
 pub type Anchors = [Option<[f64; 2]>; 2];
 
+/// The part of the hybrid (discrete) state that the continuous dynamics
+/// depend on: each toe's ground anchor while it is in stance, and each leg
+/// spring's rest length, which the 4-bar linkage shortens in swing (paper
+/// Sec. IV-A; see [`ModelParams::spring_rest_length`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscreteState {
+    /// Where each toe in stance is anchored, [rear, front].
+    pub anchors: Anchors,
+    /// Rest length of each leg spring, [rear, front], m.
+    pub rest_lengths: [f64; 2],
+}
+
+impl DiscreteState {
+    /// Both legs in the air at their full rest length.
+    pub fn flight(params: &ModelParams) -> DiscreteState {
+        DiscreteState {
+            anchors: [None; 2],
+            rest_lengths: [params.leg_rest_length; 2],
+        }
+    }
+}
+
 /// The model: parameters and geometry.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -189,15 +211,30 @@ impl Model {
         ]
     }
 
-    /// Radial leg force (eq. 15) on r_i, positive in compression.
-    pub fn leg_force(&self, leg: Leg, q: &[f64; DOF], qd: &[f64; DOF]) -> f64 {
+    /// Radial leg force (eq. 15) on r_i about the spring's rest length,
+    /// positive in compression.
+    pub fn leg_force(&self, leg: Leg, q: &[f64; DOF], qd: &[f64; DOF], rest_length: f64) -> f64 {
         let i = leg.length().index();
-        self.params.leg_force(leg == Leg::Front, q[i], qd[i])
+        self.params
+            .leg_force(leg == Leg::Front, q[i], qd[i], rest_length)
+    }
+
+    /// Energy stored in the leg springs about their rest lengths, J.
+    pub fn leg_spring_energy(&self, q: &[f64; DOF], rest_lengths: &[f64; 2]) -> f64 {
+        let p = &self.params;
+        let r1 = q[Coordinate::R1.index()] - rest_lengths[0];
+        let r4 = q[Coordinate::R4.index()] - rest_lengths[1];
+        0.5 * (p.k1 * r1 * r1 + p.k4 * r4 * r4)
     }
 
     /// The mass matrix M(q).
     pub fn mass_matrix(&self, q: &[f64; DOF]) -> SMatrix<f64, DOF, DOF> {
-        let (m, _, _) = self.forces(q, &[0.0; DOF], &Actuation::default(), &[None; 2]);
+        let (m, _, _) = self.forces(
+            q,
+            &[0.0; DOF],
+            &Actuation::default(),
+            &DiscreteState::flight(&self.params),
+        );
         SMatrix::from_fn(|r, c| m[r][c])
     }
 
@@ -208,7 +245,7 @@ impl Model {
         q: &[f64; DOF],
         qd: &[f64; DOF],
         actuation: &Actuation,
-        anchors: &Anchors,
+        discrete: &DiscreteState,
     ) -> (Matrix8, [f64; DOF], [[f64; 2]; 2]) {
         let p = &self.params;
         let mut m = [[0.0; DOF]; DOF];
@@ -236,7 +273,7 @@ impl Model {
             let mut f = [-mass * acc[0], -mass * (acc[1] + p.gravity)];
             for leg in Leg::BOTH {
                 if index == Self::toe_mass(leg) {
-                    if let Some(anchor) = anchors[leg.index()] {
+                    if let Some(anchor) = discrete.anchors[leg.index()] {
                         let g = self.ground_force(pos, vel, anchor);
                         ground_forces[leg.index()] = g;
                         f[0] += g[0];
@@ -290,8 +327,8 @@ impl Model {
             }
         }
         use Coordinate::*;
-        h[R1.index()] += self.leg_force(Leg::Rear, q, qd);
-        h[R4.index()] += self.leg_force(Leg::Front, q, qd);
+        h[R1.index()] += self.leg_force(Leg::Rear, q, qd, discrete.rest_lengths[0]);
+        h[R4.index()] += self.leg_force(Leg::Front, q, qd, discrete.rest_lengths[1]);
         let spine = -p.k3 * (q[Th3.index()] - q[Th2.index()])
             - p.c3 * (qd[Th3.index()] - qd[Th2.index()])
             + actuation.spine;
@@ -307,16 +344,16 @@ impl Model {
     /// Solves the equations of motion. A mass matrix that is not positive
     /// definite (never for a finite state) gives NaN accelerations, which the
     /// simulator reports as a non-finite failure.
-    pub fn dynamics(&self, x: &State, actuation: &Actuation, anchors: &Anchors) -> Dynamics {
+    pub fn dynamics(&self, x: &State, actuation: &Actuation, discrete: &DiscreteState) -> Dynamics {
         let (q, qd) = split(x);
-        let (m, h, ground_forces) = self.forces(&q, &qd, actuation, anchors);
+        let (m, h, ground_forces) = self.forces(&q, &qd, actuation, discrete);
         let qdd = cholesky_solve(m, h).unwrap_or([f64::NAN; DOF]);
         Dynamics { qdd, ground_forces }
     }
 
     /// x' = f(x).
-    pub fn derivative(&self, x: &State, actuation: &Actuation, anchors: &Anchors) -> State {
-        let d = self.dynamics(x, actuation, anchors);
+    pub fn derivative(&self, x: &State, actuation: &Actuation, discrete: &DiscreteState) -> State {
+        let d = self.dynamics(x, actuation, discrete);
         let mut dx = [0.0; 2 * DOF];
         dx[..DOF].copy_from_slice(&x[DOF..]);
         dx[DOF..].copy_from_slice(&d.qdd);
@@ -336,18 +373,18 @@ impl Model {
         e
     }
 
-    /// Total mechanical energy: kinetic, gravity, leg and spine springs and
-    /// the ground springs in contact, J.
-    pub fn energy(&self, x: &State, anchors: &Anchors) -> f64 {
+    /// Total mechanical energy: kinetic, gravity, leg springs (about their
+    /// current rest lengths), spine spring and the ground springs in
+    /// contact, J.
+    pub fn energy(&self, x: &State, discrete: &DiscreteState) -> f64 {
         let (q, qd) = split(x);
         let p = &self.params;
-        let r1 = q[Coordinate::R1.index()] - p.leg_rest_length;
-        let r4 = q[Coordinate::R4.index()] - p.leg_rest_length;
         let spine = q[Coordinate::Th3.index()] - q[Coordinate::Th2.index()];
         self.kinematics.kinetic_energy(&q, &qd)
             + self.kinematics.gravitational_energy(&q, p.gravity)
-            + 0.5 * (p.k1 * r1 * r1 + p.k4 * r4 * r4 + p.k3 * spine * spine)
-            + self.ground_spring_energy(&q, anchors)
+            + self.leg_spring_energy(&q, &discrete.rest_lengths)
+            + 0.5 * p.k3 * spine * spine
+            + self.ground_spring_energy(&q, &discrete.anchors)
     }
 }
 

@@ -14,6 +14,8 @@ use canid_shared::{CommandFrame, ControllerId, SensorFrame};
 #[derive(Debug, Clone, Default)]
 pub struct SensorNodes {
     counters: [u8; MESSAGES.len()],
+    /// The control period (its grid index) of the last contact-event frame.
+    last_event_period: Option<u64>,
 }
 
 impl SensorNodes {
@@ -43,9 +45,21 @@ impl SensorNodes {
         }
     }
 
-    /// The leg sensors' out-of-cycle frame at a contact switch edge.
-    pub fn contact_event(&mut self, s: &SensorFrame, out: &mut Vec<CanFrame>) {
+    /// The leg sensors' out-of-cycle frame at a contact switch edge in the
+    /// control period `period` (the grid interval `[period, period + 1)` ms);
+    /// false when none goes out. The bus has room for one event frame per
+    /// cycle (`bus_load::contact_event_bits`), so the node sends at most one
+    /// per period: a later edge in the same period is reported by the next
+    /// cycle's LegSensors frame. This also bounds how fast a chattering
+    /// contact switch can flip the firmware between its stance and swing
+    /// laws.
+    pub fn contact_event(&mut self, s: &SensorFrame, period: u64, out: &mut Vec<CanFrame>) -> bool {
+        if self.last_event_period == Some(period) {
+            return false;
+        }
+        self.last_event_period = Some(period);
         out.extend(self.encode(MessageKind::LegSensors, s, true));
+        true
     }
 }
 

@@ -2,7 +2,7 @@
 //! reduced to a [`SensorFrame`], in f32 as a board would receive it.
 
 use crate::model::{split, Leg};
-use crate::simulation::{LegMode, Simulator};
+use crate::simulation::Simulator;
 use canid_shared::kinematics::Pose;
 use canid_shared::{Contact, Coordinate, SensorFrame, TerrainAhead};
 
@@ -12,7 +12,7 @@ pub fn sense(sim: &Simulator) -> SensorFrame {
     let (q, qd) = split(&sim.state.x);
     let g = |c: Coordinate| q[c.index()] as f32;
     let gd = |c: Coordinate| qd[c.index()] as f32;
-    let stance = |leg: Leg| matches!(sim.state.legs[leg.index()], LegMode::Stance { .. });
+    let stance = |leg: Leg| sim.state.legs[leg.index()].in_contact();
     // The next gap the rear hip has not yet passed, measured from the front hip
     // (so the distance goes negative while the body is over it).
     let front_hip_x = sim.model.kinematics.hips[1].position(&Pose::new(&q))[0];

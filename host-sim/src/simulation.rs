@@ -2,26 +2,36 @@
 //! (touchdown, liftoff, swing clearance, apex, failure) in between.
 //!
 //! Each leg is in one of two modes:
-//! * **stance**, its toe anchored where it touched down (eqs. 16-17); it lifts
-//!   off when the ground would pull (`f_y < 0`), releasing whatever the ground
-//!   spring still holds ([`HybridState::released_ground_energy`] counts it);
-//! * **swing**: the contact test uses the *contact height*
-//!   `y_toe - s sin(th)` with `s = 0` while the leg is within
-//!   `swing_clearance_window` (2 deg) of its commanded touchdown angle and
-//!   `s = swing_retraction` (0.05 m) otherwise: the 4-bar linkage of paper
-//!   Sec. IV-A lifting the foot. After a liftoff the touchdown test is armed
-//!   only once the contact height is positive again (the toe leaves the
-//!   ground spring slightly below its anchor). A leg that enters the window
-//!   with its full-length toe below ground touches down at once, anchored
-//!   where the toe is, if the toe is not rising; a rising toe could only be
-//!   held by a pulling ground, so it is disarmed until it has cleared the
-//!   ground (the same rule as after a liftoff).
+//! * **stance**: its toe anchored where it touched down on the surface
+//!   (eqs. 16-17); it lifts off when the ground would pull (`f_y <
+//!   -`[`LIFTOFF_PULL`]). The
+//!   ground spring's deflection at that instant stays in the massless
+//!   surface, which relaxes back with `c_gnd / k_gnd` ([`GroundDent`]); its
+//!   energy is counted as released ([`HybridState::released_ground_energy`])
+//!   and taken back should the toe meet the still-relaxing surface again.
+//! * **swing**: the toe touches down when it reaches the surface under it
+//!   (y = 0, or the relaxing dent it has just left). The toe is the real toe
+//!   mass: it is never below the surface out of contact.
+//!
+//! The 4-bar linkage of paper Sec. IV-A is physical here: in swing, while a
+//! leg is further than `swing_clearance_window` (2 deg) from its commanded
+//! touchdown angle, the linkage shortens the leg spring's rest length by
+//! `swing_retraction` (0.05 m) and the spring pulls the toe up; within the
+//! window the rest length is rL0 again and the toe extends. A stance keeps
+//! the rest length its leg had at touchdown. The linkage's work (the
+//! change of leg-spring energy at each switch) is counted in
+//! [`HybridState::linkage_work`], so that energy balances exactly.
+//!
+//! Events at one instant that make no progress end the run: more than
+//! [`EVENT_BURST_LIMIT`] contact or clearance events within
+//! [`EVENT_BURST_WINDOW`] is an [`Failure::EventStorm`].
 
 use crate::integrator::{Dopri5, Stop, Tolerances};
-use crate::model::{split, Actuation, Anchors, Leg, Model, State};
+use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, State};
 use crate::terrain::Terrain;
 use canid_firmware::PhaseMachine;
 use canid_shared::kinematics::{Pose, BODY_POINT_NAMES};
+use canid_shared::params::within_clearance_window;
 use canid_shared::{Coordinate, DOF};
 use core::fmt;
 
@@ -54,8 +64,14 @@ pub enum Failure {
     },
     /// The state became non-finite or the integrator could not proceed.
     NonFinite,
-    /// More events in one control period than a physical bound allows.
-    EventStorm,
+    /// More contact and clearance events in a short time than a physical
+    /// bound allows: chattering, or an event loop without progress.
+    EventStorm {
+        /// Events in the burst.
+        events: u32,
+        /// When the burst began, s.
+        time: f64,
+    },
     /// The link to the firmware failed (the closed loop holds the reason);
     /// not a fall: the run stopped.
     LinkLost,
@@ -77,7 +93,11 @@ impl fmt::Display for Failure {
             ),
             Failure::NoApex { limit } => write!(f, "no flight apex within {limit} s"),
             Failure::NonFinite => write!(f, "state became non-finite (integration failed)"),
-            Failure::EventStorm => write!(f, "event storm: contact chattering"),
+            Failure::EventStorm { events, time } => write!(
+                f,
+                "event storm: {events} contact or clearance events within {} us from t = {time:.6} s (chattering, no progress)",
+                EVENT_BURST_WINDOW * 1e6
+            ),
             Failure::LinkLost => write!(f, "the link to the firmware failed"),
         }
     }
@@ -92,7 +112,7 @@ impl Failure {
             Failure::PitchLimit { .. } => "pitch_limit",
             Failure::NoApex { .. } => "no_apex",
             Failure::NonFinite => "non_finite",
-            Failure::EventStorm => "event_storm",
+            Failure::EventStorm { .. } => "event_storm",
             Failure::LinkLost => "link_lost",
         }
     }
@@ -103,16 +123,73 @@ impl Failure {
 pub enum LegMode {
     /// Toe on the ground, anchored at this point.
     Stance {
-        /// Touchdown point.
+        /// Where the ground spring is at rest (the touchdown point on the
+        /// surface).
         anchor: [f64; 2],
+        /// The 4-bar had the leg extended at touchdown; it keeps that rest
+        /// length through the stance.
+        extended: bool,
+        /// The ground pulls on the toe (`f_y < -LIFTOFF_PULL`), but the toe
+        /// would not leave the surface if the contact ended: see
+        /// [`Simulator::separation_acceleration`].
+        adhering: bool,
     },
     /// Toe in the air.
     Swing {
-        /// The touchdown test is armed (the toe has cleared the ground since liftoff).
-        armed: bool,
-        /// The leg is within the clearance window: full length for the contact test.
-        full_length: bool,
+        /// The 4-bar has the leg at full rest length (within the clearance
+        /// window of its target), or holds the toe retracted.
+        extended: bool,
+        /// The ground this toe left, still relaxing after its liftoff.
+        dent: Option<GroundDent>,
     },
+}
+
+impl LegMode {
+    /// True in stance.
+    pub fn in_contact(&self) -> bool {
+        matches!(self, LegMode::Stance { .. })
+    }
+
+    /// Whether the 4-bar has the leg at full length.
+    pub fn extended(&self) -> bool {
+        match *self {
+            LegMode::Stance { extended, .. } | LegMode::Swing { extended, .. } => extended,
+        }
+    }
+}
+
+/// The ground a toe has just left. The Kelvin-Voigt ground of eqs. (16-17)
+/// is a massless spring-damper: at liftoff (`f = 0`) its surface still holds
+/// the deflection the toe gave it, and it relaxes back freely,
+/// `c d' = -k d`, i.e. with the time constant `c_gnd / k_gnd` (1.5 ms). A toe
+/// that comes down again before the surface has recovered meets the surface
+/// where it is, with the deflection it still has: the toe never goes below
+/// the ground out of contact, and no energy appears at the new contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundDent {
+    /// When the toe lifted off, s.
+    pub liftoff_time: f64,
+    /// The rest point of the surface there (the stance's anchor).
+    pub anchor: [f64; 2],
+    /// The surface's deflection from `anchor` at liftoff, m.
+    pub deflection: [f64; 2],
+}
+
+impl GroundDent {
+    /// The surface's deflection at time `t`, m.
+    pub fn deflection_at(&self, t: f64, time_constant: f64) -> [f64; 2] {
+        let decay = if time_constant > 0.0 {
+            (-(t - self.liftoff_time) / time_constant).exp()
+        } else {
+            0.0
+        };
+        [self.deflection[0] * decay, self.deflection[1] * decay]
+    }
+
+    /// The surface height at time `t`, m.
+    pub fn height_at(&self, t: f64, time_constant: f64) -> f64 {
+        self.anchor[1] + self.deflection_at(t, time_constant)[1]
+    }
 }
 
 /// A contact event, for footholds and logs.
@@ -168,8 +245,18 @@ pub struct HybridState {
     /// The step phase (which flight ends in an apex): the firmware's machine,
     /// here driven by exact events.
     pub phase: PhaseMachine,
-    /// Energy the ground springs held at liftoffs, J (released from the model).
+    /// Energy the ground springs held at liftoffs, less what relaxing ground
+    /// gave back at renewed contacts, J (left the model's energy).
     pub released_ground_energy: f64,
+    /// Work the 4-bar linkages did on the leg springs by switching their rest
+    /// length, J.
+    pub linkage_work: f64,
+    /// Time the toes spent adhering (see [`LegMode::Stance::adhering`]), s.
+    pub adhesion_time: f64,
+    /// The largest change of [`Simulator::energy_with_released`] across one
+    /// discrete transition, J: every transition keeps the energy balance, so
+    /// this stays at rounding level even with damping and actuation on.
+    pub largest_transition_energy_jump: f64,
 }
 
 /// What [`Simulator::advance`] reached.
@@ -183,6 +270,22 @@ pub enum Advance {
     /// switch changed, and the firmware runs a tick on it.
     ContactChange,
 }
+
+/// A stance ends when the ground would pull the toe down with more than
+/// this, N. Not zero: where the vertical force only touches zero (a light
+/// bounce fading out), the integrator's noise on it (~1e-3 N at the default
+/// tolerances) would otherwise make a liftoff that the toe, still moving
+/// with the surface, undoes at once. 0.01 N is a ten-thousandth of the
+/// robot's weight; the work it does before a real liftoff is negligible.
+pub const LIFTOFF_PULL: f64 = 1e-2;
+
+/// How many contact and clearance events may fall within
+/// [`EVENT_BURST_WINDOW`]: both legs touching down and lifting off and
+/// crossing their clearance windows is eight; more is chattering.
+pub const EVENT_BURST_LIMIT: u32 = 12;
+
+/// The span of an event burst, s.
+pub const EVENT_BURST_WINDOW: f64 = 1e-5;
 
 const GUARDS: usize = 11;
 const GUARD_CLEARANCE: usize = 2;
@@ -204,10 +307,15 @@ pub struct Simulator {
     integrator: Dopri5<{ 2 * DOF }>,
     /// Contact events since the log was last cleared.
     pub contact_log: Vec<ContactEvent>,
+    /// The current burst of events: (start time, count).
+    burst: (f64, u32),
+    /// When the current adhesion began, s.
+    adhesion_started: f64,
 }
 
 impl Simulator {
-    /// A simulator starting in flight at `x` (both legs swinging), at a flight apex.
+    /// A simulator starting in flight at `x` (both legs swinging, extended
+    /// until the first actuation says otherwise), at a flight apex.
     pub fn new(
         model: Model,
         terrain: Terrain,
@@ -215,7 +323,6 @@ impl Simulator {
         time: f64,
         x: State,
     ) -> Simulator {
-        let full = !config.swing_clearance;
         Simulator {
             model,
             terrain,
@@ -225,13 +332,18 @@ impl Simulator {
                 time,
                 x,
                 legs: [LegMode::Swing {
-                    armed: true,
-                    full_length: full,
+                    extended: true,
+                    dent: None,
                 }; 2],
                 phase: PhaseMachine::at_apex(),
                 released_ground_energy: 0.0,
+                linkage_work: 0.0,
+                adhesion_time: 0.0,
+                largest_transition_energy_jump: 0.0,
             },
             contact_log: Vec::new(),
+            burst: (f64::NEG_INFINITY, 0),
+            adhesion_started: 0.0,
         }
     }
 
@@ -247,17 +359,46 @@ impl Simulator {
     /// Anchors of the legs in stance.
     pub fn anchors(&self) -> Anchors {
         self.state.legs.map(|m| match m {
-            LegMode::Stance { anchor } => Some(anchor),
+            LegMode::Stance { anchor, .. } => Some(anchor),
             LegMode::Swing { .. } => None,
         })
     }
 
-    /// Total mechanical energy now, plus what liftoffs released, J.
-    pub fn energy_with_released(&self) -> f64 {
-        self.model.energy(&self.state.x, &self.anchors()) + self.state.released_ground_energy
+    /// What the leg modes fix for the continuous dynamics.
+    pub fn discrete(&self) -> DiscreteState {
+        DiscreteState {
+            anchors: self.anchors(),
+            rest_lengths: self
+                .state
+                .legs
+                .map(|m| self.model.params.spring_rest_length(m.extended())),
+        }
     }
 
-    fn guards(&self, x: &State, actuation: &Actuation) -> [f64; GUARDS] {
+    /// Total mechanical energy now, plus what liftoffs released, less what
+    /// the 4-bar linkages put in, J: constant without damping and actuation.
+    pub fn energy_with_released(&self) -> f64 {
+        self.model.energy(&self.state.x, &self.discrete()) + self.state.released_ground_energy
+            - self.state.linkage_work
+    }
+
+    /// The relaxation time constant of the ground surface, `c_gnd / k_gnd`, s.
+    pub fn ground_time_constant(&self) -> f64 {
+        self.model.params.c_ground / self.model.params.k_ground
+    }
+
+    /// The height of the surface under a swinging toe at time `t`: the
+    /// ground (y = 0), or the dent it left, still relaxing.
+    pub fn surface_height(&self, leg: Leg, t: f64) -> f64 {
+        match self.state.legs[leg.index()] {
+            LegMode::Swing {
+                dent: Some(dent), ..
+            } => dent.height_at(t, self.ground_time_constant()),
+            _ => 0.0,
+        }
+    }
+
+    fn guards(&self, t: f64, x: &State, actuation: &Actuation) -> [f64; GUARDS] {
         let (q, qd) = split(x);
         // One pose for every point evaluated here.
         let pose = Pose::new(&q);
@@ -267,22 +408,26 @@ impl Simulator {
             let i = leg.index();
             let toe = &kin.toes[i];
             match self.state.legs[i] {
-                LegMode::Stance { anchor } => {
+                LegMode::Stance {
+                    anchor, adhering, ..
+                } => {
                     let p = toe.position(&pose);
                     let v = toe.velocity(&pose, &qd);
-                    g[i] = self.model.ground_force(p, v, anchor)[1];
-                }
-                LegMode::Swing { armed, full_length } => {
-                    let angle = leg.angle().index();
-                    let mut h = toe.position(&pose)[1];
-                    if !full_length {
-                        h -= self.model.params.swing_retraction * q[angle].sin();
+                    let pull_margin = self.model.ground_force(p, v, anchor)[1] + LIFTOFF_PULL;
+                    if adhering {
+                        g[i] = -self.separation_acceleration(x, actuation, leg);
+                        g[GUARD_CLEARANCE + i] = -pull_margin;
+                    } else {
+                        g[i] = pull_margin;
                     }
-                    g[i] = if armed { h } else { -h };
+                }
+                LegMode::Swing { extended, .. } => {
+                    g[i] = toe.position(&pose)[1] - self.surface_height(leg, t);
                     if self.config.swing_clearance {
-                        let off = (q[angle] - actuation.leg_targets[i]).abs()
+                        let angle = q[leg.angle().index()];
+                        let off = (angle - actuation.leg_targets[i]).abs()
                             - self.model.params.swing_clearance_window;
-                        g[GUARD_CLEARANCE + i] = if full_length { -off } else { off };
+                        g[GUARD_CLEARANCE + i] = if extended { -off } else { off };
                     }
                 }
             }
@@ -297,11 +442,7 @@ impl Simulator {
                     .max(q[Coordinate::Th3.index()].abs());
         }
         if self.state.phase.phase() == canid_firmware::GaitPhase::Ascending
-            && self
-                .state
-                .legs
-                .iter()
-                .all(|m| matches!(m, LegMode::Swing { .. }))
+            && self.state.legs.iter().all(|m| !m.in_contact())
         {
             g[GUARD_APEX] = kin.com_velocity(&q, &qd)[1];
         }
@@ -309,7 +450,7 @@ impl Simulator {
     }
 
     fn contacts(&self) -> (bool, bool) {
-        let s = |i: usize| matches!(self.state.legs[i], LegMode::Stance { .. });
+        let s = |i: usize| self.state.legs[i].in_contact();
         (s(0), s(1))
     }
 
@@ -318,61 +459,176 @@ impl Simulator {
         self.model.kinematics.com_velocity(&q, &qd)[1]
     }
 
-    /// True when the leg is within the clearance window of its target (or
-    /// the clearance model is off).
+    /// True when the 4-bar has the leg extended: within the clearance window
+    /// of its target (or the clearance model is off).
     fn in_window(&self, leg: Leg, q: &[f64; DOF], actuation: &Actuation) -> bool {
         !self.config.swing_clearance
-            || (q[leg.angle().index()] - actuation.leg_targets[leg.index()]).abs()
-                <= self.model.params.swing_clearance_window
+            || within_clearance_window(
+                q[leg.angle().index()],
+                actuation.leg_targets[leg.index()],
+                self.model.params.swing_clearance_window,
+            )
+    }
+
+    /// Sets a leg's mode, booking the 4-bar's work when the rest length changes.
+    fn set_mode(&mut self, leg: Leg, mode: LegMode) {
+        let i = leg.index();
+        let before = self.state.legs[i].extended();
+        if mode.extended() != before {
+            let (q, _) = split(&self.state.x);
+            let p = &self.model.params;
+            let k = if leg == Leg::Front { p.k4 } else { p.k1 };
+            let r = q[leg.length().index()];
+            let energy = |extended: bool| {
+                let d = r - p.spring_rest_length(extended);
+                0.5 * k * d * d
+            };
+            self.state.linkage_work += energy(mode.extended()) - energy(before);
+        }
+        self.state.legs[i] = mode;
+    }
+
+    fn end_adhesion(&mut self) {
+        self.state.adhesion_time += self.state.time - self.adhesion_started;
+    }
+
+    /// Counts an event towards the burst limit.
+    fn count_event(&mut self) -> Result<(), Failure> {
+        let now = self.state.time;
+        if now - self.burst.0 > EVENT_BURST_WINDOW {
+            self.burst = (now, 0);
+        }
+        self.burst.1 += 1;
+        if self.burst.1 > EVENT_BURST_LIMIT {
+            return Err(Failure::EventStorm {
+                events: self.burst.1,
+                time: self.burst.0,
+            });
+        }
+        Ok(())
+    }
+
+    /// A liftoff: the ground's deflection stays in the relaxing surface.
+    fn lift_off(&mut self, leg: Leg, anchor: [f64; 2], actuation: &Actuation) {
+        let (q, _) = split(&self.state.x);
+        let toe = self.model.toe_position(leg, &q);
+        let mut only = [None; 2];
+        only[leg.index()] = Some(anchor);
+        self.state.released_ground_energy += self.model.ground_spring_energy(&q, &only);
+        let deflection = [toe[0] - anchor[0], toe[1] - anchor[1]];
+        let dent = (self.ground_time_constant() > 0.0).then_some(GroundDent {
+            liftoff_time: self.state.time,
+            anchor,
+            deflection,
+        });
+        let extended = self.in_window(leg, &q, actuation);
+        self.set_mode(leg, LegMode::Swing { extended, dent });
+        self.log(leg, false);
+    }
+
+    /// A touchdown on the surface under the toe: on the ground at rest, or
+    /// on the still-relaxing dent of the last liftoff, whose deflection the
+    /// ground spring takes over.
+    fn touch_down(
+        &mut self,
+        leg: Leg,
+        extended: bool,
+        dent: Option<GroundDent>,
+    ) -> Result<(), Failure> {
+        let (q, _) = split(&self.state.x);
+        let toe = self.model.toe_position(leg, &q);
+        self.log(leg, true);
+        if self.terrain.gap_at(toe[0]).is_some() {
+            return Err(Failure::ToeInGap { leg, x: toe[0] });
+        }
+        let anchor = match dent {
+            Some(dent) => {
+                let d = dent.deflection_at(self.state.time, self.ground_time_constant());
+                self.state.released_ground_energy -=
+                    0.5 * self.model.params.k_ground * (d[0] * d[0] + d[1] * d[1]);
+                [toe[0] - d[0], dent.anchor[1]]
+            }
+            None => [toe[0], 0.0],
+        };
+        self.set_mode(
+            leg,
+            LegMode::Stance {
+                anchor,
+                extended,
+                adhering: false,
+            },
+        );
+        Ok(())
+    }
+
+    /// The vertical acceleration with which a toe now in stance would leave
+    /// the surface if its contact ended here: its acceleration under the
+    /// dynamics without its ground force (and with the rest length the 4-bar
+    /// would give it in swing), less that of the freely relaxing surface
+    /// (`d'' = (k/c)^2 d`). Where the ground force fades to zero this equals
+    /// the rate of that fading and is positive; where it is not, the paper's
+    /// decoupled ground (eqs. 16-17) still drags the toe sideways at zero
+    /// vertical force, the drag is what holds the toe up, and a toe set free
+    /// would drop straight back into the floor: a Painleve-type paradox.
+    /// The contact then stays, the (passive) ground spring pulling a little,
+    /// until the toe would separate.
+    pub fn separation_acceleration(&self, x: &State, actuation: &Actuation, leg: Leg) -> f64 {
+        let i = leg.index();
+        let (q, qd) = split(x);
+        let LegMode::Stance { anchor, .. } = self.state.legs[i] else {
+            return f64::INFINITY;
+        };
+        let mut freed = self.discrete();
+        freed.anchors[i] = None;
+        freed.rest_lengths[i] = self
+            .model
+            .params
+            .spring_rest_length(self.in_window(leg, &q, actuation));
+        let qdd = self.model.dynamics(x, actuation, &freed).qdd;
+        let pose = Pose::new(&q);
+        let toe = &self.model.kinematics.toes[i];
+        let motion = toe.motion(&pose, &qd);
+        let toe_acceleration =
+            toe.velocity(&pose, &qdd)[1] + motion.velocity_product_acceleration[1];
+        let (k, c) = (self.model.params.k_ground, self.model.params.c_ground);
+        if c <= 0.0 {
+            // An undamped surface snaps back at once: nothing to follow.
+            return f64::INFINITY;
+        }
+        let rate = k / c;
+        toe_acceleration - rate * rate * (motion.position[1] - anchor[1])
     }
 
     /// Applies the transition of guard `index` at the current state.
     fn apply(&mut self, index: usize, actuation: &Actuation) -> Result<Option<Advance>, Failure> {
-        let (q, qd) = split(&self.state.x);
+        let (q, _) = split(&self.state.x);
         match index {
             0 | 1 => {
+                self.count_event()?;
                 let leg = Leg::BOTH[index];
                 match self.state.legs[index] {
-                    LegMode::Stance { .. } => {
-                        let anchors = self.anchors();
-                        let mut only = [None; 2];
-                        only[index] = anchors[index];
-                        self.state.released_ground_energy +=
-                            self.model.ground_spring_energy(&q, &only);
-                        self.state.legs[index] = LegMode::Swing {
-                            armed: false,
-                            full_length: self.in_window(leg, &q, actuation),
-                        };
-                        self.log(leg, false);
-                    }
-                    LegMode::Swing {
-                        armed: false,
-                        full_length,
+                    LegMode::Stance {
+                        anchor,
+                        extended,
+                        adhering,
                     } => {
-                        self.state.legs[index] = LegMode::Swing {
-                            armed: true,
-                            full_length,
-                        };
-                        return Ok(None);
-                    }
-                    LegMode::Swing {
-                        armed: true,
-                        full_length,
-                    } => {
-                        if self.model.toe_velocity(leg, &q, &qd)[1] > 0.0 {
-                            self.state.legs[index] = LegMode::Swing {
-                                armed: false,
-                                full_length,
+                        if !adhering
+                            && self.separation_acceleration(&self.state.x, actuation, leg) <= 0.0
+                        {
+                            self.state.legs[index] = LegMode::Stance {
+                                anchor,
+                                extended,
+                                adhering: true,
                             };
+                            self.adhesion_started = self.state.time;
                             return Ok(None);
                         }
-                        let toe = self.model.toe_position(leg, &q);
-                        self.log(leg, true);
-                        if self.terrain.gap_at(toe[0]).is_some() {
-                            return Err(Failure::ToeInGap { leg, x: toe[0] });
+                        if adhering {
+                            self.end_adhesion();
                         }
-                        self.state.legs[index] = LegMode::Stance { anchor: toe };
+                        self.lift_off(leg, anchor, actuation);
                     }
+                    LegMode::Swing { extended, dent } => self.touch_down(leg, extended, dent)?,
                 }
                 let (rear, front) = self.contacts();
                 let vy = self.com_vertical_velocity();
@@ -382,12 +638,28 @@ impl Simulator {
                 Ok(Some(Advance::ContactChange))
             }
             2 | 3 => {
-                let i = index - GUARD_CLEARANCE;
-                if let LegMode::Swing { armed, full_length } = self.state.legs[i] {
-                    self.state.legs[i] = LegMode::Swing {
-                        armed,
-                        full_length: !full_length,
-                    };
+                self.count_event()?;
+                let leg = Leg::BOTH[index - GUARD_CLEARANCE];
+                match self.state.legs[leg.index()] {
+                    LegMode::Swing { extended, dent } => self.set_mode(
+                        leg,
+                        LegMode::Swing {
+                            extended: !extended,
+                            dent,
+                        },
+                    ),
+                    // In stance this guard watches an adhering toe: the
+                    // ground pushes again.
+                    LegMode::Stance {
+                        anchor, extended, ..
+                    } => {
+                        self.end_adhesion();
+                        self.state.legs[leg.index()] = LegMode::Stance {
+                            anchor,
+                            extended,
+                            adhering: false,
+                        };
+                    }
                 }
                 Ok(None)
             }
@@ -433,12 +705,13 @@ impl Simulator {
         if !self.state.x.iter().all(|v| v.is_finite()) {
             return Err(Failure::NonFinite);
         }
-        // At most a handful of events per leg per control period are physical.
-        for _ in 0..64 {
-            let anchors = self.anchors();
+        self.forget_relaxed_dents();
+        // Every event counts towards the burst limit, so this loop ends.
+        loop {
+            let discrete = self.discrete();
             let model = &self.model;
-            let f = |x: &State| model.derivative(x, actuation, &anchors);
-            let guards = |x: &State| self.guards(x, actuation);
+            let f = |x: &State| model.derivative(x, actuation, &discrete);
+            let guards = |t: f64, x: &State| self.guards(t, x, actuation);
             let mut t = self.state.time;
             let mut x = self.state.x;
             let mut integrator = self.integrator.clone();
@@ -454,19 +727,93 @@ impl Simulator {
                 Stop::Guard { index, time, state } => {
                     self.state.time = time;
                     self.state.x = state;
-                    if let Some(a) = self.apply(index, actuation)? {
+                    let before = self.energy_with_released();
+                    let applied = self.apply(index, actuation)?;
+                    let jump = (self.energy_with_released() - before).abs();
+                    let largest = &mut self.state.largest_transition_energy_jump;
+                    *largest = largest.max(jump);
+                    if let Some(a) = applied {
                         return Ok(a);
                     }
                 }
             }
         }
-        Err(Failure::EventStorm)
+    }
+
+    /// Drops the dents whose surface has recovered to the last bit (after
+    /// 40 time constants the deflection is below 1e-17 of its start).
+    fn forget_relaxed_dents(&mut self) {
+        let horizon = 40.0 * self.ground_time_constant();
+        let now = self.state.time;
+        for mode in &mut self.state.legs {
+            if let LegMode::Swing { dent, .. } = mode {
+                if dent.is_some_and(|d| now - d.liftoff_time > horizon) {
+                    *dent = None;
+                }
+            }
+        }
     }
 
     /// The ground force on each toe now, N.
     pub fn ground_forces(&self, actuation: &Actuation) -> [[f64; 2]; 2] {
         self.model
-            .dynamics(&self.state.x, actuation, &self.anchors())
+            .dynamics(&self.state.x, actuation, &self.discrete())
             .ground_forces
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canid_shared::ModelParams;
+
+    fn simulator() -> Simulator {
+        let mut x = [0.0; 2 * DOF];
+        x[Coordinate::Y1.index()] = 1.0;
+        Simulator::new(
+            Model::new(ModelParams::CANID),
+            Terrain::flat(),
+            SimConfig::default(),
+            0.0,
+            x,
+        )
+    }
+
+    #[test]
+    fn a_burst_of_events_without_progress_is_an_event_storm() {
+        let mut sim = simulator();
+        sim.state.time = 0.5;
+        for _ in 0..EVENT_BURST_LIMIT {
+            assert!(sim.count_event().is_ok());
+        }
+        // Time creeping on by picoseconds is no progress either.
+        sim.state.time += 1e-12;
+        match sim.count_event() {
+            Err(Failure::EventStorm { events, time }) => {
+                assert_eq!(events, EVENT_BURST_LIMIT + 1);
+                assert_eq!(time, 0.5);
+            }
+            other => panic!("no storm: {other:?}"),
+        }
+        // A new burst after the window is counted afresh.
+        sim.state.time += 2.0 * EVENT_BURST_WINDOW;
+        assert!(sim.count_event().is_ok());
+    }
+
+    #[test]
+    fn the_relaxing_dent_recovers_with_the_ground_time_constant() {
+        let sim = simulator();
+        let tau = sim.ground_time_constant();
+        assert!((tau - 110.0 / 7.5e4).abs() < 1e-15);
+        let dent = GroundDent {
+            liftoff_time: 1.0,
+            anchor: [2.0, 0.0],
+            deflection: [0.001, -0.002],
+        };
+        assert_eq!(dent.height_at(1.0, tau), -0.002);
+        let later = dent.deflection_at(1.0 + tau, tau);
+        assert!((later[1] + 0.002 / core::f64::consts::E).abs() < 1e-15);
+        // Undamped ground snaps back at once.
+        assert_eq!(dent.height_at(1.0, 0.0), 0.0);
     }
 }

@@ -3,8 +3,8 @@
 //! finite-difference Lagrangian, and the sign conventions of eq. (27).
 
 use canid_host_sim::integrator::Tolerances;
-use canid_host_sim::model::{split, Actuation, State};
-use canid_host_sim::simulation::{Advance, LegMode};
+use canid_host_sim::model::{split, Actuation, DiscreteState, State};
+use canid_host_sim::simulation::Advance;
 use canid_host_sim::{Model, SimConfig, Simulator, Terrain};
 use canid_shared::{ModelParams, DOF};
 
@@ -50,29 +50,36 @@ fn drop_state() -> State {
     x
 }
 
-#[test]
-fn energy_is_conserved_through_touchdowns_and_liftoffs() {
-    let model = Model::new(conservative_params());
-    let mut sim = Simulator::new(model, Terrain::flat(), tight(), 0.0, drop_state());
+/// Runs the passive drop for 2 s with `actuation` held and returns the worst
+/// relative drift of the energy balance (model energy plus what liftoffs
+/// released, less the 4-bar's work), or why the run stopped.
+fn passive_drop_drift(sim: &mut Simulator, actuation: &Actuation) -> Result<f64, String> {
     let e0 = sim.energy_with_released();
-    let off = Actuation::default();
     let mut worst: f64 = 0.0;
     let mut t_end = 0.0;
     while sim.state.time < 2.0 {
         t_end = (t_end + 1e-3_f64).min(2.0);
         loop {
-            match sim.advance(t_end, &off) {
+            match sim.advance(t_end, actuation) {
                 Ok(Advance::Reached) => break,
                 Ok(_) => continue,
-                Err(e) => panic!("passive hop failed at t = {}: {e}", sim.state.time),
+                Err(e) => return Err(format!("passive hop failed at t = {}: {e}", sim.state.time)),
             }
         }
         worst = worst.max(((sim.energy_with_released() - e0) / e0).abs());
     }
+    Ok(worst)
+}
+
+#[test]
+fn energy_is_conserved_through_touchdowns_and_liftoffs() {
+    let model = Model::new(conservative_params());
+    let mut sim = Simulator::new(model, Terrain::flat(), tight(), 0.0, drop_state());
+    let worst = passive_drop_drift(&mut sim, &Actuation::default()).expect("2 s of hopping");
     let touchdowns = sim.contact_log.iter().filter(|e| e.touchdown).count();
     let liftoffs = sim.contact_log.len() - touchdowns;
     eprintln!(
-        "energy: {touchdowns} touchdowns, {liftoffs} liftoffs, {:.3e} J released at liftoffs, worst relative drift {worst:.2e} of {e0:.3} J",
+        "energy: {touchdowns} touchdowns, {liftoffs} liftoffs, {:.3e} J released at liftoffs, worst relative drift {worst:.2e}",
         sim.state.released_ground_energy
     );
     assert!(
@@ -82,6 +89,37 @@ fn energy_is_conserved_through_touchdowns_and_liftoffs() {
     assert!(
         sim.state.released_ground_energy > 0.0,
         "liftoffs released no ground energy"
+    );
+    assert!(worst < 1e-6, "relative energy drift {worst:e}");
+}
+
+#[test]
+fn energy_balances_with_the_4_bar_retracting_and_extending_the_legs() {
+    // The same passive drop with the 4-bar on: touchdown targets 1 deg from
+    // where the legs start, so each leg starts extended and the linkage
+    // retracts it in swing once the passive leg has swung 3 deg away, and
+    // extends it again when the leg swings back. Its work is booked.
+    let model = Model::new(conservative_params());
+    let config = SimConfig {
+        swing_clearance: true,
+        ..tight()
+    };
+    let mut sim = Simulator::new(model, Terrain::flat(), config, 0.0, drop_state());
+    let targets = Actuation {
+        leg_targets: [(-89.0f64).to_radians(); 2],
+        ..Actuation::default()
+    };
+    let worst = passive_drop_drift(&mut sim, &targets).expect("2 s of hopping");
+    let touchdowns = sim.contact_log.iter().filter(|e| e.touchdown).count();
+    eprintln!(
+        "energy with the 4-bar: {touchdowns} touchdowns, {:.3e} J of linkage work, worst relative drift {worst:.2e}",
+        sim.state.linkage_work
+    );
+    assert!(touchdowns >= 4, "{touchdowns} touchdowns");
+    assert!(
+        sim.state.linkage_work.abs() > 1e-3,
+        "the 4-bar never switched (work {:e} J)",
+        sim.state.linkage_work
     );
     assert!(worst < 1e-6, "relative energy drift {worst:e}");
 }
@@ -110,11 +148,7 @@ fn horizontal_momentum_is_conserved_in_flight_with_internal_torques() {
         assert_eq!(r, Advance::Reached, "left flight");
         worst = worst.max((momentum(&sim.state.x) - p0).abs());
     }
-    assert!(sim
-        .state
-        .legs
-        .iter()
-        .all(|m| matches!(m, LegMode::Swing { .. })));
+    assert!(sim.state.legs.iter().all(|m| !m.in_contact()));
     assert!(worst < 1e-9 * p0.abs(), "momentum drift {worst:e} of {p0}");
 }
 
@@ -124,7 +158,10 @@ fn lagrangian_parts(model: &Model, q: &[f64; DOF], qd: &[f64; DOF]) -> (f64, f64
     let mut x = [0.0; 2 * DOF];
     x[..DOF].copy_from_slice(q);
     x[DOF..].copy_from_slice(qd);
-    (kinetic, model.energy(&x, &[None; 2]) - kinetic)
+    (
+        kinetic,
+        model.energy(&x, &DiscreteState::flight(&model.params)) - kinetic,
+    )
 }
 
 #[test]
@@ -133,7 +170,12 @@ fn equations_of_motion_agree_with_a_finite_difference_lagrangian() {
     let model = Model::new(conservative_params());
     let q = [-1.3, 0.12, -0.07, -1.9, 0.285, 0.31, 0.2, 0.33];
     let qd = [4.0, -0.8, 1.3, -2.5, 0.6, -0.4, 2.1, -0.7];
-    let (m, h, _) = model.forces(&q, &qd, &Actuation::default(), &[None; 2]);
+    let (m, h, _) = model.forces(
+        &q,
+        &qd,
+        &Actuation::default(),
+        &DiscreteState::flight(&model.params),
+    );
     let t = |q: &[f64; DOF], qd: &[f64; DOF]| lagrangian_parts(&model, q, qd).0;
     let v = |q: &[f64; DOF]| lagrangian_parts(&model, q, &[0.0; DOF]).1;
     let unit =

@@ -50,7 +50,7 @@ pub fn failure_code(f: &Failure) -> FailureCode {
         Failure::PitchLimit { .. } => FailureCode::PitchLimit,
         Failure::NoApex { .. } => FailureCode::NoApex,
         Failure::NonFinite => FailureCode::NonFinite,
-        Failure::EventStorm | Failure::LinkLost => FailureCode::EventStorm,
+        Failure::EventStorm { .. } | Failure::LinkLost => FailureCode::EventStorm,
     }
 }
 

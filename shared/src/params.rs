@@ -4,6 +4,7 @@
 //! Values are SI (m, kg, s, rad). They are kept in f64 here; the firmware
 //! converts the few it needs to f32 once, at start-up.
 
+use num_traits::Float;
 use serde::{Deserialize, Serialize};
 
 /// Gravitational acceleration, m/s^2 (SPEC section 1).
@@ -63,12 +64,14 @@ pub struct ModelParams {
     pub k_ground: f64,
     /// Ground damping c_gnd, N s/m.
     pub c_ground: f64,
-    /// Swing clearance window (the 4-bar linkage, paper Sec. IV-A): a swinging leg
-    /// uses its full length for the contact test only while its angle is within
-    /// this many radians of its commanded touchdown angle.
+    /// Swing clearance window (the 4-bar linkage, paper Sec. IV-A): a swinging
+    /// leg is at its full rest length only while its angle is within this many
+    /// radians of its commanded touchdown angle; outside it the 4-bar holds the
+    /// toe retracted.
     pub swing_clearance_window: f64,
-    /// How much shorter the leg is for the contact test outside the window, m.
-    /// The paper gives no figure; 0.05 m (a sixth of the leg) is our choice.
+    /// How much the 4-bar shortens the leg spring's rest length in swing
+    /// outside the window, m. The paper gives no figure; 0.05 m (a sixth of
+    /// the leg) is our choice.
     pub swing_retraction: f64,
     /// Gravity, m/s^2.
     pub gravity: f64,
@@ -128,15 +131,35 @@ impl ModelParams {
     }
 
     /// Radial leg force of eq. (15), positive when the spring pushes the toe away
-    /// from the hip: `f = -k (r - rL0) - c rdot`. `front` selects leg 4.
-    pub fn leg_force(&self, front: bool, r: f64, r_dot: f64) -> f64 {
+    /// from the hip: `f = -k (r - rest_length) - c rdot`, `rest_length` being
+    /// rL0 or the 4-bar's retracted length ([`Self::spring_rest_length`]).
+    /// `front` selects leg 4.
+    pub fn leg_force(&self, front: bool, r: f64, r_dot: f64, rest_length: f64) -> f64 {
         let (k, c) = if front {
             (self.k4, self.c4)
         } else {
             (self.k1, self.c1)
         };
-        -k * (r - self.leg_rest_length) - c * r_dot
+        -k * (r - rest_length) - c * r_dot
     }
+
+    /// The leg spring's rest length: rL0 when the 4-bar has the leg
+    /// `extended`, `rL0 - swing_retraction` when it holds the toe retracted.
+    pub fn spring_rest_length(&self, extended: bool) -> f64 {
+        if extended {
+            self.leg_rest_length
+        } else {
+            self.leg_rest_length - self.swing_retraction
+        }
+    }
+}
+
+/// The 4-bar's clearance test (paper Sec. IV-A): true when a swinging leg at
+/// `angle` is within `window` of its commanded touchdown `target`, so that the
+/// linkage has it extended to its full length. Generic over the float type so
+/// that the simulator (f64) and the firmware (f32) decide alike.
+pub fn within_clearance_window<T: Float>(angle: T, target: T, window: T) -> bool {
+    (angle - target).abs() <= window
 }
 
 impl Default for ModelParams {
@@ -201,9 +224,12 @@ mod tests {
     #[test]
     fn leg_force_pushes_when_compressed() {
         let p = ModelParams::CANID;
-        assert!(p.leg_force(false, 0.25, 0.0) > 0.0);
-        assert!(p.leg_force(true, 0.35, 0.0) < 0.0);
-        assert!((p.leg_force(false, 0.3, -1.0) - 50.0).abs() < 1e-12);
+        let rest = p.leg_rest_length;
+        assert!(p.leg_force(false, 0.25, 0.0, rest) > 0.0);
+        assert!(p.leg_force(true, 0.35, 0.0, rest) < 0.0);
+        assert!((p.leg_force(false, 0.3, -1.0, rest) - 50.0).abs() < 1e-12);
+        // Retracted, the same length pulls the toe in.
+        assert!(p.leg_force(false, 0.27, 0.0, p.spring_rest_length(false)) < 0.0);
     }
 
     #[test]

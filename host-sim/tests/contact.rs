@@ -1,0 +1,166 @@
+//! The hybrid system's contact invariants, over many simulated steps of the
+//! closed loop (random maneuver sequences from the u1 limit cycle, each
+//! followed by u1):
+//! * out of contact, a toe is never below the surface under it: the ground
+//!   (y = 0), or, for a few ms after a liftoff, the dent it left, which
+//!   relaxes back with `c_gnd / k_gnd`;
+//! * no discrete transition (touchdown, liftoff, 4-bar switch, adhesion)
+//!   changes the energy balance, with damping and actuation on;
+//! * no run ends in an event storm.
+
+use canid_firmware::FirmwareConfig;
+use canid_host_sim::closed_loop::{ClosedLoop, TickSample};
+use canid_host_sim::{Leg, Model, SimConfig, Terrain};
+use canid_shared::{ControllerId, ModelParams, DOF};
+
+/// How far below y = 0 the relaxing dent may hold a toe out of contact, m:
+/// the ground's deflection at a liftoff (`tau * vy`, about a millimetre at
+/// the speeds of a bound) with a wide margin.
+const DENT_DEPTH_BOUND: f64 = 0.005;
+
+/// How long after its liftoff a toe may still be below y = 0, s: ten of the
+/// ground's time constants (1.47 ms each) shrink the dent to 5e-5 of its
+/// depth.
+const DENT_LIFETIME: f64 = 10.0 * 110.0 / 7.5e4;
+
+/// A small deterministic generator (xorshift64), so the cases are fixed.
+struct Cases(u64);
+
+impl Cases {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    fn sequence(&mut self) -> Vec<ControllerId> {
+        let len = 1 + (self.next() % 3) as usize;
+        (0..len)
+            .filter_map(|_| ControllerId::new((self.next() % 7) as u8).ok())
+            .collect()
+    }
+}
+
+struct Violation {
+    time: f64,
+    leg: Leg,
+    height: f64,
+    since_liftoff: f64,
+}
+
+/// Every tick at which a toe out of contact is deeper than the dent allows,
+/// or below y = 0 longer after its liftoff than the dent lasts.
+fn toe_violations(model: &Model, log: &[TickSample]) -> (Vec<Violation>, f64) {
+    let mut last_liftoff = [f64::NEG_INFINITY; 2];
+    let mut was_in_contact = [false; 2];
+    let mut lowest: f64 = 0.0;
+    let mut violations = Vec::new();
+    for s in log {
+        let q: [f64; DOF] = core::array::from_fn(|i| s.x[i]);
+        for leg in Leg::BOTH {
+            let i = leg.index();
+            if was_in_contact[i] && !s.contact[i] {
+                last_liftoff[i] = s.time;
+            }
+            was_in_contact[i] = s.contact[i];
+            if s.contact[i] {
+                continue;
+            }
+            let height = model.toe_position(leg, &q)[1];
+            lowest = lowest.min(height);
+            let since_liftoff = s.time - last_liftoff[i];
+            if height < -DENT_DEPTH_BOUND || (height < 0.0 && since_liftoff > DENT_LIFETIME) {
+                violations.push(Violation {
+                    time: s.time,
+                    leg,
+                    height,
+                    since_liftoff,
+                });
+            }
+        }
+    }
+    (violations, lowest)
+}
+
+#[test]
+fn toes_stay_above_the_surface_and_transitions_keep_the_energy_balance() {
+    let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let model = Model::new(ModelParams::CANID);
+    let mut cases = Cases(0x5EED_CA5E);
+    let (mut lowest, mut largest_jump, mut steps, mut falls) = (0.0f64, 0.0f64, 0, 0);
+    for case in 0..60 {
+        let sequence = cases.sequence();
+        let mut cl = ClosedLoop::new(
+            model.clone(),
+            Terrain::flat(),
+            SimConfig::default(),
+            &FirmwareConfig::default(),
+            &start,
+            sequence[0],
+        )
+        .with_trajectory();
+        if let Some(fw) = cl.firmware() {
+            for c in &sequence[1..] {
+                fw.schedule_mut().push(*c).expect("short schedule");
+            }
+        }
+        for _ in 0..sequence.len() + 12 {
+            match cl.run_step() {
+                Ok(_) => steps += 1,
+                Err(e) => {
+                    assert_ne!(e.code(), "event_storm", "case {case} {sequence:?}: {e}");
+                    falls += 1;
+                    break;
+                }
+            }
+        }
+        let log = cl.trajectory.take().expect("logged");
+        let (violations, low) = toe_violations(&model, &log);
+        lowest = lowest.min(low);
+        if let Some(v) = violations.first() {
+            panic!(
+                "case {case} {sequence:?}: {} of {} ticks with a toe below the surface out of contact; first at t = {:.4} s, {} toe at y = {:.4} m, {:.4} s after its liftoff",
+                violations.len(),
+                log.len(),
+                v.time,
+                v.leg.name(),
+                v.height,
+                v.since_liftoff
+            );
+        }
+        largest_jump = largest_jump.max(cl.sim.state.largest_transition_energy_jump);
+    }
+    eprintln!(
+        "{steps} steps: lowest toe out of contact {lowest:.5} m, largest energy change at a transition {largest_jump:.2e} J, {falls} falls"
+    );
+    assert!(steps > 600, "only {steps} steps");
+    assert!(
+        largest_jump < 1e-9,
+        "a transition changed the energy balance by {largest_jump:e} J"
+    );
+}
+
+#[test]
+fn the_toe_invariant_check_sees_a_toe_through_the_floor() {
+    // The check itself: a toe 0.02 m below ground out of contact is found.
+    let model = Model::new(ModelParams::CANID);
+    let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let mut x = start.to_state(0.0);
+    // Rear leg straight down from a hip 0.28 m up: the toe at y = -0.02 m.
+    x[0] = (-90.0f64).to_radians();
+    x[4] = 0.3;
+    x[7] = 0.28;
+    let sample = TickSample {
+        time: 1.0,
+        x,
+        command: Default::default(),
+        contact: [false, false],
+        ground_forces: [[0.0; 2]; 2],
+        controller: ControllerId::PRIMARY,
+        phase: 0,
+    };
+    let (violations, lowest) = toe_violations(&model, &[sample]);
+    assert_eq!(violations.len(), 1);
+    assert!((lowest + 0.02).abs() < 1e-9, "{lowest}");
+}
