@@ -25,7 +25,19 @@ pub struct Tolerances {
     pub min_step: f64,
 }
 
+impl Tolerances {
+    /// The reference: tight enough that the apex map is smooth far below
+    /// the codec's quantization (the limit-cycle search, the tests' oracle).
+    pub const TIGHT: Tolerances = Tolerances {
+        relative: 1e-10,
+        absolute: 1e-12,
+        max_step: 5e-3,
+        min_step: 1e-12,
+    };
+}
+
 impl Default for Tolerances {
+    /// The closed loop's tolerances (relative 1e-6, absolute 1e-8).
     fn default() -> Self {
         Tolerances {
             relative: 1e-6,
@@ -144,7 +156,15 @@ impl<const N: usize> DenseStep<N> {
         }
         DenseStep { t0, h, r }
     }
+}
 
+/// A step's continuous extension, on which guards are located.
+pub trait Dense<const N: usize> {
+    /// The state at time `t` within the step.
+    fn at(&self, t: f64) -> [f64; N];
+}
+
+impl<const N: usize> Dense<N> for DenseStep<N> {
     fn at(&self, t: f64) -> [f64; N] {
         let th = ((t - self.t0) / self.h).clamp(0.0, 1.0);
         let th1 = 1.0 - th;
@@ -238,7 +258,7 @@ impl<const N: usize> Dopri5<N> {
             for i in 0..G {
                 if g1[i] < 0.0 {
                     let d = dense.get_or_insert_with(|| DenseStep::new(*t, h, y, &y1, &k));
-                    let te = locate(d, guards, i, *t, g0[i], t1, g1[i]);
+                    let te = locate_on(d, guards, i, *t, g0[i], t1, g1[i]);
                     if earliest.is_none_or(|(tb, _)| te < tb) {
                         earliest = Some((te, i));
                     }
@@ -305,8 +325,8 @@ impl<const N: usize> Dopri5<N> {
 
 /// Illinois (modified regula falsi) on the dense output for guard `i`, which
 /// is `g0 >= 0` at `t0` and `g1 < 0` at `t1`.
-fn locate<const N: usize, const G: usize>(
-    dense: &DenseStep<N>,
+pub fn locate_on<const N: usize, const G: usize>(
+    dense: &impl Dense<N>,
     guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
     i: usize,
     t0: f64,

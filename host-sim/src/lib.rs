@@ -1,7 +1,9 @@
 //! canid host simulator.
 //!
 //! * [`model`]: the 8-DOF Lagrangian model, `M(q) qddot = Q` (SPEC section 2).
+//! * [`equations`]: its closed-form mass matrix and forces, and their solve.
 //! * [`integrator`]: adaptive Dormand-Prince 5(4) with exact guard location.
+//! * [`rosenbrock`]: the linearly implicit ROS34PW2 for the stiff toe modes.
 //! * [`simulation`]: the hybrid system: touchdown, liftoff, swing clearance,
 //!   apex, failures.
 //! * [`closed_loop`]: the firmware in the loop at the 1 kHz control rate.
@@ -20,6 +22,7 @@ pub mod apex;
 pub mod can;
 pub mod closed_loop;
 pub mod cycles;
+pub mod equations;
 pub mod error;
 pub mod faults;
 pub mod integrator;
@@ -28,6 +31,7 @@ pub mod loopback;
 pub mod model;
 pub mod nodes;
 pub mod output;
+pub mod rosenbrock;
 pub mod sensing;
 pub mod simulation;
 pub mod terrain;
@@ -36,7 +40,7 @@ pub use apex::ApexState;
 pub use closed_loop::{apex_map, ClosedLoop, StepRecord};
 pub use error::SimError;
 pub use model::{Actuation, Leg, Model, State};
-pub use simulation::{Failure, SimConfig, Simulator};
+pub use simulation::{Failure, IntegratorKind, SimConfig, Simulator};
 pub use terrain::{Gap, Terrain};
 
 /// Prints a line to stdout for the command-line tools; a closed stdout

@@ -7,7 +7,9 @@
 //! Passive leg and spine forces, actuator torques and the Kelvin-Voigt ground
 //! (eqs. 15-17) enter Q.
 
-use canid_shared::kinematics::{mass_index, Kinematics, Pose};
+use crate::equations::{self, ArrowFactor, ChainConstants, Trig};
+use crate::rosenbrock::StiffMechanics;
+use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::{Coordinate, ModelParams, DOF};
 use nalgebra::SMatrix;
 
@@ -77,47 +79,6 @@ pub struct Actuation {
 /// A dense 8x8 matrix, row-major.
 pub type Matrix8 = [[f64; DOF]; DOF];
 
-/// Solves `M x = b` for symmetric positive definite `M` by Cholesky
-/// factorisation, in place on fixed arrays (the model's hot path: nalgebra's
-/// generic version cost 3x more here). `None` when M is not positive definite.
-pub fn cholesky_solve(mut m: Matrix8, mut b: [f64; DOF]) -> Option<[f64; DOF]> {
-    for j in 0..DOF {
-        let mut d = m[j][j];
-        for k in 0..j {
-            d -= m[j][k] * m[j][k];
-        }
-        // Also refuses NaN.
-        if d.is_nan() || d <= 0.0 {
-            return None;
-        }
-        let d = d.sqrt();
-        m[j][j] = d;
-        for i in j + 1..DOF {
-            let mut s = m[i][j];
-            for k in 0..j {
-                s -= m[i][k] * m[j][k];
-            }
-            m[i][j] = s / d;
-        }
-    }
-    // L y = b, then L^T x = y.
-    for i in 0..DOF {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= m[i][k] * b[k];
-        }
-        b[i] = s / m[i][i];
-    }
-    for i in (0..DOF).rev() {
-        let mut s = b[i];
-        for k in i + 1..DOF {
-            s -= m[k][i] * b[k];
-        }
-        b[i] = s / m[i][i];
-    }
-    Some(b)
-}
-
 /// Ground anchors of the toes in contact: where each touched down.
 pub type Anchors = [Option<[f64; 2]>; 2];
 
@@ -150,6 +111,8 @@ pub struct Model {
     pub params: ModelParams,
     /// Geometry in f64.
     pub kinematics: Kinematics<f64>,
+    /// The constants of the closed-form equations of motion.
+    chain: ChainConstants,
 }
 
 /// Everything the dynamics evaluation produced beyond qddot.
@@ -175,15 +138,8 @@ impl Model {
     pub fn new(params: ModelParams) -> Model {
         Model {
             kinematics: Kinematics::new(&params),
+            chain: ChainConstants::new(&params),
             params,
-        }
-    }
-
-    /// The toe point mass index of a leg.
-    fn toe_mass(leg: Leg) -> usize {
-        match leg {
-            Leg::Rear => mass_index::REAR_TOE,
-            Leg::Front => mass_index::FRONT_TOE,
         }
     }
 
@@ -239,7 +195,8 @@ impl Model {
     }
 
     /// Generalized forces Q (everything on the right of `M qddot = Q`), the
-    /// mass matrix (assembled in the same pass) and the ground forces.
+    /// mass matrix (assembled in the same pass) and the ground forces, from
+    /// the closed form of [`crate::equations`].
     pub fn forces(
         &self,
         q: &[f64; DOF],
@@ -248,83 +205,18 @@ impl Model {
         discrete: &DiscreteState,
     ) -> (Matrix8, [f64; DOF], [[f64; 2]; 2]) {
         let p = &self.params;
-        let mut m = [[0.0; DOF]; DOF];
-        let mut h = [0.0; DOF];
+        let trig = Trig::new(q);
+        let (m, mut h) = equations::assemble(&self.chain, q, qd, &trig);
         let mut ground_forces = [[0.0; 2]; 2];
-        let pose = Pose::new(q);
-        let (x, y) = (Coordinate::X1.index(), Coordinate::Y1.index());
-        // Upper triangle only; mirrored below.
-        let mut add = |r: usize, c: usize, v: f64| {
-            if r <= c {
-                m[r][c] += v;
-            } else {
-                m[c][r] += v;
-            }
-        };
-        for (index, pm) in self.kinematics.masses.iter().enumerate() {
-            let motion = pm.point.motion(&pose, qd);
-            let (pos, vel, acc) = (
-                motion.position,
-                motion.velocity,
-                motion.velocity_product_acceleration,
-            );
-            let mass = pm.mass;
-            // External force on this point: gravity, velocity-product terms, ground.
-            let mut f = [-mass * acc[0], -mass * (acc[1] + p.gravity)];
+        if discrete.anchors.iter().any(Option::is_some) {
+            let toes = equations::toe_motion(&self.chain, q, qd, &trig);
             for leg in Leg::BOTH {
-                if index == Self::toe_mass(leg) {
-                    if let Some(anchor) = discrete.anchors[leg.index()] {
-                        let g = self.ground_force(pos, vel, anchor);
-                        ground_forces[leg.index()] = g;
-                        f[0] += g[0];
-                        f[1] += g[1];
-                    }
+                let i = leg.index();
+                if let Some(anchor) = discrete.anchors[i] {
+                    ground_forces[i] = self.ground_force(toes[i].0, toes[i].1, anchor);
                 }
             }
-            // Q += J^T f and M += m J^T J, column by column of J: x1 (1, 0),
-            // y1 (0, 1), each angle a (-s, c), each variable length (c, s).
-            h[x] += f[0];
-            h[y] += f[1];
-            add(x, x, mass);
-            add(y, y, mass);
-            let arms = motion.arms();
-            for (i, arm) in arms.iter().enumerate() {
-                let (k, a, c, s, var) = (
-                    arm.angle,
-                    arm.length,
-                    arm.cos,
-                    arm.sin,
-                    arm.length_coordinate,
-                );
-                h[k] += a * (-s * f[0] + c * f[1]);
-                add(x, k, -mass * a * s);
-                add(y, k, mass * a * c);
-                for aj in &arms[i..] {
-                    add(
-                        k,
-                        aj.angle,
-                        mass * a * aj.length * (c * aj.cos + s * aj.sin),
-                    );
-                }
-                if let Some(r) = var {
-                    h[r] += c * f[0] + s * f[1];
-                    add(x, r, mass * c);
-                    add(y, r, mass * s);
-                    add(r, r, mass);
-                    for aj in arms {
-                        // e_perp(phi_j) . e(phi_i)
-                        add(aj.angle, r, mass * aj.length * (aj.cos * s - aj.sin * c));
-                    }
-                }
-            }
-        }
-        for (c, inertia) in &self.kinematics.body_inertias {
-            m[c.index()][c.index()] += inertia;
-        }
-        for r in 0..DOF {
-            for c in 0..r {
-                m[r][c] = m[c][r];
-            }
+            equations::add_toe_forces(&self.chain, q, &trig, &ground_forces, &mut h);
         }
         use Coordinate::*;
         h[R1.index()] += self.leg_force(Leg::Rear, q, qd, discrete.rest_lengths[0]);
@@ -347,7 +239,7 @@ impl Model {
     pub fn dynamics(&self, x: &State, actuation: &Actuation, discrete: &DiscreteState) -> Dynamics {
         let (q, qd) = split(x);
         let (m, h, ground_forces) = self.forces(&q, &qd, actuation, discrete);
-        let qdd = cholesky_solve(m, h).unwrap_or([f64::NAN; DOF]);
+        let qdd = equations::solve(&m, &h).unwrap_or([f64::NAN; DOF]);
         Dynamics { qdd, ground_forces }
     }
 
@@ -388,30 +280,159 @@ impl Model {
     }
 }
 
+/// The model with its actuation and contact modes fixed, as the linearly
+/// implicit integrator sees it ([`crate::rosenbrock::StiffMechanics`]): the
+/// stiff forces are the leg springs and dampers (on r1, r4) and the
+/// Kelvin-Voigt ground on each toe in stance, `K = k_gnd J^T J` and
+/// `C = c_gnd J^T J` with the toe's Jacobian J. What this leaves out (the
+/// change of J and M along the motion, gravity, the spine's soft spring) is
+/// about 1% of these terms, and a W-method keeps its order with any
+/// approximation.
+#[derive(Debug, Clone, Copy)]
+pub struct Mechanics<'a> {
+    /// The model.
+    pub model: &'a Model,
+    /// The torques held.
+    pub actuation: &'a Actuation,
+    /// Anchors and rest lengths.
+    pub discrete: &'a DiscreteState,
+}
+
+/// M, K and C at a step's start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linearization {
+    m: Matrix8,
+    k: Matrix8,
+    c: Matrix8,
+}
+
+impl Mechanics<'_> {
+    /// The rows of the toe Jacobians (dx/dq, dy/dq) of the toes in stance.
+    fn stance_jacobians(&self, q: &[f64; DOF], trig: &Trig) -> [Option<[[f64; DOF]; 2]>; 2] {
+        use Coordinate::*;
+        let p = &self.model.params;
+        let mut out = [None; 2];
+        for leg in Leg::BOTH {
+            if self.discrete.anchors[leg.index()].is_none() {
+                continue;
+            }
+            let mut j = [[0.0; DOF]; 2];
+            j[0][X1.index()] = 1.0;
+            j[1][Y1.index()] = 1.0;
+            let mut arm = |angle: Coordinate, length: f64| {
+                let a = angle.index();
+                j[0][a] = -length * trig.s[a];
+                j[1][a] = length * trig.c[a];
+            };
+            match leg {
+                Leg::Rear => arm(Th1, q[R1.index()]),
+                Leg::Front => {
+                    arm(Th2, p.r2);
+                    arm(Th3, p.r3);
+                    arm(Th4, q[R4.index()]);
+                }
+            }
+            let (angle, length) = (leg.angle().index(), leg.length().index());
+            j[0][length] = trig.c[angle];
+            j[1][length] = trig.s[angle];
+            out[leg.index()] = Some(j);
+        }
+        out
+    }
+}
+
+impl StiffMechanics for Mechanics<'_> {
+    type Linearization = Linearization;
+    type Stage = ArrowFactor;
+
+    fn acceleration(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
+        let (m, h, _) = self.model.forces(q, qd, self.actuation, self.discrete);
+        ArrowFactor::new(&m).map(|f| f.solve(&h))
+    }
+
+    fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<(Linearization, [f64; DOF])> {
+        use Coordinate::*;
+        let (m, h, _) = self.model.forces(q, qd, self.actuation, self.discrete);
+        let acceleration = ArrowFactor::new(&m)?.solve(&h);
+        let p = &self.model.params;
+        let mut k = [[0.0; DOF]; DOF];
+        let mut c = [[0.0; DOF]; DOF];
+        k[R1.index()][R1.index()] = p.k1;
+        k[R4.index()][R4.index()] = p.k4;
+        c[R1.index()][R1.index()] = p.c1;
+        c[R4.index()][R4.index()] = p.c4;
+        let trig = Trig::new(q);
+        for j in self.stance_jacobians(q, &trig).into_iter().flatten() {
+            for r in 0..DOF {
+                for col in 0..DOF {
+                    let jtj = j[0][r] * j[0][col] + j[1][r] * j[1][col];
+                    k[r][col] += p.k_ground * jtj;
+                    c[r][col] += p.c_ground * jtj;
+                }
+            }
+        }
+        Some((Linearization { m, k, c }, acceleration))
+    }
+
+    fn stage(&self, lin: &Linearization, s: f64) -> Option<ArrowFactor> {
+        let w: Matrix8 = core::array::from_fn(|r| {
+            core::array::from_fn(|col| lin.m[r][col] + s * lin.c[r][col] + s * s * lin.k[r][col])
+        });
+        ArrowFactor::new(&w)
+    }
+
+    fn solve(
+        &self,
+        lin: &Linearization,
+        stage: &ArrowFactor,
+        s: f64,
+        rho_q: &[f64; DOF],
+        rho_v: &[f64; DOF],
+    ) -> [f64; DOF] {
+        let rhs: [f64; DOF] = core::array::from_fn(|r| {
+            (0..DOF)
+                .map(|col| lin.m[r][col] * rho_v[col] - s * lin.k[r][col] * rho_q[col])
+                .sum()
+        });
+        stage.solve(&rhs)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn cholesky_solve_agrees_with_nalgebra_and_refuses_indefinite_matrices() {
+    fn the_structured_solve_agrees_with_nalgebra_and_refuses_indefinite_matrices() {
         let model = Model::new(ModelParams::CANID);
-        let q = [-1.1, 0.05, -0.02, -1.2, 0.29, 0.3, 0.4, 0.3];
-        let m = model.mass_matrix(&q);
-        let b: [f64; DOF] = core::array::from_fn(|i| (i as f64 - 3.0) * 1.7);
-        let ours = cholesky_solve(
-            core::array::from_fn(|r| core::array::from_fn(|c| m[(r, c)])),
-            b,
-        )
-        .expect("M is positive definite");
-        let theirs = m
-            .cholesky()
-            .expect("spd")
-            .solve(&nalgebra::SVector::from(b));
-        for i in 0..DOF {
-            assert!((ours[i] - theirs[i]).abs() < 1e-9 * theirs[i].abs().max(1.0));
+        for q in [
+            [-1.1, 0.05, -0.02, -1.2, 0.29, 0.3, 0.4, 0.3],
+            [-2.3, 0.6, -0.9, 0.4, 0.21, 0.34, -3.0, 0.1],
+        ] {
+            let m = model.mass_matrix(&q);
+            let b: [f64; DOF] = core::array::from_fn(|i| (i as f64 - 3.0) * 1.7);
+            let rows: Matrix8 = core::array::from_fn(|r| core::array::from_fn(|c| m[(r, c)]));
+            let ours = equations::solve(&rows, &b).expect("M is positive definite");
+            let theirs = m
+                .cholesky()
+                .expect("spd")
+                .solve(&nalgebra::SVector::from(b));
+            for i in 0..DOF {
+                assert!(
+                    (ours[i] - theirs[i]).abs() < 1e-10 * theirs[i].abs().max(1.0),
+                    "{i}: {} vs {}",
+                    ours[i],
+                    theirs[i]
+                );
+            }
         }
         let mut bad = [[0.0; DOF]; DOF];
         bad[0][0] = -1.0;
-        assert!(cholesky_solve(bad, b).is_none());
+        assert!(equations::solve(&bad, &[1.0; DOF]).is_none());
+        let mut nan = [[0.0; DOF]; DOF];
+        for (i, row) in nan.iter_mut().enumerate() {
+            row[i] = f64::NAN;
+        }
+        assert!(equations::solve(&nan, &[1.0; DOF]).is_none());
     }
 }

@@ -27,7 +27,9 @@
 //! [`EVENT_BURST_WINDOW`] is an [`Failure::EventStorm`].
 
 use crate::integrator::{Dopri5, Stop, Tolerances};
+use crate::model::Mechanics;
 use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, State};
+use crate::rosenbrock::Ros34pw2;
 use crate::terrain::Terrain;
 use canid_firmware::PhaseMachine;
 use canid_shared::kinematics::{Pose, BODY_POINT_NAMES};
@@ -205,9 +207,20 @@ pub struct ContactEvent {
     pub position: [f64; 2],
 }
 
+/// The integration method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntegratorKind {
+    /// Dormand-Prince 5(4), explicit: the reference at tight tolerances.
+    Dopri5,
+    /// ROS34PW2, linearly implicit in the stiff toe modes: the fast path.
+    Ros34pw2,
+}
+
 /// Simulation settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimConfig {
+    /// Which integrator.
+    pub integrator: IntegratorKind,
     /// Integrator tolerances.
     pub tolerances: Tolerances,
     /// |th2|, |th3| beyond this fail, rad (default 60 deg).
@@ -221,10 +234,34 @@ pub struct SimConfig {
     pub failure_checks: bool,
 }
 
+/// The fast path's tolerances (ROS34PW2, relative 1e-4, absolute 1e-6):
+/// its apex map is as close to the reference's as the reference is to
+/// itself from a start moved by about 1e-5 (a twentieth of the velocity
+/// quantum of the bus); see the accuracy test in `tests/integrators.rs`.
+pub const FAST_TOLERANCES: Tolerances = Tolerances {
+    relative: 1e-4,
+    absolute: 1e-6,
+    max_step: 5e-3,
+    min_step: 1e-12,
+};
+
+impl SimConfig {
+    /// The reference: DOPRI5 at relative 1e-10 (the limit-cycle search, and
+    /// the oracle the fast path is tested against).
+    pub fn reference() -> SimConfig {
+        SimConfig {
+            integrator: IntegratorKind::Dopri5,
+            tolerances: Tolerances::TIGHT,
+            ..SimConfig::default()
+        }
+    }
+}
+
 impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
-            tolerances: Tolerances::default(),
+            integrator: IntegratorKind::Ros34pw2,
+            tolerances: FAST_TOLERANCES,
             pitch_limit: 60f64.to_radians(),
             step_time_limit: 2.0,
             swing_clearance: true,
@@ -293,6 +330,22 @@ const GUARD_BODY: usize = 4;
 const GUARD_PITCH: usize = 9;
 const GUARD_APEX: usize = 10;
 
+/// The integrator in use, with its step-size memory.
+#[derive(Debug, Clone)]
+enum Stepper {
+    Dopri5(Dopri5<{ 2 * DOF }>),
+    Ros34pw2(Ros34pw2),
+}
+
+impl Stepper {
+    fn new(config: &SimConfig) -> Stepper {
+        match config.integrator {
+            IntegratorKind::Dopri5 => Stepper::Dopri5(Dopri5::new(config.tolerances, 1e-4)),
+            IntegratorKind::Ros34pw2 => Stepper::Ros34pw2(Ros34pw2::new(config.tolerances, 1e-4)),
+        }
+    }
+}
+
 /// The simulator: model, terrain and hybrid state.
 #[derive(Debug, Clone)]
 pub struct Simulator {
@@ -304,7 +357,7 @@ pub struct Simulator {
     pub config: SimConfig,
     /// The state.
     pub state: HybridState,
-    integrator: Dopri5<{ 2 * DOF }>,
+    integrator: Stepper,
     /// Contact events since the log was last cleared.
     pub contact_log: Vec<ContactEvent>,
     /// The current burst of events: (start time, count).
@@ -326,7 +379,7 @@ impl Simulator {
         Simulator {
             model,
             terrain,
-            integrator: Dopri5::new(config.tolerances, 1e-4),
+            integrator: Stepper::new(&config),
             config,
             state: HybridState {
                 time,
@@ -349,11 +402,10 @@ impl Simulator {
 
     /// Integrator statistics: (accepted steps, rejected steps, evaluations).
     pub fn integrator_stats(&self) -> (u64, u64, u64) {
-        (
-            self.integrator.accepted_steps,
-            self.integrator.rejected_steps,
-            self.integrator.evaluations,
-        )
+        match &self.integrator {
+            Stepper::Dopri5(i) => (i.accepted_steps, i.rejected_steps, i.evaluations),
+            Stepper::Ros34pw2(i) => (i.accepted_steps, i.rejected_steps, i.evaluations),
+        }
     }
 
     /// Anchors of the legs in stance.
@@ -710,12 +762,24 @@ impl Simulator {
         loop {
             let discrete = self.discrete();
             let model = &self.model;
-            let f = |x: &State| model.derivative(x, actuation, &discrete);
             let guards = |t: f64, x: &State| self.guards(t, x, actuation);
             let mut t = self.state.time;
             let mut x = self.state.x;
             let mut integrator = self.integrator.clone();
-            let stop = integrator.integrate(&f, &guards, &mut t, &mut x, t_end);
+            let stop = match &mut integrator {
+                Stepper::Dopri5(i) => {
+                    let f = |x: &State| model.derivative(x, actuation, &discrete);
+                    i.integrate(&f, &guards, &mut t, &mut x, t_end)
+                }
+                Stepper::Ros34pw2(i) => {
+                    let mechanics = Mechanics {
+                        model,
+                        actuation,
+                        discrete: &discrete,
+                    };
+                    i.integrate(&mechanics, &guards, &mut t, &mut x, t_end)
+                }
+            };
             self.integrator = integrator;
             match stop {
                 Stop::Reached => {

@@ -5,7 +5,7 @@
 use canid_host_sim::integrator::Tolerances;
 use canid_host_sim::model::{split, Actuation, DiscreteState, State};
 use canid_host_sim::simulation::Advance;
-use canid_host_sim::{Model, SimConfig, Simulator, Terrain};
+use canid_host_sim::{IntegratorKind, Model, SimConfig, Simulator, Terrain};
 use canid_shared::{ModelParams, DOF};
 
 fn conservative_params() -> ModelParams {
@@ -18,16 +18,31 @@ fn conservative_params() -> ModelParams {
     }
 }
 
+/// The reference integrator (DOPRI5) at 1e-11, no swing clearance and no
+/// failure checks.
 fn tight() -> SimConfig {
     SimConfig {
         tolerances: Tolerances {
             relative: 1e-11,
             absolute: 1e-13,
-            ..Tolerances::default()
+            ..Tolerances::TIGHT
         },
         swing_clearance: false,
         failure_checks: false,
-        ..SimConfig::default()
+        ..SimConfig::reference()
+    }
+}
+
+/// The same with the fast path's integrator (ROS34PW2) at `relative`.
+fn linearly_implicit(relative: f64) -> SimConfig {
+    SimConfig {
+        integrator: IntegratorKind::Ros34pw2,
+        tolerances: Tolerances {
+            relative,
+            absolute: relative * 1e-2,
+            ..Tolerances::TIGHT
+        },
+        ..tight()
     }
 }
 
@@ -91,6 +106,32 @@ fn energy_is_conserved_through_touchdowns_and_liftoffs() {
         "liftoffs released no ground energy"
     );
     assert!(worst < 1e-6, "relative energy drift {worst:e}");
+}
+
+#[test]
+fn the_linearly_implicit_integrator_conserves_energy_through_contacts_too() {
+    // ROS34PW2 (the fast path's method) on the passive drop: at 1e-9 it
+    // keeps the reference's bound; at the fast path's own tolerance the
+    // drift is reported.
+    let mut worst = [0.0; 2];
+    for (k, relative) in [1e-9, 1e-4].into_iter().enumerate() {
+        let model = Model::new(conservative_params());
+        let mut sim = Simulator::new(
+            model,
+            Terrain::flat(),
+            linearly_implicit(relative),
+            0.0,
+            drop_state(),
+        );
+        worst[k] = passive_drop_drift(&mut sim, &Actuation::default()).expect("2 s of hopping");
+        let touchdowns = sim.contact_log.iter().filter(|e| e.touchdown).count();
+        assert!(touchdowns >= 4, "{touchdowns} touchdowns");
+        eprintln!(
+            "ROS34PW2 at {relative:e}: {touchdowns} touchdowns, worst relative energy drift {:.2e}",
+            worst[k]
+        );
+    }
+    assert!(worst[0] < 1e-6, "relative energy drift {:e}", worst[0]);
 }
 
 #[test]
@@ -261,4 +302,103 @@ fn rear_stance_ground_force_points_along_th_f() {
         "mean ground force direction {mean} deg"
     );
     assert!(worst < 5.0, "a loaded tick {worst} deg off th_f");
+}
+
+/// Random-looking but fixed states across the workspace of the model.
+fn sample_states() -> Vec<([f64; DOF], [f64; DOF])> {
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    (0..50)
+        .map(|_| {
+            let q = [
+                -1.6 + 0.9 * next(),
+                0.4 * next(),
+                0.4 * next(),
+                -1.6 + 0.9 * next(),
+                0.27 + 0.05 * next(),
+                0.27 + 0.05 * next(),
+                2.0 * next(),
+                0.3 + 0.1 * next(),
+            ];
+            let qd = core::array::from_fn(|i| 4.0 * next() + if i == 6 { 2.0 } else { 0.0 });
+            (q, qd)
+        })
+        .collect()
+}
+
+#[test]
+fn the_mass_matrix_gives_the_point_masses_kinetic_energy_exactly() {
+    // T = 1/2 qd^T M qd for every qd: M against the generic point-mass
+    // kinematics (positions and velocities of shared::kinematics), to rounding.
+    let model = Model::new(ModelParams::CANID);
+    for (q, qd) in sample_states() {
+        let m = model.mass_matrix(&q);
+        let v = nalgebra::SVector::<f64, DOF>::from(qd);
+        let quadratic = 0.5 * (v.transpose() * m * v)[(0, 0)];
+        let kinetic = model.kinematics.kinetic_energy(&q, &qd);
+        assert!(
+            (quadratic - kinetic).abs() < 1e-12 * kinetic.max(1.0),
+            "{quadratic} vs {kinetic}"
+        );
+    }
+}
+
+#[test]
+fn velocity_product_forces_satisfy_the_coriolis_power_identity() {
+    // With gravity, springs and damping off, Q is the velocity-product force,
+    // and qd^T Q = -1/2 qd^T Mdot qd (the skew symmetry of Mdot - 2C).
+    let model = Model::new(ModelParams {
+        gravity: 0.0,
+        k1: 0.0,
+        k4: 0.0,
+        k3: 0.0,
+        ..conservative_params()
+    });
+    let flight = DiscreteState::flight(&model.params);
+    for (q, qd) in sample_states() {
+        let (_, h, _) = model.forces(&q, &qd, &Actuation::default(), &flight);
+        let e = 1e-6;
+        let shifted = |s: f64| -> [f64; DOF] { core::array::from_fn(|k| q[k] + s * qd[k]) };
+        let mdot = (model.mass_matrix(&shifted(e)) - model.mass_matrix(&shifted(-e))) / (2.0 * e);
+        let v = nalgebra::SVector::<f64, DOF>::from(qd);
+        let expected = -0.5 * (v.transpose() * mdot * v)[(0, 0)];
+        let power: f64 = qd.iter().zip(&h).map(|(a, b)| a * b).sum();
+        assert!(
+            (power - expected).abs() < 1e-7 * expected.abs().max(1.0),
+            "qd.Q = {power} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn toe_forces_do_the_virtual_work_of_the_toe_velocities() {
+    // qd . (J^T f) = f . v_toe for both toes, with v_toe from the generic
+    // kinematics: the ground forces enter the equations at the right place.
+    let model = Model::new(conservative_params());
+    for (q, qd) in sample_states() {
+        let mut anchored = DiscreteState::flight(&model.params);
+        anchored.anchors = [Some([q[6] + 0.2, -0.01]), Some([q[6] + 0.5, 0.02])];
+        let flight = DiscreteState::flight(&model.params);
+        let off = Actuation::default();
+        let (_, with, forces) = model.forces(&q, &qd, &off, &anchored);
+        let (_, without, _) = model.forces(&q, &qd, &off, &flight);
+        let power: f64 = (0..DOF).map(|k| qd[k] * (with[k] - without[k])).sum();
+        let expected: f64 = canid_host_sim::Leg::BOTH
+            .iter()
+            .map(|&leg| {
+                let v = model.toe_velocity(leg, &q, &qd);
+                let f = forces[leg.index()];
+                f[0] * v[0] + f[1] * v[1]
+            })
+            .sum();
+        assert!(
+            (power - expected).abs() < 1e-9 * expected.abs().max(1.0),
+            "{power} vs {expected}"
+        );
+    }
 }

@@ -1,7 +1,6 @@
 //! `canid-mesh-tables`: offline tools.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::integrator::Tolerances;
 use canid_host_sim::{Model, SimConfig};
 use canid_mesh_tables::limit_cycle::{crude_apex, settle_guess};
 use canid_mesh_tables::{find_limit_cycle, LimitCycle, NewtonSettings};
@@ -273,16 +272,9 @@ fn run(cli: Cli) -> Result<(), String> {
             tolerance,
         } => {
             let model = Model::new(ModelParams::CANID);
-            // Newton needs the map smooth well below its tolerance: integrate
-            // far tighter than the closed-loop default.
-            let config = SimConfig {
-                tolerances: Tolerances {
-                    relative: 1e-10,
-                    absolute: 1e-12,
-                    ..Tolerances::default()
-                },
-                ..SimConfig::default()
-            };
+            // Newton needs the map smooth well below its tolerance: the
+            // reference integrator, far tighter than the closed-loop default.
+            let config = SimConfig::reference();
             let firmware = FirmwareConfig::default();
             let settings = NewtonSettings {
                 fd_step,

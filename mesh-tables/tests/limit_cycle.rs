@@ -5,20 +5,12 @@
 //! iterating the map.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::integrator::Tolerances;
 use canid_host_sim::{cycles, Model, SimConfig};
 use canid_mesh_tables::{find_limit_cycle, NewtonSettings};
 use canid_shared::{ControllerId, ModelParams};
 
 fn tight() -> SimConfig {
-    SimConfig {
-        tolerances: Tolerances {
-            relative: 1e-10,
-            absolute: 1e-12,
-            ..Tolerances::default()
-        },
-        ..SimConfig::default()
-    }
+    SimConfig::reference()
 }
 
 #[test]
