@@ -266,7 +266,7 @@ impl ClosedLoop {
                 x: self.sim.state.x,
                 command: applied.command,
                 contact: self.sim.state.legs.map(|m| m.in_contact()),
-                ground_forces: self.sim.ground_forces(&self.held),
+                ground_forces: self.sim.ground_forces(),
                 controller: applied.controller,
                 phase: applied.phase,
             });
@@ -298,7 +298,7 @@ impl ClosedLoop {
                 // Friction use is judged where the toe carries real load
                 // (over a tenth of body weight), not in the first microseconds.
                 let load = 0.1 * self.sim.model.params.total_mass() * self.sim.model.params.gravity;
-                for f in self.sim.ground_forces(&self.held) {
+                for f in self.sim.ground_forces() {
                     if f[1] > load {
                         max_friction_ratio = max_friction_ratio.max(f[0].abs() / f[1]);
                     }

@@ -362,9 +362,15 @@ impl StiffMechanics for Mechanics<'_> {
         c[R1.index()][R1.index()] = p.c1;
         c[R4.index()][R4.index()] = p.c4;
         let trig = Trig::new(q);
-        for j in self.stance_jacobians(q, &trig).into_iter().flatten() {
-            for r in 0..DOF {
-                for col in 0..DOF {
+        for (leg, j) in Leg::BOTH.iter().zip(self.stance_jacobians(q, &trig)) {
+            let Some(j) = j else { continue };
+            // The toe's Jacobian is zero outside these columns.
+            let columns: &[usize] = match leg {
+                Leg::Rear => &[0, 4, 6, 7],
+                Leg::Front => &[1, 2, 3, 5, 6, 7],
+            };
+            for &r in columns {
+                for &col in columns {
                     let jtj = j[0][r] * j[0][col] + j[1][r] * j[1][col];
                     k[r][col] += p.k_ground * jtj;
                     c[r][col] += p.c_ground * jtj;

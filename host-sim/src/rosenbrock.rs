@@ -301,28 +301,30 @@ impl Ros34pw2 {
             }
             let t1 = *t + h;
             let g1 = guards(t1, &y1);
-            let dense = DenseStep {
-                t0: *t,
-                h,
-                y0: *y,
-                u,
-                gamma_inverse: TABLEAU.gamma_inverse,
-            };
-            let mut earliest: Option<(f64, usize)> = None;
-            for i in 0..G {
-                if g1[i] < 0.0 {
-                    let te = locate_on(&dense, guards, i, *t, g0[i], t1, g1[i]);
-                    if earliest.is_none_or(|(tb, _)| te < tb) {
-                        earliest = Some((te, i));
+            if g1.iter().any(|g| *g < 0.0) {
+                let dense = DenseStep {
+                    t0: *t,
+                    h,
+                    y0: *y,
+                    u,
+                    gamma_inverse: TABLEAU.gamma_inverse,
+                };
+                let mut earliest: Option<(f64, usize)> = None;
+                for i in 0..G {
+                    if g1[i] < 0.0 {
+                        let te = locate_on(&dense, guards, i, *t, g0[i], t1, g1[i]);
+                        if earliest.is_none_or(|(tb, _)| te < tb) {
+                            earliest = Some((te, i));
+                        }
                     }
                 }
-            }
-            if let Some((time, index)) = earliest {
-                return Stop::Guard {
-                    index,
-                    time,
-                    state: dense.at(time),
-                };
+                if let Some((time, index)) = earliest {
+                    return Stop::Guard {
+                        index,
+                        time,
+                        state: dense.at(time),
+                    };
+                }
             }
             *t = t1;
             *y = y1;

@@ -818,11 +818,18 @@ impl Simulator {
         }
     }
 
-    /// The ground force on each toe now, N.
-    pub fn ground_forces(&self, actuation: &Actuation) -> [[f64; 2]; 2] {
-        self.model
-            .dynamics(&self.state.x, actuation, &self.discrete())
-            .ground_forces
+    /// The ground force on each toe now (eqs. 16-17), N.
+    pub fn ground_forces(&self) -> [[f64; 2]; 2] {
+        let (q, qd) = split(&self.state.x);
+        let mut forces = [[0.0; 2]; 2];
+        for leg in Leg::BOTH {
+            if let Some(anchor) = self.anchors()[leg.index()] {
+                let p = self.model.toe_position(leg, &q);
+                let v = self.model.toe_velocity(leg, &q, &qd);
+                forces[leg.index()] = self.model.ground_force(p, v, anchor);
+            }
+        }
+        forces
     }
 }
 
