@@ -134,7 +134,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Err(nb::Error::WouldBlock) => {}
             // Bus error frames and socket errors are counted, not fatal.
-            Err(nb::Error::Other(_)) => transport_errors += 1,
+            Err(nb::Error::Other(_)) => transport_errors = transport_errors.saturating_add(1),
         }
         if cli.timing == Timing::Realtime && node.cycles() > 0 {
             let now = wall_us();

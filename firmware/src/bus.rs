@@ -199,9 +199,11 @@ impl<P: ApexPlanner> FirmwareNode<P> {
     /// transmit LegTargets (when changed or due) and the MotorCommand.
     pub fn control_tick<C: Can>(&mut self, trigger: Trigger, now_us: u64, bus: &mut C) {
         match trigger {
-            Trigger::Cycle => self.stats.cycle_ticks += 1,
-            Trigger::ContactEvent => self.stats.event_ticks += 1,
-            Trigger::Timer => self.stats.timer_ticks += 1,
+            Trigger::Cycle => self.stats.cycle_ticks = self.stats.cycle_ticks.saturating_add(1),
+            Trigger::ContactEvent => {
+                self.stats.event_ticks = self.stats.event_ticks.saturating_add(1)
+            }
+            Trigger::Timer => self.stats.timer_ticks = self.stats.timer_ticks.saturating_add(1),
         }
         self.last_trigger_was_timer = trigger == Trigger::Timer;
         self.last_tick_us = Some(now_us);
@@ -211,15 +213,16 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             .fresh(MessageKind::TerrainAhead, now_us)
             .is_none()
         {
-            self.stats.stale[MessageKind::TerrainAhead.index()] += 1;
+            self.stats.stale[MessageKind::TerrainAhead.index()] =
+                self.stats.stale[MessageKind::TerrainAhead.index()].saturating_add(1);
         }
         match sample {
             Ok(_) => self.in_safe_state = false,
             Err(kind) => {
-                self.stats.stale[kind.index()] += 1;
-                self.stats.safe_ticks += 1;
+                self.stats.stale[kind.index()] = self.stats.stale[kind.index()].saturating_add(1);
+                self.stats.safe_ticks = self.stats.safe_ticks.saturating_add(1);
                 if !self.in_safe_state {
-                    self.stats.safe_entries += 1;
+                    self.stats.safe_entries = self.stats.safe_entries.saturating_add(1);
                     // The plan was made for a state the robot may have left.
                     let _ = self.firmware.schedule_mut().set(&[]);
                 }
@@ -282,7 +285,7 @@ impl<P: ApexPlanner> FirmwareNode<P> {
 /// Transmits one frame, retrying a full queue a bounded number of times.
 fn transmit<C: Can>(bus: &mut C, frame: &CanFrame, failures: &mut u32) {
     let Some(frame) = frame.to_frame::<C::Frame>() else {
-        *failures += 1;
+        *failures = failures.saturating_add(1);
         return;
     };
     for _ in 0..TRANSMIT_ATTEMPTS {
@@ -292,7 +295,7 @@ fn transmit<C: Can>(bus: &mut C, frame: &CanFrame, failures: &mut u32) {
             Err(nb::Error::Other(_)) => break,
         }
     }
-    *failures += 1;
+    *failures = failures.saturating_add(1);
 }
 
 /// The [`RobotLink`] of one tick: the assembled sample in, the command kept
@@ -425,5 +428,52 @@ mod tests {
         assert!(!node.timer_due(11_499) && node.timer_due(11_500));
         node.control_tick(Trigger::Timer, 11_500, &mut bus);
         assert_eq!(node.timer_due_at(), Some(12_500));
+    }
+
+    /// A bus whose transmit queue is always full.
+    struct Full;
+
+    impl Can for Full {
+        type Frame = CanFrame;
+        type Error = core::convert::Infallible;
+
+        fn transmit(&mut self, _: &CanFrame) -> nb::Result<Option<CanFrame>, Self::Error> {
+            Err(nb::Error::WouldBlock)
+        }
+
+        fn receive(&mut self) -> nb::Result<CanFrame, Self::Error> {
+            Err(nb::Error::WouldBlock)
+        }
+    }
+
+    #[test]
+    fn counters_saturate_instead_of_overflowing() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let max = u32::MAX;
+        node.stats = NodeStats {
+            cycle_ticks: max,
+            event_ticks: max,
+            timer_ticks: max,
+            safe_ticks: max,
+            safe_entries: max,
+            stale: [max; canid_shared::protocol::MESSAGES.len()],
+            transmit_failures: max,
+        };
+        let mut bus = Recorder::default();
+        for f in cycle(false) {
+            node.handle_frame(&f, 0, &mut bus);
+        }
+        node.control_tick(Trigger::ContactEvent, 10, &mut bus);
+        node.control_tick(Trigger::Timer, 5_000, &mut Full);
+        let s = node.stats();
+        assert_eq!(
+            (s.cycle_ticks, s.event_ticks, s.timer_ticks),
+            (max, max, max)
+        );
+        assert_eq!(
+            (s.safe_ticks, s.safe_entries, s.transmit_failures),
+            (max, max, max)
+        );
+        assert!(s.stale.iter().all(|&c| c == max));
     }
 }

@@ -152,13 +152,13 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         let steps: heapless::Vec<_, { crate::planner::MAX_PLAN_STEPS }> =
             match self.planner.plan(&self.table, start, &gap, &self.config) {
                 Ok(plan) => {
-                    self.stats.plans += 1;
+                    self.stats.plans = self.stats.plans.saturating_add(1);
                     self.stats.last_failure = None;
                     self.stats.last_plan_steps = plan.steps.len() as u8;
                     plan.steps.iter().map(|s| s.controller).collect()
                 }
                 Err(e) => {
-                    self.stats.no_plans += 1;
+                    self.stats.no_plans = self.stats.no_plans.saturating_add(1);
                     self.stats.last_failure = Some(e);
                     heapless::Vec::new()
                 }

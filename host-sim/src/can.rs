@@ -262,24 +262,29 @@ impl FirmwareLink for CanLink {
                 if now < due {
                     std::thread::sleep(due - now);
                 } else if now - due > period {
-                    self.stats.late_cycles += 1;
+                    self.stats.late_cycles = self.stats.late_cycles.saturating_add(1);
                 }
                 // Whatever came since the last deadline is late.
                 let before = answer.len();
                 self.drain(answer)?;
-                self.stats.late_commands +=
-                    answer[before..].iter().filter(|f| is_command(f)).count() as u32;
+                let late = answer[before..].iter().filter(|f| is_command(f)).count();
+                self.stats.late_commands = self
+                    .stats
+                    .late_commands
+                    .saturating_add(u32::try_from(late).unwrap_or(u32::MAX));
                 self.send(frames)?;
                 let sent = Instant::now();
                 self.cycle += 1;
-                self.stats.cycles += 1;
+                self.stats.cycles = self.stats.cycles.saturating_add(1);
                 let deadline = sent + COMMAND_DEADLINE.div_f64(self.time_scale);
                 match self.await_command(deadline, answer)? {
                     Some(at) => self
                         .stats
                         .latencies_us
                         .push(at.duration_since(sent).as_micros().min(u32::MAX as u128) as u32),
-                    None => self.stats.deadline_misses += 1,
+                    None => {
+                        self.stats.deadline_misses = self.stats.deadline_misses.saturating_add(1)
+                    }
                 }
                 Ok(())
             }

@@ -178,14 +178,14 @@ impl<L: FirmwareLink> FaultyLink<L> {
                 out.push(*f);
                 continue;
             }
-            self.stats.touched += 1;
+            self.stats.touched = self.stats.touched.saturating_add(1);
             match self.fault.kind {
                 FaultKind::Drop | FaultKind::Silence => {}
                 FaultKind::Delay(d) => self.delayed.push_back((now_us + d, *f)),
                 FaultKind::Duplicate => {
                     out.push(*f);
                     out.push(*f);
-                    self.stats.added += 1;
+                    self.stats.added = self.stats.added.saturating_add(1);
                 }
                 FaultKind::Corrupt => {
                     let mut data = f.bytes().to_vec();
@@ -201,13 +201,13 @@ impl<L: FirmwareLink> FaultyLink<L> {
                     out.push(*f);
                     if let Some((_, o)) = old {
                         out.push(*o);
-                        self.stats.added += 1;
+                        self.stats.added = self.stats.added.saturating_add(1);
                     }
                 }
                 FaultKind::Unknown => {
                     out.push(*f);
                     out.extend(CanFrame::standard(0x7F0, &[0xDE, 0xAD, 0xBE, 0xEF]));
-                    self.stats.added += 1;
+                    self.stats.added = self.stats.added.saturating_add(1);
                 }
             }
         }
@@ -259,5 +259,41 @@ impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {
             Some(r) => format!("{r}\n{own}"),
             None => own,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canid_shared::protocol::{Imu, Message};
+
+    /// A link that answers nothing.
+    struct Mute;
+
+    impl FirmwareLink for Mute {
+        fn exchange(
+            &mut self,
+            _: &[CanFrame],
+            _: TickKind,
+            _: u64,
+            _: &mut Vec<CanFrame>,
+        ) -> Result<(), LinkError> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn counters_saturate_instead_of_overflowing() {
+        let fault = Fault::parse("duplicate@0+10", Direction::ToFirmware).unwrap();
+        let mut link = FaultyLink::new(Mute, fault);
+        link.stats = FaultStats {
+            touched: u32::MAX,
+            added: u32::MAX,
+        };
+        let frame = Message::Imu(Imu::default()).encode(0);
+        let out = link.distort(&[frame], 0);
+        assert_eq!(out.len(), 2);
+        assert_eq!(link.stats.touched, u32::MAX);
+        assert_eq!(link.stats.added, u32::MAX);
     }
 }

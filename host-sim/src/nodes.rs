@@ -102,7 +102,8 @@ impl MotorDrivers {
         let received = self.inbox.accept_frame(frame, now_us).ok()?;
         if let Message::MotorCommand(c) = received.message {
             if c.phase == SAFE_STATE_PHASE {
-                self.stats.firmware_safe_commands += 1;
+                self.stats.firmware_safe_commands =
+                    self.stats.firmware_safe_commands.saturating_add(1);
             }
         }
         Some(received.message)
@@ -131,7 +132,7 @@ impl MotorDrivers {
                 )
             }
             None => {
-                self.stats.safe_ticks += 1;
+                self.stats.safe_ticks = self.stats.safe_ticks.saturating_add(1);
                 ([0.0; 3], SAFE_STATE_PHASE)
             }
         };
@@ -160,5 +161,30 @@ impl MotorDrivers {
             Some(Message::LegTargets(t)) => [t.rear, t.front],
             _ => [0.0, 0.0],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canid_shared::protocol::MotorCommand;
+
+    #[test]
+    fn counters_saturate_instead_of_overflowing() {
+        let mut drivers = MotorDrivers {
+            stats: DriverStats {
+                safe_ticks: u32::MAX,
+                firmware_safe_commands: u32::MAX,
+            },
+            ..MotorDrivers::default()
+        };
+        let safe = Message::MotorCommand(MotorCommand {
+            phase: SAFE_STATE_PHASE,
+            ..MotorCommand::default()
+        });
+        assert!(drivers.receive(&safe.encode(0), 0).is_some());
+        drivers.applied(10_000);
+        assert_eq!(drivers.stats.safe_ticks, u32::MAX);
+        assert_eq!(drivers.stats.firmware_safe_commands, u32::MAX);
     }
 }

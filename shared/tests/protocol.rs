@@ -208,3 +208,33 @@ fn freshness_follows_the_message_age_and_a_stale_stream_resyncs() {
     assert_eq!(inbox.stats.resyncs, 1);
     assert!(inbox.accept_frame(&imu(2), 20_100).is_err());
 }
+
+#[test]
+fn counters_saturate_instead_of_overflowing() {
+    // Ten days of 1 kHz frames overflow a u32 counter: with overflow checks
+    // on (tests, debug builds) a plain `+=` panics there.
+    let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+    let max = u32::MAX;
+    inbox.stats = LinkStats {
+        accepted: max,
+        unknown_id: max,
+        foreign_format: max,
+        bad_length: max,
+        bad_crc: max,
+        repeated: max,
+        out_of_sequence: max,
+        lost: max,
+        resyncs: max,
+    };
+    inbox.accept_frame(&imu(0), 0).unwrap();
+    let _ = inbox.accept_frame(&imu(0), 100);
+    let _ = inbox.accept_frame(&imu(14), 200);
+    inbox.accept_frame(&imu(2), 1000).unwrap();
+    inbox.accept_frame(&imu(9), 10_000).unwrap();
+    let _ = inbox.accept_frame(&CanFrame::standard(0x7FF, &[0; 8]).unwrap(), 10_000);
+    let _ = inbox.accept_frame(&CanFrame::standard(0x110, &[0; 3]).unwrap(), 10_000);
+    let _ = inbox.accept_frame(&CanFrame::standard(0x110, &[0; 8]).unwrap(), 10_000);
+    assert_eq!(inbox.stats.accepted, max);
+    assert_eq!(inbox.stats.lost, max);
+    assert_eq!(inbox.stats.rejected(), max);
+}

@@ -40,12 +40,16 @@ pub struct LinkStats {
 impl LinkStats {
     /// Frames refused, all reasons together.
     pub fn rejected(&self) -> u32 {
-        self.unknown_id
-            + self.foreign_format
-            + self.bad_length
-            + self.bad_crc
-            + self.repeated
-            + self.out_of_sequence
+        [
+            self.unknown_id,
+            self.foreign_format,
+            self.bad_length,
+            self.bad_crc,
+            self.repeated,
+            self.out_of_sequence,
+        ]
+        .iter()
+        .fold(0u32, |sum, n| sum.saturating_add(*n))
     }
 }
 
@@ -95,7 +99,7 @@ impl Inbox {
         now_us: u64,
     ) -> Result<Received, Refusal> {
         let Some(frame) = CanFrame::from_frame(frame) else {
-            self.stats.foreign_format += 1;
+            self.stats.foreign_format = self.stats.foreign_format.saturating_add(1);
             return Err(Refusal::ForeignFormat);
         };
         self.accept_frame(&frame, now_us)
@@ -107,9 +111,13 @@ impl Inbox {
             Ok(r) => r,
             Err(e) => {
                 match e {
-                    SharedError::UnknownMessage(_) => self.stats.unknown_id += 1,
-                    SharedError::MessageLength { .. } => self.stats.bad_length += 1,
-                    _ => self.stats.bad_crc += 1,
+                    SharedError::UnknownMessage(_) => {
+                        self.stats.unknown_id = self.stats.unknown_id.saturating_add(1)
+                    }
+                    SharedError::MessageLength { .. } => {
+                        self.stats.bad_length = self.stats.bad_length.saturating_add(1)
+                    }
+                    _ => self.stats.bad_crc = self.stats.bad_crc.saturating_add(1),
                 }
                 return Err(Refusal::Invalid(e));
             }
@@ -125,21 +133,23 @@ impl Inbox {
         {
             // Stale: whatever the counter did meanwhile, start over.
             self.checks[i].reset();
-            self.stats.resyncs += 1;
+            self.stats.resyncs = self.stats.resyncs.saturating_add(1);
         }
         match self.checks[i].accept(received.counter) {
             Sequence::Initial => {}
-            Sequence::Next { lost } => self.stats.lost += u32::from(lost),
+            Sequence::Next { lost } => {
+                self.stats.lost = self.stats.lost.saturating_add(u32::from(lost))
+            }
             s @ Sequence::Repeated => {
-                self.stats.repeated += 1;
+                self.stats.repeated = self.stats.repeated.saturating_add(1);
                 return Err(Refusal::Sequence(s));
             }
             s @ Sequence::OutOfSequence => {
-                self.stats.out_of_sequence += 1;
+                self.stats.out_of_sequence = self.stats.out_of_sequence.saturating_add(1);
                 return Err(Refusal::Sequence(s));
             }
         }
-        self.stats.accepted += 1;
+        self.stats.accepted = self.stats.accepted.saturating_add(1);
         self.latest[i] = Some((received.message, now_us));
         Ok(received)
     }
