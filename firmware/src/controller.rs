@@ -9,6 +9,7 @@ use crate::spine::SpineControl;
 use crate::stance::force_direction_torque;
 use crate::RobotLink;
 use canid_shared::kinematics::{Kinematics, Pose};
+use canid_shared::protocol::MAX_TORQUE;
 use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
 
 /// What the firmware is built from: the model it controls and its gains.
@@ -35,6 +36,9 @@ pub struct FirmwareStatus {
     pub rejected_samples: u32,
     /// Ticks with no valid sensor sample (safe state commanded).
     pub missing_samples: u32,
+    /// Ticks at which a computed torque exceeded the actuators' range
+    /// ([`MAX_TORQUE`]) and was limited to it.
+    pub saturated_ticks: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -156,6 +160,7 @@ impl<P: ApexPlanner> Firmware<P> {
                 ticks: 0,
                 rejected_samples: 0,
                 missing_samples: 0,
+                saturated_ticks: 0,
             },
             planner,
             plan_at_next_tick: true,
@@ -299,13 +304,29 @@ impl<P: ApexPlanner> Firmware<P> {
             rear_leg_target: rear_target,
             front_leg_target: front_target,
         };
-        if command.is_finite() {
-            command
-        } else {
+        if !command.is_finite() {
             self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
-            SAFE_COMMAND
+            return SAFE_COMMAND;
         }
+        let (command, saturated) = limit_torques(command);
+        if saturated {
+            self.status.saturated_ticks = self.status.saturated_ticks.saturating_add(1);
+        }
+        command
     }
+}
+
+/// `command` with every torque limited to the actuators' range
+/// (+-[`MAX_TORQUE`]), and whether any was beyond it.
+fn limit_torques(command: CommandFrame) -> (CommandFrame, bool) {
+    let limit = |t: f32| t.clamp(-MAX_TORQUE, MAX_TORQUE);
+    let limited = CommandFrame {
+        rear_hip_torque: limit(command.rear_hip_torque),
+        front_hip_torque: limit(command.front_hip_torque),
+        spine_torque: limit(command.spine_torque),
+        ..command
+    };
+    (limited, limited != command)
 }
 
 #[cfg(test)]
@@ -354,5 +375,70 @@ mod tests {
         fw.tick(&s);
         assert_eq!(fw.status().controller, next);
         assert_eq!(fw.status().apex_count, 1);
+    }
+
+    #[test]
+    fn torques_are_limited_to_the_actuator_range_and_counted() {
+        let mut fw = Firmware::new(&FirmwareConfig::default());
+        // A swing leg far from its target and spinning, and a wound-up
+        // spine: eq. (24) and (26) ask for far more than a motor gives.
+        let s = SensorFrame {
+            rear_hip_joint: 3.0,
+            rear_leg_rate: 0.0,
+            rear_body_rate: 60.0,
+            front_body_angle: 1.5,
+            front_body_rate: -16.0,
+            ..flight_sample()
+        };
+        let c = fw.tick(&s);
+        for t in [c.rear_hip_torque, c.front_hip_torque, c.spine_torque] {
+            assert!(t.abs() <= MAX_TORQUE, "{c:?}");
+        }
+        assert_eq!(c.spine_torque.abs(), MAX_TORQUE);
+        assert_eq!(fw.status().saturated_ticks, 1);
+        fw.tick(&flight_sample());
+        assert_eq!(fw.status().saturated_ticks, 1);
+    }
+
+    #[test]
+    fn random_in_range_samples_never_ask_beyond_the_actuators() {
+        // Every signal anywhere in its wire range (seeded, reproducible).
+        let mut fw = Firmware::new(&FirmwareConfig::default());
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut uniform = |lo: f32, hi: f32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * ((seed >> 40) as f32 / (1u64 << 24) as f32)
+        };
+        for _ in 0..20_000 {
+            let s = SensorFrame {
+                rear_body_angle: uniform(-1.6, 1.6),
+                front_body_angle: uniform(-1.6, 1.6),
+                rear_body_rate: uniform(-16.0, 16.0),
+                front_body_rate: uniform(-16.0, 16.0),
+                rear_hip_joint: uniform(-3.2, 3.2),
+                front_hip_joint: uniform(-3.2, 3.2),
+                rear_hip_joint_rate: uniform(-65.0, 65.0),
+                front_hip_joint_rate: uniform(-65.0, 65.0),
+                rear_leg_length: uniform(0.0, 0.4),
+                front_leg_length: uniform(0.0, 0.4),
+                rear_leg_rate: uniform(-4.0, 4.0),
+                front_leg_rate: uniform(-4.0, 4.0),
+                contact: canid_shared::Contact {
+                    rear: uniform(0.0, 1.0) < 0.5,
+                    front: uniform(0.0, 1.0) < 0.5,
+                },
+                hip_height: uniform(0.0, 1.3),
+                hip_velocity_x: uniform(-6.5, 6.5),
+                hip_velocity_y: uniform(-3.2, 3.2),
+                terrain: None,
+            };
+            let c = fw.tick(&s);
+            for t in [c.rear_hip_torque, c.front_hip_torque, c.spine_torque] {
+                assert!(t.is_finite() && t.abs() <= MAX_TORQUE, "{s:?} -> {c:?}");
+            }
+        }
+        assert!(fw.status().saturated_ticks > 0);
     }
 }

@@ -358,13 +358,15 @@ fn report_link(cl: &mut ClosedLoop) {
         let l = node.link_stats();
         let n = node.stats();
         canid_host_sim::say!(
-            "firmware: {} frames accepted, {} refused, {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks",
+            "firmware: {} frames accepted, {} refused, {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks, {} ticks with a torque limited to +-{} N m",
             l.accepted,
             l.rejected(),
             l.lost,
             n.cycle_ticks,
             n.event_ticks,
-            n.safe_ticks
+            n.safe_ticks,
+            node.firmware.status().saturated_ticks,
+            canid_shared::protocol::MAX_TORQUE
         );
     }
 }

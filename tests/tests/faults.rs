@@ -23,6 +23,7 @@ struct Outcome {
     firmware_safe_entries: u32,
     driver_safe_ticks: u32,
     driver_refused: u32,
+    saturated_ticks: u32,
 }
 
 fn run(fault: &str, direction: Direction) -> Outcome {
@@ -63,6 +64,7 @@ fn run(fault: &str, direction: Direction) -> Outcome {
         .collect();
     let node = cl.firmware_node().unwrap();
     let (l, n) = (node.link_stats(), node.stats());
+    let saturated_ticks = node.firmware.status().saturated_ticks;
     Outcome {
         steps,
         safe_at,
@@ -70,6 +72,7 @@ fn run(fault: &str, direction: Direction) -> Outcome {
         firmware_safe_entries: n.safe_entries,
         driver_safe_ticks: cl.drivers.stats.safe_ticks,
         driver_refused: cl.drivers.link_stats().rejected(),
+        saturated_ticks,
     }
 }
 
@@ -160,6 +163,16 @@ fn late_frames_are_refused_when_they_arrive_out_of_order() {
     let o = run("delay=3@1000+50", Direction::ToFirmware);
     assert!(o.firmware_refused > 0);
     assert_safe_within_bound(&o, START + 50_000, "delay 3 ms");
+}
+
+#[test]
+fn torque_beyond_the_actuators_is_limited_and_counted() {
+    let clean = run("silence@0+0", Direction::ToFirmware);
+    assert_eq!(clean.saturated_ticks, 0);
+    // Late sensor frames wind the spine law up against its limit.
+    let o = run("delay=5@1000+1000", Direction::ToFirmware);
+    eprintln!("delay 5 ms for 1 s: {} saturated ticks", o.saturated_ticks);
+    assert!(o.saturated_ticks >= 100, "{}", o.saturated_ticks);
 }
 
 #[test]

@@ -117,6 +117,11 @@ const MAX_SIGNALS: usize = 7;
 /// The MotorCommand phase value of the safe state (zero torque, stale data).
 pub const SAFE_STATE_PHASE: u8 = 3;
 
+/// The largest torque a MotorCommand carries, N m (13-bit signed torques
+/// at 0.04 N m: raw +-4095): the range of the motor drivers, which the
+/// firmware limits its torques to.
+pub const MAX_TORQUE: f32 = 163.8;
+
 fn flag(v: bool) -> f32 {
     if v {
         1.0

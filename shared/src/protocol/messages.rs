@@ -422,4 +422,13 @@ mod tests {
             assert_eq!(m.len, last.div_ceil(8), "{}", m.name);
         }
     }
+
+    #[test]
+    fn max_torque_is_the_largest_torque_a_command_carries() {
+        for s in &MessageKind::MotorCommand.spec().signals[2..] {
+            assert!(s.name.ends_with("_torque"));
+            assert_eq!(s.physical(s.raw_range().1), super::super::MAX_TORQUE);
+            assert_eq!(s.quantize(super::super::MAX_TORQUE), s.raw_range().1);
+        }
+    }
 }

@@ -23,7 +23,7 @@ pub mod signal;
 
 pub use codec::{
     HipEncoder, Imu, LegSensors, LegTargets, Message, MotorCommand, Received, StateEstimate,
-    SAFE_STATE_PHASE,
+    MAX_TORQUE, SAFE_STATE_PHASE,
 };
 pub use frame::{worst_case_bits, CanFrame};
 pub use inbox::{Inbox, LinkStats, Refusal};
