@@ -52,6 +52,16 @@ pub enum SharedError {
     },
     /// A CAN id the protocol does not define.
     UnknownMessage(u16),
+    /// A frame whose code signal (the MotorCommand's controller index, ...)
+    /// holds a value the protocol does not define.
+    UndefinedValue {
+        /// The CAN id.
+        id: u16,
+        /// The signal.
+        signal: &'static str,
+        /// The raw value received.
+        raw: i32,
+    },
     /// A frame of a defined message with the wrong number of bytes.
     MessageLength {
         /// The CAN id.
@@ -107,6 +117,10 @@ impl fmt::Display for SharedError {
             SharedError::UnknownMessage(id) => {
                 write!(f, "CAN id {id:#05x} is not a canid message")
             }
+            SharedError::UndefinedValue { id, signal, raw } => write!(
+                f,
+                "CAN id {id:#05x}: {signal} = {raw} is not a defined value"
+            ),
             SharedError::MessageLength {
                 id,
                 expected,

@@ -128,6 +128,96 @@ fn non_finite_values_arrive_as_nan_and_out_of_range_ones_saturate() {
 }
 
 #[test]
+fn non_finite_unsigned_values_arrive_as_nan_not_as_zero() {
+    // Leg lengths, hip height and gap width are unsigned: a NaN or an
+    // infinity must not become a plausible 0 m.
+    let legs = Message::LegSensors(LegSensors {
+        rear_length: f32::NAN,
+        front_length: f32::INFINITY,
+        ..LegSensors::default()
+    });
+    let Message::LegSensors(back) = Message::decode(&legs.encode(0)).unwrap().message else {
+        panic!("kind changed")
+    };
+    assert!(
+        back.rear_length.is_nan() && back.front_length.is_nan(),
+        "{back:?}"
+    );
+    let estimate = Message::StateEstimate(StateEstimate {
+        hip_height: f32::NEG_INFINITY,
+        ..StateEstimate::default()
+    });
+    let Message::StateEstimate(back) = Message::decode(&estimate.encode(0)).unwrap().message else {
+        panic!("kind changed")
+    };
+    assert!(back.hip_height.is_nan(), "{back:?}");
+    let terrain = Message::TerrainAhead(Some(TerrainAhead {
+        distance_to_near_edge: 1.0,
+        width: f32::NAN,
+    }));
+    let Message::TerrainAhead(Some(back)) = Message::decode(&terrain.encode(0)).unwrap().message
+    else {
+        panic!("kind changed")
+    };
+    assert!(back.width.is_nan(), "{back:?}");
+    // The largest number still fits, one count below the reserved code.
+    let long = Message::LegSensors(LegSensors {
+        rear_length: 10.0,
+        ..LegSensors::default()
+    });
+    let Message::LegSensors(back) = Message::decode(&long.encode(0)).unwrap().message else {
+        panic!("kind changed")
+    };
+    assert!((back.rear_length - 0.4094).abs() < 1e-6, "{back:?}");
+}
+
+#[test]
+fn unsigned_not_available_bytes_are_frozen() {
+    // The reserved code is all ones: 0xFFF in 12 bits, 0xFFFF in 16.
+    let frames = [
+        Message::LegSensors(LegSensors {
+            rear_length: f32::NAN,
+            front_length: f32::INFINITY,
+            ..LegSensors::default()
+        }),
+        Message::StateEstimate(StateEstimate {
+            hip_height: f32::NAN,
+            ..StateEstimate::default()
+        }),
+        Message::TerrainAhead(Some(TerrainAhead {
+            distance_to_near_edge: 0.0,
+            width: f32::NAN,
+        })),
+    ];
+    let frozen: [&[u8]; 3] = [
+        &[0xC9, 0x05, 0xFF, 0xFF, 0xFF, 0x00, 0x00, 0x00],
+        &[0x4D, 0x05, 0xFF, 0xFF, 0x00, 0x00, 0x00, 0x00],
+        &[0x50, 0x15, 0x00, 0x00, 0xFF, 0xFF],
+    ];
+    for (m, bytes) in frames.iter().zip(frozen) {
+        let f = m.encode(5);
+        assert_eq!(f.bytes(), bytes, "{m:?}: got {:02X?}", f.bytes());
+    }
+}
+
+#[test]
+fn a_controller_index_beyond_the_seven_is_refused() {
+    let command = |controller| {
+        Message::MotorCommand(MotorCommand {
+            controller,
+            ..MotorCommand::default()
+        })
+        .encode(0)
+    };
+    assert!(Message::decode(&command(6)).is_ok());
+    let bad = Message::decode(&command(7));
+    assert!(bad.is_err(), "{bad:?}");
+    let mut inbox = Inbox::for_receivers(&[Node::SpineDriver]);
+    assert!(inbox.accept_frame(&command(7), 0).is_err());
+    assert_eq!(inbox.stats.rejected(), 1);
+}
+
+#[test]
 fn every_single_bit_flip_is_caught() {
     for message in samples() {
         let frame = message.encode(3);
@@ -221,6 +311,7 @@ fn counters_saturate_instead_of_overflowing() {
         foreign_format: max,
         bad_length: max,
         bad_crc: max,
+        bad_value: max,
         repeated: max,
         out_of_sequence: max,
         lost: max,

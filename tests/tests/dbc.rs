@@ -11,7 +11,8 @@
 use canid_host_sim::closed_loop::LoggedFrame;
 use canid_host_sim::output::candump_log;
 use canid_shared::protocol::messages::{COUNTER_SIGNAL, CRC_SIGNAL};
-use canid_shared::protocol::{CanFrame, Imu, Message, MessageKind};
+use canid_shared::protocol::{CanFrame, Imu, LegSensors, Message, MessageKind, StateEstimate};
+use canid_shared::TerrainAhead;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -53,6 +54,29 @@ fn bus_frames() -> Vec<CanFrame> {
             .encode(i as u8),
         );
     }
+    // Unsigned numbers' "not available" code (all ones).
+    frames.push(
+        Message::LegSensors(LegSensors {
+            rear_length: f32::NAN,
+            front_length: 1e9,
+            ..LegSensors::default()
+        })
+        .encode(3),
+    );
+    frames.push(
+        Message::StateEstimate(StateEstimate {
+            hip_height: f32::INFINITY,
+            ..StateEstimate::default()
+        })
+        .encode(4),
+    );
+    frames.push(
+        Message::TerrainAhead(Some(TerrainAhead {
+            distance_to_near_edge: f32::NAN,
+            width: f32::NAN,
+        }))
+        .encode(5),
+    );
     frames
 }
 

@@ -246,8 +246,9 @@ impl Message {
     }
 
     /// The message a received frame carries, after the length and CRC
-    /// checks. Unknown ids, wrong lengths and bad CRCs are errors; the
-    /// counter is the caller's to check (see [`crate::e2e::CounterCheck`]).
+    /// checks. Unknown ids, wrong lengths, bad CRCs and codes beyond their
+    /// values (a controller index of 7) are errors; the counter is the
+    /// caller's to check (see [`crate::e2e::CounterCheck`]).
     pub fn decode(frame: &CanFrame) -> Result<Received, SharedError> {
         let id = frame.standard_id();
         let kind = MessageKind::from_id(id).ok_or(SharedError::UnknownMessage(id))?;
@@ -263,7 +264,15 @@ impl Message {
         let counter = e2e::check(spec.data_id, data)?;
         let mut values = [0.0; MAX_SIGNALS];
         for (signal, value) in spec.signals.iter().zip(values.iter_mut()) {
-            *value = signal.read(data);
+            let raw = signal.read_raw(data);
+            if !signal.defines(raw) {
+                return Err(SharedError::UndefinedValue {
+                    id,
+                    signal: signal.name,
+                    raw,
+                });
+            }
+            *value = signal.physical(raw);
         }
         Ok(Received {
             message: Message::from_values(kind, &values),

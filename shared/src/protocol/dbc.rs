@@ -73,7 +73,7 @@ pub fn dbc() -> String {
     }
     let _ = writeln!(
         out,
-        "CM_ \"canid wire protocol, generated from canid_shared::protocol::MESSAGES. Every frame: byte 0 CRC-8 SAE J1850 over the data id (0xCA00 XOR the CAN id, little-endian) and bytes 1.., bits 8..11 a rolling counter. Signed signals reserve their most negative raw value for not available.\";"
+        "CM_ \"canid wire protocol, generated from canid_shared::protocol::MESSAGES. Every frame: byte 0 CRC-8 SAE J1850 over the data id (0xCA00 XOR the CAN id, little-endian) and bytes 1.., bits 8..11 a rolling counter. Numbers reserve a raw value for not available (signed: the most negative, unsigned: the largest); codes beyond their range are refused.\";"
     );
     for m in &MESSAGES {
         let how = match m.transmission {

@@ -27,6 +27,9 @@ pub struct LinkStats {
     pub bad_length: u32,
     /// Frames whose CRC failed.
     pub bad_crc: u32,
+    /// Frames with a code the protocol does not define (a controller
+    /// index beyond the seven).
+    pub bad_value: u32,
     /// Frames whose counter repeated the last one (duplicates).
     pub repeated: u32,
     /// Frames whose counter jumped too far or went backwards (replays).
@@ -45,6 +48,7 @@ impl LinkStats {
             self.foreign_format,
             self.bad_length,
             self.bad_crc,
+            self.bad_value,
             self.repeated,
             self.out_of_sequence,
         ]
@@ -113,6 +117,9 @@ impl Inbox {
                 match e {
                     SharedError::UnknownMessage(_) => {
                         self.stats.unknown_id = self.stats.unknown_id.saturating_add(1)
+                    }
+                    SharedError::UndefinedValue { .. } => {
+                        self.stats.bad_value = self.stats.bad_value.saturating_add(1)
                     }
                     SharedError::MessageLength { .. } => {
                         self.stats.bad_length = self.stats.bad_length.saturating_add(1)

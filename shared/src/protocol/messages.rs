@@ -2,7 +2,7 @@
 //! `docs/can-protocol.md` describes it and `shared/canid.dbc` is generated from
 //! these tables (`cargo run -p canid-host-sim -- dbc`).
 
-use super::signal::SignalSpec;
+use super::signal::{SignalKind, SignalSpec};
 
 /// A node on the bus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -175,17 +175,28 @@ const fn signal(
         signed,
         factor,
         unit,
+        kind: SignalKind::Number,
     }
 }
 
 const fn flag(name: &'static str, start: u8) -> SignalSpec {
-    signal(name, start, 1, false, 1.0, "")
+    SignalSpec {
+        kind: SignalKind::Flag,
+        ..signal(name, start, 1, false, 1.0, "")
+    }
+}
+
+const fn code(name: &'static str, start: u8, bits: u8, values: u16) -> SignalSpec {
+    SignalSpec {
+        kind: SignalKind::Code { values },
+        ..signal(name, start, bits, false, 1.0, "")
+    }
 }
 
 /// The E2E CRC: byte 0 of every frame.
-pub const CRC_SIGNAL: SignalSpec = signal("crc", 0, 8, false, 1.0, "");
+pub const CRC_SIGNAL: SignalSpec = code("crc", 0, 8, 256);
 /// The E2E rolling counter: bits 8..12 of every frame.
-pub const COUNTER_SIGNAL: SignalSpec = signal("counter", 8, 4, false, 1.0, "");
+pub const COUNTER_SIGNAL: SignalSpec = code("counter", 8, 4, 16);
 
 /// The control period: the base rate of the bus, µs.
 pub const CONTROL_PERIOD_US: u32 = 1000;
@@ -218,8 +229,13 @@ pub const MESSAGES: [MessageSpec; 8] = [
         },
         max_age_us: 1500,
         signals: &[
-            signal("controller", 12, 3, false, 1.0, ""),
-            signal("phase", 15, 2, false, 1.0, ""),
+            code(
+                "controller",
+                12,
+                3,
+                crate::controller::CONTROLLERS.len() as u16,
+            ),
+            code("phase", 15, 2, 4),
             signal("rear_hip_torque", 17, 13, true, 0.04, "N.m"),
             signal("front_hip_torque", 30, 13, true, 0.04, "N.m"),
             signal("spine_torque", 43, 13, true, 0.04, "N.m"),

@@ -28,4 +28,4 @@ pub use codec::{
 pub use frame::{worst_case_bits, CanFrame};
 pub use inbox::{Inbox, LinkStats, Refusal};
 pub use messages::{MessageKind, MessageSpec, Node, Transmission, CONTROL_PERIOD_US, MESSAGES};
-pub use signal::SignalSpec;
+pub use signal::{SignalKind, SignalSpec};

@@ -1,11 +1,29 @@
 //! Fixed-point signals packed little-endian ("Intel" byte order in DBC terms)
 //! into a frame's bits: bit `b` is bit `b % 8` of byte `b / 8`.
 //!
-//! A signal's raw value is `round(physical / factor)`, clamped to its range.
-//! Signed signals reserve their most negative raw value (e.g. -4096 for 13
-//! bits) for "not available": a sender writes it for a non-finite value and a
-//! receiver reads it back as NaN, so a bad number is refused by the receiver's
-//! finiteness check instead of being delivered as a plausible one.
+//! A number's raw value is `round(physical / factor)`, clamped to its range.
+//! Every number reserves one raw value for "not available": the most
+//! negative one of a signed signal (e.g. -4096 for 13 bits), the largest
+//! one of an unsigned signal (e.g. 4095 for 12 bits). A sender writes it for
+//! a non-finite value and a receiver reads it back as NaN, so a bad number
+//! is refused by the receiver's finiteness check instead of being delivered
+//! as a plausible one (an unsigned NaN used to arrive as 0). Flags and codes
+//! (an index, a phase) reserve nothing; a code beyond its values is refused
+//! by the decoder.
+
+/// What a signal's raw value means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SignalKind {
+    /// A physical number (`raw * factor`), with a "not available" code.
+    Number,
+    /// One bit.
+    Flag,
+    /// An index `0..values` (a controller, a phase, the E2E fields).
+    Code {
+        /// How many values are defined; raw values from here on are refused.
+        values: u16,
+    },
+}
 
 /// One field of a message.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,40 +40,49 @@ pub struct SignalSpec {
     pub factor: f32,
     /// Unit, as in the DBC file.
     pub unit: &'static str,
+    /// Number, flag or code.
+    pub kind: SignalKind,
 }
 
 impl SignalSpec {
-    /// The raw value reserved for "not available" (signed signals only).
+    /// The raw value reserved for "not available" (numbers only).
     pub const fn not_available(&self) -> Option<i32> {
-        if self.signed {
-            Some(-(1i32 << (self.bits - 1)))
-        } else {
-            None
+        match (self.kind, self.signed) {
+            (SignalKind::Number, true) => Some(-(1i32 << (self.bits - 1))),
+            (SignalKind::Number, false) if self.bits < 32 => Some((1i32 << self.bits) - 1),
+            (SignalKind::Number, false) => Some(i32::MAX),
+            _ => None,
         }
     }
 
-    /// The smallest and largest raw values that carry a number.
+    /// The smallest and largest raw values that carry a value.
     pub const fn raw_range(&self) -> (i32, i32) {
-        if self.signed {
-            (
+        match self.kind {
+            SignalKind::Code { values } => (0, values as i32 - 1),
+            SignalKind::Flag => (0, 1),
+            SignalKind::Number if self.signed => (
                 -(1i32 << (self.bits - 1)) + 1,
                 (1i32 << (self.bits - 1)) - 1,
-            )
-        } else if self.bits >= 32 {
-            (0, i32::MAX)
-        } else {
-            (0, (1i32 << self.bits) - 1)
+            ),
+            SignalKind::Number if self.bits >= 32 => (0, i32::MAX - 1),
+            SignalKind::Number => (0, (1i32 << self.bits) - 2),
         }
     }
 
-    /// The raw value for a physical one: rounded, clamped to the range;
-    /// "not available" for a non-finite value of a signed signal (an
-    /// unsigned one gets 0).
+    /// The raw value for a physical one: rounded, clamped to the range (a
+    /// code only to its bits); "not available" for a non-finite number (a
+    /// non-finite flag or code, which no sender produces, gets 0).
     pub fn quantize(&self, value: f32) -> i32 {
         if !value.is_finite() {
             return self.not_available().unwrap_or(0);
         }
-        let (lo, hi) = self.raw_range();
+        let (lo, hi) = match self.kind {
+            // A code is written as it is (within its bits), so that an
+            // undefined one is refused by the receiver, not turned into
+            // another, defined one.
+            SignalKind::Code { .. } => (0, ((1u64 << self.bits) - 1) as i32),
+            _ => self.raw_range(),
+        };
         let raw = libm::roundf(value / self.factor);
         if raw <= lo as f32 {
             lo
@@ -72,6 +99,15 @@ impl SignalSpec {
             f32::NAN
         } else {
             raw as f32 * self.factor
+        }
+    }
+
+    /// True when `raw` is a value this signal defines (every raw value of
+    /// a number or a flag; a code only below its count).
+    pub const fn defines(&self, raw: i32) -> bool {
+        match self.kind {
+            SignalKind::Code { values } => raw >= 0 && raw < values as i32,
+            _ => true,
         }
     }
 
@@ -131,6 +167,17 @@ mod tests {
         signed: true,
         factor: 0.0004,
         unit: "rad",
+        kind: SignalKind::Number,
+    };
+
+    const LENGTH: SignalSpec = SignalSpec {
+        name: "l",
+        start: 16,
+        bits: 12,
+        signed: false,
+        factor: 0.0001,
+        unit: "m",
+        kind: SignalKind::Number,
     };
 
     #[test]
@@ -147,6 +194,16 @@ mod tests {
         ANGLE.write(&mut d, f32::NAN);
         assert_eq!(ANGLE.read_raw(&d), -4096);
         assert!(ANGLE.read(&d).is_nan());
+        // Unsigned: the largest raw value is "not available".
+        for v in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            LENGTH.write(&mut d, v);
+            assert_eq!(LENGTH.read_raw(&d), 4095);
+            assert!(LENGTH.read(&d).is_nan());
+        }
+        LENGTH.write(&mut d, 1.0);
+        assert_eq!(LENGTH.read_raw(&d), 4094);
+        LENGTH.write(&mut d, -1.0);
+        assert_eq!(LENGTH.read_raw(&d), 0);
     }
 
     #[test]
