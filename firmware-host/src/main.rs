@@ -150,12 +150,12 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = node.stats();
     let f = node.firmware.status();
     println!(
-        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} out_of_sequence={} lost={} resyncs={} transmit_failures={} transport_errors={} saturated_ticks={} apexes={} stale_by_message={}",
+        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} out_of_sequence={} lost={} resyncs={} transmit_failures={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
         n.cycle_ticks,
         n.event_ticks,
         n.timer_ticks,
-        n.safe_ticks,
-        n.safe_entries,
+        f.safe_ticks,
+        f.safe_entries,
         l.accepted,
         l.rejected(),
         l.unknown_id,
@@ -169,6 +169,7 @@ fn run(cli: Cli) -> Result<(), String> {
         n.transmit_failures,
         transport_errors,
         f.saturated_ticks,
+        f.bad_terrain,
         f.apex_count,
         canid_shared::protocol::MESSAGES
             .iter()

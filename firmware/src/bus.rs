@@ -18,7 +18,9 @@
 //! encoder, leg sensor or state estimate messages is stale the tick sends
 //! [`SAFE_COMMAND`](crate::controller::SAFE_COMMAND) — zero torque on all three
 //! motors, the legs and spine left to their springs — and clears the planned
-//! controller sequence; no command is ever built from stale data. With ticks
+//! controller sequence; no command is ever built from stale data. The
+//! firmware has one path into this safe state: a sample refused for a
+//! non-finite value ("not available" on the wire) takes it too. With ticks
 //! at least every control period after [`FALLBACK_TICK_US`], the zero-torque
 //! command is on the bus at most `1.5 ms + 1 ms` after the last valid frame
 //! of the failed message. Control resumes at the first tick whose sample is
@@ -66,11 +68,8 @@ pub struct NodeStats {
     pub event_ticks: u32,
     /// Ticks started by the fallback timer.
     pub timer_ticks: u32,
-    /// Ticks that sent the safe command because a message was stale.
-    pub safe_ticks: u32,
-    /// Times the safe state was entered.
-    pub safe_entries: u32,
-    /// Stale-message findings at ticks, per message in `MESSAGES` order.
+    /// Stale-message findings at ticks, per message in `MESSAGES` order
+    /// (the safe state itself is counted in `FirmwareStatus`).
     pub stale: [u32; canid_shared::protocol::MESSAGES.len()],
     /// Frames dropped because the transmit queue stayed full or failed.
     pub transmit_failures: u32,
@@ -86,7 +85,6 @@ pub struct FirmwareNode<P> {
     targets_counter: u8,
     sent_targets: Option<(LegTargets, u64)>,
     cycles: u64,
-    in_safe_state: bool,
     last_tick_us: Option<u64>,
     last_trigger_was_timer: bool,
     stats: NodeStats,
@@ -111,7 +109,6 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             targets_counter: 0,
             sent_targets: None,
             cycles: 0,
-            in_safe_state: false,
             last_tick_us: None,
             last_trigger_was_timer: false,
             stats: NodeStats::default(),
@@ -139,9 +136,10 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         self.stats
     }
 
-    /// True while the last tick sent the safe command for stale data.
+    /// True while the last tick commanded the safe state (stale or missing
+    /// data, or a sample refused for a non-finite value).
     pub fn in_safe_state(&self) -> bool {
-        self.in_safe_state
+        self.firmware.status().safe_state
     }
 
     /// Checks and keeps one received frame; returns the tick it triggers.
@@ -216,19 +214,11 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             self.stats.stale[MessageKind::TerrainAhead.index()] =
                 self.stats.stale[MessageKind::TerrainAhead.index()].saturating_add(1);
         }
-        match sample {
-            Ok(_) => self.in_safe_state = false,
-            Err(kind) => {
-                self.stats.stale[kind.index()] = self.stats.stale[kind.index()].saturating_add(1);
-                self.stats.safe_ticks = self.stats.safe_ticks.saturating_add(1);
-                if !self.in_safe_state {
-                    self.stats.safe_entries = self.stats.safe_entries.saturating_add(1);
-                    // The plan was made for a state the robot may have left.
-                    let _ = self.firmware.schedule_mut().set(&[]);
-                }
-                self.in_safe_state = true;
-            }
+        if let Err(kind) = sample {
+            self.stats.stale[kind.index()] = self.stats.stale[kind.index()].saturating_add(1);
         }
+        // A stale sample reaches the firmware as none: its one safe-state
+        // path (the same as for a refused sample) answers it.
         let mut link = BusLink {
             sample: sample.ok(),
             command: None,
@@ -267,7 +257,7 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         let status = self.firmware.status();
         let frame = Message::MotorCommand(MotorCommand {
             controller: status.controller.index() as u8,
-            phase: if self.in_safe_state {
+            phase: if status.safe_state {
                 SAFE_STATE_PHASE
             } else {
                 status.phase.code()
@@ -318,7 +308,7 @@ impl RobotLink for BusLink {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::FirmwareConfig;
+    use crate::{FirmwareConfig, NoPlanner};
     use canid_shared::protocol::{HipEncoder, Imu, LegSensors, StateEstimate};
     use std::vec::Vec;
 
@@ -430,6 +420,100 @@ mod tests {
         assert_eq!(node.timer_due_at(), Some(12_500));
     }
 
+    /// Complete cycle `k` (counters k) with `edit` applied to its messages.
+    fn edited_cycle(k: u8, edit: impl Fn(&mut Message)) -> Vec<CanFrame> {
+        let mut messages = vec![
+            Message::StateEstimate(StateEstimate {
+                hip_height: 0.3,
+                hip_velocity_x: 2.0,
+                hip_velocity_y: -0.1,
+            }),
+            Message::TerrainAhead(None),
+            Message::RearHipEncoder(HipEncoder {
+                angle: -1.0,
+                rate: 0.0,
+            }),
+            Message::FrontHipEncoder(HipEncoder {
+                angle: -1.2,
+                rate: 0.0,
+            }),
+            Message::LegSensors(LegSensors {
+                rear_length: 0.3,
+                front_length: 0.3,
+                ..LegSensors::default()
+            }),
+            Message::Imu(Imu::default()),
+        ];
+        for m in &mut messages {
+            edit(m);
+        }
+        messages.iter().map(|m| m.encode(k)).collect()
+    }
+
+    fn run_cycle(node: &mut FirmwareNode<NoPlanner>, frames: &[CanFrame]) -> MotorCommand {
+        let mut bus = Recorder::default();
+        let now = node.lockstep_time_us();
+        for f in frames {
+            node.handle_frame(f, now, &mut bus);
+        }
+        let c = commands(&bus);
+        assert_eq!(c.len(), 1, "one command per cycle");
+        c[0]
+    }
+
+    #[test]
+    fn a_bad_terrain_frame_only_hides_the_gap() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let frames = edited_cycle(0, |m| {
+            if let Message::TerrainAhead(t) = m {
+                *t = Some(canid_shared::TerrainAhead {
+                    distance_to_near_edge: f32::NAN,
+                    width: 0.4,
+                });
+            }
+        });
+        let c = run_cycle(&mut node, &frames);
+        assert!(
+            c.phase != SAFE_STATE_PHASE && c.rear_hip_torque != 0.0,
+            "{c:?}"
+        );
+        assert!(!node.in_safe_state());
+        assert_eq!(node.firmware.status().bad_terrain, 1);
+    }
+
+    #[test]
+    fn a_sample_refused_for_a_nan_is_the_safe_state() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        node.firmware
+            .schedule_mut()
+            .push(canid_shared::ControllerId::new(3).unwrap())
+            .unwrap();
+        let frames = edited_cycle(0, |m| {
+            if let Message::LegSensors(l) = m {
+                l.rear_length = f32::NAN;
+            }
+        });
+        let c = run_cycle(&mut node, &frames);
+        assert_eq!(c.phase, SAFE_STATE_PHASE, "{c:?}");
+        assert_eq!(
+            (c.rear_hip_torque, c.front_hip_torque, c.spine_torque),
+            (0.0, 0.0, 0.0)
+        );
+        assert!(node.in_safe_state());
+        assert!(
+            node.firmware.schedule_mut().is_empty(),
+            "the plan is cleared"
+        );
+        let st = node.firmware.status();
+        assert_eq!(
+            (st.safe_entries, st.safe_ticks, st.rejected_samples),
+            (1, 1, 1)
+        );
+        // And left at the next good sample.
+        let c = run_cycle(&mut node, &edited_cycle(1, |_| {}));
+        assert!(c.phase != SAFE_STATE_PHASE && !node.in_safe_state());
+    }
+
     /// A bus whose transmit queue is always full.
     struct Full;
 
@@ -454,8 +538,6 @@ mod tests {
             cycle_ticks: max,
             event_ticks: max,
             timer_ticks: max,
-            safe_ticks: max,
-            safe_entries: max,
             stale: [max; canid_shared::protocol::MESSAGES.len()],
             transmit_failures: max,
         };
@@ -470,10 +552,7 @@ mod tests {
             (s.cycle_ticks, s.event_ticks, s.timer_ticks),
             (max, max, max)
         );
-        assert_eq!(
-            (s.safe_ticks, s.safe_entries, s.transmit_failures),
-            (max, max, max)
-        );
+        assert_eq!(s.transmit_failures, max);
         assert!(s.stale.iter().all(|&c| c == max));
     }
 }

@@ -39,6 +39,14 @@ pub struct FirmwareStatus {
     /// Ticks at which a computed torque exceeded the actuators' range
     /// ([`MAX_TORQUE`]) and was limited to it.
     pub saturated_ticks: u32,
+    /// True while the last tick commanded the safe state.
+    pub safe_state: bool,
+    /// Ticks that commanded the safe state (no sample, or a refused one).
+    pub safe_ticks: u32,
+    /// Times the safe state was entered.
+    pub safe_entries: u32,
+    /// Terrain reports with a non-finite number, taken as no gap in view.
+    pub bad_terrain: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -161,6 +169,10 @@ impl<P: ApexPlanner> Firmware<P> {
                 rejected_samples: 0,
                 missing_samples: 0,
                 saturated_ticks: 0,
+                safe_state: false,
+                safe_ticks: 0,
+                safe_entries: 0,
+                bad_terrain: 0,
             },
             planner,
             plan_at_next_tick: true,
@@ -223,28 +235,52 @@ impl<P: ApexPlanner> Firmware<P> {
     }
 
     /// One control tick through the link: read, compute, send. With no valid
-    /// sample the safe command goes out (never one built from old data).
+    /// sample the safe state is commanded (never a command built from old
+    /// data).
     pub fn service<L: RobotLink>(&mut self, link: &mut L) {
         let command = match link.receive_sensors() {
             Some(sample) => self.tick(&sample),
             None => {
                 self.status.ticks = self.status.ticks.wrapping_add(1);
                 self.status.missing_samples = self.status.missing_samples.wrapping_add(1);
-                SAFE_COMMAND
+                self.safe_state()
             }
         };
         link.send_command(&command);
     }
 
+    /// The one way into the safe state, for every reason (no sample, a
+    /// refused sample, a command that is not a number): zero torque, the
+    /// planned controller sequence cleared on entry (the plan was made for
+    /// a state the robot may have left), and counted. The next tick with a
+    /// good sample leaves it.
+    fn safe_state(&mut self) -> CommandFrame {
+        self.status.safe_ticks = self.status.safe_ticks.saturating_add(1);
+        if !self.status.safe_state {
+            self.status.safe_entries = self.status.safe_entries.saturating_add(1);
+            let _ = self.schedule.set(&[]);
+        }
+        self.status.safe_state = true;
+        SAFE_COMMAND
+    }
+
     /// One control tick: the motor command for this sensor sample.
     ///
-    /// A sample with a non-finite value is refused and the safe command
-    /// returned; the phase machine does not advance on it.
+    /// A terrain report with a non-finite number is taken as no gap in
+    /// view (as a stale one is) and counted. Any other non-finite value
+    /// refuses the sample: the safe state is commanded and the phase machine
+    /// does not advance on it.
     pub fn tick(&mut self, s: &SensorFrame) -> CommandFrame {
         self.status.ticks = self.status.ticks.wrapping_add(1);
+        let mut s = *s;
+        if s.terrain.is_some_and(|t| !t.is_finite()) {
+            s.terrain = None;
+            self.status.bad_terrain = self.status.bad_terrain.saturating_add(1);
+        }
+        let s = &s;
         if !s.is_finite() {
             self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
-            return SAFE_COMMAND;
+            return self.safe_state();
         }
         let q = configuration(s);
         let (th1, th4) = (q[0], q[3]);
@@ -306,8 +342,9 @@ impl<P: ApexPlanner> Firmware<P> {
         };
         if !command.is_finite() {
             self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
-            return SAFE_COMMAND;
+            return self.safe_state();
         }
+        self.status.safe_state = false;
         let (command, saturated) = limit_torques(command);
         if saturated {
             self.status.saturated_ticks = self.status.saturated_ticks.saturating_add(1);
@@ -354,6 +391,34 @@ mod tests {
         assert_eq!(fw.status().rejected_samples, 1);
         let ok = fw.tick(&flight_sample());
         assert!(ok.rear_hip_torque != 0.0);
+    }
+
+    /// A planner that keeps the gap of every observation it is given.
+    #[derive(Default)]
+    struct SeenGaps(Vec<Option<GapTask>>);
+
+    impl ApexPlanner for SeenGaps {
+        fn at_apex(&mut self, o: &ApexObservation, _: &mut ControllerSchedule) -> bool {
+            self.0.push(o.gap);
+            false
+        }
+    }
+
+    #[test]
+    fn a_non_finite_terrain_report_is_no_gap_in_view() {
+        let mut fw = Firmware::with_planner(&FirmwareConfig::default(), SeenGaps::default());
+        let mut s = flight_sample();
+        s.terrain = Some(canid_shared::TerrainAhead {
+            distance_to_near_edge: 1.0,
+            width: f32::NAN,
+        });
+        let c = fw.tick(&s);
+        assert!(c.rear_hip_torque != 0.0 && !fw.status().safe_state, "{c:?}");
+        assert_eq!(fw.planner().0, vec![None]);
+        assert_eq!(
+            (fw.status().bad_terrain, fw.status().rejected_samples),
+            (1, 0)
+        );
     }
 
     #[test]

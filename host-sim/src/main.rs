@@ -364,7 +364,7 @@ fn report_link(cl: &mut ClosedLoop) {
             l.lost,
             n.cycle_ticks,
             n.event_ticks,
-            n.safe_ticks,
+            node.firmware.status().safe_ticks,
             node.firmware.status().saturated_ticks,
             canid_shared::protocol::MAX_TORQUE
         );

@@ -37,6 +37,13 @@ pub struct TerrainAhead {
     pub width: f32,
 }
 
+impl TerrainAhead {
+    /// True when both numbers are finite.
+    pub fn is_finite(&self) -> bool {
+        self.distance_to_near_edge.is_finite() && self.width.is_finite()
+    }
+}
+
 /// One sample of everything the firmware may know about the robot.
 ///
 /// Angles are absolute (from +x, counter-clockwise) except the hip joint

@@ -63,13 +63,13 @@ fn run(fault: &str, direction: Direction) -> Outcome {
         })
         .collect();
     let node = cl.firmware_node().unwrap();
-    let (l, n) = (node.link_stats(), node.stats());
+    let l = node.link_stats();
     let saturated_ticks = node.firmware.status().saturated_ticks;
     Outcome {
         steps,
         safe_at,
         firmware_refused: l.rejected(),
-        firmware_safe_entries: n.safe_entries,
+        firmware_safe_entries: node.firmware.status().safe_entries,
         driver_safe_ticks: cl.drivers.stats.safe_ticks,
         driver_refused: cl.drivers.link_stats().rejected(),
         saturated_ticks,
