@@ -23,20 +23,21 @@ fn tr(successor: Successor, adv: f32, rear: f32, front: f32) -> Transition {
 }
 
 /// Node 0 is the limit cycle (0.5 m steps under controller 0); controller 1
-/// takes a longer step to node 1, from which controller 0 returns.
+/// takes a longer step to node 1, from which controller 0 returns. The
+/// other five controllers fail everywhere.
 fn table_bytes() -> Vec<u8> {
     let n = |i| Successor::Node(i);
+    let fail = tr(Successor::Failed(FailureCode::PitchLimit), 0.0, 0.0, 0.0);
     let mut far = [0.0; STATE_DIM];
     far[0] = 3.0;
+    let mut transitions = vec![tr(n(0), 0.5, 0.25, 0.625), tr(n(1), 0.875, 0.125, 0.75)];
+    transitions.extend([fail; 5]);
+    transitions.extend([tr(n(0), 0.5, 0.25, 0.625), fail]);
+    transitions.extend([fail; 5]);
     encode(&TableContents {
         nodes: vec![[0.0; STATE_DIM], far],
-        transitions: vec![
-            tr(n(0), 0.5, 0.25, 0.625),
-            tr(n(1), 0.875, 0.125, 0.75),
-            tr(n(0), 0.5, 0.25, 0.625),
-            tr(Successor::Failed(FailureCode::PitchLimit), 0.0, 0.0, 0.0),
-        ],
-        controller_count: 2,
+        transitions,
+        controller_count: 7,
         limit_cycle_node: 0,
         distance_threshold: 0.5,
         mean_hip_advance: 0.5,

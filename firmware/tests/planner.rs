@@ -24,6 +24,8 @@ impl Lcg {
     }
 }
 
+/// Controllers the random meshes use; a table always has seven, the rest
+/// of each node's transitions fail.
 const CONTROLLERS: usize = 3;
 const EIGHTH: f32 = 0.125;
 
@@ -47,11 +49,19 @@ fn random_mesh(seed: u64, nodes: usize) -> TableContents {
                 front_foothold: Some(EIGHTH * (3 + r.pick(3)) as f32),
             });
         }
+        for _ in CONTROLLERS..7 {
+            transitions.push(Transition {
+                successor: Successor::Failed(FailureCode::NoApex),
+                hip_advance: 0.0,
+                rear_foothold: None,
+                front_foothold: None,
+            });
+        }
     }
     TableContents {
         nodes: states,
         transitions,
-        controller_count: CONTROLLERS as u8,
+        controller_count: 7,
         limit_cycle_node: 0,
         distance_threshold: 0.5,
         mean_hip_advance: 0.45,

@@ -21,8 +21,14 @@ pub enum SharedError {
         /// The version this build reads.
         supported: u16,
     },
-    /// The table header does not decode or is inconsistent.
+    /// The table header does not decode (or, writing, the contents do not
+    /// match it).
     TableHeader,
+    /// The table header decodes but describes an impossible table (a
+    /// sigma that is not positive, a d_thr or mu_dx that is not a positive
+    /// number, a controller count other than the seven, an unknown failure
+    /// code): the reason.
+    TableInconsistent(&'static str),
     /// The table's length does not match its header.
     TableLength {
         /// Bytes the header implies.
@@ -89,7 +95,10 @@ impl fmt::Display for SharedError {
                 f,
                 "mesh table format version {found}, this build reads version {supported}"
             ),
-            SharedError::TableHeader => write!(f, "mesh table header corrupt or inconsistent"),
+            SharedError::TableHeader => write!(f, "mesh table header corrupt"),
+            SharedError::TableInconsistent(why) => {
+                write!(f, "mesh table inconsistent: {why}")
+            }
             SharedError::TableLength { expected, found } => write!(
                 f,
                 "mesh table length {found} bytes, header implies {expected}"

@@ -56,16 +56,18 @@ pub enum FailureCode {
 }
 
 impl FailureCode {
-    fn from_u8(v: u8) -> FailureCode {
-        match v {
+    /// The code of a stored value, if it is one of the defined codes.
+    pub fn from_u8(v: u8) -> Option<FailureCode> {
+        Some(match v {
             0 => FailureCode::ToeInGap,
             1 => FailureCode::BodyOnGround,
             2 => FailureCode::PitchLimit,
             3 => FailureCode::NoApex,
             4 => FailureCode::NonFinite,
             5 => FailureCode::EventStorm,
-            _ => FailureCode::Other,
-        }
+            15 => FailureCode::Other,
+            _ => return None,
+        })
     }
 }
 
@@ -90,6 +92,52 @@ pub struct TableHeader {
     pub state_mean: [f32; STATE_DIM],
     /// Per-component sigma of eq. (1), over the mesh.
     pub sigma: [f32; STATE_DIM],
+}
+
+impl TableHeader {
+    /// Checks that the header describes a table this build can use: its
+    /// version, the counts, and every number the planner divides by or
+    /// compares with. The one place these rules live: the reader
+    /// ([`MeshTable::parse`]) and the writer ([`encode`]) both call it, and a
+    /// later format version extends it here.
+    pub fn validate(&self) -> Result<(), SharedError> {
+        if self.magic != MAGIC {
+            return Err(SharedError::TableBadMagic);
+        }
+        if self.version != FORMAT_VERSION {
+            return Err(SharedError::TableVersion {
+                found: self.version,
+                supported: FORMAT_VERSION,
+            });
+        }
+        let inconsistent = |why| Err(SharedError::TableInconsistent(why));
+        let n = self.node_count as usize;
+        if n == 0 {
+            return inconsistent("no nodes");
+        }
+        if n >= FAILED_BASE as usize {
+            return inconsistent("more nodes than the u16 successors can name (65520)");
+        }
+        if self.controller_count as usize != crate::controller::CONTROLLERS.len() {
+            return inconsistent("controller count is not the seven controllers");
+        }
+        if self.limit_cycle_node as usize >= n {
+            return inconsistent("the limit-cycle node is not a node");
+        }
+        if !(self.distance_threshold.is_finite() && self.distance_threshold > 0.0) {
+            return inconsistent("d_thr is not a positive number");
+        }
+        if !(self.mean_hip_advance.is_finite() && self.mean_hip_advance > 0.0) {
+            return inconsistent("the mean hip advance mu_dx is not a positive number");
+        }
+        if !self.state_mean.iter().all(|m| m.is_finite()) {
+            return inconsistent("a state mean is not a number");
+        }
+        if !self.sigma.iter().all(|s| s.is_finite() && *s > 0.0) {
+            return inconsistent("a sigma is not a positive number");
+        }
+        Ok(())
+    }
 }
 
 /// Where a transition goes.
@@ -159,8 +207,9 @@ fn mm(v: i16) -> Option<f32> {
 }
 
 impl<'a> MeshTable<'a> {
-    /// Checks magic, version, lengths, checksum and every successor index,
-    /// then borrows the table.
+    /// Checks magic, the header ([`TableHeader::validate`]), lengths,
+    /// checksum, every successor index and failure code, then borrows the
+    /// table.
     pub fn parse(bytes: &'a [u8]) -> Result<MeshTable<'a>, SharedError> {
         if bytes.len() < 2 + 4 {
             return Err(SharedError::TableTruncated);
@@ -176,17 +225,9 @@ impl<'a> MeshTable<'a> {
         }
         let header: TableHeader =
             postcard::from_bytes(header_bytes).map_err(|_| SharedError::TableHeader)?;
-        if header.version != FORMAT_VERSION {
-            return Err(SharedError::TableVersion {
-                found: header.version,
-                supported: FORMAT_VERSION,
-            });
-        }
+        header.validate()?;
         let n = header.node_count as usize;
         let c = header.controller_count as usize;
-        if n == 0 || n >= FAILED_BASE as usize || c == 0 || header.limit_cycle_node as usize >= n {
-            return Err(SharedError::TableHeader);
-        }
         let expected = 2 + header_len + n * NODE_RECORD_LEN + n * c * TRANSITION_RECORD_LEN + 4;
         if bytes.len() != expected {
             return Err(SharedError::TableLength {
@@ -218,6 +259,9 @@ impl<'a> MeshTable<'a> {
             ]);
             if s < FAILED_BASE && s as usize >= n {
                 return Err(SharedError::TableSuccessor);
+            }
+            if s >= FAILED_BASE && FailureCode::from_u8((s - FAILED_BASE) as u8).is_none() {
+                return Err(SharedError::TableInconsistent("unknown failure code"));
             }
         }
         Ok(table)
@@ -261,8 +305,11 @@ impl<'a> MeshTable<'a> {
         let t = self.transitions;
         let s = u16::from_le_bytes([t[at], t[at + 1]]);
         Transition {
+            // parse() refused unknown codes.
             successor: if s >= FAILED_BASE {
-                Successor::Failed(FailureCode::from_u8((s - FAILED_BASE) as u8))
+                Successor::Failed(
+                    FailureCode::from_u8((s - FAILED_BASE) as u8).unwrap_or(FailureCode::Other),
+                )
             } else {
                 Successor::Node(s)
             },
@@ -329,7 +376,8 @@ fn to_i16(v: f64) -> Result<i16, SharedError> {
     }
 }
 
-/// Encodes a table (host side). Refuses values the fixed-point fields cannot hold.
+/// Encodes a table (host side). Refuses a header [`TableHeader::validate`]
+/// refuses and values the fixed-point fields cannot hold.
 #[cfg(any(test, feature = "std"))]
 pub fn encode(c: &TableContents) -> Result<Vec<u8>, SharedError> {
     let n = c.nodes.len();
@@ -348,6 +396,7 @@ pub fn encode(c: &TableContents) -> Result<Vec<u8>, SharedError> {
         state_mean: c.state_mean,
         sigma: c.sigma,
     };
+    header.validate()?;
     let mut buffer = [0u8; 256];
     let header_bytes: &[u8] =
         postcard::to_slice(&header, &mut buffer).map_err(|_| SharedError::TableHeader)?;
@@ -388,15 +437,19 @@ mod tests {
             rear_foothold: Some(0.25),
             front_foothold: None,
         };
+        // Seven controllers (as every table has); the last five of each node
+        // repeat u1's step.
+        let mut transitions = vec![
+            t(Successor::Node(1), 0.5),
+            t(Successor::Failed(FailureCode::PitchLimit), 0.0),
+        ];
+        transitions.extend([t(Successor::Node(1), 0.5); 5]);
+        transitions.extend([t(Successor::Node(0), 0.52), t(Successor::Node(1), -0.01)]);
+        transitions.extend([t(Successor::Node(0), 0.52); 5]);
         TableContents {
             nodes: vec![[0.0; STATE_DIM], [0.5; STATE_DIM]],
-            transitions: vec![
-                t(Successor::Node(1), 0.5),
-                t(Successor::Failed(FailureCode::PitchLimit), 0.0),
-                t(Successor::Node(0), 0.52),
-                t(Successor::Node(1), -0.01),
-            ],
-            controller_count: 2,
+            transitions,
+            controller_count: 7,
             limit_cycle_node: 0,
             distance_threshold: 0.5,
             mean_hip_advance: 0.5,
@@ -424,7 +477,7 @@ mod tests {
             &bytes[tr0..tr0 + 8],
             &[1, 0, 0xF4, 0x01, 0xFA, 0x00, 0x00, 0x80]
         );
-        assert_eq!(bytes.len(), 2 + header_len + 2 * 30 + 4 * 8 + 4);
+        assert_eq!(bytes.len(), 2 + header_len + 2 * 30 + 14 * 8 + 4);
         let t = MeshTable::parse(&bytes).unwrap();
         assert_eq!(t.node_count(), 2);
         assert_eq!(t.state(1)[3], 0.5);
@@ -491,6 +544,87 @@ mod tests {
             MeshTable::parse(&dangling).err(),
             Some(SharedError::TableSuccessor)
         );
+    }
+
+    /// A table with `edit` applied to the header of a good one, its CRC
+    /// valid: what a generator with a bug (or a forger) could write.
+    fn forged(edit: impl Fn(&mut TableHeader)) -> Vec<u8> {
+        let good = encode(&small()).unwrap();
+        let header_len = u16::from_le_bytes([good[0], good[1]]) as usize;
+        let mut header: TableHeader = postcard::from_bytes(&good[2..2 + header_len]).unwrap();
+        edit(&mut header);
+        let mut buffer = [0u8; 256];
+        let header_bytes = postcard::to_slice(&header, &mut buffer).unwrap();
+        let mut body = good[2 + header_len..good.len() - 4].to_vec();
+        // A different controller count: as many transition records as it says.
+        let n = header.node_count as usize;
+        let c = header.controller_count as usize;
+        body.resize(n * NODE_RECORD_LEN + n * c * TRANSITION_RECORD_LEN, 0);
+        let mut out = (header_bytes.len() as u16).to_le_bytes().to_vec();
+        out.extend_from_slice(header_bytes);
+        out.extend_from_slice(&body);
+        let crc = crc32(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
+    }
+
+    #[test]
+    fn tables_with_impossible_headers_are_refused_with_the_reason() {
+        assert!(MeshTable::parse(&forged(|_| {})).is_ok());
+        type Edit = fn(&mut TableHeader);
+        let cases: [(&str, Edit); 14] = [
+            ("sigma 0", |h| h.sigma[3] = 0.0),
+            ("sigma NaN", |h| h.sigma[0] = f32::NAN),
+            ("sigma negative", |h| h.sigma[14] = -0.5),
+            ("sigma infinite", |h| h.sigma[1] = f32::INFINITY),
+            ("d_thr NaN", |h| h.distance_threshold = f32::NAN),
+            ("d_thr inf", |h| h.distance_threshold = f32::INFINITY),
+            ("d_thr 0", |h| h.distance_threshold = 0.0),
+            ("d_thr negative", |h| h.distance_threshold = -1.0),
+            ("mu 0", |h| h.mean_hip_advance = 0.0),
+            ("mu NaN", |h| h.mean_hip_advance = f32::NAN),
+            ("mu negative", |h| h.mean_hip_advance = -0.4),
+            ("mean NaN", |h| h.state_mean[2] = f32::NAN),
+            ("8 controllers", |h| h.controller_count = 8),
+            ("6 controllers", |h| h.controller_count = 6),
+        ];
+        for (what, edit) in cases {
+            match MeshTable::parse(&forged(edit)) {
+                Err(e @ SharedError::TableInconsistent(_)) => {
+                    assert!(e.to_string().contains("inconsistent"), "{what}: {e}")
+                }
+                other => panic!("{what}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_failure_codes_are_refused() {
+        let good = encode(&small()).unwrap();
+        let header_len = u16::from_le_bytes([good[0], good[1]]) as usize;
+        let tr1 = 2 + header_len + 2 * NODE_RECORD_LEN + TRANSITION_RECORD_LEN;
+        // Transition (0, 1) is a failure (0xFFF0 + 2): make its code 9.
+        assert_eq!(&good[tr1..tr1 + 2], &[0xF2, 0xFF]);
+        let mut bad = good;
+        bad[tr1] = 0xF9;
+        let end = bad.len() - 4;
+        let crc = crc32(&bad[..end]);
+        bad[end..].copy_from_slice(&crc.to_le_bytes());
+        assert!(
+            matches!(
+                MeshTable::parse(&bad),
+                Err(SharedError::TableInconsistent(_))
+            ),
+            "{:?}",
+            MeshTable::parse(&bad).map(|t| t.transition(0, 1))
+        );
+    }
+
+    #[test]
+    fn the_writer_refuses_what_the_reader_would() {
+        let mut c = small();
+        c.sigma[4] = 0.0;
+        assert!(matches!(encode(&c), Err(SharedError::TableInconsistent(_))));
     }
 
     #[test]
