@@ -66,6 +66,9 @@ struct Cli {
     idle_exit: f64,
 }
 
+/// The arrival jitter the real-time firmware allows for, µs.
+const REALTIME_JITTER_US: u32 = canid_shared::protocol::CONTROL_PERIOD_US / 2;
+
 fn parse_seconds(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
     if v.is_finite() && v > 0.0 && v <= 86_400.0 {
@@ -90,7 +93,13 @@ fn run(cli: Cli) -> Result<(), String> {
     };
     let firmware = configured_firmware(&FirmwareConfig::default(), &cli.plan, navigator)
         .map_err(|e| format!("--plan: {e}"))?;
-    let mut node: FirmwareNode<HostPlanner> = FirmwareNode::new(firmware);
+    // In real time frames arrive on the wall clock, scattered around the
+    // senders' periods: half a control period of jitter is taken (a frame
+    // of a 1 kHz message is taken from 0.5 ms after the previous one).
+    let mut node: FirmwareNode<HostPlanner> = match cli.timing {
+        Timing::Lockstep => FirmwareNode::new(firmware),
+        Timing::Realtime => FirmwareNode::new(firmware).with_arrival_jitter(REALTIME_JITTER_US),
+    };
     let mut socket = CanSocket::open(&cli.can).map_err(|e| {
         format!(
             "cannot open CAN interface {}: {e} (on Linux: modprobe vcan; ip link add dev {0} type vcan; ip link set up {0})",
@@ -150,7 +159,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = node.stats();
     let f = node.firmware.status();
     println!(
-        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} out_of_sequence={} lost={} resyncs={} transmit_failures={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
+        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
         n.cycle_ticks,
         n.event_ticks,
         n.timer_ticks,
@@ -163,6 +172,7 @@ fn run(cli: Cli) -> Result<(), String> {
         l.bad_length,
         l.bad_crc,
         l.repeated,
+        l.early,
         l.out_of_sequence,
         l.lost,
         l.resyncs,

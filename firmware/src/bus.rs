@@ -30,6 +30,7 @@
 use crate::controller::SAFE_COMMAND;
 use crate::navigator::ApexPlanner;
 use crate::{Firmware, RobotLink};
+use canid_shared::protocol::stream::SendCounter;
 use canid_shared::protocol::{
     sensor, CanFrame, Inbox, LegTargets, LinkStats, Message, MessageKind, MotorCommand, Node,
     CONTROL_PERIOD_US, SAFE_STATE_PHASE,
@@ -40,9 +41,6 @@ use embedded_can::nb::Can;
 /// A real-time tick runs on the timer when no Imu frame has triggered one
 /// for this long, µs; then every control period while the silence lasts.
 pub const FALLBACK_TICK_US: u64 = 1500;
-
-/// The LegTargets message is repeated this often even when unchanged, µs.
-pub const TARGET_REFRESH_US: u64 = 100_000;
 
 /// Transmit attempts on a full transmit queue before the frame is dropped
 /// (and counted).
@@ -81,8 +79,9 @@ pub struct FirmwareNode<P> {
     /// The control firmware.
     pub firmware: Firmware<P>,
     inbox: Inbox,
-    command_counter: u8,
-    targets_counter: u8,
+    command_counter: SendCounter,
+    targets_counter: SendCounter,
+    /// The targets last sent, and the cycle of the last periodic send.
     sent_targets: Option<(LegTargets, u64)>,
     cycles: u64,
     last_tick_us: Option<u64>,
@@ -100,13 +99,22 @@ const REQUIRED: [MessageKind; 5] = [
 ];
 
 impl<P: ApexPlanner> FirmwareNode<P> {
-    /// A node around `firmware`, with nothing received yet.
+    /// The same node for arrival times that scatter by up to `jitter_us`
+    /// around the senders' periods (a wall clock): see
+    /// [`Inbox::with_arrival_jitter`].
+    pub fn with_arrival_jitter(mut self, jitter_us: u32) -> Self {
+        self.inbox = self.inbox.with_arrival_jitter(jitter_us);
+        self
+    }
+
+    /// A node around `firmware`, with nothing received yet, for exact
+    /// arrival times (the lockstep and the simulated clock).
     pub fn new(firmware: Firmware<P>) -> Self {
         FirmwareNode {
             firmware,
             inbox: Inbox::for_receivers(&[Node::Firmware]),
-            command_counter: 0,
-            targets_counter: 0,
+            command_counter: SendCounter::default(),
+            targets_counter: SendCounter::default(),
             sent_targets: None,
             cycles: 0,
             last_tick_us: None,
@@ -225,7 +233,7 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         };
         self.firmware.service(&mut link);
         if let Some(command) = link.command {
-            self.transmit_command(&command, now_us, bus);
+            self.transmit_command(&command, trigger, bus);
         }
         if trigger == Trigger::Cycle {
             self.cycles += 1;
@@ -233,25 +241,40 @@ impl<P: ApexPlanner> FirmwareNode<P> {
     }
 
     /// LegTargets (when changed or due for refresh) then the MotorCommand,
-    /// with the firmware's status after the tick.
-    fn transmit_command<C: Can>(&mut self, command: &CommandFrame, now_us: u64, bus: &mut C) {
+    /// with the firmware's status after the tick. Counters (protocol
+    /// version 2): a sensor cycle's command and a scheduled LegTargets
+    /// refresh start a new period; the commands of contact-event and timer
+    /// ticks and a target change between refreshes repeat their period's
+    /// counter.
+    fn transmit_command<C: Can>(&mut self, command: &CommandFrame, trigger: Trigger, bus: &mut C) {
         // The safe command leaves the drivers' targets as they were.
         if *command != SAFE_COMMAND {
             let targets = LegTargets {
                 rear: command.rear_leg_target,
                 front: command.front_leg_target,
             };
-            let due = match self.sent_targets {
-                None => true,
-                Some((sent, at)) => {
-                    sent != targets || now_us.saturating_sub(at) >= TARGET_REFRESH_US
+            let schedule = MessageKind::LegTargets.spec().transmission;
+            let period_cycles = u64::from(schedule.period_us() / CONTROL_PERIOD_US);
+            let send = match self.sent_targets {
+                // The first frame starts a period; so does a refresh on the
+                // schedule, at least a period after the last one.
+                None => Some((self.targets_counter.periodic(), self.cycles)),
+                Some((_, refreshed))
+                    if trigger == Trigger::Cycle
+                        && schedule.due_after_power_up(self.cycles)
+                        && self.cycles >= refreshed + period_cycles =>
+                {
+                    Some((self.targets_counter.periodic(), self.cycles))
                 }
+                Some((sent, refreshed)) if sent != targets => {
+                    Some((self.targets_counter.event(), refreshed))
+                }
+                Some(_) => None,
             };
-            if due {
-                let frame = Message::LegTargets(targets).encode(self.targets_counter);
-                self.targets_counter = (self.targets_counter + 1) & 0x0F;
+            if let Some((counter, refreshed)) = send {
+                let frame = Message::LegTargets(targets).encode(counter);
                 transmit(bus, &frame, &mut self.stats.transmit_failures);
-                self.sent_targets = Some((targets, now_us));
+                self.sent_targets = Some((targets, refreshed));
             }
         }
         let status = self.firmware.status();
@@ -266,8 +289,11 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             front_hip_torque: command.front_hip_torque,
             spine_torque: command.spine_torque,
         })
-        .encode(self.command_counter);
-        self.command_counter = (self.command_counter + 1) & 0x0F;
+        .encode(if trigger == Trigger::Cycle {
+            self.command_counter.periodic()
+        } else {
+            self.command_counter.event()
+        });
         transmit(bus, &frame, &mut self.stats.transmit_failures);
     }
 }
@@ -512,6 +538,43 @@ mod tests {
         // And left at the next good sample.
         let c = run_cycle(&mut node, &edited_cycle(1, |_| {}));
         assert!(c.phase != SAFE_STATE_PHASE && !node.in_safe_state());
+    }
+
+    #[test]
+    fn cycle_commands_advance_the_counter_and_other_ticks_repeat_it() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let counters = |bus: &Recorder, id: u16| -> Vec<(u64, u8)> {
+            bus.0
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| f.standard_id() == id)
+                .map(|(i, f)| (i as u64, f.bytes()[1] & 0x0F))
+                .collect()
+        };
+        let mut bus = Recorder::default();
+        for k in 0..210u8 {
+            let now = u64::from(k) * 1000;
+            for f in edited_cycle(k & 0x0F, |_| {}) {
+                node.handle_frame(&f, now, &mut bus);
+            }
+            if k == 5 {
+                node.control_tick(Trigger::ContactEvent, now + 300, &mut bus);
+                node.control_tick(Trigger::Timer, now + 600, &mut bus);
+            }
+        }
+        let commands = counters(&bus, MessageKind::MotorCommand.spec().id);
+        assert_eq!(commands.len(), 212);
+        let c: Vec<u8> = commands.iter().map(|(_, c)| *c).collect();
+        assert_eq!(&c[..9], &[0, 1, 2, 3, 4, 5, 5, 5, 6]);
+        // LegTargets: at power-up, then on the schedule (cycle 103, 203).
+        let targets = counters(&bus, MessageKind::LegTargets.spec().id);
+        assert_eq!(
+            targets.iter().map(|(_, c)| *c).collect::<Vec<_>>(),
+            [0, 1, 2]
+        );
+        let cycle_of = |at: u64| commands.iter().filter(|(i, _)| *i < at).count() - 2;
+        assert_eq!(cycle_of(targets[1].0), 103);
+        assert_eq!(cycle_of(targets[2].0), 203);
     }
 
     /// A bus whose transmit queue is always full.

@@ -34,7 +34,8 @@ pub struct RealTimeStats {
     pub latencies_us: Vec<u32>,
     /// Cycles with no command by the deadline.
     pub deadline_misses: u32,
-    /// Commands that arrived after their cycle's deadline.
+    /// Commands that arrived after their cycle's deadline (counted, not
+    /// delivered to the drivers).
     pub late_commands: u32,
     /// Cycles the simulator itself started late (over one period behind).
     pub late_cycles: u32,
@@ -264,10 +265,16 @@ impl FirmwareLink for CanLink {
                 } else if now - due > period {
                     self.stats.late_cycles = self.stats.late_cycles.saturating_add(1);
                 }
-                // Whatever came since the last deadline is late.
+                // Whatever came since the last deadline is late. A late
+                // command is counted and not delivered: the drivers apply a
+                // command only in its own cycle (delivered now it would
+                // reach them at this cycle's time, beside this cycle's own
+                // command, as a second command in one period).
                 let before = answer.len();
                 self.drain(answer)?;
-                let late = answer[before..].iter().filter(|f| is_command(f)).count();
+                let drained = answer.split_off(before);
+                let late = drained.iter().filter(|f| is_command(f)).count();
+                answer.extend(drained.into_iter().filter(|f| !is_command(f)));
                 self.stats.late_commands = self
                     .stats
                     .late_commands

@@ -20,9 +20,14 @@ pub enum FaultKind {
     Duplicate,
     /// One data bit of every frame is flipped (the CRC then fails).
     Corrupt,
-    /// After every frame, the same message's frame from 100 ms earlier is
-    /// sent again (valid CRC, old counter).
+    /// After every frame, the same message's newest frame at least 100 ms
+    /// old is sent again (valid CRC, old counter).
     Replay,
+    /// After every frame, the same message's newest frame sent at least
+    /// this many of its periods earlier (1..=15: for a 1 kHz message that
+    /// many ms) is sent again: `replay=15` sends a frame whose 4-bit counter
+    /// is one ahead of the live one's.
+    ReplayPeriods(u8),
     /// A frame with an id canid does not define follows every frame.
     Unknown,
     /// Nothing at all is delivered in this direction.
@@ -55,11 +60,12 @@ pub struct Fault {
 
 impl Fault {
     /// Parses `KIND[:MESSAGE]@START_MS+DURATION_MS`, with KIND one of drop,
-    /// delay=MS, duplicate, corrupt, replay, unknown, silence, and MESSAGE a
-    /// message name (Imu, LegSensors, MotorCommand, ...).
+    /// delay=MS, duplicate, corrupt, replay, replay=N (N periods back, 1..=15),
+    /// unknown, silence, and MESSAGE a message name (Imu, LegSensors,
+    /// MotorCommand, ...).
     pub fn parse(text: &str, direction: Direction) -> Result<Fault, String> {
         let usage = || {
-            format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS, e.g. silence@1000+20 or drop:LegSensors@500+5 (KIND: drop, delay=MS, duplicate, corrupt, replay, unknown, silence)")
+            format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS, e.g. silence@1000+20 or drop:LegSensors@500+5 (KIND: drop, delay=MS, duplicate, corrupt, replay, replay=N, unknown, silence)")
         };
         let (what, when) = text.split_once('@').ok_or_else(usage)?;
         let (start, duration) = when.split_once('+').ok_or_else(usage)?;
@@ -82,9 +88,13 @@ impl Fault {
             "replay" => FaultKind::Replay,
             "unknown" => FaultKind::Unknown,
             "silence" => FaultKind::Silence,
-            k => match k.strip_prefix("delay=") {
-                Some(d) => FaultKind::Delay(ms(d)?),
-                None => return Err(usage()),
+            k => match (k.strip_prefix("delay="), k.strip_prefix("replay=")) {
+                (Some(d), _) => FaultKind::Delay(ms(d)?),
+                (_, Some(n)) => match n.trim().parse::<u8>() {
+                    Ok(n @ 1..=15) => FaultKind::ReplayPeriods(n),
+                    _ => return Err(format!("'{n}': replay=N takes 1 to 15 periods")),
+                },
+                _ => return Err(usage()),
             },
         };
         let message = match message {
@@ -137,8 +147,12 @@ pub struct FaultyLink<L> {
     pub stats: FaultStats,
 }
 
-/// How far back a replay reaches, µs.
+/// How far back a plain replay reaches, µs.
 const REPLAY_AGE_US: u64 = 100_000;
+
+/// How long frames are kept for replays, µs (15 LegTargets periods of
+/// 100 ms fit).
+const HISTORY_US: u64 = 2_000_000;
 
 impl<L: FirmwareLink> FaultyLink<L> {
     /// `inner` with `fault` in it.
@@ -169,7 +183,7 @@ impl<L: FirmwareLink> FaultyLink<L> {
         while self
             .history
             .front()
-            .is_some_and(|(t, _)| now_us.saturating_sub(*t) > 2 * REPLAY_AGE_US)
+            .is_some_and(|(t, _)| now_us.saturating_sub(*t) > HISTORY_US)
         {
             self.history.pop_front();
         }
@@ -193,10 +207,17 @@ impl<L: FirmwareLink> FaultyLink<L> {
                     data[last] ^= 0x04;
                     out.extend(CanFrame::standard(f.standard_id(), &data));
                 }
-                FaultKind::Replay => {
-                    let old = self.history.iter().find(|(t, o)| {
+                FaultKind::Replay | FaultKind::ReplayPeriods(_) => {
+                    let age_us = match self.fault.kind {
+                        FaultKind::ReplayPeriods(n) => MessageKind::from_id(f.standard_id())
+                            .map_or(0, |k| {
+                                u64::from(n) * u64::from(k.spec().transmission.period_us())
+                            }),
+                        _ => REPLAY_AGE_US,
+                    };
+                    let old = self.history.iter().rev().find(|(t, o)| {
                         o.standard_id() == f.standard_id()
-                            && now_us.saturating_sub(*t) >= REPLAY_AGE_US
+                            && now_us.saturating_sub(*t) >= age_us.max(1)
                     });
                     out.push(*f);
                     if let Some((_, o)) = old {

@@ -93,7 +93,8 @@ struct BoundArgs {
     #[arg(long, default_value_t = 1.0, value_parser = parse_time_scale)]
     time_scale: f64,
     /// Inject a link fault: KIND[:MESSAGE]@START_MS+DURATION_MS, KIND one
-    /// of drop, delay=MS, duplicate, corrupt, replay, unknown, silence
+    /// of drop, delay=MS, duplicate, corrupt, replay (the frame 100 ms
+    /// old), replay=N (the frame N = 1..15 of its periods old), unknown, silence
     /// (e.g. silence@1000+20). In-process, the firmware then runs on the
     /// simulated clock with its real-time watchdog timer.
     #[arg(long, value_parser = |s: &str| Fault::parse(s, Direction::ToFirmware))]
@@ -339,13 +340,15 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
 fn report_link(cl: &mut ClosedLoop) {
     let d = cl.drivers.link_stats();
     canid_host_sim::say!(
-        "drivers: {} frames accepted, {} refused ({} unknown id, {} bad length, {} bad CRC, {} repeated, {} out of sequence), {} lost; {} ticks without a fresh command (zero torque), {} safe-state commands",
+        "drivers: {} frames accepted, {} refused ({} unknown id, {} bad length, {} bad CRC, {} bad value, {} repeated, {} early, {} out of sequence), {} lost; {} ticks without a fresh command (zero torque), {} safe-state commands",
         d.accepted,
         d.rejected(),
-        d.unknown_id + d.foreign_format,
+        d.unknown_id.saturating_add(d.foreign_format),
         d.bad_length,
         d.bad_crc,
+        d.bad_value,
         d.repeated,
+        d.early,
         d.out_of_sequence,
         d.lost,
         cl.drivers.stats.safe_ticks,
@@ -358,9 +361,12 @@ fn report_link(cl: &mut ClosedLoop) {
         let l = node.link_stats();
         let n = node.stats();
         canid_host_sim::say!(
-            "firmware: {} frames accepted, {} refused, {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks, {} ticks with a torque limited to +-{} N m",
+            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks, {} ticks with a torque limited to +-{} N m",
             l.accepted,
             l.rejected(),
+            l.repeated,
+            l.early,
+            l.out_of_sequence,
             l.lost,
             n.cycle_ticks,
             n.event_ticks,

@@ -5,6 +5,7 @@
 
 use crate::model::Actuation;
 use canid_shared::protocol::sensor::{sensor_message, SENSOR_CYCLE_ORDER};
+use canid_shared::protocol::stream::SendCounter;
 use canid_shared::protocol::{
     CanFrame, Inbox, LinkStats, Message, MessageKind, Node, MESSAGES, SAFE_STATE_PHASE,
 };
@@ -13,12 +14,14 @@ use canid_shared::{CommandFrame, ControllerId, SensorFrame};
 /// The sensor nodes' transmit side.
 #[derive(Debug, Clone, Default)]
 pub struct SensorNodes {
-    counters: [u8; MESSAGES.len()],
+    counters: [SendCounter; MESSAGES.len()],
 }
 
 impl SensorNodes {
-    /// The next frame of `kind` for the sample `s`, with that message's
-    /// counter.
+    /// The next frame of `kind` for the sample `s`. A periodic frame takes
+    /// the message's next counter; a contact-event frame repeats the
+    /// counter of the period it is sent in (protocol version 2, see
+    /// `canid_shared::protocol::stream`).
     fn encode(
         &mut self,
         kind: MessageKind,
@@ -27,17 +30,22 @@ impl SensorNodes {
     ) -> Option<CanFrame> {
         let message = sensor_message(kind, s, contact_event)?;
         let counter = &mut self.counters[kind.index()];
-        let frame = message.encode(*counter);
-        *counter = (*counter + 1) & 0x0F;
-        Some(frame)
+        Some(message.encode(if contact_event {
+            counter.event()
+        } else {
+            counter.periodic()
+        }))
     }
 
     /// The frames of periodic sensor cycle `cycle` for the sample `s`. In
     /// cycle 0 every node sends (its first frame after power-up); after that
-    /// each message follows its period and offset.
+    /// each message follows its period and offset, from one period after
+    /// power-up on (so two frames of a message are never closer than its
+    /// period: the terrain sensor's next frame after cycle 0 is in cycle
+    /// 21, not 1).
     pub fn cycle_frames(&mut self, s: &SensorFrame, cycle: u64, out: &mut Vec<CanFrame>) {
         for kind in SENSOR_CYCLE_ORDER {
-            if cycle == 0 || kind.spec().transmission.due_in_cycle(cycle) {
+            if kind.spec().transmission.due_after_power_up(cycle) {
                 out.extend(self.encode(kind, s, false));
             }
         }
@@ -168,6 +176,39 @@ impl MotorDrivers {
 mod tests {
     use super::*;
     use canid_shared::protocol::MotorCommand;
+
+    #[test]
+    fn periodic_frames_advance_the_counter_and_events_repeat_it() {
+        let mut nodes = SensorNodes::default();
+        let s = SensorFrame::default();
+        let mut frames = Vec::new();
+        let mut terrain_cycles = Vec::new();
+        for cycle in 0..45 {
+            frames.clear();
+            nodes.cycle_frames(&s, cycle, &mut frames);
+            let id = MessageKind::TerrainAhead.spec().id;
+            if frames.iter().any(|f| f.standard_id() == id) {
+                terrain_cycles.push(cycle);
+            }
+        }
+        // Never two terrain frames within its 20 ms period.
+        assert_eq!(terrain_cycles, [0, 21, 41]);
+        let counter = |f: &CanFrame| f.bytes()[1] & 0x0F;
+        let legs = |frames: &[CanFrame]| {
+            *frames
+                .iter()
+                .find(|f| f.standard_id() == MessageKind::LegSensors.spec().id)
+                .unwrap()
+        };
+        let last = counter(&legs(&frames));
+        let mut event = Vec::new();
+        nodes.contact_event(&s, &mut event);
+        nodes.contact_event(&s, &mut event);
+        assert_eq!(event.iter().map(counter).collect::<Vec<_>>(), [last, last]);
+        frames.clear();
+        nodes.cycle_frames(&s, 45, &mut frames);
+        assert_eq!(counter(&legs(&frames)), (last + 1) & 0x0F);
+    }
 
     #[test]
     fn counters_saturate_instead_of_overflowing() {

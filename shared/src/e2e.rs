@@ -1,7 +1,8 @@
 //! End-to-end protection for CAN frames, after AUTOSAR E2E profile 1: a
 //! CRC-8 (SAE J1850, polynomial 0x1D) over a per-message data id and the
 //! payload, and a 4-bit rolling counter. The building block of the wire
-//! protocol (issue 3); no message layout lives here.
+//! protocol (issue 3); no message layout lives here, and the counter is
+//! read with the message's period in [`crate::protocol::stream`].
 //!
 //! Frame layout: byte 0 is the CRC; the low nibble of byte 1 is the counter
 //! (its high nibble and the remaining bytes are the message's). The CRC runs
@@ -58,65 +59,6 @@ pub fn check(data_id: u16, frame: &[u8]) -> Result<u8, SharedError> {
     Ok(frame[1] & 0x0F)
 }
 
-/// What the counter of an accepted frame says about the stream.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Sequence {
-    /// The first frame seen.
-    Initial,
-    /// The next frame, after `lost` missing ones (0 = none).
-    Next {
-        /// Frames missed in between.
-        lost: u8,
-    },
-    /// The same counter again: a duplicate or a replay; not fresh.
-    Repeated,
-    /// Further ahead than the tolerated loss (or a replay of an old frame).
-    OutOfSequence,
-}
-
-/// Tracks one message's rolling counter (AUTOSAR's MaxDeltaCounter check).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct CounterCheck {
-    last: Option<u8>,
-    /// Largest accepted counter step (1 = no frame may be lost).
-    pub max_delta: u8,
-}
-
-impl CounterCheck {
-    /// A check that tolerates up to `max_delta - 1` lost frames (1..=14).
-    pub const fn new(max_delta: u8) -> Self {
-        CounterCheck {
-            last: None,
-            max_delta,
-        }
-    }
-
-    /// Classifies the counter of a frame whose CRC passed; a frame is fresh
-    /// only for [`Sequence::Initial`] and [`Sequence::Next`], and only then
-    /// does the check move on.
-    pub fn accept(&mut self, counter: u8) -> Sequence {
-        let counter = counter & 0x0F;
-        let Some(last) = self.last else {
-            self.last = Some(counter);
-            return Sequence::Initial;
-        };
-        let delta = counter.wrapping_sub(last) & 0x0F;
-        if delta == 0 {
-            Sequence::Repeated
-        } else if delta <= self.max_delta {
-            self.last = Some(counter);
-            Sequence::Next { lost: delta - 1 }
-        } else {
-            Sequence::OutOfSequence
-        }
-    }
-
-    /// Forgets the stream (after a timeout): the next frame is initial.
-    pub fn reset(&mut self) {
-        self.last = None;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,18 +98,5 @@ mod tests {
             protect(0, 0, &mut [0u8; 9]),
             Err(SharedError::FrameLength(9))
         );
-    }
-
-    #[test]
-    fn counters_classify_duplicates_losses_and_replays() {
-        let mut c = CounterCheck::new(3);
-        assert_eq!(c.accept(14), Sequence::Initial);
-        assert_eq!(c.accept(15), Sequence::Next { lost: 0 });
-        assert_eq!(c.accept(15), Sequence::Repeated);
-        assert_eq!(c.accept(1), Sequence::Next { lost: 1 }); // wraps, one lost
-        assert_eq!(c.accept(14), Sequence::OutOfSequence); // an old frame replayed
-        assert_eq!(c.accept(2), Sequence::Next { lost: 0 }); // the stream goes on
-        c.reset();
-        assert_eq!(c.accept(9), Sequence::Initial);
     }
 }

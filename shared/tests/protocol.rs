@@ -299,6 +299,63 @@ fn freshness_follows_the_message_age_and_a_stale_stream_resyncs() {
     assert!(inbox.accept_frame(&imu(2), 20_100).is_err());
 }
 
+/// Imu frame `k` of a stream: content and counter of cycle `k`.
+fn imu_at(k: u64) -> CanFrame {
+    Message::Imu(Imu {
+        rear_angle: 0.001 * k as f32,
+        ..Imu::default()
+    })
+    .encode((k % 16) as u8)
+}
+
+#[test]
+fn a_replayed_frame_is_refused_whatever_its_counter_and_the_live_stream_goes_on() {
+    // After every live frame, the frame of `age` cycles before it: a
+    // 15-cycle-old frame carries a counter one ahead of the live one.
+    for age in 1..=15u64 {
+        let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+        for k in 0..100u64 {
+            let now = k * 1000;
+            let live = inbox.accept_frame(&imu_at(k), now);
+            assert!(live.is_ok(), "age {age}, cycle {k}: live frame {live:?}");
+            if k >= age {
+                let old = inbox.accept_frame(&imu_at(k - age), now + 10);
+                assert!(old.is_err(), "age {age}, cycle {k}: old frame taken");
+            }
+            // The data kept is the live frame's.
+            let live = Message::decode(&imu_at(k)).unwrap().message;
+            assert_eq!(inbox.fresh(MessageKind::Imu, now + 20), Some(&live));
+        }
+        assert_eq!(inbox.stats.accepted, 100, "age {age}");
+        assert_eq!(inbox.stats.rejected(), 100 - age as u32, "age {age}");
+    }
+}
+
+#[test]
+fn event_frames_repeat_their_period_counter_and_old_ones_are_refused() {
+    let legs = |counter: u8, event: bool, length: f32| {
+        Message::LegSensors(LegSensors {
+            contact_event: event,
+            rear_length: length,
+            ..LegSensors::default()
+        })
+        .encode(counter)
+    };
+    let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+    assert!(inbox.accept_frame(&legs(4, false, 0.30), 0).is_ok());
+    // Two contact events in the period, then the next periodic frame.
+    assert!(inbox.accept_frame(&legs(4, true, 0.29), 300).is_ok());
+    assert!(inbox.accept_frame(&legs(4, true, 0.28), 300).is_ok());
+    assert!(inbox.accept_frame(&legs(5, false, 0.27), 1000).is_ok());
+    // An old event frame (one counter ahead, or behind).
+    assert!(inbox.accept_frame(&legs(6, true, 0.26), 1100).is_err());
+    assert!(inbox.accept_frame(&legs(4, true, 0.29), 1200).is_err());
+    // A periodic frame with the period's counter is no event either.
+    assert!(inbox.accept_frame(&legs(5, false, 0.25), 1300).is_err());
+    let s = inbox.stats;
+    assert_eq!((s.accepted, s.out_of_sequence, s.early), (4, 2, 1), "{s:?}");
+}
+
 #[test]
 fn counters_saturate_instead_of_overflowing() {
     // Ten days of 1 kHz frames overflow a u32 counter: with overflow checks
@@ -313,6 +370,7 @@ fn counters_saturate_instead_of_overflowing() {
         bad_crc: max,
         bad_value: max,
         repeated: max,
+        early: max,
         out_of_sequence: max,
         lost: max,
         resyncs: max,

@@ -17,6 +17,33 @@ pub fn u1_closed_loop() -> Result<ClosedLoop, canid_host_sim::SimError> {
     ))
 }
 
+/// A u1 closed loop (flat ground) whose link carries `fault`, the firmware
+/// in-process on the simulated clock with its real-time watchdog timer (as
+/// `canid-firmware --timing realtime` runs it), deterministic.
+pub fn faulty_u1_closed_loop(
+    fault: canid_host_sim::faults::Fault,
+) -> Result<ClosedLoop, canid_host_sim::SimError> {
+    use canid_host_sim::faults::FaultyLink;
+    use canid_host_sim::link::{FirmwareClock, InProcess};
+    let start = cycles::committed_u1()?;
+    let firmware = canid_firmware::host::started_firmware(
+        &FirmwareConfig::default(),
+        ControllerId::PRIMARY,
+        None,
+    );
+    let link = FaultyLink::new(
+        InProcess::with_clock(firmware, FirmwareClock::Simulated),
+        fault,
+    );
+    Ok(ClosedLoop::with_link(
+        Model::new(ModelParams::CANID),
+        Terrain::flat(),
+        SimConfig::default(),
+        &start,
+        Box::new(link),
+    ))
+}
+
 /// The committed mesh table.
 pub fn committed_table(
 ) -> Result<canid_shared::mesh_table::MeshTable<'static>, canid_host_sim::SimError> {

@@ -7,13 +7,9 @@
 //! The same faults over a real vcan interface are in `vcan.rs`.
 #![allow(clippy::expect_used, clippy::panic, clippy::unwrap_used)]
 
-use canid_firmware::host::configured_firmware;
-use canid_firmware::FirmwareConfig;
-use canid_host_sim::faults::{Direction, Fault, FaultyLink};
-use canid_host_sim::link::{FirmwareClock, InProcess};
-use canid_host_sim::{cycles, ClosedLoop, Model, SimConfig, Terrain};
+use canid_host_sim::faults::{Direction, Fault};
 use canid_shared::protocol::{Message, SAFE_STATE_PHASE};
-use canid_shared::ModelParams;
+use canid_tests::faulty_u1_closed_loop;
 
 struct Outcome {
     steps: usize,
@@ -27,21 +23,8 @@ struct Outcome {
 }
 
 fn run(fault: &str, direction: Direction) -> Outcome {
-    let start = cycles::committed_u1().unwrap();
-    let firmware = configured_firmware(&FirmwareConfig::default(), &[], None).unwrap();
     let fault = Fault::parse(fault, direction).unwrap();
-    let link = FaultyLink::new(
-        InProcess::with_clock(firmware, FirmwareClock::Simulated),
-        fault,
-    );
-    let mut cl = ClosedLoop::with_link(
-        Model::new(ModelParams::CANID),
-        Terrain::flat(),
-        SimConfig::default(),
-        &start,
-        Box::new(link),
-    )
-    .with_bus_log();
+    let mut cl = faulty_u1_closed_loop(fault).unwrap().with_bus_log();
     let mut steps = 0;
     for _ in 0..10 {
         if cl.run_step().is_err() {

@@ -145,6 +145,15 @@ impl Message {
         }
     }
 
+    /// What the frame says of itself where the message has a flag for it:
+    /// LegSensors' `contact_event` (sent out of cycle), else none.
+    pub fn event_flag(&self) -> Option<bool> {
+        match self {
+            Message::LegSensors(l) => Some(l.contact_event),
+            _ => None,
+        }
+    }
+
     /// The signal values in the order of the spec's signal list.
     fn values(&self) -> [f32; MAX_SIGNALS] {
         let mut v = [0.0; MAX_SIGNALS];
@@ -248,7 +257,7 @@ impl Message {
     /// The message a received frame carries, after the length and CRC
     /// checks. Unknown ids, wrong lengths, bad CRCs and codes beyond their
     /// values (a controller index of 7) are errors; the counter is the
-    /// caller's to check (see [`crate::e2e::CounterCheck`]).
+    /// caller's to check (see [`super::stream::StreamCheck`]).
     pub fn decode(frame: &CanFrame) -> Result<Received, SharedError> {
         let id = frame.standard_id();
         let kind = MessageKind::from_id(id).ok_or(SharedError::UnknownMessage(id))?;

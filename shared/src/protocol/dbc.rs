@@ -51,7 +51,7 @@ fn signal_line(out: &mut String, s: &SignalSpec, receivers: &str) {
 /// The DBC text.
 pub fn dbc() -> String {
     let mut out = String::new();
-    out.push_str("VERSION \"canid 1\"\n\nNS_ :\n\tCM_\n\tBA_DEF_\n\tBA_\n\tVAL_\n\nBS_:\n\n");
+    out.push_str("VERSION \"canid 2\"\n\nNS_ :\n\tCM_\n\tBA_DEF_\n\tBA_\n\tVAL_\n\nBS_:\n\n");
     let nodes: Vec<_> = Node::ALL.iter().map(|n| n.name()).collect();
     let _ = writeln!(out, "BU_: {}\n", nodes.join(" "));
     for m in &MESSAGES {
@@ -73,7 +73,7 @@ pub fn dbc() -> String {
     }
     let _ = writeln!(
         out,
-        "CM_ \"canid wire protocol, generated from canid_shared::protocol::MESSAGES. Every frame: byte 0 CRC-8 SAE J1850 over the data id (0xCA00 XOR the CAN id, little-endian) and bytes 1.., bits 8..11 a rolling counter. Numbers reserve a raw value for not available (signed: the most negative, unsigned: the largest); codes beyond their range are refused.\";"
+        "CM_ \"canid wire protocol, generated from canid_shared::protocol::MESSAGES. Every frame: byte 0 CRC-8 SAE J1850 over the data id (0xCA00 XOR the CAN id, little-endian) and bytes 1.., bits 8..11 a rolling counter, +1 per period (event frames repeat their period's counter). Numbers reserve a raw value for not available (signed: the most negative, unsigned: the largest); codes beyond their range are refused.\";"
     );
     for m in &MESSAGES {
         let how = match m.transmission {

@@ -1,18 +1,16 @@
 //! The receiving side of the protocol: every frame is checked (id, length,
-//! CRC, rolling counter) before its content is kept, and the newest accepted
+//! CRC, code values, then its counter against the message's period, see
+//! [`super::stream`]) before its content is kept, and the newest accepted
 //! content of each message is held with its arrival time so a reader can ask
 //! for it only while it is fresh.
 
 use super::codec::{Message, Received};
 use super::frame::CanFrame;
-use super::messages::{MessageKind, Node, MESSAGES};
-use crate::e2e::{CounterCheck, Sequence};
+use super::messages::{MessageKind, Node, Transmission, MESSAGES};
+use super::stream::{StreamCheck, StreamRules, Verdict};
 use crate::SharedError;
 
-/// The counter step accepted as fresh: up to two frames may be lost in
-/// between. A larger step (and a replayed frame, whose counter lies behind)
-/// is refused until the message has gone stale, when the check re-syncs.
-pub const MAX_COUNTER_DELTA: u8 = 3;
+pub use super::stream::MAX_COUNTER_DELTA;
 
 /// What the receiver refused or noticed, by reason.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -30,9 +28,13 @@ pub struct LinkStats {
     /// Frames with a code the protocol does not define (a controller
     /// index beyond the seven).
     pub bad_value: u32,
-    /// Frames whose counter repeated the last one (duplicates).
+    /// Frames already taken in their period, byte for byte (duplicates).
     pub repeated: u32,
-    /// Frames whose counter jumped too far or went backwards (replays).
+    /// Second frames within one period (a replayed frame among live ones,
+    /// late frames catching up), refused: the period's first frame stands.
+    pub early: u32,
+    /// Frames whose counter went backwards or jumped too far (replays,
+    /// late frames), or an event flag on an advancing counter.
     pub out_of_sequence: u32,
     /// Frames the counters say were lost in between accepted ones.
     pub lost: u32,
@@ -50,6 +52,7 @@ impl LinkStats {
             self.bad_crc,
             self.bad_value,
             self.repeated,
+            self.early,
             self.out_of_sequence,
         ]
         .iter()
@@ -66,16 +69,17 @@ pub enum Refusal {
     Invalid(SharedError),
     /// A valid message this receiver does not listen to (not an error).
     NotForUs,
-    /// The counter says duplicate or replay.
-    Sequence(Sequence),
+    /// The counter and the period say duplicate, early or out of sequence.
+    Sequence(Verdict),
 }
 
 /// The newest accepted content of every message a node listens to.
 #[derive(Debug, Clone)]
 pub struct Inbox {
     listens: [bool; MESSAGES.len()],
-    checks: [CounterCheck; MESSAGES.len()],
+    streams: [StreamCheck; MESSAGES.len()],
     latest: [Option<(Message, u64)>; MESSAGES.len()],
+    jitter_us: u32,
     /// What was accepted and refused.
     pub stats: LinkStats,
 }
@@ -89,10 +93,22 @@ impl Inbox {
         }
         Inbox {
             listens,
-            checks: [CounterCheck::new(MAX_COUNTER_DELTA); MESSAGES.len()],
+            streams: [StreamCheck::default(); MESSAGES.len()],
             latest: [None; MESSAGES.len()],
+            jitter_us: 0,
             stats: LinkStats::default(),
         }
+    }
+
+    /// The same inbox for arrival times that scatter by up to `jitter_us`
+    /// around the senders' periods (a wall clock, a loaded bus): a periodic
+    /// frame is then taken from `period - jitter_us` after the previous one
+    /// (default 0: exact arrival times, as on the simulated clock). A larger
+    /// jitter leaves more room for a replayed frame that arrives late in a
+    /// period (see `docs/can-protocol.md`, "Limits").
+    pub fn with_arrival_jitter(mut self, jitter_us: u32) -> Inbox {
+        self.jitter_us = jitter_us;
+        self
     }
 
     /// Checks a frame received at `now_us` and keeps its content if it is
@@ -139,22 +155,34 @@ impl Inbox {
             .is_some_and(|age| age > kind.spec().max_age_us as u64)
         {
             // Stale: whatever the counter did meanwhile, start over.
-            self.checks[i].reset();
+            self.streams[i].reset();
             self.stats.resyncs = self.stats.resyncs.saturating_add(1);
         }
-        match self.checks[i].accept(received.counter) {
-            Sequence::Initial => {}
-            Sequence::Next { lost } => {
-                self.stats.lost = self.stats.lost.saturating_add(u32::from(lost))
+        let spec = kind.spec();
+        let rules = StreamRules {
+            min_spacing_us: u64::from(spec.transmission.period_us().saturating_sub(self.jitter_us)),
+            events: matches!(spec.transmission, Transmission::PeriodicAndEvent { .. }),
+        };
+        let verdict = self.streams[i].check(
+            frame,
+            received.counter,
+            received.message.event_flag(),
+            now_us,
+            rules,
+        );
+        let count = match verdict {
+            Verdict::NewPeriod { lost } => {
+                self.stats.lost = self.stats.lost.saturating_add(u32::from(lost));
+                None
             }
-            s @ Sequence::Repeated => {
-                self.stats.repeated = self.stats.repeated.saturating_add(1);
-                return Err(Refusal::Sequence(s));
-            }
-            s @ Sequence::OutOfSequence => {
-                self.stats.out_of_sequence = self.stats.out_of_sequence.saturating_add(1);
-                return Err(Refusal::Sequence(s));
-            }
+            Verdict::Initial | Verdict::Event => None,
+            Verdict::Duplicate => Some(&mut self.stats.repeated),
+            Verdict::Early => Some(&mut self.stats.early),
+            Verdict::OutOfSequence => Some(&mut self.stats.out_of_sequence),
+        };
+        if let Some(count) = count {
+            *count = count.saturating_add(1);
+            return Err(Refusal::Sequence(verdict));
         }
         self.stats.accepted = self.stats.accepted.saturating_add(1);
         self.latest[i] = Some((received.message, now_us));

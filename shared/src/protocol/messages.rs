@@ -100,6 +100,16 @@ impl Transmission {
         (cycle * CONTROL_PERIOD_US as u64) % self.period_us() as u64 == self.offset_us() as u64
     }
 
+    /// True when a sender that powered up in cycle 0 sends its periodic
+    /// frame in `cycle`: at once in cycle 0, then on its schedule from one
+    /// period after power-up on (two frames of a message are never closer
+    /// than its period, which receivers rely on).
+    pub const fn due_after_power_up(&self, cycle: u64) -> bool {
+        cycle == 0
+            || (self.due_in_cycle(cycle)
+                && cycle * CONTROL_PERIOD_US as u64 >= self.period_us() as u64)
+    }
+
     /// Frames per second at most (periodic plus budgeted events).
     pub fn max_frames_per_s(&self) -> f64 {
         match *self {

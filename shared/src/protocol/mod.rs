@@ -7,6 +7,7 @@
 //! * [`codec`]: typed messages to and from protected [`CanFrame`]s.
 //! * [`sensor`]: which message carries which sensor field.
 //! * [`inbox`]: the checked receiving side with freshness.
+//! * [`stream`]: one message's counter read with its period (replays).
 //! * [`frame`]: the frame type, an [`embedded_can::Frame`].
 //! * `dbc` (with `std`): the DBC text of the message set.
 //! * [`bus_load`]: worst-case wire lengths and the bus utilisation.
@@ -20,6 +21,7 @@ pub mod inbox;
 pub mod messages;
 pub mod sensor;
 pub mod signal;
+pub mod stream;
 
 pub use codec::{
     HipEncoder, Imu, LegSensors, LegTargets, Message, MotorCommand, Received, StateEstimate,
