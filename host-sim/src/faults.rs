@@ -6,7 +6,7 @@
 use crate::link::{FirmwareLink, LinkError, TickKind};
 use canid_firmware::host::HostPlanner;
 use canid_firmware::FirmwareNode;
-use canid_shared::protocol::{CanFrame, MessageKind};
+use canid_shared::protocol::{CanFrame, MessageKind, Node};
 use std::collections::VecDeque;
 
 /// What happens to the frames in the window.
@@ -62,7 +62,10 @@ impl Fault {
     /// Parses `KIND[:MESSAGE]@START_MS+DURATION_MS`, with KIND one of drop,
     /// delay=MS, duplicate, corrupt, replay, replay=N (N periods back, 1..=15),
     /// unknown, silence, and MESSAGE a message name (Imu, LegSensors,
-    /// MotorCommand, ...).
+    /// MotorCommand, ...). Refused, as they would do something else than
+    /// they say: silence with a message (use drop), and a message that does
+    /// not travel in `direction` (MotorCommand and LegTargets go to the
+    /// drivers, the rest to the firmware).
     pub fn parse(text: &str, direction: Direction) -> Result<Fault, String> {
         let usage = || {
             format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS, e.g. silence@1000+20 or drop:LegSensors@500+5 (KIND: drop, delay=MS, duplicate, corrupt, replay, replay=N, unknown, silence)")
@@ -107,6 +110,33 @@ impl Fault {
                     .ok_or_else(|| format!("'{name}': not a canid message name"))?,
             ),
         };
+        if let Some(m) = message {
+            if kind == FaultKind::Silence {
+                return Err(format!(
+                    "'{text}': silence stops every message; for one message use drop:{}",
+                    m.spec().name
+                ));
+            }
+            // Each message travels one way: the firmware sends the commands
+            // and receives the rest.
+            let from_firmware = m.spec().sender == Node::Firmware;
+            if from_firmware != (direction == Direction::ToDrivers) {
+                return Err(format!(
+                    "'{text}': {} travels {}, not {}",
+                    m.spec().name,
+                    if from_firmware {
+                        "to-drivers"
+                    } else {
+                        "to-firmware"
+                    },
+                    if from_firmware {
+                        "to-firmware"
+                    } else {
+                        "to-drivers"
+                    },
+                ));
+            }
+        }
         Ok(Fault {
             kind,
             message,
@@ -195,6 +225,8 @@ impl<L: FirmwareLink> FaultyLink<L> {
             self.stats.touched = self.stats.touched.saturating_add(1);
             match self.fault.kind {
                 FaultKind::Drop | FaultKind::Silence => {}
+                // A zero delay delivers the frame where it is.
+                FaultKind::Delay(0) => out.push(*f),
                 FaultKind::Delay(d) => self.delayed.push_back((now_us + d, *f)),
                 FaultKind::Duplicate => {
                     out.push(*f);
@@ -301,6 +333,34 @@ mod tests {
         ) -> Result<(), LinkError> {
             Ok(())
         }
+    }
+
+    #[test]
+    fn faults_that_would_do_something_else_are_refused() {
+        let to_firmware = |s| Fault::parse(s, Direction::ToFirmware);
+        let to_drivers = |s| Fault::parse(s, Direction::ToDrivers);
+        // Silence is every message; with a message name it would be a drop.
+        assert!(to_firmware("silence:Imu@0+10").is_err());
+        assert!(to_firmware("silence@0+10").is_ok());
+        // A message only travels one way.
+        assert!(to_firmware("drop:MotorCommand@0+10").is_err());
+        assert!(to_firmware("corrupt:LegTargets@0+10").is_err());
+        assert!(to_drivers("drop:Imu@0+10").is_err());
+        assert!(to_drivers("drop:MotorCommand@0+10").is_ok());
+        assert!(to_firmware("drop:Imu@0+10").is_ok());
+        let e = to_firmware("drop:MotorCommand@0+10").unwrap_err();
+        assert!(e.contains("to-drivers"), "{e}");
+    }
+
+    #[test]
+    fn a_zero_delay_delivers_every_frame_in_place() {
+        let fault = Fault::parse("delay=0@0+10", Direction::ToFirmware).unwrap();
+        let mut link = FaultyLink::new(Mute, fault);
+        let frames: Vec<CanFrame> = (0..3u8)
+            .map(|k| Message::Imu(Imu::default()).encode(k))
+            .collect();
+        assert_eq!(link.distort(&frames, 0), frames);
+        assert_eq!(link.distort(&frames, 1000), frames);
     }
 
     #[test]

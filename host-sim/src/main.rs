@@ -97,8 +97,8 @@ struct BoundArgs {
     /// old), replay=N (the frame N = 1..15 of its periods old), unknown, silence
     /// (e.g. silence@1000+20). In-process, the firmware then runs on the
     /// simulated clock with its real-time watchdog timer.
-    #[arg(long, value_parser = |s: &str| Fault::parse(s, Direction::ToFirmware))]
-    fault: Option<Fault>,
+    #[arg(long, value_parser = parse_fault_syntax)]
+    fault: Option<String>,
     /// Which way the fault acts.
     #[arg(long, value_enum, default_value_t = Direction::ToFirmware, requires = "fault")]
     fault_direction: Direction,
@@ -106,6 +106,25 @@ struct BoundArgs {
 
 /// The committed mesh table.
 const DEFAULT_MESH: &str = "mesh-tables/tables/canid8.mesh";
+
+/// A fault's syntax, in either direction (which messages it may name
+/// depends on --fault-direction, checked once both are known).
+fn parse_fault_syntax(s: &str) -> Result<String, String> {
+    match Fault::parse(s, Direction::ToFirmware) {
+        Ok(_) => Ok(s.to_string()),
+        Err(e) => Fault::parse(s, Direction::ToDrivers)
+            .map(|_| s.to_string())
+            .map_err(|_| e),
+    }
+}
+
+/// Exits with clap's usage error (status 2) for `message`.
+fn usage_error(message: impl std::fmt::Display) -> ! {
+    use clap::CommandFactory;
+    Cli::command()
+        .error(clap::error::ErrorKind::ArgumentConflict, message)
+        .exit()
+}
 
 fn parse_gap(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s
@@ -173,10 +192,11 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         fault,
         fault_direction,
     } = a;
-    let fault = fault.map(|f| Fault {
-        direction: fault_direction,
-        ..f
-    });
+    let fault = match fault.map(|f| Fault::parse(&f, fault_direction)) {
+        Some(Err(e)) => usage_error(format!("--fault {e}")),
+        Some(Ok(f)) => Some(f),
+        None => None,
+    };
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);

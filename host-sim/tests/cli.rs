@@ -87,6 +87,21 @@ fn bad_arguments_are_refused_with_a_clear_message() {
             "not a canid message",
         ),
         (vec!["bound", "--fault", "silence@nan+2"], "must be between"),
+        (vec!["bound", "--fault", "silence:Imu@1+2"], "drop:Imu"),
+        (
+            vec!["bound", "--fault", "drop:MotorCommand@1+2"],
+            "to-drivers",
+        ),
+        (
+            vec![
+                "bound",
+                "--fault",
+                "drop:Imu@1+2",
+                "--fault-direction",
+                "to-drivers",
+            ],
+            "to-firmware",
+        ),
         (
             vec!["bound", "--answer-timeout-ms", "0", "--can", "x"],
             "answer-timeout-ms",
@@ -99,6 +114,34 @@ fn bad_arguments_are_refused_with_a_clear_message() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(expect), "{args:?}: {stderr}");
     }
+}
+
+#[test]
+fn a_command_fault_towards_the_drivers_runs() {
+    let dir = scratch("fault-drivers");
+    let out = bin()
+        .args([
+            "bound",
+            "--steps",
+            "2",
+            "--fault",
+            "drop:MotorCommand@100+20",
+        ])
+        .args(["--fault-direction", "to-drivers", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // 20 commands dropped: the drivers went without a fresh one.
+    assert!(
+        stdout.contains("MotorCommand ToDrivers from 100 ms for 20 ms: 20 frames touched"),
+        "{stdout}"
+    );
 }
 
 #[test]

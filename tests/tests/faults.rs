@@ -142,6 +142,19 @@ fn duplicates_and_unknown_ids_are_counted_and_change_nothing() {
 }
 
 #[test]
+fn a_zero_delay_changes_nothing() {
+    let run = |fault: &str| {
+        let fault = Fault::parse(fault, Direction::ToFirmware).unwrap();
+        let mut cl = faulty_u1_closed_loop(fault).unwrap().with_trajectory();
+        for _ in 0..6 {
+            cl.run_step().unwrap();
+        }
+        cl.trajectory.take().unwrap()
+    };
+    assert!(run("delay=0@1000+200") == run("silence@0+0"));
+}
+
+#[test]
 fn late_frames_are_refused_when_they_arrive_out_of_order() {
     let o = run("delay=3@1000+50", Direction::ToFirmware);
     assert!(o.firmware_refused > 0);
