@@ -20,11 +20,10 @@ use crate::nodes::{Applied, MotorDrivers, SensorNodes};
 use crate::sensing::sense;
 use crate::simulation::{Advance, ContactEvent, Failure, LegMode, SimConfig, Simulator};
 use crate::terrain::Terrain;
-use canid_firmware::host::{keep_table, started_firmware};
+use canid_firmware::host::started_firmware;
 pub use canid_firmware::host::{HostNavigator, HostPlanner};
 use canid_firmware::{Firmware, FirmwareConfig, FirmwareNode};
 use canid_shared::kinematics::Pose;
-use canid_shared::mesh_table::MeshTable;
 use canid_shared::protocol::{CanFrame, CONTROL_PERIOD_US};
 use canid_shared::{CommandFrame, ControllerId, DOF};
 
@@ -87,19 +86,8 @@ impl StepRecord {
     }
 }
 
-/// Reads a mesh table for the lifetime of the process (a tool loads one
-/// table and keeps it, as a board keeps it in flash).
-pub fn load_table(path: &std::path::Path) -> Result<MeshTable<'static>, crate::SimError> {
-    let bytes = std::fs::read(path).map_err(|e| crate::SimError::Io {
-        path: path.into(),
-        message: e.to_string(),
-        hint: "make it with `cargo run --release -p canid-mesh-tables -- mesh`",
-    })?;
-    keep_table(bytes).map_err(|e| crate::SimError::Format {
-        path: path.into(),
-        message: e.to_string(),
-    })
-}
+/// Moved to [`crate::files`] (typed errors, bounded reads).
+pub use crate::files::load_table;
 
 /// One frame on the bus, for the candump log.
 #[derive(Debug, Clone, Copy, PartialEq)]

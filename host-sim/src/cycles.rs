@@ -21,9 +21,9 @@ pub const DEFAULT_PATH: &str = "results/limit-cycles.json";
 
 /// The converged fixed point of controller `name` in the file at `path`.
 pub fn load_fixed_point(path: &Path, name: &str) -> Result<ApexState, SimError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Read {
         path: path.into(),
-        message: e.to_string(),
+        source,
         hint: "run `cargo run --release -p canid-mesh-tables -- limit-cycle` to make it",
     })?;
     let format = |message: String| SimError::Format {

@@ -14,6 +14,7 @@
 //! * [`sensing`]: state to sensor frame.
 //! * [`terrain`]: flat ground with gaps.
 //! * [`cycles`]: the committed limit cycles.
+//! * [`files`]: the mesh table file.
 //! * [`output`]: trajectory CSV and plot.
 
 pub mod apex;
@@ -22,6 +23,7 @@ pub mod closed_loop;
 pub mod cycles;
 pub mod error;
 pub mod faults;
+pub mod files;
 pub mod integrator;
 pub mod link;
 pub mod loopback;

@@ -7,13 +7,14 @@
 use canid_firmware::host::{configured_firmware, navigator, parse_controller, parse_time_scale};
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::can::{CanLink, Timing};
-use canid_host_sim::closed_loop::{com_position, com_velocity, load_table, ClosedLoop, StepRecord};
+use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
 use canid_host_sim::faults::{Direction, Fault, FaultyLink};
-use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess};
+use canid_host_sim::files::load_table;
+use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::candump_log;
 use canid_host_sim::output::{plot_run, trajectory_csv};
-use canid_host_sim::Failure;
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
+use canid_host_sim::{Failure, SimError};
 use canid_shared::protocol::CONTROL_PERIOD_US;
 use canid_shared::{ControllerId, ModelParams};
 use clap::{Parser, Subcommand};
@@ -176,7 +177,7 @@ enum Outcome {
     Fell,
 }
 
-fn bound(a: BoundArgs) -> Result<Outcome, String> {
+fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let BoundArgs {
         steps,
         out,
@@ -224,8 +225,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 timing,
                 std::time::Duration::from_millis(answer_timeout_ms),
                 time_scale,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             match fault {
                 Some(f) => Box::new(FaultyLink::new(link, f)),
                 None => Box::new(link),
@@ -248,8 +248,10 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 );
                 Some(navigator(table, open_loop))
             };
-            let firmware = configured_firmware(&FirmwareConfig::default(), &plan, navigator)
-                .map_err(|e| format!("--plan: {e}"))?;
+            let firmware = match configured_firmware(&FirmwareConfig::default(), &plan, navigator) {
+                Ok(f) => f,
+                Err(e) => usage_error(format!("--plan: {} controllers: {e}", plan.len())),
+            };
             match fault {
                 Some(f) => Box::new(FaultyLink::new(
                     InProcess::with_clock(firmware, FirmwareClock::Simulated),
@@ -297,16 +299,16 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 records.push(s);
             }
             Err(Failure::LinkLost) => {
-                let reason = cl
-                    .link_error
-                    .as_ref()
-                    .map(|e| e.to_string())
-                    .unwrap_or_default();
-                return Err(format!(
-                    "step {}: link lost at t = {:.4} s: {reason}",
+                canid_host_sim::say!(
+                    "step {}: link lost at t = {:.4} s",
                     k + 1,
                     cl.sim.state.time
-                ));
+                );
+                let e = cl
+                    .link_error
+                    .take()
+                    .unwrap_or(LinkError::Transport("no reason given".into()));
+                return Err(SimError::Link(e));
             }
             Err(failure) => {
                 canid_host_sim::say!(
@@ -338,18 +340,25 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let write = |path: &std::path::Path, text: String| {
+        std::fs::write(path, text).map_err(|source| SimError::Write {
+            path: path.into(),
+            source,
+        })
+    };
+    std::fs::create_dir_all(&out).map_err(|source| SimError::Write {
+        path: out.clone(),
+        source,
+    })?;
     let samples = cl.trajectory.take().unwrap_or_default();
     let csv_path = out.join("trajectory.csv");
-    std::fs::write(&csv_path, trajectory_csv(&samples))
-        .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    write(&csv_path, trajectory_csv(&samples))?;
     let log_path = out.join("bus.log");
     let interface = can.as_deref().unwrap_or("loopback");
-    std::fs::write(
+    write(
         &log_path,
         candump_log(cl.bus_log.as_deref().unwrap_or(&[]), interface),
-    )
-    .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    )?;
     canid_host_sim::say!("wrote {} (candump -l format)", log_path.display());
     let png_path = out.join("bound.png");
     plot_run(&png_path, &model, &samples, &records, &terrain)?;
@@ -453,11 +462,11 @@ fn print_bus_load() {
     );
 }
 
-fn write_dbc(out: Option<PathBuf>) -> Result<Outcome, String> {
+fn write_dbc(out: Option<PathBuf>) -> Result<Outcome, SimError> {
     let text = canid_shared::protocol::dbc::dbc();
     match out {
         Some(path) => {
-            std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?
+            std::fs::write(&path, text).map_err(|source| SimError::Write { path, source })?
         }
         None => canid_host_sim::say!("{}", text.trim_end()),
     }

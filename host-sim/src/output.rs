@@ -6,6 +6,7 @@
 use crate::closed_loop::{StepRecord, TickSample};
 use crate::model::{split, Leg, Model};
 use crate::terrain::Terrain;
+use crate::SimError;
 use canid_shared::kinematics::Pose;
 use canid_shared::Coordinate;
 use plotters::prelude::*;
@@ -48,10 +49,15 @@ pub fn trajectory_csv(samples: &[TickSample]) -> String {
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
-/// Registers the embedded DejaVu Sans as "sans-serif" for plotters.
-pub fn register_font() -> Result<(), String> {
-    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-        .map_err(|_| "embedded font is not a valid TTF".to_string())
+/// Registers the embedded DejaVu Sans as "sans-serif" for plotters, to
+/// draw `image` with.
+pub fn register_font(image: &Path) -> Result<(), SimError> {
+    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| {
+        SimError::Plot {
+            path: image.into(),
+            message: "the embedded font is not a valid TTF".into(),
+        }
+    })
 }
 
 type Series = Vec<(f64, f64)>;
@@ -83,9 +89,12 @@ pub fn plot_run(
     samples: &[TickSample],
     steps: &[StepRecord],
     terrain: &Terrain,
-) -> Result<(), String> {
-    register_font()?;
-    let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
+) -> Result<(), SimError> {
+    register_font(path)?;
+    let err = |e: &dyn std::fmt::Display| SimError::Plot {
+        path: path.into(),
+        message: e.to_string(),
+    };
     let root = BitMapBackend::new(path, (1400, 1500)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let panels = root.split_evenly((5, 1));

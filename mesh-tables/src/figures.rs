@@ -3,11 +3,15 @@
 //! guaranteed gap width against lookahead (Fig. 10's black line).
 
 use crate::sweep::{SweepCase, Verification};
+use crate::MeshToolError;
 use plotters::prelude::*;
 use std::path::Path;
 
-fn err(path: &Path, e: impl std::fmt::Display) -> String {
-    format!("plot {}: {e}", path.display())
+fn err(path: &Path, e: impl std::fmt::Display) -> MeshToolError {
+    MeshToolError::Plot {
+        path: path.into(),
+        message: e.to_string(),
+    }
 }
 
 /// A Fig. 9 map for one verification mode.
@@ -16,8 +20,8 @@ pub fn feasibility_map(
     title: &str,
     cases: &[SweepCase],
     pick: impl Fn(&SweepCase) -> Option<&Verification>,
-) -> Result<(), String> {
-    canid_host_sim::output::register_font()?;
+) -> Result<(), MeshToolError> {
+    canid_host_sim::output::register_font(path)?;
     let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let (area, legend) = root.split_vertically(520);
@@ -77,8 +81,8 @@ pub fn feasibility_map(
 pub type WidthLine<'a> = (&'a str, &'a [(f64, f64)], RGBColor);
 
 /// Fig. 10's line for both modes.
-pub fn guaranteed_width_plot(path: &Path, lines: &[WidthLine]) -> Result<(), String> {
-    canid_host_sim::output::register_font()?;
+pub fn guaranteed_width_plot(path: &Path, lines: &[WidthLine]) -> Result<(), MeshToolError> {
+    canid_host_sim::output::register_font(path)?;
     let root = BitMapBackend::new(path, (900, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let mut chart = ChartBuilder::on(&root)

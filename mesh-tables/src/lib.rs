@@ -5,10 +5,13 @@
 //! * [`mesh`]: the reachable apex states (paper Alg. 1).
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
 //! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
+//! * [`error`]: the tools' error type.
 
+pub mod error;
 pub mod figures;
 pub mod limit_cycle;
 pub mod mesh;
 pub mod sweep;
 
+pub use error::MeshToolError;
 pub use limit_cycle::{find_limit_cycle, LimitCycle, NewtonSettings};

@@ -4,10 +4,10 @@ use canid_firmware::FirmwareConfig;
 use canid_host_sim::integrator::Tolerances;
 use canid_host_sim::{Model, SimConfig};
 use canid_mesh_tables::limit_cycle::{crude_apex, settle_guess};
-use canid_mesh_tables::{find_limit_cycle, LimitCycle, NewtonSettings};
+use canid_mesh_tables::{find_limit_cycle, LimitCycle, MeshToolError, NewtonSettings};
 use canid_shared::{ControllerId, ModelParams};
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -40,7 +40,7 @@ enum Command {
     Mesh {
         /// Distance threshold d_thr of eq. (1), in units of sigma (the paper's
         /// 0.5 makes a mesh too large for us: see the README).
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = parse_dthr)]
         dthr: f64,
         /// Stop with an error when the mesh grows past this many nodes.
         #[arg(long, default_value_t = 65_000)]
@@ -61,8 +61,8 @@ enum Command {
         /// The mesh table.
         #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
         mesh: PathBuf,
-        /// Grid step, m.
-        #[arg(long, default_value_t = 0.05)]
+        /// Grid step, m (0.01 to 0.7).
+        #[arg(long, default_value_t = 0.05, value_parser = parse_grid_step)]
         step: f64,
         /// The limit-cycle file (the start apex).
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
@@ -99,13 +99,10 @@ fn sweep(
     step: f64,
     limit_cycles: PathBuf,
     recover: bool,
-) -> Result<(), String> {
+) -> Result<(), MeshToolError> {
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
-    if !(step.is_finite() && (0.01..=0.7).contains(&step)) {
-        return Err(format!("--step {step}: must be between 0.01 and 0.7 m"));
-    }
-    let table = canid_host_sim::closed_loop::load_table(&mesh)?;
+    let table = canid_host_sim::files::load_table(&mesh)?;
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let cases = grid(step);
     let t0 = std::time::Instant::now();
@@ -126,7 +123,7 @@ fn sweep(
         guaranteed_width_open_loop: guaranteed_width(&results, |c| ok(&c.open_loop)),
         guaranteed_width_replan: guaranteed_width(&results, |c| ok(&c.replan)),
     };
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    create_dir_all(&out)?;
     canid_host_sim::say!(
         "{} cases in {wall:.1} s: {} planned (mean {:.1} steps), crossed open loop {}, with replanning {}",
         summary.cases, summary.planned, summary.mean_plan_length, summary.open_loop_success, summary.replan_success
@@ -181,8 +178,8 @@ fn sweep(
         summary,
         cases: results,
     };
-    let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("sweep.json"), json + "\n").map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&file)?;
+    write(&out.join("sweep.json"), json + "\n")?;
     canid_host_sim::say!("wrote {}/sweep.json and three figures", out.display());
     Ok(())
 }
@@ -197,11 +194,29 @@ impl canid_mesh_tables::mesh::Progress for Bar {
     }
 }
 
-fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf, max_nodes: usize) -> Result<(), String> {
+/// Creates `dir` and its parents.
+fn create_dir_all(dir: &Path) -> Result<(), MeshToolError> {
+    std::fs::create_dir_all(dir).map_err(|source| MeshToolError::Write {
+        path: dir.into(),
+        source,
+    })
+}
+
+/// Writes `bytes` to `path`.
+fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), MeshToolError> {
+    std::fs::write(path, bytes).map_err(|source| MeshToolError::Write {
+        path: path.into(),
+        source,
+    })
+}
+
+fn mesh(
+    dthr: f64,
+    out: PathBuf,
+    limit_cycles: PathBuf,
+    max_nodes: usize,
+) -> Result<(), MeshToolError> {
     use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext};
-    if !(dthr.is_finite() && dthr > 0.0 && dthr <= 100.0) {
-        return Err(format!("--dthr {dthr}: must be above 0 and at most 100"));
-    }
     let seed = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let ctx = StepContext {
         model: Model::new(ModelParams::CANID),
@@ -216,17 +231,16 @@ fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf, max_nodes: usize) -> Res
         indicatif::ProgressStyle::with_template(
             "{elapsed_precise} [{bar:40}] {pos}/{len} steps, {msg}",
         )
-        .map_err(|e| e.to_string())?,
+        .map_err(|e| MeshToolError::Progress(e.to_string()))?,
     );
     let mesh = generate(&ctx, &seed, dthr, mean, sigma, max_nodes, &Bar(bar.clone()))?;
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    let bytes =
-        canid_shared::mesh_table::encode(&mesh.table_contents()).map_err(|e| e.to_string())?;
+    let bytes = canid_shared::mesh_table::encode(&mesh.table_contents())?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        create_dir_all(dir)?;
     }
-    std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+    write(&out, &bytes)?;
     canid_host_sim::say!(
         "d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail",
         mesh.nodes.len(),
@@ -252,7 +266,7 @@ fn mesh(dthr: f64, out: PathBuf, limit_cycles: PathBuf, max_nodes: usize) -> Res
     Ok(())
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> Result<(), MeshToolError> {
     match cli.command {
         Command::Mesh {
             dthr,
@@ -299,7 +313,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 &crude,
                 30,
             )
-            .map_err(|e| format!("u1 fell from the crude initial guess: {e}"))?;
+            .map_err(MeshToolError::Fell)?;
             let primary = find_limit_cycle(
                 &model,
                 &config,
@@ -365,20 +379,42 @@ fn run(cli: Cli) -> Result<(), String> {
                 );
             }
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                create_dir_all(dir)?;
             }
-            let json = serde_json::to_string_pretty(&cycles).map_err(|e| e.to_string())?;
-            std::fs::write(&out, json + "\n").map_err(|e| format!("{}: {e}", out.display()))?;
+            let json = serde_json::to_string_pretty(&cycles)?;
+            write(&out, json + "\n")?;
             canid_host_sim::say!(
                 "wrote {} in {:.1} s",
                 out.display(),
                 start.elapsed().as_secs_f64()
             );
             if !cycles[0].stable {
-                return Err("u1 did not come out stable".into());
+                return Err(MeshToolError::Unstable);
             }
             Ok(())
         }
+    }
+}
+
+fn parse_number(s: &str) -> Result<f64, String> {
+    s.parse().map_err(|_| format!("'{s}': not a number"))
+}
+
+fn parse_dthr(s: &str) -> Result<f64, String> {
+    let v = parse_number(s)?;
+    if v.is_finite() && v > 0.0 && v <= 100.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: d_thr must be above 0 and at most 100"))
+    }
+}
+
+fn parse_grid_step(s: &str) -> Result<f64, String> {
+    let v = parse_number(s)?;
+    if v.is_finite() && (0.01..=0.7).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v}: the grid step must be between 0.01 and 0.7 m"))
     }
 }
 

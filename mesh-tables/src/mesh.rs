@@ -15,6 +15,7 @@
 //! inserted one by one in (node, controller) order, so the mesh does not
 //! depend on thread timing.
 
+use crate::MeshToolError;
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::apex::APEX_DIM;
 use canid_host_sim::{apex_map, ApexState, Failure, Leg, Model, SimConfig, StepRecord};
@@ -42,16 +43,18 @@ pub struct Mesh {
     pub distance_threshold: f64,
 }
 
-/// The numeric failure code stored in the table.
-pub fn failure_code(f: &Failure) -> FailureCode {
-    match f {
+/// The numeric failure code stored in the table. A lost link is no failure
+/// of the robot (and cannot happen in-process): it is an error, not stored.
+pub fn failure_code(f: &Failure) -> Result<FailureCode, MeshToolError> {
+    Ok(match f {
         Failure::ToeInGap { .. } => FailureCode::ToeInGap,
         Failure::BodyOnGround { .. } => FailureCode::BodyOnGround,
         Failure::PitchLimit { .. } => FailureCode::PitchLimit,
         Failure::NoApex { .. } => FailureCode::NoApex,
         Failure::NonFinite => FailureCode::NonFinite,
-        Failure::EventStorm | Failure::LinkLost => FailureCode::EventStorm,
-    }
+        Failure::EventStorm => FailureCode::EventStorm,
+        Failure::LinkLost => return Err(MeshToolError::LinkLost),
+    })
 }
 
 /// What the simulator needs to take one mesh step.
@@ -183,7 +186,7 @@ pub fn generate(
     sigma: [f64; APEX_DIM],
     max_nodes: usize,
     progress: &dyn Progress,
-) -> Result<Mesh, String> {
+) -> Result<Mesh, MeshToolError> {
     let max_nodes = max_nodes.min(MAX_NODES);
     let controllers: Vec<ControllerId> = ControllerId::all().collect();
     let c = controllers.len();
@@ -217,16 +220,17 @@ pub fn generate(
         for (k, (result, z, near)) in results.into_iter().enumerate() {
             let (from, u) = (layer[k / c], k % c);
             let successor = match (&result, z) {
-                (Err(f), _) => Successor::Failed(failure_code(f)),
+                (Err(f), _) => Successor::Failed(failure_code(f)?),
                 (Ok(step), Some(z)) => {
                     // Nodes added earlier in this layer count too, in order.
                     let late = nearest_in(&zs, frozen..zs.len(), &z);
                     let (best, d2) = if late.1 < near.1 { late } else { near };
                     if d2 > thr2 {
                         if nodes.len() >= max_nodes {
-                            return Err(format!(
-                                "mesh exceeds {max_nodes} nodes (after {done} simulated steps): raise d_thr"
-                            ));
+                            return Err(MeshToolError::TooManyNodes {
+                                max: max_nodes,
+                                simulated: done,
+                            });
                         }
                         nodes.push(step.end_apex());
                         zs.push(z);
@@ -244,10 +248,13 @@ pub fn generate(
         progress.update(done, done + (next.len() * c) as u64, nodes.len());
         layer = next;
     }
-    let transitions = transitions
-        .into_iter()
-        .collect::<Option<Vec<_>>>()
-        .ok_or("internal: a node's transitions were not all simulated")?;
+    let transitions =
+        transitions
+            .into_iter()
+            .collect::<Option<Vec<_>>>()
+            .ok_or(MeshToolError::Internal(
+                "a node's transitions were not all simulated",
+            ))?;
     Ok(Mesh {
         nodes,
         transitions,
@@ -301,5 +308,22 @@ impl Mesh {
             state_mean: self.mean.map(|v| v as f32),
             sigma: self.sigma.map(|v| v as f32),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lost_link_is_an_error_not_a_stored_failure() {
+        assert!(matches!(
+            failure_code(&Failure::LinkLost),
+            Err(MeshToolError::LinkLost)
+        ));
+        assert!(matches!(
+            failure_code(&Failure::EventStorm),
+            Ok(FailureCode::EventStorm)
+        ));
     }
 }

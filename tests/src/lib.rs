@@ -47,7 +47,7 @@ pub fn faulty_u1_closed_loop(
 /// The committed mesh table.
 pub fn committed_table(
 ) -> Result<canid_shared::mesh_table::MeshTable<'static>, canid_host_sim::SimError> {
-    canid_host_sim::closed_loop::load_table(
+    canid_host_sim::files::load_table(
         concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../mesh-tables/tables/canid8.mesh"

@@ -5,7 +5,7 @@
 #![allow(clippy::expect_used, clippy::panic)]
 
 use canid_firmware::{Navigator, PlanMode, PlannerConfig};
-use canid_host_sim::closed_loop::load_table;
+use canid_host_sim::files::load_table;
 use canid_host_sim::model::split;
 use canid_host_sim::{Gap, Leg, Terrain};
 use canid_shared::Coordinate;
