@@ -13,7 +13,8 @@
 //! for bad arguments, 1 when the interface or the mesh cannot be opened.
 
 use canid_firmware::host::{
-    configured_firmware, keep_table, navigator, parse_controller, parse_time_scale, HostPlanner,
+    configured_firmware, keep_table, navigator, parse_controller, parse_time_scale,
+    read_table_file, HostPlanner,
 };
 use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
 use canid_shared::ControllerId;
@@ -82,7 +83,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let navigator = if cli.no_mesh {
         None
     } else {
-        let bytes = std::fs::read(&cli.mesh).map_err(|e| {
+        let bytes = read_table_file(&cli.mesh).map_err(|e| {
             format!(
                 "{}: {e} (make it with `cargo run --release -p canid-mesh-tables -- mesh`, or pass --no-mesh)",
                 cli.mesh.display()

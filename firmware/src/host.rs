@@ -5,7 +5,7 @@ use crate::navigator::{ApexObservation, ApexPlanner, Navigator, PlanMode};
 use crate::planner::PlannerConfig;
 use crate::schedule::ControllerSchedule;
 use crate::{Firmware, FirmwareConfig, FirmwareError};
-use canid_shared::mesh_table::MeshTable;
+use canid_shared::mesh_table::{MeshTable, MAX_TABLE_BYTES};
 use canid_shared::{ControllerId, SharedError};
 use std::boxed::Box;
 use std::vec::Vec;
@@ -42,6 +42,31 @@ impl core::fmt::Debug for HostPlanner {
             None => write!(f, "HostPlanner(none)"),
         }
     }
+}
+
+/// Reads the file at `path`, refusing one longer than `budget` bytes
+/// (`ErrorKind::FileTooLarge`) after reading at most one byte past it: an
+/// input file is never read beyond its budget, whatever it is (a device
+/// such as /dev/zero, a huge file).
+pub fn read_bounded(path: &std::path::Path, budget: usize) -> std::io::Result<Vec<u8>> {
+    use std::io::Read as _;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(budget as u64 + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() > budget {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::FileTooLarge,
+            format!("larger than its budget of {budget} bytes"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// Reads a mesh table file, no longer than the longest valid table
+/// ([`MAX_TABLE_BYTES`]).
+pub fn read_table_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
+    read_bounded(path, MAX_TABLE_BYTES)
 }
 
 /// Parses a mesh table kept for the rest of the process (a host loads one

@@ -2,6 +2,7 @@
 //! (`results/limit-cycles.json`).
 
 use crate::{ApexState, SimError};
+use canid_firmware::host::read_bounded;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -16,15 +17,22 @@ pub struct CycleRecord {
     pub fixed_point: ApexState,
 }
 
+/// The largest limit-cycle file read, bytes (the committed one is 7 KB).
+pub const BUDGET_BYTES: usize = 1 << 20;
+
 /// The committed limit-cycle file, relative to the workspace root.
 pub const DEFAULT_PATH: &str = "results/limit-cycles.json";
 
 /// The converged fixed point of controller `name` in the file at `path`.
 pub fn load_fixed_point(path: &Path, name: &str) -> Result<ApexState, SimError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SimError::Read {
+    let bytes = read_bounded(path, BUDGET_BYTES).map_err(|source| SimError::Read {
         path: path.into(),
         source,
         hint: "run `cargo run --release -p canid-mesh-tables -- limit-cycle` to make it",
+    })?;
+    let text = String::from_utf8(bytes).map_err(|_| SimError::Format {
+        path: path.into(),
+        message: "not a limit-cycle file: not UTF-8 text".into(),
     })?;
     let format = |message: String| SimError::Format {
         path: path.into(),

@@ -2,14 +2,15 @@
 //! limit cycles are read in [`crate::cycles`]).
 
 use crate::SimError;
-use canid_firmware::host::keep_table;
+use canid_firmware::host::{keep_table, read_table_file};
 use canid_shared::mesh_table::MeshTable;
 use std::path::Path;
 
 /// Reads a mesh table for the lifetime of the process (a tool loads one
-/// table and keeps it, as a board keeps it in flash).
+/// table and keeps it, as a board keeps it in flash). No more than the
+/// longest valid table is read.
 pub fn load_table(path: &Path) -> Result<MeshTable<'static>, SimError> {
-    let bytes = std::fs::read(path).map_err(|source| SimError::Read {
+    let bytes = read_table_file(path).map_err(|source| SimError::Read {
         path: path.into(),
         source,
         hint: "make it with `cargo run --release -p canid-mesh-tables -- mesh`",

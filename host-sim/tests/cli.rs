@@ -1,6 +1,9 @@
 //! The main job from the command line: it runs, writes its files, is
 //! deterministic, and refuses bad input with a clear message.
 
+// Test helpers outside #[test] functions may panic: that is a test failure.
+#![allow(clippy::expect_used)]
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -163,6 +166,69 @@ fn a_missing_or_corrupt_limit_cycle_file_is_an_error_not_a_panic() {
         assert_eq!(out.status.code(), Some(1), "{stderr}");
         assert!(stderr.contains(expect), "{stderr}");
         assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
+
+/// Runs `args` under a 4 GB address-space limit and a deadline: an
+/// unbounded read of /dev/zero would abort (or run for ever) instead of
+/// exiting with a message.
+fn run_bounded(bin: &str, args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4000000; exec \"$0\" \"$@\"")
+        .arg(bin)
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    loop {
+        if let Some(status) = child.try_wait().expect("waits") {
+            let mut stderr = String::new();
+            use std::io::Read as _;
+            let _ = child
+                .stderr
+                .take()
+                .map(|mut e| e.read_to_string(&mut stderr));
+            return (status.code(), stderr);
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            return (None, "did not finish within 30 s".into());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn inputs_larger_than_their_budget_are_refused_not_read_for_ever() {
+    let bin = env!("CARGO_BIN_EXE_canid-host-sim");
+    for args in [
+        [
+            "bound",
+            "--steps",
+            "1",
+            "--gap",
+            "1.2:0.4",
+            "--mesh",
+            "/dev/zero",
+        ],
+        [
+            "bound",
+            "--steps",
+            "1",
+            "--limit-cycles",
+            "/dev/zero",
+            "--out",
+            "/tmp/x",
+        ],
+    ] {
+        let (code, stderr) = run_bounded(bin, &args);
+        assert_eq!(code, Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains("budget"), "{args:?}: {stderr}");
     }
 }
 

@@ -32,6 +32,17 @@ pub const NODE_RECORD_LEN: usize = 2 * STATE_DIM;
 pub const TRANSITION_RECORD_LEN: usize = 8;
 /// Scaled-state units per sigma.
 pub const SCALE: f32 = 1000.0;
+/// The largest header the writer produces, bytes.
+pub const MAX_HEADER_LEN: usize = 256;
+/// The longest valid table of this format, bytes (65519 nodes of the
+/// seven controllers, about 5.6 MB): hosts read no more of a table file
+/// than this, so no valid table is refused and nothing else is read for
+/// ever. (A board's flash budget, 512 KiB, is smaller: see the README.)
+pub const MAX_TABLE_BYTES: usize = 2
+    + MAX_HEADER_LEN
+    + (FAILED_BASE as usize - 1)
+        * (NODE_RECORD_LEN + crate::controller::CONTROLLERS.len() * TRANSITION_RECORD_LEN)
+    + 4;
 const FAILED_BASE: u16 = 0xFFF0;
 const NO_FOOTHOLD: i16 = i16::MIN;
 
@@ -397,7 +408,7 @@ pub fn encode(c: &TableContents) -> Result<Vec<u8>, SharedError> {
         sigma: c.sigma,
     };
     header.validate()?;
-    let mut buffer = [0u8; 256];
+    let mut buffer = [0u8; MAX_HEADER_LEN];
     let header_bytes: &[u8] =
         postcard::to_slice(&header, &mut buffer).map_err(|_| SharedError::TableHeader)?;
     let mut out = Vec::with_capacity(2 + header_bytes.len() + n * (NODE_RECORD_LEN + 8 * 7) + 4);
@@ -553,7 +564,7 @@ mod tests {
         let header_len = u16::from_le_bytes([good[0], good[1]]) as usize;
         let mut header: TableHeader = postcard::from_bytes(&good[2..2 + header_len]).unwrap();
         edit(&mut header);
-        let mut buffer = [0u8; 256];
+        let mut buffer = [0u8; MAX_HEADER_LEN];
         let header_bytes = postcard::to_slice(&header, &mut buffer).unwrap();
         let mut body = good[2 + header_len..good.len() - 4].to_vec();
         // A different controller count: as many transition records as it says.
@@ -625,6 +636,15 @@ mod tests {
         let mut c = small();
         c.sigma[4] = 0.0;
         assert!(matches!(encode(&c), Err(SharedError::TableInconsistent(_))));
+    }
+
+    #[test]
+    fn the_longest_valid_table_is_within_the_read_limit() {
+        let bytes = encode(&small()).unwrap();
+        let header_len = u16::from_le_bytes([bytes[0], bytes[1]]) as usize;
+        assert!(header_len <= MAX_HEADER_LEN);
+        // 65519 nodes of seven controllers: 86 bytes each.
+        assert_eq!(MAX_TABLE_BYTES, 2 + 256 + 65_519 * 86 + 4);
     }
 
     #[test]

@@ -1,0 +1,31 @@
+//! The firmware host refuses bad inputs with a message and the documented
+//! status, before it opens the CAN interface.
+
+use std::process::Command;
+
+#[test]
+fn a_mesh_larger_than_its_budget_is_refused_not_read_for_ever() {
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4000000; exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_canid-firmware"))
+        .args(["--can", "vcan0", "--mesh", "/dev/zero"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("waits") {
+            break Some(status);
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let out = child.wait_with_output().expect("output");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(status.and_then(|s| s.code()), Some(1), "{stderr}");
+    assert!(stderr.contains("budget"), "{stderr}");
+}
