@@ -16,6 +16,7 @@ use canid_firmware::host::{
     configured_firmware, keep_table, navigator, parse_controller, parse_time_scale,
     read_table_file, HostPlanner,
 };
+use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
 use canid_shared::ControllerId;
 use clap::{Parser, ValueEnum};
@@ -45,7 +46,8 @@ struct Cli {
     /// Timing mode; must match the simulator's `--timing`.
     #[arg(long, value_enum, default_value_t = Timing::Lockstep)]
     timing: Timing,
-    /// Controllers for the first steps, comma separated (as `bound --plan`).
+    /// Controllers for the first steps, comma separated (as `bound --plan`,
+    /// at most 65).
     #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
     plan: Vec<ControllerId>,
     /// The mesh table to plan with when the terrain sensor reports a gap.
@@ -194,7 +196,21 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    let cli = Cli::parse();
+    if cli.plan.len() > SCHEDULE_CAPACITY + 1 {
+        use clap::CommandFactory;
+        Cli::command()
+            .error(
+                clap::error::ErrorKind::ValueValidation,
+                format!(
+                    "--plan: {} controllers, at most {} (the first step and a schedule of {SCHEDULE_CAPACITY})",
+                    cli.plan.len(),
+                    SCHEDULE_CAPACITY + 1
+                ),
+            )
+            .exit();
+    }
+    match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

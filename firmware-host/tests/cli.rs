@@ -29,3 +29,21 @@ fn a_mesh_larger_than_its_budget_is_refused_not_read_for_ever() {
     assert_eq!(status.and_then(|s| s.code()), Some(1), "{stderr}");
     assert!(stderr.contains("budget"), "{stderr}");
 }
+
+#[test]
+fn bad_arguments_exit_with_status_2() {
+    let plan_66 = vec!["u1"; 66].join(",");
+    for args in [
+        vec!["--can", "vcan0", "--plan", plan_66.as_str()],
+        vec!["--can", "vcan0", "--plan", "warp"],
+        vec!["--can", "vcan0", "--time-scale", "0"],
+        vec!["--plan", "u1"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-firmware"))
+            .args(&args)
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    }
+}

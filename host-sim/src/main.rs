@@ -5,14 +5,15 @@
 //! I/O and input-file errors.
 
 use canid_firmware::host::{configured_firmware, navigator, parse_controller, parse_time_scale};
+use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::can::{CanLink, Timing};
+use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
 use canid_host_sim::faults::{Direction, Fault, FaultyLink};
 use canid_host_sim::files::load_table;
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
-use canid_host_sim::output::candump_log;
-use canid_host_sim::output::{plot_run, trajectory_csv};
+use canid_host_sim::output::{plot_run, RunFiles};
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
 use canid_host_sim::{Failure, SimError};
 use canid_shared::protocol::CONTROL_PERIOD_US;
@@ -52,8 +53,11 @@ enum Command {
 /// The `bound` command's arguments.
 #[derive(clap::Args)]
 struct BoundArgs {
-    /// Number of apex-to-apex steps.
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    /// Number of apex-to-apex steps, at most 10000. A step is about 0.25 s
+    /// simulated and 150 KB of trajectory.csv and bus.log, which are written
+    /// as the run goes (10000 steps: about 1.5 GB); the plot shows the
+    /// first 60 s.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=MAX_STEPS))]
     steps: u32,
     /// Output directory.
     #[arg(long, default_value = "runs/bound")]
@@ -63,18 +67,21 @@ struct BoundArgs {
     #[arg(long, value_parser = parse_gap)]
     gap: Vec<(f64, f64)>,
     /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
-    /// fl+5, fl-5, f+2, f-2); u1 afterwards.
-    #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
+    /// fl+5, fl-5, f+2, f-2; at most 65); u1 afterwards. In-process only
+    /// (with --can, give it to canid-firmware).
+    #[arg(long, value_delimiter = ',', value_parser = parse_controller, conflicts_with = "can")]
     plan: Vec<ControllerId>,
     /// The limit-cycle file to start from.
     #[arg(long, default_value = cycles::DEFAULT_PATH)]
     limit_cycles: PathBuf,
     /// The mesh table the firmware plans with when a gap is ahead.
-    #[arg(long, default_value = DEFAULT_MESH)]
+    /// In-process only (with --can, give it to canid-firmware).
+    #[arg(long, default_value = DEFAULT_MESH, conflicts_with = "can")]
     mesh: PathBuf,
     /// Plan once when the gap comes into view and run the plan open loop
-    /// (the paper's way) instead of replanning at every apex.
-    #[arg(long)]
+    /// (the paper's way) instead of replanning at every apex. In-process
+    /// only (with --can, give it to canid-firmware).
+    #[arg(long, conflicts_with = "can")]
     open_loop: bool,
     /// Run the firmware as another process over this SocketCAN interface
     /// (start `canid-firmware --can IFACE` first) instead of in-process.
@@ -97,7 +104,9 @@ struct BoundArgs {
     /// of drop, delay=MS, duplicate, corrupt, replay (the frame 100 ms
     /// old), replay=N (the frame N = 1..15 of its periods old), unknown, silence
     /// (e.g. silence@1000+20). In-process, the firmware then runs on the
-    /// simulated clock with its real-time watchdog timer.
+    /// simulated clock with its real-time watchdog timer; over CAN only
+    /// with --timing realtime (the lockstep firmware's clock is the count
+    /// of sensor cycles, which a fault stops or skews).
     #[arg(long, value_parser = parse_fault_syntax)]
     fault: Option<String>,
     /// Which way the fault acts.
@@ -107,6 +116,12 @@ struct BoundArgs {
 
 /// The committed mesh table.
 const DEFAULT_MESH: &str = "mesh-tables/tables/canid8.mesh";
+
+/// The most steps a run takes (see `--steps`).
+const MAX_STEPS: i64 = 10_000;
+
+/// The plot shows at most this many control ticks (60 s).
+const PLOT_TICKS: usize = 60_000;
 
 /// A fault's syntax, in either direction (which messages it may name
 /// depends on --fault-direction, checked once both are known).
@@ -174,7 +189,9 @@ fn print_row(model: &Model, index: usize, s: &StepRecord) {
 
 enum Outcome {
     Completed,
-    Fell,
+    /// The robot fell; the outputs could not be written if there is an
+    /// error (the fall still decides the exit status).
+    Fell(Option<SimError>),
 }
 
 fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
@@ -198,6 +215,18 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         Some(Ok(f)) => Some(f),
         None => None,
     };
+    if fault.is_some() && can.is_some() && timing == Timing::Lockstep {
+        usage_error(
+            "--fault over --can needs --timing realtime: the lockstep firmware's clock is the count of sensor cycles, which a fault stops or skews",
+        );
+    }
+    if plan.len() > SCHEDULE_CAPACITY + 1 {
+        usage_error(format!(
+            "--plan: {} controllers, at most {} (the first step and a schedule of {SCHEDULE_CAPACITY})",
+            plan.len(),
+            SCHEDULE_CAPACITY + 1
+        ));
+    }
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
@@ -214,7 +243,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let link: Box<dyn FirmwareLink> = match &can {
         Some(interface) => {
             canid_host_sim::say!(
-                "firmware over CAN on {interface}, {} timing (canid-firmware must run there with the same --plan, --mesh and --open-loop)",
+                "firmware over CAN on {interface}, {} timing (canid-firmware runs there with its own --plan, --mesh and --open-loop)",
                 match timing {
                     Timing::Lockstep => "lockstep",
                     Timing::Realtime => "real-time",
@@ -261,6 +290,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
             }
         }
     };
+    let mut files = RunFiles::create(&out, can.as_deref().unwrap_or("loopback"))?;
     let mut cl = ClosedLoop::with_link(
         model.clone(),
         terrain.clone(),
@@ -291,9 +321,26 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     );
     let wall = std::time::Instant::now();
     let mut records = Vec::new();
-    let mut outcome = Outcome::Completed;
+    let mut plotted: Vec<TickSample> = Vec::new();
+    let mut fell = false;
+    let mut write_error = None;
     for k in 0..steps as usize {
-        match cl.run_step() {
+        let step = cl.run_step();
+        // What the step logged goes to the files now (until a write
+        // fails: the run goes on, its result is still the exit status), and
+        // to the plot while it has room.
+        let ticks = cl
+            .trajectory
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default();
+        let frames = cl.bus_log.as_mut().map(std::mem::take).unwrap_or_default();
+        let room = PLOT_TICKS.saturating_sub(plotted.len());
+        plotted.extend(ticks.iter().take(room));
+        if write_error.is_none() {
+            write_error = files.append(&ticks, &frames).err();
+        }
+        match step {
             Ok(s) => {
                 print_row(&model, k, &s);
                 records.push(s);
@@ -316,9 +363,11 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
                     k + 1,
                     cl.sim.state.time
                 );
-                outcome = Outcome::Fell;
-                break;
+                fell = true;
             }
+        }
+        if fell {
+            break;
         }
     }
     let wall_s = wall.elapsed().as_secs_f64();
@@ -340,30 +389,37 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
-    let write = |path: &std::path::Path, text: String| {
-        std::fs::write(path, text).map_err(|source| SimError::Write {
-            path: path.into(),
-            source,
-        })
+    let written = match write_error {
+        Some(e) => Err(e),
+        None => write_outputs(files, &model, &plotted, &records, &terrain),
     };
-    std::fs::create_dir_all(&out).map_err(|source| SimError::Write {
-        path: out.clone(),
-        source,
-    })?;
-    let samples = cl.trajectory.take().unwrap_or_default();
-    let csv_path = out.join("trajectory.csv");
-    write(&csv_path, trajectory_csv(&samples))?;
-    let log_path = out.join("bus.log");
-    let interface = can.as_deref().unwrap_or("loopback");
-    write(
-        &log_path,
-        candump_log(cl.bus_log.as_deref().unwrap_or(&[]), interface),
-    )?;
+    match (fell, written) {
+        (true, written) => Ok(Outcome::Fell(written.err())),
+        (false, written) => written.map(|_| Outcome::Completed),
+    }
+}
+
+/// Finishes the streamed files and draws the plot (of the plotted ticks
+/// and the steps within them).
+fn write_outputs(
+    files: RunFiles,
+    model: &Model,
+    plotted: &[TickSample],
+    records: &[StepRecord],
+    terrain: &Terrain,
+) -> Result<(), SimError> {
+    let png_path = files.png.clone();
+    let (csv_path, log_path) = files.finish()?;
     canid_host_sim::say!("wrote {} (candump -l format)", log_path.display());
-    let png_path = out.join("bound.png");
-    plot_run(&png_path, &model, &samples, &records, &terrain)?;
+    let end = plotted.last().map_or(0.0, |t| t.time);
+    let steps: Vec<StepRecord> = records
+        .iter()
+        .filter(|r| r.start_time <= end)
+        .cloned()
+        .collect();
+    plot_run(&png_path, model, plotted, &steps, terrain)?;
     canid_host_sim::say!("wrote {} and {}", csv_path.display(), png_path.display());
-    Ok(outcome)
+    Ok(())
 }
 
 fn report_link(cl: &mut ClosedLoop) {
@@ -485,7 +541,12 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(Outcome::Completed) => ExitCode::SUCCESS,
-        Ok(Outcome::Fell) => ExitCode::from(3),
+        Ok(Outcome::Fell(write_error)) => {
+            if let Some(e) = write_error {
+                eprintln!("error: {e}");
+            }
+            ExitCode::from(3)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

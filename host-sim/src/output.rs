@@ -1,4 +1,7 @@
-//! Run outputs: the per-tick trajectory CSV and the PNG plot.
+//! Run outputs: the per-tick trajectory CSV, the candump bus log and the
+//! PNG plot. [`RunFiles`] creates them before a run starts (so an
+//! unwritable directory is found first) and streams the CSV and the log as
+//! the run goes (so their size is bounded by the disk, not the memory).
 //!
 //! The CSV prints every float with Rust's shortest round-trip formatting, so
 //! the same run gives the same bytes and the values read back exactly.
@@ -11,7 +14,8 @@ use canid_shared::kinematics::Pose;
 use canid_shared::Coordinate;
 use plotters::prelude::*;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
 
 /// The CSV header.
 pub const CSV_HEADER: &str = "time_s,th1_rad,th2_rad,th3_rad,th4_rad,r1_m,r4_m,x1_m,y1_m,\
@@ -24,6 +28,12 @@ pub fn trajectory_csv(samples: &[TickSample]) -> String {
     let mut out = String::with_capacity(samples.len() * 400);
     out.push_str(CSV_HEADER);
     out.push('\n');
+    csv_rows(&mut out, samples);
+    out
+}
+
+/// Appends one CSV row per sample to `out`.
+pub fn csv_rows(out: &mut String, samples: &[TickSample]) {
     for s in samples {
         let _ = write!(out, "{}", s.time);
         for v in s.x {
@@ -44,7 +54,6 @@ pub fn trajectory_csv(samples: &[TickSample]) -> String {
         }
         let _ = writeln!(out, ",{},{}", s.controller.name(), s.phase);
     }
-    out
 }
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -280,8 +289,17 @@ pub fn plot_run(
 /// The bus log in `candump -l` format: `(seconds.micros) iface ID#DATA`,
 /// stamped with simulated time (so a lockstep log is the same every run).
 pub fn candump_log(frames: &[crate::closed_loop::LoggedFrame], interface: &str) -> String {
-    use std::fmt::Write;
     let mut out = String::with_capacity(frames.len() * 40);
+    candump_lines(&mut out, frames, interface);
+    out
+}
+
+/// Appends one `candump -l` line per frame to `out`.
+pub fn candump_lines(
+    out: &mut String,
+    frames: &[crate::closed_loop::LoggedFrame],
+    interface: &str,
+) {
     for f in frames {
         let _ = write!(
             out,
@@ -295,5 +313,103 @@ pub fn candump_log(frames: &[crate::closed_loop::LoggedFrame], interface: &str) 
         }
         out.push('\n');
     }
-    out
+}
+
+/// One output file, written as the run goes.
+#[derive(Debug)]
+struct Stream {
+    path: PathBuf,
+    file: std::io::BufWriter<std::fs::File>,
+}
+
+impl Stream {
+    fn create(path: PathBuf) -> Result<Stream, SimError> {
+        match std::fs::File::create(&path) {
+            Ok(f) => Ok(Stream {
+                path,
+                file: std::io::BufWriter::new(f),
+            }),
+            Err(source) => Err(SimError::Write { path, source }),
+        }
+    }
+
+    fn write(&mut self, text: &str) -> Result<(), SimError> {
+        self.file
+            .write_all(text.as_bytes())
+            .map_err(|source| SimError::Write {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    fn finish(mut self) -> Result<PathBuf, SimError> {
+        match self.file.flush() {
+            Ok(()) => Ok(self.path),
+            Err(source) => Err(SimError::Write {
+                path: self.path,
+                source,
+            }),
+        }
+    }
+}
+
+/// The files of one run in a directory: `trajectory.csv` and `bus.log`,
+/// created at once and streamed, and `bound.png`, created at once (so its
+/// path is known to be writable) and drawn at the end.
+#[derive(Debug)]
+pub struct RunFiles {
+    csv: Stream,
+    log: Stream,
+    /// Where the plot goes.
+    pub png: PathBuf,
+    interface: String,
+    text: String,
+}
+
+impl RunFiles {
+    /// Creates `dir` (and its parents) and the three files; the CSV gets
+    /// its header. `interface` names the bus in the log.
+    pub fn create(dir: &Path, interface: &str) -> Result<RunFiles, SimError> {
+        std::fs::create_dir_all(dir).map_err(|source| SimError::Write {
+            path: dir.into(),
+            source,
+        })?;
+        let mut csv = Stream::create(dir.join("trajectory.csv"))?;
+        csv.write(CSV_HEADER)?;
+        csv.write("\n")?;
+        let log = Stream::create(dir.join("bus.log"))?;
+        let png = dir.join("bound.png");
+        std::fs::File::create(&png).map_err(|source| SimError::Write {
+            path: png.clone(),
+            source,
+        })?;
+        Ok(RunFiles {
+            csv,
+            log,
+            png,
+            interface: interface.into(),
+            text: String::new(),
+        })
+    }
+
+    /// Appends ticks to the CSV and frames to the log.
+    pub fn append(
+        &mut self,
+        samples: &[TickSample],
+        frames: &[crate::closed_loop::LoggedFrame],
+    ) -> Result<(), SimError> {
+        self.text.clear();
+        csv_rows(&mut self.text, samples);
+        self.csv.write(&self.text)?;
+        self.text.clear();
+        candump_lines(&mut self.text, frames, &self.interface);
+        self.log.write(&self.text)
+    }
+
+    /// Flushes the CSV and the log: their paths.
+    pub fn finish(self) -> Result<(PathBuf, PathBuf), SimError> {
+        let csv = self.csv.finish()?;
+        let log = self.log.finish()?;
+        Ok((csv, log))
+    }
 }

@@ -73,6 +73,9 @@ fn a_gap_under_the_feet_ends_the_run_with_the_reason_and_status_3() {
 
 #[test]
 fn bad_arguments_are_refused_with_a_clear_message() {
+    let plan_66 = vec!["u1"; 66].join(",");
+    #[allow(non_snake_case)]
+    let PLAN_66 = plan_66.as_str();
     for (args, expect) in [
         (vec!["bound", "--gap", "1.0"], "X_NEAR:WIDTH"),
         (vec!["bound", "--gap", "x:0.3"], "not a number"),
@@ -110,6 +113,30 @@ fn bad_arguments_are_refused_with_a_clear_message() {
             "answer-timeout-ms",
         ),
         (vec!["bound", "--plan", "u1,warp"], "unknown controller"),
+        (
+            vec![
+                "bound",
+                "--steps",
+                "100000",
+                "--limit-cycles",
+                "/nonexistent",
+            ],
+            "10000",
+        ),
+        (vec!["bound", "--plan", &PLAN_66], "at most 65"),
+        (vec!["bound", "--can", "vcan0", "--plan", "u1"], "--plan"),
+        (
+            vec!["bound", "--can", "vcan0", "--mesh", "x.mesh"],
+            "--mesh",
+        ),
+        (
+            vec!["bound", "--can", "vcan0", "--open-loop"],
+            "--open-loop",
+        ),
+        (
+            vec!["bound", "--can", "vcan0", "--fault", "drop@1+2"],
+            "--timing realtime",
+        ),
         (vec!["jump"], "unrecognized subcommand"),
     ] {
         let out = bin().args(&args).output().expect("runs");
@@ -117,6 +144,88 @@ fn bad_arguments_are_refused_with_a_clear_message() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(expect), "{args:?}: {stderr}");
     }
+}
+
+#[test]
+fn the_longest_plan_runs() {
+    let dir = scratch("plan-65");
+    let plan = vec!["f+2"; 65].join(",");
+    let out = bin()
+        .args(["bound", "--steps", "1", "--plan", &plan, "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn an_unwritable_output_is_found_before_the_run() {
+    let dir = scratch("unwritable");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "").expect("write");
+    let out = bin()
+        .args(["bound", "--steps", "3", "--out"])
+        .arg(file.join("run"))
+        .output()
+        .expect("runs");
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("cannot write") && stderr.contains("a-file"),
+        "{stderr}"
+    );
+    assert!(!stdout.contains(" u1 "), "it ran first:\n{stdout}");
+}
+
+#[test]
+fn a_fall_exits_3_even_when_the_outputs_cannot_be_written() {
+    for (steps, gap, status) in [("10", "1.0:1.0", 3), ("2", "30:0.1", 1)] {
+        let dir = scratch(&format!("full-{status}"));
+        std::fs::create_dir_all(&dir).expect("dir");
+        // Every write to the trajectory fails: no space left on device.
+        std::os::unix::fs::symlink("/dev/full", dir.join("trajectory.csv")).expect("symlink");
+        let out = bin()
+            .args(["bound", "--steps", steps, "--gap", gap, "--out"])
+            .arg(&dir)
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(status), "{stderr}");
+        assert!(stderr.contains("trajectory.csv"), "{stderr}");
+    }
+}
+
+#[test]
+fn the_trajectory_and_the_bus_log_are_written_as_the_run_goes() {
+    let dir = scratch("streamed");
+    let mut child = bin()
+        .args(["bound", "--steps", "4000", "--out"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let size = |name: &str| std::fs::metadata(dir.join(name)).map_or(0, |m| m.len());
+    let grew = loop {
+        if size("trajectory.csv") > 4_000_000 && size("bus.log") > 2_000_000 {
+            break child.try_wait().expect("waits").is_none();
+        }
+        if child.try_wait().expect("waits").is_some() || std::time::Instant::now() > deadline {
+            break false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(grew, "the files did not grow while the run went on");
 }
 
 #[test]
