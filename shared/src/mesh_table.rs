@@ -144,8 +144,19 @@ impl TableHeader {
         if !self.state_mean.iter().all(|m| m.is_finite()) {
             return inconsistent("a state mean is not a number");
         }
-        if !self.sigma.iter().all(|s| s.is_finite() && *s > 0.0) {
-            return inconsistent("a sigma is not a positive number");
+        if !self.sigma.iter().all(|s| s.is_normal() && *s > 0.0) {
+            return inconsistent("a sigma is not a positive (normal) number");
+        }
+        // Every node state the records can hold (mean +- 32.767 sigma) must
+        // be a number too.
+        let reach = i16::MAX as f32 / SCALE;
+        if !self
+            .state_mean
+            .iter()
+            .zip(&self.sigma)
+            .all(|(m, s)| (libm::fabsf(*m) + reach * s).is_finite())
+        {
+            return inconsistent("mean and sigma put node states beyond f32");
         }
         Ok(())
     }
@@ -583,7 +594,15 @@ mod tests {
     fn tables_with_impossible_headers_are_refused_with_the_reason() {
         assert!(MeshTable::parse(&forged(|_| {})).is_ok());
         type Edit = fn(&mut TableHeader);
-        let cases: [(&str, Edit); 14] = [
+        let cases: [(&str, Edit); 17] = [
+            // Found by the table fuzzer: a finite sigma so large that the
+            // node states (mean + 32.767 sigma at most) overflow to inf.
+            ("sigma overflowing the states", |h| h.sigma[5] = 3e37),
+            ("mean and sigma overflowing the states", |h| {
+                h.state_mean[5] = 3.0e38;
+                h.sigma[5] = 2.0e37;
+            }),
+            ("sigma subnormal", |h| h.sigma[7] = 1e-40),
             ("sigma 0", |h| h.sigma[3] = 0.0),
             ("sigma NaN", |h| h.sigma[0] = f32::NAN),
             ("sigma negative", |h| h.sigma[14] = -0.5),

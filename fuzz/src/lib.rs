@@ -1,0 +1,29 @@
+//! Fuzz harnesses: each takes arbitrary bytes, drives one decoder with
+//! them and checks what must hold whatever the input (no panic, and the
+//! invariants below); a broken invariant panics, which is what a fuzzer
+//! reports. The same functions run
+//!
+//! * briefly in the test suite, from seeded pseudo-random inputs and the
+//!   committed corpus (`tests/seeded.rs`, `corpus/`), and
+//! * for as long as one likes under cargo-fuzz (`fuzz/libfuzzer`, nightly):
+//!   `cargo +nightly fuzz run codec --fuzz-dir fuzz/libfuzzer fuzz/corpus/codec`.
+//!
+//! Harnesses:
+//! * [`codec`]: frames through `Message::decode`, a re-encode, and a
+//!   receiving [`Inbox`](canid_shared::protocol::Inbox).
+//! * [`firmware_node`]: frames and timer ticks into a
+//!   [`FirmwareNode`](canid_firmware::FirmwareNode); every command it sends
+//!   must decode, be finite, within the actuators' range, and zero in the
+//!   safe state.
+//! * [`table`]: `MeshTable::parse` of the bytes, with their CRC made valid
+//!   (else nothing gets past the checksum), then reads and a plan.
+
+pub mod input;
+
+mod codec;
+mod node;
+mod table;
+
+pub use codec::codec;
+pub use node::{firmware_node, NodeRun};
+pub use table::table;
