@@ -18,6 +18,10 @@
 //! * [`table`]: `MeshTable::parse` of the bytes, with their CRC made valid
 //!   (else nothing gets past the checksum), then reads and a plan.
 
+// A harness reports a broken invariant by panicking: that is what a fuzzer
+// (and a test) catches.
+#![allow(clippy::panic)]
+
 pub mod input;
 
 mod codec;

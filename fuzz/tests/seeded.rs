@@ -2,6 +2,7 @@
 //! pseudo-random inputs (reproducible; a few seconds in all) and from the
 //! committed corpus (`fuzz/corpus/<harness>/`, what cargo-fuzz kept). A
 //! harness panics on any broken invariant, which fails the test.
+#![allow(clippy::expect_used, clippy::panic, clippy::unwrap_used)]
 
 use canid_fuzz::input::Rng;
 use canid_shared::mesh_table::{encode, FailureCode, Successor, TableContents, Transition};
