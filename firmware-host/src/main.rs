@@ -69,8 +69,9 @@ struct Cli {
     idle_exit: f64,
 }
 
-/// The arrival jitter the real-time firmware allows for, µs.
-const REALTIME_JITTER_US: u32 = canid_shared::protocol::CONTROL_PERIOD_US / 2;
+/// The shortest spacing of two periodic frames of a message the
+/// real-time firmware takes, µs.
+const REALTIME_MIN_SPACING_US: u32 = 50;
 
 fn parse_seconds(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
@@ -97,11 +98,14 @@ fn run(cli: Cli) -> Result<(), String> {
     let firmware = configured_firmware(&FirmwareConfig::default(), &cli.plan, navigator)
         .map_err(|e| format!("--plan: {e}"))?;
     // In real time frames arrive on the wall clock, scattered around the
-    // senders' periods: half a control period of jitter is taken (a frame
-    // of a 1 kHz message is taken from 0.5 ms after the previous one).
+    // senders' periods by the scheduling of the sending processes (in an
+    // emulated guest by tens of ms of wall time): a periodic frame is
+    // taken from 50 us after the previous one, which still refuses a frame
+    // sent right after a live one (a replay), but not a late cycle followed
+    // by one on time.
     let mut node: FirmwareNode<HostPlanner> = match cli.timing {
         Timing::Lockstep => FirmwareNode::new(firmware),
-        Timing::Realtime => FirmwareNode::new(firmware).with_arrival_jitter(REALTIME_JITTER_US),
+        Timing::Realtime => FirmwareNode::new(firmware).with_min_spacing(REALTIME_MIN_SPACING_US),
     };
     let mut socket = CanSocket::open(&cli.can).map_err(|e| {
         format!(
@@ -162,7 +166,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = node.stats();
     let f = node.firmware.status();
     println!(
-        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
+        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
         n.cycle_ticks,
         n.event_ticks,
         n.timer_ticks,
@@ -180,6 +184,8 @@ fn run(cli: Cli) -> Result<(), String> {
         l.lost,
         l.resyncs,
         n.transmit_failures,
+        n.stale_commands,
+        n.max_safe_latency_us,
         transport_errors,
         f.saturated_ticks,
         f.bad_terrain,

@@ -71,6 +71,14 @@ pub struct NodeStats {
     pub stale: [u32; canid_shared::protocol::MESSAGES.len()],
     /// Frames dropped because the transmit queue stayed full or failed.
     pub transmit_failures: u32,
+    /// Commands other than the safe one sent while a required message was
+    /// older than its bound: checked at every tick, independently of the
+    /// sample assembly; 0 unless the watchdog is broken.
+    pub stale_commands: u32,
+    /// The longest time from the last valid frame of a message to the safe
+    /// state its staleness caused, µs on the node's clock (the bound is
+    /// 2.5 ms with ticks at least every control period).
+    pub max_safe_latency_us: u32,
 }
 
 /// The firmware with its bus state.
@@ -99,11 +107,10 @@ const REQUIRED: [MessageKind; 5] = [
 ];
 
 impl<P: ApexPlanner> FirmwareNode<P> {
-    /// The same node for arrival times that scatter by up to `jitter_us`
-    /// around the senders' periods (a wall clock): see
-    /// [`Inbox::with_arrival_jitter`].
-    pub fn with_arrival_jitter(mut self, jitter_us: u32) -> Self {
-        self.inbox = self.inbox.with_arrival_jitter(jitter_us);
+    /// The same node for arrival times that scatter around the senders'
+    /// periods (a wall clock): see [`Inbox::with_min_spacing`].
+    pub fn with_min_spacing(mut self, min_spacing_us: u32) -> Self {
+        self.inbox = self.inbox.with_min_spacing(min_spacing_us);
         self
     }
 
@@ -187,6 +194,13 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         self.timer_due_at().is_some_and(|due| now_us >= due)
     }
 
+    /// True when the newest frame of `kind` is no older than its bound.
+    fn within_bound(&self, kind: MessageKind, now_us: u64) -> bool {
+        self.inbox
+            .age_us(kind, now_us)
+            .is_some_and(|age| age <= u64::from(kind.spec().max_age_us))
+    }
+
     /// The sensor sample of fresh messages at `now_us`, or the first
     /// required message that is stale or missing.
     pub fn sample(&self, now_us: u64) -> Result<SensorFrame, MessageKind> {
@@ -231,7 +245,18 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             sample: sample.ok(),
             command: None,
         };
+        let was_safe = self.firmware.status().safe_state;
         self.firmware.service(&mut link);
+        let safe = self.firmware.status().safe_state;
+        if !safe && REQUIRED.iter().any(|k| !self.within_bound(*k, now_us)) {
+            self.stats.stale_commands = self.stats.stale_commands.saturating_add(1);
+        }
+        if let (Err(kind), true, false) = (sample, safe, was_safe) {
+            if let Some(age) = self.inbox.age_us(kind, now_us) {
+                let age = u32::try_from(age).unwrap_or(u32::MAX);
+                self.stats.max_safe_latency_us = self.stats.max_safe_latency_us.max(age);
+            }
+        }
         if let Some(command) = link.command {
             self.transmit_command(&command, trigger, bus);
         }
@@ -577,6 +602,35 @@ mod tests {
         assert_eq!(cycle_of(targets[2].0), 203);
     }
 
+    #[test]
+    fn silence_gives_the_safe_state_2_5_ms_after_the_last_frame_and_no_stale_command() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let mut bus = Recorder::default();
+        for k in 0..10u8 {
+            for f in edited_cycle(k, |_| {}) {
+                node.handle_frame(&f, u64::from(k) * 1000, &mut bus);
+            }
+        }
+        // Then nothing: the fallback timer runs at 10.5 ms (the frames of
+        // 9 ms bridge it), 11.5 ms (safe), 12.5 ms.
+        let mut t = 9000;
+        while t < 13_000 {
+            t += 100;
+            if node.timer_due(t) {
+                node.control_tick(Trigger::Timer, t, &mut bus);
+            }
+        }
+        let phases: Vec<u8> = commands(&bus).iter().map(|c| c.phase).collect();
+        assert_eq!(phases.len(), 13);
+        assert!(
+            phases[..11].iter().all(|p| *p != SAFE_STATE_PHASE),
+            "{phases:?}"
+        );
+        assert_eq!(&phases[11..], &[SAFE_STATE_PHASE; 2]);
+        assert_eq!(node.stats().max_safe_latency_us, 2500);
+        assert_eq!(node.stats().stale_commands, 0);
+    }
+
     /// A bus whose transmit queue is always full.
     struct Full;
 
@@ -603,6 +657,8 @@ mod tests {
             timer_ticks: max,
             stale: [max; canid_shared::protocol::MESSAGES.len()],
             transmit_failures: max,
+            stale_commands: 0,
+            max_safe_latency_us: 0,
         };
         let mut bus = Recorder::default();
         for f in cycle(false) {

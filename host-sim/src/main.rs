@@ -446,7 +446,7 @@ fn report_link(cl: &mut ClosedLoop) {
         let l = node.link_stats();
         let n = node.stats();
         canid_host_sim::say!(
-            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks, {} ticks with a torque limited to +-{} N m",
+            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks (at most {} us after the last valid frame), {} commands from stale data, {} ticks with a torque limited to +-{} N m",
             l.accepted,
             l.rejected(),
             l.repeated,
@@ -456,6 +456,8 @@ fn report_link(cl: &mut ClosedLoop) {
             n.cycle_ticks,
             n.event_ticks,
             node.firmware.status().safe_ticks,
+            n.max_safe_latency_us,
+            n.stale_commands,
             node.firmware.status().saturated_ticks,
             canid_shared::protocol::MAX_TORQUE
         );

@@ -20,6 +20,8 @@ struct Outcome {
     driver_safe_ticks: u32,
     driver_refused: u32,
     saturated_ticks: u32,
+    stale_commands: u32,
+    max_safe_latency_us: u32,
 }
 
 fn run(fault: &str, direction: Direction) -> Outcome {
@@ -48,6 +50,12 @@ fn run(fault: &str, direction: Direction) -> Outcome {
     let node = cl.firmware_node().unwrap();
     let l = node.link_stats();
     let saturated_ticks = node.firmware.status().saturated_ticks;
+    let (stale_commands, max_safe_latency_us) = (
+        node.stats().stale_commands,
+        node.stats().max_safe_latency_us,
+    );
+    // Whatever the fault: no command from stale data.
+    assert_eq!(stale_commands, 0, "{fault:?}: commands from stale data");
     Outcome {
         steps,
         safe_at,
@@ -56,6 +64,8 @@ fn run(fault: &str, direction: Direction) -> Outcome {
         driver_safe_ticks: cl.drivers.stats.safe_ticks,
         driver_refused: cl.drivers.link_stats().rejected(),
         saturated_ticks,
+        stale_commands,
+        max_safe_latency_us,
     }
 }
 
@@ -73,11 +83,18 @@ fn assert_safe_within_bound(o: &Outcome, end_us: u64, what: &str) {
         (last as f64 - end_us as f64) / 1e3,
         o.safe_at.len()
     );
-    // The bound: 1.5 ms of freshness, then the next tick (<= 1 ms).
+    // The bound: 1.5 ms of freshness, then the next tick (<= 1 ms), on
+    // the bus and on the firmware's own clock.
     assert!(
         (START..=START + 2_500).contains(&first),
         "{what}: first safe command at {first}"
     );
+    assert!(
+        o.max_safe_latency_us <= 2_500,
+        "{what}: {}",
+        o.max_safe_latency_us
+    );
+    assert_eq!(o.stale_commands, 0);
     // Back to control at the first complete, fresh sample.
     assert!(last < end_us + 2_000, "{what}: safe until {last}");
     assert_eq!(o.steps, 10, "{what}: the robot did not bound on");

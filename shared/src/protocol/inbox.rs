@@ -79,7 +79,9 @@ pub struct Inbox {
     listens: [bool; MESSAGES.len()],
     streams: [StreamCheck; MESSAGES.len()],
     latest: [Option<(Message, u64)>; MESSAGES.len()],
-    jitter_us: u32,
+    /// The shortest spacing of two periodic frames taken, µs (none: the
+    /// message's period).
+    min_spacing_us: Option<u32>,
     /// What was accepted and refused.
     pub stats: LinkStats,
 }
@@ -95,19 +97,20 @@ impl Inbox {
             listens,
             streams: [StreamCheck::default(); MESSAGES.len()],
             latest: [None; MESSAGES.len()],
-            jitter_us: 0,
+            min_spacing_us: None,
             stats: LinkStats::default(),
         }
     }
 
-    /// The same inbox for arrival times that scatter by up to `jitter_us`
-    /// around the senders' periods (a wall clock, a loaded bus): a periodic
-    /// frame is then taken from `period - jitter_us` after the previous one
-    /// (default 0: exact arrival times, as on the simulated clock). A larger
-    /// jitter leaves more room for a replayed frame that arrives late in a
-    /// period (see `docs/can-protocol.md`, "Limits").
-    pub fn with_arrival_jitter(mut self, jitter_us: u32) -> Inbox {
-        self.jitter_us = jitter_us;
+    /// The same inbox for arrival times that scatter around the senders'
+    /// periods (a wall clock, a loaded bus): a periodic frame is taken from
+    /// `min_spacing_us` after the previous one of its message instead of a
+    /// full period after it (the default, for exact arrival times such as
+    /// the simulated clock's). A frame sent right after a live one is still
+    /// refused; a replayed one arriving later in the period, with the next
+    /// counter, is not (see `docs/can-protocol.md`, "Limits").
+    pub fn with_min_spacing(mut self, min_spacing_us: u32) -> Inbox {
+        self.min_spacing_us = Some(min_spacing_us);
         self
     }
 
@@ -160,7 +163,11 @@ impl Inbox {
         }
         let spec = kind.spec();
         let rules = StreamRules {
-            min_spacing_us: u64::from(spec.transmission.period_us().saturating_sub(self.jitter_us)),
+            min_spacing_us: u64::from(
+                self.min_spacing_us
+                    .unwrap_or(spec.transmission.period_us())
+                    .min(spec.transmission.period_us()),
+            ),
             events: matches!(spec.transmission, Transmission::PeriodicAndEvent { .. }),
         };
         let verdict = self.streams[i].check(

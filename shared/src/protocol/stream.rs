@@ -9,9 +9,9 @@
 //!
 //! * a frame whose counter advances by 1..=[`MAX_COUNTER_DELTA`] (frames
 //!   lost in between) as the start of a new period, but only once a period
-//!   (less its arrival jitter) has passed since the last one began: a
-//!   second periodic frame within one period cannot be live, and the first
-//!   one stands ([`Verdict::Early`]);
+//!   (less where arrival times scatter) has passed since the last one
+//!   began: a second periodic frame within one period cannot be live, and
+//!   the first one stands ([`Verdict::Early`]);
 //! * a frame with the period's own counter as an event update, if the
 //!   message has events, if it is not the frame taken last
 //!   ([`Verdict::Duplicate`]), if the period has room for it
@@ -107,7 +107,8 @@ impl Verdict {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StreamRules {
     /// The shortest time between two periodic frames that can both be
-    /// live: the period less the receiver's arrival jitter, µs.
+    /// live, µs: the period where arrival times are exact, less where they
+    /// scatter.
     pub min_spacing_us: u64,
     /// The message has event frames between its periodic ones.
     pub events: bool,
