@@ -199,8 +199,13 @@ fn lockstep_over_vcan_is_the_in_process_run_byte_for_byte() {
         log_b,
         "the bus logs differ"
     );
-    // What candump saw on vcan is what the run logged, frame for frame
-    // (its time stamps are wall clock, ours simulated).
+    // What candump saw on vcan is what the run logged: every frame of each
+    // node, in that node's order (its time stamps are wall clock, ours
+    // simulated). Across the two processes the order candump sees is the
+    // kernel's: with two CPUs, a frame the simulator sends in answer to the
+    // firmware's can reach candump before the firmware's frame does (each
+    // CPU delivers its own writes), so the interleaving is counted, not
+    // required.
     let frames = |log: &str| -> Vec<String> {
         log.lines()
             .filter_map(|l| l.split_whitespace().nth(2).map(str::to_string))
@@ -208,18 +213,34 @@ fn lockstep_over_vcan_is_the_in_process_run_byte_for_byte() {
     };
     let seen = frames(&String::from_utf8_lossy(&wire));
     let logged = frames(&log_b);
+    let from_firmware = |f: &String| f.starts_with("080#") || f.starts_with("090#");
+    let by = |v: &[String], firmware: bool| -> Vec<String> {
+        v.iter()
+            .filter(|f| from_firmware(f) == firmware)
+            .cloned()
+            .collect()
+    };
+    let interleaved = seen.iter().zip(&logged).filter(|(a, b)| a != b).count();
     eprintln!(
-        "candump saw {} frames, bus.log has {}",
+        "candump saw {} frames, bus.log has {}; {interleaved} places where the two processes' frames interleave otherwise",
         seen.len(),
         logged.len()
     );
-    if let Some(i) = (0..seen.len().max(logged.len())).find(|&i| seen.get(i) != logged.get(i)) {
-        let around = |v: &[String]| v[i.saturating_sub(3)..(i + 4).min(v.len())].join(" ");
-        panic!(
-            "candump and bus.log differ at frame {i}: candump {} / bus.log {}",
-            around(&seen),
-            around(&logged)
-        );
+    for firmware in [false, true] {
+        let (a, b) = (by(&seen, firmware), by(&logged, firmware));
+        if let Some(i) = (0..a.len().max(b.len())).find(|&i| a.get(i) != b.get(i)) {
+            let around = |v: &[String]| v[i.saturating_sub(3)..(i + 4).min(v.len())].join(" ");
+            panic!(
+                "candump and bus.log differ in the {} frames at {i}: candump {} / bus.log {}",
+                if firmware {
+                    "firmware's"
+                } else {
+                    "simulator's"
+                },
+                around(&a),
+                around(&b)
+            );
+        }
     }
     assert_eq!(stats["rejected"], 0);
     assert_eq!(stats["stale_commands"], 0);
