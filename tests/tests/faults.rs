@@ -78,10 +78,11 @@ fn assert_safe_within_bound(o: &Outcome, end_us: u64, what: &str) {
         .unwrap_or_else(|| panic!("{what}: no safe command"));
     let last = *o.safe_at.last().unwrap();
     eprintln!(
-        "{what}: safe state from {:.1} ms after the fault began to {:.1} ms after it ended, {} safe commands",
+        "{what}: safe state from {:.1} ms after the fault began to {:.1} ms after it ended, {} safe commands, {} us after the last valid frame",
         (first - START) as f64 / 1e3,
         (last as f64 - end_us as f64) / 1e3,
-        o.safe_at.len()
+        o.safe_at.len(),
+        o.max_safe_latency_us
     );
     // The bound: 1.5 ms of freshness, then the next tick (<= 1 ms), on
     // the bus and on the firmware's own clock.
