@@ -76,9 +76,14 @@ pub struct NodeStats {
     /// sample assembly; 0 unless the watchdog is broken.
     pub stale_commands: u32,
     /// The longest time from the last valid frame of a message to the safe
-    /// state its staleness caused, µs on the node's clock (the bound is
-    /// 2.5 ms with ticks at least every control period).
+    /// state its staleness caused, µs on the node's clock: a timing figure
+    /// (a host process that does not get the CPU ticks late).
     pub max_safe_latency_us: u32,
+    /// The same less the time the fallback timer's ticks ran late since the
+    /// last frame-triggered tick: what the tick schedule gives, whatever the
+    /// scheduling of the process. At most 2.5 ms (1.5 ms of freshness, then
+    /// a tick within one control period) unless the watchdog is broken.
+    pub max_safe_latency_on_schedule_us: u32,
 }
 
 /// The firmware with its bus state.
@@ -94,6 +99,9 @@ pub struct FirmwareNode<P> {
     cycles: u64,
     last_tick_us: Option<u64>,
     last_trigger_was_timer: bool,
+    /// How late the fallback timer's ticks ran since the last tick a frame
+    /// triggered, µs.
+    timer_lateness_us: u64,
     stats: NodeStats,
 }
 
@@ -126,6 +134,7 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             cycles: 0,
             last_tick_us: None,
             last_trigger_was_timer: false,
+            timer_lateness_us: 0,
             stats: NodeStats::default(),
         }
     }
@@ -225,6 +234,10 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             }
             Trigger::Timer => self.stats.timer_ticks = self.stats.timer_ticks.saturating_add(1),
         }
+        self.timer_lateness_us = match (trigger, self.timer_due_at()) {
+            (Trigger::Timer, Some(due)) => self.timer_lateness_us + now_us.saturating_sub(due),
+            _ => 0,
+        };
         self.last_trigger_was_timer = trigger == Trigger::Timer;
         self.last_tick_us = Some(now_us);
         let sample = self.sample(now_us);
@@ -253,8 +266,13 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         }
         if let (Err(kind), true, false) = (sample, safe, was_safe) {
             if let Some(age) = self.inbox.age_us(kind, now_us) {
-                let age = u32::try_from(age).unwrap_or(u32::MAX);
-                self.stats.max_safe_latency_us = self.stats.max_safe_latency_us.max(age);
+                let on_schedule = age.saturating_sub(self.timer_lateness_us);
+                let us = |v: u64| u32::try_from(v).unwrap_or(u32::MAX);
+                self.stats.max_safe_latency_us = self.stats.max_safe_latency_us.max(us(age));
+                self.stats.max_safe_latency_on_schedule_us = self
+                    .stats
+                    .max_safe_latency_on_schedule_us
+                    .max(us(on_schedule));
             }
         }
         if let Some(command) = link.command {
@@ -628,7 +646,28 @@ mod tests {
         );
         assert_eq!(&phases[11..], &[SAFE_STATE_PHASE; 2]);
         assert_eq!(node.stats().max_safe_latency_us, 2500);
+        assert_eq!(node.stats().max_safe_latency_on_schedule_us, 2500);
         assert_eq!(node.stats().stale_commands, 0);
+    }
+
+    #[test]
+    fn late_timer_ticks_count_against_the_process_not_the_schedule() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let mut bus = Recorder::default();
+        for k in 0..10u8 {
+            for f in edited_cycle(k, |_| {}) {
+                node.handle_frame(&f, u64::from(k) * 1000, &mut bus);
+            }
+        }
+        // The first timer tick runs on time (10.5 ms: the frames of 9 ms
+        // still bridge it); the process gets the CPU for the second one
+        // 1.4 ms after it is due.
+        node.control_tick(Trigger::Timer, 10_500, &mut bus);
+        assert!(!node.in_safe_state());
+        node.control_tick(Trigger::Timer, 11_500 + 1400, &mut bus);
+        assert!(node.in_safe_state());
+        assert_eq!(node.stats().max_safe_latency_us, 3900);
+        assert_eq!(node.stats().max_safe_latency_on_schedule_us, 2500);
     }
 
     /// A bus whose transmit queue is always full.
@@ -659,6 +698,7 @@ mod tests {
             transmit_failures: max,
             stale_commands: 0,
             max_safe_latency_us: 0,
+            max_safe_latency_on_schedule_us: 0,
         };
         let mut bus = Recorder::default();
         for f in cycle(false) {

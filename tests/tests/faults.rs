@@ -56,6 +56,11 @@ fn run(fault: &str, direction: Direction) -> Outcome {
     );
     // Whatever the fault: no command from stale data.
     assert_eq!(stale_commands, 0, "{fault:?}: commands from stale data");
+    // On the simulated clock every timer tick runs when it is due.
+    assert_eq!(
+        max_safe_latency_us,
+        node.stats().max_safe_latency_on_schedule_us
+    );
     Outcome {
         steps,
         safe_at,
