@@ -166,7 +166,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = node.stats();
     let f = node.firmware.status();
     println!(
-        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} max_safe_latency_on_schedule_us={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
+        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} max_safe_after_stale_us={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
         n.cycle_ticks,
         n.event_ticks,
         n.timer_ticks,
@@ -186,7 +186,7 @@ fn run(cli: Cli) -> Result<(), String> {
         n.transmit_failures,
         n.stale_commands,
         n.max_safe_latency_us,
-        n.max_safe_latency_on_schedule_us,
+        n.max_safe_after_stale_us,
         transport_errors,
         f.saturated_ticks,
         f.bad_terrain,

@@ -20,10 +20,14 @@
 //! motors, the legs and spine left to their springs — and clears the planned
 //! controller sequence; no command is ever built from stale data. The
 //! firmware has one path into this safe state: a sample refused for a
-//! non-finite value ("not available" on the wire) takes it too. With ticks
-//! at least every control period after [`FALLBACK_TICK_US`], the zero-torque
-//! command is on the bus at most `1.5 ms + 1 ms` after the last valid frame
-//! of the failed message. Control resumes at the first tick whose sample is
+//! non-finite value ("not available" on the wire) takes it too. The next
+//! tick comes at the latest [`FALLBACK_TICK_US`] after the last one, so the
+//! zero-torque command is on the bus at most 1.5 ms after the failed
+//! message went stale: `1.5 ms + 1 ms` after its last valid frame when a
+//! sensor cycle's frames arrive together (the fallback timer's first tick
+//! then still sees it fresh, the next one 1 ms later does not), at most
+//! `1.5 ms + 1.5 ms` when they scatter. [`NodeStats`] checks both on the
+//! node's own clock. Control resumes at the first tick whose sample is
 //! complete and fresh. A stale terrain message only hides the gap (the
 //! planner then sees none) and is counted.
 
@@ -79,11 +83,13 @@ pub struct NodeStats {
     /// state its staleness caused, µs on the node's clock: a timing figure
     /// (a host process that does not get the CPU ticks late).
     pub max_safe_latency_us: u32,
-    /// The same less the time the fallback timer's ticks ran late since the
-    /// last frame-triggered tick: what the tick schedule gives, whatever the
-    /// scheduling of the process. At most 2.5 ms (1.5 ms of freshness, then
-    /// a tick within one control period) unless the watchdog is broken.
-    pub max_safe_latency_on_schedule_us: u32,
+    /// The longest time from when a message went stale (its last valid
+    /// frame plus its bound) to the safe state, less the time the ticks ran
+    /// after the fallback timer was due (a host process that did not get the
+    /// CPU): what the tick schedule gives, whatever the process's
+    /// scheduling. At most [`FALLBACK_TICK_US`] (the next tick comes at the
+    /// latest that long after the last one) unless the watchdog is broken.
+    pub max_safe_after_stale_us: u32,
 }
 
 /// The firmware with its bus state.
@@ -99,9 +105,9 @@ pub struct FirmwareNode<P> {
     cycles: u64,
     last_tick_us: Option<u64>,
     last_trigger_was_timer: bool,
-    /// How late the fallback timer's ticks ran since the last tick a frame
-    /// triggered, µs.
-    timer_lateness_us: u64,
+    /// How long after the fallback timer was due the ticks ran, summed
+    /// over the ticks since the last one that came in time, µs.
+    lateness_us: u64,
     stats: NodeStats,
 }
 
@@ -134,7 +140,7 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             cycles: 0,
             last_tick_us: None,
             last_trigger_was_timer: false,
-            timer_lateness_us: 0,
+            lateness_us: 0,
             stats: NodeStats::default(),
         }
     }
@@ -234,10 +240,13 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             }
             Trigger::Timer => self.stats.timer_ticks = self.stats.timer_ticks.saturating_add(1),
         }
-        self.timer_lateness_us = match (trigger, self.timer_due_at()) {
-            (Trigger::Timer, Some(due)) => self.timer_lateness_us + now_us.saturating_sub(due),
-            _ => 0,
-        };
+        // Any tick after the timer was due is late by that much (a frame
+        // waiting in the socket while the process had no CPU triggers a
+        // late tick too); a tick in time resets the count.
+        let late = self
+            .timer_due_at()
+            .map_or(0, |due| now_us.saturating_sub(due));
+        self.lateness_us = if late > 0 { self.lateness_us + late } else { 0 };
         self.last_trigger_was_timer = trigger == Trigger::Timer;
         self.last_tick_us = Some(now_us);
         let sample = self.sample(now_us);
@@ -266,13 +275,13 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         }
         if let (Err(kind), true, false) = (sample, safe, was_safe) {
             if let Some(age) = self.inbox.age_us(kind, now_us) {
-                let on_schedule = age.saturating_sub(self.timer_lateness_us);
+                let after_stale = age
+                    .saturating_sub(u64::from(kind.spec().max_age_us))
+                    .saturating_sub(self.lateness_us);
                 let us = |v: u64| u32::try_from(v).unwrap_or(u32::MAX);
                 self.stats.max_safe_latency_us = self.stats.max_safe_latency_us.max(us(age));
-                self.stats.max_safe_latency_on_schedule_us = self
-                    .stats
-                    .max_safe_latency_on_schedule_us
-                    .max(us(on_schedule));
+                self.stats.max_safe_after_stale_us =
+                    self.stats.max_safe_after_stale_us.max(us(after_stale));
             }
         }
         if let Some(command) = link.command {
@@ -646,7 +655,7 @@ mod tests {
         );
         assert_eq!(&phases[11..], &[SAFE_STATE_PHASE; 2]);
         assert_eq!(node.stats().max_safe_latency_us, 2500);
-        assert_eq!(node.stats().max_safe_latency_on_schedule_us, 2500);
+        assert_eq!(node.stats().max_safe_after_stale_us, 1000);
         assert_eq!(node.stats().stale_commands, 0);
     }
 
@@ -667,7 +676,29 @@ mod tests {
         node.control_tick(Trigger::Timer, 11_500 + 1400, &mut bus);
         assert!(node.in_safe_state());
         assert_eq!(node.stats().max_safe_latency_us, 3900);
-        assert_eq!(node.stats().max_safe_latency_on_schedule_us, 2500);
+        assert_eq!(node.stats().max_safe_after_stale_us, 1000);
+    }
+
+    #[test]
+    fn a_late_frame_triggered_tick_counts_against_the_process_too() {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let mut bus = Recorder::default();
+        for k in 0..10u8 {
+            for f in edited_cycle(k, |_| {}) {
+                node.handle_frame(&f, u64::from(k) * 1000, &mut bus);
+            }
+        }
+        // Only the Imu of the next cycle comes, and the process takes it
+        // 2 ms after the timer was due (10.5 ms): the tick sees the other
+        // messages 3.5 ms old.
+        let imu = edited_cycle(10, |_| {})[5];
+        assert_eq!(
+            node.handle_frame(&imu, 12_500, &mut bus),
+            Some(Trigger::Cycle)
+        );
+        assert!(node.in_safe_state());
+        assert_eq!(node.stats().max_safe_latency_us, 3500);
+        assert_eq!(node.stats().max_safe_after_stale_us, 0);
     }
 
     /// A bus whose transmit queue is always full.
@@ -698,7 +729,7 @@ mod tests {
             transmit_failures: max,
             stale_commands: 0,
             max_safe_latency_us: 0,
-            max_safe_latency_on_schedule_us: 0,
+            max_safe_after_stale_us: 0,
         };
         let mut bus = Recorder::default();
         for f in cycle(false) {

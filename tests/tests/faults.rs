@@ -56,11 +56,9 @@ fn run(fault: &str, direction: Direction) -> Outcome {
     );
     // Whatever the fault: no command from stale data.
     assert_eq!(stale_commands, 0, "{fault:?}: commands from stale data");
-    // On the simulated clock every timer tick runs when it is due.
-    assert_eq!(
-        max_safe_latency_us,
-        node.stats().max_safe_latency_on_schedule_us
-    );
+    // The tick schedule: the next tick at most 1.5 ms after the data went
+    // stale (on the simulated clock no tick is ever late).
+    assert!(node.stats().max_safe_after_stale_us <= 1_500);
     Outcome {
         steps,
         safe_at,

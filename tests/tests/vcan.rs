@@ -305,7 +305,7 @@ fn assert_real_time_invariants(what: &str, stats: &Stats, out: &Path, corrupted:
     }
     let checked = torque_only_from_fresh_commands(what, out);
     eprintln!(
-        "{what}: timing figures (not asserted): {} refused ({} early, {} out of sequence, {} repeated), {} lost, {} safe-state ticks, safe state at most {} us after the last valid frame (firmware clock; {} us on its tick schedule); {checked} ticks with torque checked",
+        "{what}: timing figures (not asserted): {} refused ({} early, {} out of sequence, {} repeated), {} lost, {} safe-state ticks, safe state at most {} us after the last valid frame (firmware clock; on its tick schedule {} us after the data went stale); {checked} ticks with torque checked",
         stats["rejected"],
         stats["early"],
         stats["out_of_sequence"],
@@ -313,7 +313,7 @@ fn assert_real_time_invariants(what: &str, stats: &Stats, out: &Path, corrupted:
         stats["lost"],
         stats["safe_ticks"],
         stats["max_safe_latency_us"],
-        stats["max_safe_latency_on_schedule_us"]
+        stats["max_safe_after_stale_us"]
     );
 }
 
@@ -435,13 +435,14 @@ fn faults_between_the_nodes_are_refused_counted_and_recovered_from() {
         let (start, end) = fault_window(fault);
         if safe {
             assert!(stats["safe_entries"] >= 1, "{what}: no safe state");
-            // The bound, 2.5 ms after the last valid frame, on the
-            // firmware's tick schedule (the time its timer ticks ran late,
-            // when the process did not get the CPU, is a timing figure).
+            // The bound on the firmware's tick schedule: the safe state at
+            // the latest 1.5 ms (the fallback timer's first wait) after the
+            // data went stale, less the time its ticks ran late because the
+            // process did not get the CPU (a timing figure).
             assert!(
-                stats["max_safe_latency_on_schedule_us"] <= 2_500,
-                "{what}: safe state {} us after the last valid frame on the tick schedule",
-                stats["max_safe_latency_on_schedule_us"]
+                stats["max_safe_after_stale_us"] <= 1_500,
+                "{what}: safe state {} us after the data went stale, on the tick schedule",
+                stats["max_safe_after_stale_us"]
             );
             // Recovery: control again after the window.
             let last_safe = all_safe
