@@ -13,8 +13,10 @@
 //! for bad arguments, 1 when the interface or the mesh cannot be opened.
 
 use canid_firmware::host::{
-    configured_firmware, keep_table, navigator, parse_controller, parse_time_scale, HostPlanner,
+    configured_firmware, keep_table, navigator, parse_controller, parse_time_scale,
+    read_table_file, HostPlanner,
 };
+use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
 use canid_shared::ControllerId;
 use clap::{Parser, ValueEnum};
@@ -44,7 +46,8 @@ struct Cli {
     /// Timing mode; must match the simulator's `--timing`.
     #[arg(long, value_enum, default_value_t = Timing::Lockstep)]
     timing: Timing,
-    /// Controllers for the first steps, comma separated (as `bound --plan`).
+    /// Controllers for the first steps, comma separated (as `bound --plan`,
+    /// at most 65).
     #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
     plan: Vec<ControllerId>,
     /// The mesh table to plan with when the terrain sensor reports a gap.
@@ -66,6 +69,10 @@ struct Cli {
     idle_exit: f64,
 }
 
+/// The shortest spacing of two periodic frames of a message the
+/// real-time firmware takes, µs.
+const REALTIME_MIN_SPACING_US: u32 = 50;
+
 fn parse_seconds(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
     if v.is_finite() && v > 0.0 && v <= 86_400.0 {
@@ -79,7 +86,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let navigator = if cli.no_mesh {
         None
     } else {
-        let bytes = std::fs::read(&cli.mesh).map_err(|e| {
+        let bytes = read_table_file(&cli.mesh).map_err(|e| {
             format!(
                 "{}: {e} (make it with `cargo run --release -p canid-mesh-tables -- mesh`, or pass --no-mesh)",
                 cli.mesh.display()
@@ -90,7 +97,16 @@ fn run(cli: Cli) -> Result<(), String> {
     };
     let firmware = configured_firmware(&FirmwareConfig::default(), &cli.plan, navigator)
         .map_err(|e| format!("--plan: {e}"))?;
-    let mut node: FirmwareNode<HostPlanner> = FirmwareNode::new(firmware);
+    // In real time frames arrive on the wall clock, scattered around the
+    // senders' periods by the scheduling of the sending processes (in an
+    // emulated guest by tens of ms of wall time): a periodic frame is
+    // taken from 50 us after the previous one, which still refuses a frame
+    // sent right after a live one (a replay), but not a late cycle followed
+    // by one on time.
+    let mut node: FirmwareNode<HostPlanner> = match cli.timing {
+        Timing::Lockstep => FirmwareNode::new(firmware),
+        Timing::Realtime => FirmwareNode::new(firmware).with_min_spacing(REALTIME_MIN_SPACING_US),
+    };
     let mut socket = CanSocket::open(&cli.can).map_err(|e| {
         format!(
             "cannot open CAN interface {}: {e} (on Linux: modprobe vcan; ip link add dev {0} type vcan; ip link set up {0})",
@@ -134,7 +150,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Err(nb::Error::WouldBlock) => {}
             // Bus error frames and socket errors are counted, not fatal.
-            Err(nb::Error::Other(_)) => transport_errors += 1,
+            Err(nb::Error::Other(_)) => transport_errors = transport_errors.saturating_add(1),
         }
         if cli.timing == Timing::Realtime && node.cycles() > 0 {
             let now = wall_us();
@@ -150,12 +166,12 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = node.stats();
     let f = node.firmware.status();
     println!(
-        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} out_of_sequence={} lost={} resyncs={} transmit_failures={} transport_errors={} apexes={} stale_by_message={}",
+        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} max_safe_after_stale_us={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
         n.cycle_ticks,
         n.event_ticks,
         n.timer_ticks,
-        n.safe_ticks,
-        n.safe_entries,
+        f.safe_ticks,
+        f.safe_entries,
         l.accepted,
         l.rejected(),
         l.unknown_id,
@@ -163,11 +179,17 @@ fn run(cli: Cli) -> Result<(), String> {
         l.bad_length,
         l.bad_crc,
         l.repeated,
+        l.early,
         l.out_of_sequence,
         l.lost,
         l.resyncs,
         n.transmit_failures,
+        n.stale_commands,
+        n.max_safe_latency_us,
+        n.max_safe_after_stale_us,
         transport_errors,
+        f.saturated_ticks,
+        f.bad_terrain,
         f.apex_count,
         canid_shared::protocol::MESSAGES
             .iter()
@@ -181,7 +203,21 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    let cli = Cli::parse();
+    if cli.plan.len() > SCHEDULE_CAPACITY + 1 {
+        use clap::CommandFactory;
+        Cli::command()
+            .error(
+                clap::error::ErrorKind::ValueValidation,
+                format!(
+                    "--plan: {} controllers, at most {} (the first step and a schedule of {SCHEDULE_CAPACITY})",
+                    cli.plan.len(),
+                    SCHEDULE_CAPACITY + 1
+                ),
+            )
+            .exit();
+    }
+    match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

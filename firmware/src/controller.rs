@@ -10,6 +10,7 @@ use crate::stance::force_direction_torque;
 use crate::RobotLink;
 use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::params::within_clearance_window;
+use canid_shared::protocol::MAX_TORQUE;
 use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
 
 /// What the firmware is built from: the model it controls and its gains.
@@ -36,6 +37,17 @@ pub struct FirmwareStatus {
     pub rejected_samples: u32,
     /// Ticks with no valid sensor sample (safe state commanded).
     pub missing_samples: u32,
+    /// Ticks at which a computed torque exceeded the actuators' range
+    /// ([`MAX_TORQUE`]) and was limited to it.
+    pub saturated_ticks: u32,
+    /// True while the last tick commanded the safe state.
+    pub safe_state: bool,
+    /// Ticks that commanded the safe state (no sample, or a refused one).
+    pub safe_ticks: u32,
+    /// Times the safe state was entered.
+    pub safe_entries: u32,
+    /// Terrain reports with a non-finite number, taken as no gap in view.
+    pub bad_terrain: u32,
 }
 
 /// One leg's spring as the firmware models it, with the 4-bar linkage that
@@ -194,6 +206,11 @@ impl<P: ApexPlanner> Firmware<P> {
                 ticks: 0,
                 rejected_samples: 0,
                 missing_samples: 0,
+                saturated_ticks: 0,
+                safe_state: false,
+                safe_ticks: 0,
+                safe_entries: 0,
+                bad_terrain: 0,
             },
             planner,
             plan_at_next_tick: true,
@@ -256,28 +273,52 @@ impl<P: ApexPlanner> Firmware<P> {
     }
 
     /// One control tick through the link: read, compute, send. With no valid
-    /// sample the safe command goes out (never one built from old data).
+    /// sample the safe state is commanded (never a command built from old
+    /// data).
     pub fn service<L: RobotLink>(&mut self, link: &mut L) {
         let command = match link.receive_sensors() {
             Some(sample) => self.tick(&sample),
             None => {
                 self.status.ticks = self.status.ticks.wrapping_add(1);
                 self.status.missing_samples = self.status.missing_samples.wrapping_add(1);
-                SAFE_COMMAND
+                self.safe_state()
             }
         };
         link.send_command(&command);
     }
 
+    /// The one way into the safe state, for every reason (no sample, a
+    /// refused sample, a command that is not a number): zero torque, the
+    /// planned controller sequence cleared on entry (the plan was made for
+    /// a state the robot may have left), and counted. The next tick with a
+    /// good sample leaves it.
+    fn safe_state(&mut self) -> CommandFrame {
+        self.status.safe_ticks = self.status.safe_ticks.saturating_add(1);
+        if !self.status.safe_state {
+            self.status.safe_entries = self.status.safe_entries.saturating_add(1);
+            let _ = self.schedule.set(&[]);
+        }
+        self.status.safe_state = true;
+        SAFE_COMMAND
+    }
+
     /// One control tick: the motor command for this sensor sample.
     ///
-    /// A sample with a non-finite value is refused and the safe command
-    /// returned; the phase machine does not advance on it.
+    /// A terrain report with a non-finite number is taken as no gap in
+    /// view (as a stale one is) and counted. Any other non-finite value
+    /// refuses the sample: the safe state is commanded and the phase machine
+    /// does not advance on it.
     pub fn tick(&mut self, s: &SensorFrame) -> CommandFrame {
         self.status.ticks = self.status.ticks.wrapping_add(1);
+        let mut s = *s;
+        if s.terrain.is_some_and(|t| !t.is_finite()) {
+            s.terrain = None;
+            self.status.bad_terrain = self.status.bad_terrain.saturating_add(1);
+        }
+        let s = &s;
         if !s.is_finite() {
             self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
-            return SAFE_COMMAND;
+            return self.safe_state();
         }
         let q = configuration(s);
         let (th1, th4) = (q[0], q[3]);
@@ -347,13 +388,30 @@ impl<P: ApexPlanner> Firmware<P> {
             rear_leg_target: rear_target,
             front_leg_target: front_target,
         };
-        if command.is_finite() {
-            command
-        } else {
+        if !command.is_finite() {
             self.status.rejected_samples = self.status.rejected_samples.wrapping_add(1);
-            SAFE_COMMAND
+            return self.safe_state();
         }
+        self.status.safe_state = false;
+        let (command, saturated) = limit_torques(command);
+        if saturated {
+            self.status.saturated_ticks = self.status.saturated_ticks.saturating_add(1);
+        }
+        command
     }
+}
+
+/// `command` with every torque limited to the actuators' range
+/// (+-[`MAX_TORQUE`]), and whether any was beyond it.
+fn limit_torques(command: CommandFrame) -> (CommandFrame, bool) {
+    let limit = |t: f32| t.clamp(-MAX_TORQUE, MAX_TORQUE);
+    let limited = CommandFrame {
+        rear_hip_torque: limit(command.rear_hip_torque),
+        front_hip_torque: limit(command.front_hip_torque),
+        spine_torque: limit(command.spine_torque),
+        ..command
+    };
+    (limited, limited != command)
 }
 
 #[cfg(test)]
@@ -383,6 +441,34 @@ mod tests {
         assert!(ok.rear_hip_torque != 0.0);
     }
 
+    /// A planner that keeps the gap of every observation it is given.
+    #[derive(Default)]
+    struct SeenGaps(Vec<Option<GapTask>>);
+
+    impl ApexPlanner for SeenGaps {
+        fn at_apex(&mut self, o: &ApexObservation, _: &mut ControllerSchedule) -> bool {
+            self.0.push(o.gap);
+            false
+        }
+    }
+
+    #[test]
+    fn a_non_finite_terrain_report_is_no_gap_in_view() {
+        let mut fw = Firmware::with_planner(&FirmwareConfig::default(), SeenGaps::default());
+        let mut s = flight_sample();
+        s.terrain = Some(canid_shared::TerrainAhead {
+            distance_to_near_edge: 1.0,
+            width: f32::NAN,
+        });
+        let c = fw.tick(&s);
+        assert!(c.rear_hip_torque != 0.0 && !fw.status().safe_state, "{c:?}");
+        assert_eq!(fw.planner().0, vec![None]);
+        assert_eq!(
+            (fw.status().bad_terrain, fw.status().rejected_samples),
+            (1, 0)
+        );
+    }
+
     #[test]
     fn switches_controller_at_the_apex_only() {
         let mut fw = Firmware::new(&FirmwareConfig::default());
@@ -402,5 +488,70 @@ mod tests {
         fw.tick(&s);
         assert_eq!(fw.status().controller, next);
         assert_eq!(fw.status().apex_count, 1);
+    }
+
+    #[test]
+    fn torques_are_limited_to_the_actuator_range_and_counted() {
+        let mut fw = Firmware::new(&FirmwareConfig::default());
+        // A swing leg far from its target and spinning, and a wound-up
+        // spine: eq. (24) and (26) ask for far more than a motor gives.
+        let s = SensorFrame {
+            rear_hip_joint: 3.0,
+            rear_leg_rate: 0.0,
+            rear_body_rate: 60.0,
+            front_body_angle: 1.5,
+            front_body_rate: -16.0,
+            ..flight_sample()
+        };
+        let c = fw.tick(&s);
+        for t in [c.rear_hip_torque, c.front_hip_torque, c.spine_torque] {
+            assert!(t.abs() <= MAX_TORQUE, "{c:?}");
+        }
+        assert_eq!(c.spine_torque.abs(), MAX_TORQUE);
+        assert_eq!(fw.status().saturated_ticks, 1);
+        fw.tick(&flight_sample());
+        assert_eq!(fw.status().saturated_ticks, 1);
+    }
+
+    #[test]
+    fn random_in_range_samples_never_ask_beyond_the_actuators() {
+        // Every signal anywhere in its wire range (seeded, reproducible).
+        let mut fw = Firmware::new(&FirmwareConfig::default());
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut uniform = |lo: f32, hi: f32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * ((seed >> 40) as f32 / (1u64 << 24) as f32)
+        };
+        for _ in 0..20_000 {
+            let s = SensorFrame {
+                rear_body_angle: uniform(-1.6, 1.6),
+                front_body_angle: uniform(-1.6, 1.6),
+                rear_body_rate: uniform(-16.0, 16.0),
+                front_body_rate: uniform(-16.0, 16.0),
+                rear_hip_joint: uniform(-3.2, 3.2),
+                front_hip_joint: uniform(-3.2, 3.2),
+                rear_hip_joint_rate: uniform(-65.0, 65.0),
+                front_hip_joint_rate: uniform(-65.0, 65.0),
+                rear_leg_length: uniform(0.0, 0.4),
+                front_leg_length: uniform(0.0, 0.4),
+                rear_leg_rate: uniform(-4.0, 4.0),
+                front_leg_rate: uniform(-4.0, 4.0),
+                contact: canid_shared::Contact {
+                    rear: uniform(0.0, 1.0) < 0.5,
+                    front: uniform(0.0, 1.0) < 0.5,
+                },
+                hip_height: uniform(0.0, 1.3),
+                hip_velocity_x: uniform(-6.5, 6.5),
+                hip_velocity_y: uniform(-3.2, 3.2),
+                terrain: None,
+            };
+            let c = fw.tick(&s);
+            for t in [c.rear_hip_torque, c.front_hip_torque, c.spine_torque] {
+                assert!(t.is_finite() && t.abs() <= MAX_TORQUE, "{s:?} -> {c:?}");
+            }
+        }
+        assert!(fw.status().saturated_ticks > 0);
     }
 }

@@ -6,7 +6,7 @@
 use crate::link::{FirmwareLink, LinkError, TickKind};
 use canid_firmware::host::HostPlanner;
 use canid_firmware::FirmwareNode;
-use canid_shared::protocol::{CanFrame, MessageKind};
+use canid_shared::protocol::{CanFrame, MessageKind, Node};
 use std::collections::VecDeque;
 
 /// What happens to the frames in the window.
@@ -20,9 +20,14 @@ pub enum FaultKind {
     Duplicate,
     /// One data bit of every frame is flipped (the CRC then fails).
     Corrupt,
-    /// After every frame, the same message's frame from 100 ms earlier is
-    /// sent again (valid CRC, old counter).
+    /// After every frame, the same message's newest frame at least 100 ms
+    /// old is sent again (valid CRC, old counter).
     Replay,
+    /// After every frame, the same message's newest frame sent at least
+    /// this many of its periods earlier (1..=15: for a 1 kHz message that
+    /// many ms) is sent again: `replay=15` sends a frame whose 4-bit counter
+    /// is one ahead of the live one's.
+    ReplayPeriods(u8),
     /// A frame with an id canid does not define follows every frame.
     Unknown,
     /// Nothing at all is delivered in this direction.
@@ -55,11 +60,15 @@ pub struct Fault {
 
 impl Fault {
     /// Parses `KIND[:MESSAGE]@START_MS+DURATION_MS`, with KIND one of drop,
-    /// delay=MS, duplicate, corrupt, replay, unknown, silence, and MESSAGE a
-    /// message name (Imu, LegSensors, MotorCommand, ...).
+    /// delay=MS, duplicate, corrupt, replay, replay=N (N periods back, 1..=15),
+    /// unknown, silence, and MESSAGE a message name (Imu, LegSensors,
+    /// MotorCommand, ...). Refused, as they would do something else than
+    /// they say: silence with a message (use drop), and a message that does
+    /// not travel in `direction` (MotorCommand and LegTargets go to the
+    /// drivers, the rest to the firmware).
     pub fn parse(text: &str, direction: Direction) -> Result<Fault, String> {
         let usage = || {
-            format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS, e.g. silence@1000+20 or drop:LegSensors@500+5 (KIND: drop, delay=MS, duplicate, corrupt, replay, unknown, silence)")
+            format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS, e.g. silence@1000+20 or drop:LegSensors@500+5 (KIND: drop, delay=MS, duplicate, corrupt, replay, replay=N, unknown, silence)")
         };
         let (what, when) = text.split_once('@').ok_or_else(usage)?;
         let (start, duration) = when.split_once('+').ok_or_else(usage)?;
@@ -82,9 +91,13 @@ impl Fault {
             "replay" => FaultKind::Replay,
             "unknown" => FaultKind::Unknown,
             "silence" => FaultKind::Silence,
-            k => match k.strip_prefix("delay=") {
-                Some(d) => FaultKind::Delay(ms(d)?),
-                None => return Err(usage()),
+            k => match (k.strip_prefix("delay="), k.strip_prefix("replay=")) {
+                (Some(d), _) => FaultKind::Delay(ms(d)?),
+                (_, Some(n)) => match n.trim().parse::<u8>() {
+                    Ok(n @ 1..=15) => FaultKind::ReplayPeriods(n),
+                    _ => return Err(format!("'{n}': replay=N takes 1 to 15 periods")),
+                },
+                _ => return Err(usage()),
             },
         };
         let message = match message {
@@ -97,6 +110,33 @@ impl Fault {
                     .ok_or_else(|| format!("'{name}': not a canid message name"))?,
             ),
         };
+        if let Some(m) = message {
+            if kind == FaultKind::Silence {
+                return Err(format!(
+                    "'{text}': silence stops every message; for one message use drop:{}",
+                    m.spec().name
+                ));
+            }
+            // Each message travels one way: the firmware sends the commands
+            // and receives the rest.
+            let from_firmware = m.spec().sender == Node::Firmware;
+            if from_firmware != (direction == Direction::ToDrivers) {
+                return Err(format!(
+                    "'{text}': {} travels {}, not {}",
+                    m.spec().name,
+                    if from_firmware {
+                        "to-drivers"
+                    } else {
+                        "to-firmware"
+                    },
+                    if from_firmware {
+                        "to-firmware"
+                    } else {
+                        "to-drivers"
+                    },
+                ));
+            }
+        }
         Ok(Fault {
             kind,
             message,
@@ -137,8 +177,12 @@ pub struct FaultyLink<L> {
     pub stats: FaultStats,
 }
 
-/// How far back a replay reaches, µs.
+/// How far back a plain replay reaches, µs.
 const REPLAY_AGE_US: u64 = 100_000;
+
+/// How long frames are kept for replays, µs (15 LegTargets periods of
+/// 100 ms fit).
+const HISTORY_US: u64 = 2_000_000;
 
 impl<L: FirmwareLink> FaultyLink<L> {
     /// `inner` with `fault` in it.
@@ -169,7 +213,7 @@ impl<L: FirmwareLink> FaultyLink<L> {
         while self
             .history
             .front()
-            .is_some_and(|(t, _)| now_us.saturating_sub(*t) > 2 * REPLAY_AGE_US)
+            .is_some_and(|(t, _)| now_us.saturating_sub(*t) > HISTORY_US)
         {
             self.history.pop_front();
         }
@@ -178,14 +222,16 @@ impl<L: FirmwareLink> FaultyLink<L> {
                 out.push(*f);
                 continue;
             }
-            self.stats.touched += 1;
+            self.stats.touched = self.stats.touched.saturating_add(1);
             match self.fault.kind {
                 FaultKind::Drop | FaultKind::Silence => {}
+                // A zero delay delivers the frame where it is.
+                FaultKind::Delay(0) => out.push(*f),
                 FaultKind::Delay(d) => self.delayed.push_back((now_us + d, *f)),
                 FaultKind::Duplicate => {
                     out.push(*f);
                     out.push(*f);
-                    self.stats.added += 1;
+                    self.stats.added = self.stats.added.saturating_add(1);
                 }
                 FaultKind::Corrupt => {
                     let mut data = f.bytes().to_vec();
@@ -193,21 +239,28 @@ impl<L: FirmwareLink> FaultyLink<L> {
                     data[last] ^= 0x04;
                     out.extend(CanFrame::standard(f.standard_id(), &data));
                 }
-                FaultKind::Replay => {
-                    let old = self.history.iter().find(|(t, o)| {
+                FaultKind::Replay | FaultKind::ReplayPeriods(_) => {
+                    let age_us = match self.fault.kind {
+                        FaultKind::ReplayPeriods(n) => MessageKind::from_id(f.standard_id())
+                            .map_or(0, |k| {
+                                u64::from(n) * u64::from(k.spec().transmission.period_us())
+                            }),
+                        _ => REPLAY_AGE_US,
+                    };
+                    let old = self.history.iter().rev().find(|(t, o)| {
                         o.standard_id() == f.standard_id()
-                            && now_us.saturating_sub(*t) >= REPLAY_AGE_US
+                            && now_us.saturating_sub(*t) >= age_us.max(1)
                     });
                     out.push(*f);
                     if let Some((_, o)) = old {
                         out.push(*o);
-                        self.stats.added += 1;
+                        self.stats.added = self.stats.added.saturating_add(1);
                     }
                 }
                 FaultKind::Unknown => {
                     out.push(*f);
                     out.extend(CanFrame::standard(0x7F0, &[0xDE, 0xAD, 0xBE, 0xEF]));
-                    self.stats.added += 1;
+                    self.stats.added = self.stats.added.saturating_add(1);
                 }
             }
         }
@@ -259,5 +312,69 @@ impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {
             Some(r) => format!("{r}\n{own}"),
             None => own,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canid_shared::protocol::{Imu, Message};
+
+    /// A link that answers nothing.
+    struct Mute;
+
+    impl FirmwareLink for Mute {
+        fn exchange(
+            &mut self,
+            _: &[CanFrame],
+            _: TickKind,
+            _: u64,
+            _: &mut Vec<CanFrame>,
+        ) -> Result<(), LinkError> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn faults_that_would_do_something_else_are_refused() {
+        let to_firmware = |s| Fault::parse(s, Direction::ToFirmware);
+        let to_drivers = |s| Fault::parse(s, Direction::ToDrivers);
+        // Silence is every message; with a message name it would be a drop.
+        assert!(to_firmware("silence:Imu@0+10").is_err());
+        assert!(to_firmware("silence@0+10").is_ok());
+        // A message only travels one way.
+        assert!(to_firmware("drop:MotorCommand@0+10").is_err());
+        assert!(to_firmware("corrupt:LegTargets@0+10").is_err());
+        assert!(to_drivers("drop:Imu@0+10").is_err());
+        assert!(to_drivers("drop:MotorCommand@0+10").is_ok());
+        assert!(to_firmware("drop:Imu@0+10").is_ok());
+        let e = to_firmware("drop:MotorCommand@0+10").unwrap_err();
+        assert!(e.contains("to-drivers"), "{e}");
+    }
+
+    #[test]
+    fn a_zero_delay_delivers_every_frame_in_place() {
+        let fault = Fault::parse("delay=0@0+10", Direction::ToFirmware).unwrap();
+        let mut link = FaultyLink::new(Mute, fault);
+        let frames: Vec<CanFrame> = (0..3u8)
+            .map(|k| Message::Imu(Imu::default()).encode(k))
+            .collect();
+        assert_eq!(link.distort(&frames, 0), frames);
+        assert_eq!(link.distort(&frames, 1000), frames);
+    }
+
+    #[test]
+    fn counters_saturate_instead_of_overflowing() {
+        let fault = Fault::parse("duplicate@0+10", Direction::ToFirmware).unwrap();
+        let mut link = FaultyLink::new(Mute, fault);
+        link.stats = FaultStats {
+            touched: u32::MAX,
+            added: u32::MAX,
+        };
+        let frame = Message::Imu(Imu::default()).encode(0);
+        let out = link.distort(&[frame], 0);
+        assert_eq!(out.len(), 2);
+        assert_eq!(link.stats.touched, u32::MAX);
+        assert_eq!(link.stats.added, u32::MAX);
     }
 }

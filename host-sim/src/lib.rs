@@ -16,6 +16,7 @@
 //! * [`sensing`]: state to sensor frame.
 //! * [`terrain`]: flat ground with gaps.
 //! * [`cycles`]: the committed limit cycles.
+//! * [`files`]: the mesh table file.
 //! * [`output`]: trajectory CSV and plot.
 
 pub mod apex;
@@ -25,6 +26,7 @@ pub mod cycles;
 pub mod equations;
 pub mod error;
 pub mod faults;
+pub mod files;
 pub mod integrator;
 pub mod link;
 pub mod loopback;

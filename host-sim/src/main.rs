@@ -5,15 +5,17 @@
 //! I/O and input-file errors.
 
 use canid_firmware::host::{configured_firmware, navigator, parse_controller, parse_time_scale};
+use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::can::{CanLink, Timing};
-use canid_host_sim::closed_loop::{com_position, com_velocity, load_table, ClosedLoop, StepRecord};
+use canid_host_sim::closed_loop::TickSample;
+use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
 use canid_host_sim::faults::{Direction, Fault, FaultyLink};
-use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess};
-use canid_host_sim::output::candump_log;
-use canid_host_sim::output::{plot_run, trajectory_csv};
-use canid_host_sim::Failure;
+use canid_host_sim::files::load_table;
+use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
+use canid_host_sim::output::{plot_run, RunFiles};
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
+use canid_host_sim::{Failure, SimError};
 use canid_shared::protocol::CONTROL_PERIOD_US;
 use canid_shared::{ControllerId, ModelParams};
 use clap::{Parser, Subcommand};
@@ -51,8 +53,11 @@ enum Command {
 /// The `bound` command's arguments.
 #[derive(clap::Args)]
 struct BoundArgs {
-    /// Number of apex-to-apex steps.
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    /// Number of apex-to-apex steps, at most 10000. A step is about 0.25 s
+    /// simulated and 150 KB of trajectory.csv and bus.log, which are written
+    /// as the run goes (10000 steps: about 1.5 GB); the plot shows the
+    /// first 60 s.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=MAX_STEPS))]
     steps: u32,
     /// Output directory.
     #[arg(long, default_value = "runs/bound")]
@@ -62,18 +67,21 @@ struct BoundArgs {
     #[arg(long, value_parser = parse_gap)]
     gap: Vec<(f64, f64)>,
     /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
-    /// fl+5, fl-5, f+2, f-2); u1 afterwards.
-    #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
+    /// fl+5, fl-5, f+2, f-2; at most 65); u1 afterwards. In-process only
+    /// (with --can, give it to canid-firmware).
+    #[arg(long, value_delimiter = ',', value_parser = parse_controller, conflicts_with = "can")]
     plan: Vec<ControllerId>,
     /// The limit-cycle file to start from.
     #[arg(long, default_value = cycles::DEFAULT_PATH)]
     limit_cycles: PathBuf,
     /// The mesh table the firmware plans with when a gap is ahead.
-    #[arg(long, default_value = DEFAULT_MESH)]
+    /// In-process only (with --can, give it to canid-firmware).
+    #[arg(long, default_value = DEFAULT_MESH, conflicts_with = "can")]
     mesh: PathBuf,
     /// Plan once when the gap comes into view and run the plan open loop
-    /// (the paper's way) instead of replanning at every apex.
-    #[arg(long)]
+    /// (the paper's way) instead of replanning at every apex. In-process
+    /// only (with --can, give it to canid-firmware).
+    #[arg(long, conflicts_with = "can")]
     open_loop: bool,
     /// Run the firmware as another process over this SocketCAN interface
     /// (start `canid-firmware --can IFACE` first) instead of in-process.
@@ -93,11 +101,14 @@ struct BoundArgs {
     #[arg(long, default_value_t = 1.0, value_parser = parse_time_scale)]
     time_scale: f64,
     /// Inject a link fault: KIND[:MESSAGE]@START_MS+DURATION_MS, KIND one
-    /// of drop, delay=MS, duplicate, corrupt, replay, unknown, silence
+    /// of drop, delay=MS, duplicate, corrupt, replay (the frame 100 ms
+    /// old), replay=N (the frame N = 1..15 of its periods old), unknown, silence
     /// (e.g. silence@1000+20). In-process, the firmware then runs on the
-    /// simulated clock with its real-time watchdog timer.
-    #[arg(long, value_parser = |s: &str| Fault::parse(s, Direction::ToFirmware))]
-    fault: Option<Fault>,
+    /// simulated clock with its real-time watchdog timer; over CAN only
+    /// with --timing realtime (the lockstep firmware's clock is the count
+    /// of sensor cycles, which a fault stops or skews).
+    #[arg(long, value_parser = parse_fault_syntax)]
+    fault: Option<String>,
     /// Which way the fault acts.
     #[arg(long, value_enum, default_value_t = Direction::ToFirmware, requires = "fault")]
     fault_direction: Direction,
@@ -105,6 +116,31 @@ struct BoundArgs {
 
 /// The committed mesh table.
 const DEFAULT_MESH: &str = "mesh-tables/tables/canid8.mesh";
+
+/// The most steps a run takes (see `--steps`).
+const MAX_STEPS: i64 = 10_000;
+
+/// The plot shows at most this many control ticks (60 s).
+const PLOT_TICKS: usize = 60_000;
+
+/// A fault's syntax, in either direction (which messages it may name
+/// depends on --fault-direction, checked once both are known).
+fn parse_fault_syntax(s: &str) -> Result<String, String> {
+    match Fault::parse(s, Direction::ToFirmware) {
+        Ok(_) => Ok(s.to_string()),
+        Err(e) => Fault::parse(s, Direction::ToDrivers)
+            .map(|_| s.to_string())
+            .map_err(|_| e),
+    }
+}
+
+/// Exits with clap's usage error (status 2) for `message`.
+fn usage_error(message: impl std::fmt::Display) -> ! {
+    use clap::CommandFactory;
+    Cli::command()
+        .error(clap::error::ErrorKind::ArgumentConflict, message)
+        .exit()
+}
 
 fn parse_gap(s: &str) -> Result<(f64, f64), String> {
     let (a, b) = s
@@ -153,10 +189,12 @@ fn print_row(model: &Model, index: usize, s: &StepRecord) {
 
 enum Outcome {
     Completed,
-    Fell,
+    /// The robot fell; the outputs could not be written if there is an
+    /// error (the fall still decides the exit status).
+    Fell(Option<SimError>),
 }
 
-fn bound(a: BoundArgs) -> Result<Outcome, String> {
+fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let BoundArgs {
         steps,
         out,
@@ -172,10 +210,23 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         fault,
         fault_direction,
     } = a;
-    let fault = fault.map(|f| Fault {
-        direction: fault_direction,
-        ..f
-    });
+    let fault = match fault.map(|f| Fault::parse(&f, fault_direction)) {
+        Some(Err(e)) => usage_error(format!("--fault {e}")),
+        Some(Ok(f)) => Some(f),
+        None => None,
+    };
+    if fault.is_some() && can.is_some() && timing == Timing::Lockstep {
+        usage_error(
+            "--fault over --can needs --timing realtime: the lockstep firmware's clock is the count of sensor cycles, which a fault stops or skews",
+        );
+    }
+    if plan.len() > SCHEDULE_CAPACITY + 1 {
+        usage_error(format!(
+            "--plan: {} controllers, at most {} (the first step and a schedule of {SCHEDULE_CAPACITY})",
+            plan.len(),
+            SCHEDULE_CAPACITY + 1
+        ));
+    }
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
@@ -192,7 +243,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
     let link: Box<dyn FirmwareLink> = match &can {
         Some(interface) => {
             canid_host_sim::say!(
-                "firmware over CAN on {interface}, {} timing (canid-firmware must run there with the same --plan, --mesh and --open-loop)",
+                "firmware over CAN on {interface}, {} timing (canid-firmware runs there with its own --plan, --mesh and --open-loop)",
                 match timing {
                     Timing::Lockstep => "lockstep",
                     Timing::Realtime => "real-time",
@@ -203,8 +254,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 timing,
                 std::time::Duration::from_millis(answer_timeout_ms),
                 time_scale,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             match fault {
                 Some(f) => Box::new(FaultyLink::new(link, f)),
                 None => Box::new(link),
@@ -227,8 +277,10 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                 );
                 Some(navigator(table, open_loop))
             };
-            let firmware = configured_firmware(&FirmwareConfig::default(), &plan, navigator)
-                .map_err(|e| format!("--plan: {e}"))?;
+            let firmware = match configured_firmware(&FirmwareConfig::default(), &plan, navigator) {
+                Ok(f) => f,
+                Err(e) => usage_error(format!("--plan: {} controllers: {e}", plan.len())),
+            };
             match fault {
                 Some(f) => Box::new(FaultyLink::new(
                     InProcess::with_clock(firmware, FirmwareClock::Simulated),
@@ -238,6 +290,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
             }
         }
     };
+    let mut files = RunFiles::create(&out, can.as_deref().unwrap_or("loopback"))?;
     let mut cl = ClosedLoop::with_link(
         model.clone(),
         terrain.clone(),
@@ -268,24 +321,41 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
     );
     let wall = std::time::Instant::now();
     let mut records = Vec::new();
-    let mut outcome = Outcome::Completed;
+    let mut plotted: Vec<TickSample> = Vec::new();
+    let mut fell = false;
+    let mut write_error = None;
     for k in 0..steps as usize {
-        match cl.run_step() {
+        let step = cl.run_step();
+        // What the step logged goes to the files now (until a write
+        // fails: the run goes on, its result is still the exit status), and
+        // to the plot while it has room.
+        let ticks = cl
+            .trajectory
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default();
+        let frames = cl.bus_log.as_mut().map(std::mem::take).unwrap_or_default();
+        let room = PLOT_TICKS.saturating_sub(plotted.len());
+        plotted.extend(ticks.iter().take(room));
+        if write_error.is_none() {
+            write_error = files.append(&ticks, &frames).err();
+        }
+        match step {
             Ok(s) => {
                 print_row(&model, k, &s);
                 records.push(s);
             }
             Err(Failure::LinkLost) => {
-                let reason = cl
-                    .link_error
-                    .as_ref()
-                    .map(|e| e.to_string())
-                    .unwrap_or_default();
-                return Err(format!(
-                    "step {}: link lost at t = {:.4} s: {reason}",
+                canid_host_sim::say!(
+                    "step {}: link lost at t = {:.4} s",
                     k + 1,
                     cl.sim.state.time
-                ));
+                );
+                let e = cl
+                    .link_error
+                    .take()
+                    .unwrap_or(LinkError::Transport("no reason given".into()));
+                return Err(SimError::Link(e));
             }
             Err(failure) => {
                 canid_host_sim::say!(
@@ -293,9 +363,11 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
                     k + 1,
                     cl.sim.state.time
                 );
-                outcome = Outcome::Fell;
-                break;
+                fell = true;
             }
+        }
+        if fell {
+            break;
         }
     }
     let wall_s = wall.elapsed().as_secs_f64();
@@ -317,35 +389,51 @@ fn bound(a: BoundArgs) -> Result<Outcome, String> {
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let samples = cl.trajectory.take().unwrap_or_default();
-    let csv_path = out.join("trajectory.csv");
-    std::fs::write(&csv_path, trajectory_csv(&samples))
-        .map_err(|e| format!("{}: {e}", csv_path.display()))?;
-    let log_path = out.join("bus.log");
-    let interface = can.as_deref().unwrap_or("loopback");
-    std::fs::write(
-        &log_path,
-        candump_log(cl.bus_log.as_deref().unwrap_or(&[]), interface),
-    )
-    .map_err(|e| format!("{}: {e}", log_path.display()))?;
+    let written = match write_error {
+        Some(e) => Err(e),
+        None => write_outputs(files, &model, &plotted, &records, &terrain),
+    };
+    match (fell, written) {
+        (true, written) => Ok(Outcome::Fell(written.err())),
+        (false, written) => written.map(|_| Outcome::Completed),
+    }
+}
+
+/// Finishes the streamed files and draws the plot (of the plotted ticks
+/// and the steps within them).
+fn write_outputs(
+    files: RunFiles,
+    model: &Model,
+    plotted: &[TickSample],
+    records: &[StepRecord],
+    terrain: &Terrain,
+) -> Result<(), SimError> {
+    let png_path = files.png.clone();
+    let (csv_path, log_path) = files.finish()?;
     canid_host_sim::say!("wrote {} (candump -l format)", log_path.display());
-    let png_path = out.join("bound.png");
-    plot_run(&png_path, &model, &samples, &records, &terrain)?;
+    let end = plotted.last().map_or(0.0, |t| t.time);
+    let steps: Vec<StepRecord> = records
+        .iter()
+        .filter(|r| r.start_time <= end)
+        .cloned()
+        .collect();
+    plot_run(&png_path, model, plotted, &steps, terrain)?;
     canid_host_sim::say!("wrote {} and {}", csv_path.display(), png_path.display());
-    Ok(outcome)
+    Ok(())
 }
 
 fn report_link(cl: &mut ClosedLoop) {
     let d = cl.drivers.link_stats();
     canid_host_sim::say!(
-        "drivers: {} frames accepted, {} refused ({} unknown id, {} bad length, {} bad CRC, {} repeated, {} out of sequence), {} lost; {} ticks without a fresh command (zero torque), {} safe-state commands",
+        "drivers: {} frames accepted, {} refused ({} unknown id, {} bad length, {} bad CRC, {} bad value, {} repeated, {} early, {} out of sequence), {} lost; {} ticks without a fresh command (zero torque), {} safe-state commands",
         d.accepted,
         d.rejected(),
-        d.unknown_id + d.foreign_format,
+        d.unknown_id.saturating_add(d.foreign_format),
         d.bad_length,
         d.bad_crc,
+        d.bad_value,
         d.repeated,
+        d.early,
         d.out_of_sequence,
         d.lost,
         cl.drivers.stats.safe_ticks,
@@ -358,13 +446,20 @@ fn report_link(cl: &mut ClosedLoop) {
         let l = node.link_stats();
         let n = node.stats();
         canid_host_sim::say!(
-            "firmware: {} frames accepted, {} refused, {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks",
+            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks (at most {} us after the last valid frame), {} commands from stale data, {} ticks with a torque limited to +-{} N m",
             l.accepted,
             l.rejected(),
+            l.repeated,
+            l.early,
+            l.out_of_sequence,
             l.lost,
             n.cycle_ticks,
             n.event_ticks,
-            n.safe_ticks
+            node.firmware.status().safe_ticks,
+            n.max_safe_latency_us,
+            n.stale_commands,
+            node.firmware.status().saturated_ticks,
+            canid_shared::protocol::MAX_TORQUE
         );
     }
 }
@@ -425,11 +520,11 @@ fn print_bus_load() {
     );
 }
 
-fn write_dbc(out: Option<PathBuf>) -> Result<Outcome, String> {
+fn write_dbc(out: Option<PathBuf>) -> Result<Outcome, SimError> {
     let text = canid_shared::protocol::dbc::dbc();
     match out {
         Some(path) => {
-            std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?
+            std::fs::write(&path, text).map_err(|source| SimError::Write { path, source })?
         }
         None => canid_host_sim::say!("{}", text.trim_end()),
     }
@@ -448,7 +543,12 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(Outcome::Completed) => ExitCode::SUCCESS,
-        Ok(Outcome::Fell) => ExitCode::from(3),
+        Ok(Outcome::Fell(write_error)) => {
+            if let Some(e) = write_error {
+                eprintln!("error: {e}");
+            }
+            ExitCode::from(3)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

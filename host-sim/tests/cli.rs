@@ -1,6 +1,9 @@
 //! The main job from the command line: it runs, writes its files, is
 //! deterministic, and refuses bad input with a clear message.
 
+// Test helpers outside #[test] functions may panic: that is a test failure.
+#![allow(clippy::expect_used)]
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -70,6 +73,9 @@ fn a_gap_under_the_feet_ends_the_run_with_the_reason_and_status_3() {
 
 #[test]
 fn bad_arguments_are_refused_with_a_clear_message() {
+    let plan_66 = vec!["u1"; 66].join(",");
+    #[allow(non_snake_case)]
+    let PLAN_66 = plan_66.as_str();
     for (args, expect) in [
         (vec!["bound", "--gap", "1.0"], "X_NEAR:WIDTH"),
         (vec!["bound", "--gap", "x:0.3"], "not a number"),
@@ -87,11 +93,50 @@ fn bad_arguments_are_refused_with_a_clear_message() {
             "not a canid message",
         ),
         (vec!["bound", "--fault", "silence@nan+2"], "must be between"),
+        (vec!["bound", "--fault", "silence:Imu@1+2"], "drop:Imu"),
+        (
+            vec!["bound", "--fault", "drop:MotorCommand@1+2"],
+            "to-drivers",
+        ),
+        (
+            vec![
+                "bound",
+                "--fault",
+                "drop:Imu@1+2",
+                "--fault-direction",
+                "to-drivers",
+            ],
+            "to-firmware",
+        ),
         (
             vec!["bound", "--answer-timeout-ms", "0", "--can", "x"],
             "answer-timeout-ms",
         ),
         (vec!["bound", "--plan", "u1,warp"], "unknown controller"),
+        (
+            vec![
+                "bound",
+                "--steps",
+                "100000",
+                "--limit-cycles",
+                "/nonexistent",
+            ],
+            "10000",
+        ),
+        (vec!["bound", "--plan", &PLAN_66], "at most 65"),
+        (vec!["bound", "--can", "vcan0", "--plan", "u1"], "--plan"),
+        (
+            vec!["bound", "--can", "vcan0", "--mesh", "x.mesh"],
+            "--mesh",
+        ),
+        (
+            vec!["bound", "--can", "vcan0", "--open-loop"],
+            "--open-loop",
+        ),
+        (
+            vec!["bound", "--can", "vcan0", "--fault", "drop@1+2"],
+            "--timing realtime",
+        ),
         (vec!["jump"], "unrecognized subcommand"),
     ] {
         let out = bin().args(&args).output().expect("runs");
@@ -99,6 +144,116 @@ fn bad_arguments_are_refused_with_a_clear_message() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains(expect), "{args:?}: {stderr}");
     }
+}
+
+#[test]
+fn the_longest_plan_runs() {
+    let dir = scratch("plan-65");
+    let plan = vec!["f+2"; 65].join(",");
+    let out = bin()
+        .args(["bound", "--steps", "1", "--plan", &plan, "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn an_unwritable_output_is_found_before_the_run() {
+    let dir = scratch("unwritable");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "").expect("write");
+    let out = bin()
+        .args(["bound", "--steps", "3", "--out"])
+        .arg(file.join("run"))
+        .output()
+        .expect("runs");
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("cannot write") && stderr.contains("a-file"),
+        "{stderr}"
+    );
+    assert!(!stdout.contains(" u1 "), "it ran first:\n{stdout}");
+}
+
+#[test]
+fn a_fall_exits_3_even_when_the_outputs_cannot_be_written() {
+    for (steps, gap, status) in [("10", "1.0:1.0", 3), ("2", "30:0.1", 1)] {
+        let dir = scratch(&format!("full-{status}"));
+        std::fs::create_dir_all(&dir).expect("dir");
+        // Every write to the trajectory fails: no space left on device.
+        std::os::unix::fs::symlink("/dev/full", dir.join("trajectory.csv")).expect("symlink");
+        let out = bin()
+            .args(["bound", "--steps", steps, "--gap", gap, "--out"])
+            .arg(&dir)
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(status), "{stderr}");
+        assert!(stderr.contains("trajectory.csv"), "{stderr}");
+    }
+}
+
+#[test]
+fn the_trajectory_and_the_bus_log_are_written_as_the_run_goes() {
+    let dir = scratch("streamed");
+    let mut child = bin()
+        .args(["bound", "--steps", "4000", "--out"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let size = |name: &str| std::fs::metadata(dir.join(name)).map_or(0, |m| m.len());
+    let grew = loop {
+        if size("trajectory.csv") > 4_000_000 && size("bus.log") > 2_000_000 {
+            break child.try_wait().expect("waits").is_none();
+        }
+        if child.try_wait().expect("waits").is_some() || std::time::Instant::now() > deadline {
+            break false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(grew, "the files did not grow while the run went on");
+}
+
+#[test]
+fn a_command_fault_towards_the_drivers_runs() {
+    let dir = scratch("fault-drivers");
+    let out = bin()
+        .args([
+            "bound",
+            "--steps",
+            "2",
+            "--fault",
+            "drop:MotorCommand@100+20",
+        ])
+        .args(["--fault-direction", "to-drivers", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // 20 commands dropped: the drivers went without a fresh one.
+    assert!(
+        stdout.contains("MotorCommand ToDrivers from 100 ms for 20 ms: 20 frames touched"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -120,6 +275,69 @@ fn a_missing_or_corrupt_limit_cycle_file_is_an_error_not_a_panic() {
         assert_eq!(out.status.code(), Some(1), "{stderr}");
         assert!(stderr.contains(expect), "{stderr}");
         assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
+
+/// Runs `args` under a 4 GB address-space limit and a deadline: an
+/// unbounded read of /dev/zero would abort (or run for ever) instead of
+/// exiting with a message.
+fn run_bounded(bin: &str, args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4000000; exec \"$0\" \"$@\"")
+        .arg(bin)
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    loop {
+        if let Some(status) = child.try_wait().expect("waits") {
+            let mut stderr = String::new();
+            use std::io::Read as _;
+            let _ = child
+                .stderr
+                .take()
+                .map(|mut e| e.read_to_string(&mut stderr));
+            return (status.code(), stderr);
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            return (None, "did not finish within 30 s".into());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn inputs_larger_than_their_budget_are_refused_not_read_for_ever() {
+    let bin = env!("CARGO_BIN_EXE_canid-host-sim");
+    for args in [
+        [
+            "bound",
+            "--steps",
+            "1",
+            "--gap",
+            "1.2:0.4",
+            "--mesh",
+            "/dev/zero",
+        ],
+        [
+            "bound",
+            "--steps",
+            "1",
+            "--limit-cycles",
+            "/dev/zero",
+            "--out",
+            "/tmp/x",
+        ],
+    ] {
+        let (code, stderr) = run_bounded(bin, &args);
+        assert_eq!(code, Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains("budget"), "{args:?}: {stderr}");
     }
 }
 

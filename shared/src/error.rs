@@ -21,8 +21,14 @@ pub enum SharedError {
         /// The version this build reads.
         supported: u16,
     },
-    /// The table header does not decode or is inconsistent.
+    /// The table header does not decode (or, writing, the contents do not
+    /// match it).
     TableHeader,
+    /// The table header decodes but describes an impossible table (a
+    /// sigma that is not positive, a d_thr or mu_dx that is not a positive
+    /// number, a controller count other than the seven, an unknown failure
+    /// code): the reason.
+    TableInconsistent(&'static str),
     /// The table's length does not match its header.
     TableLength {
         /// Bytes the header implies.
@@ -52,6 +58,16 @@ pub enum SharedError {
     },
     /// A CAN id the protocol does not define.
     UnknownMessage(u16),
+    /// A frame whose code signal (the MotorCommand's controller index, ...)
+    /// holds a value the protocol does not define.
+    UndefinedValue {
+        /// The CAN id.
+        id: u16,
+        /// The signal.
+        signal: &'static str,
+        /// The raw value received.
+        raw: i32,
+    },
     /// A frame of a defined message with the wrong number of bytes.
     MessageLength {
         /// The CAN id.
@@ -79,7 +95,10 @@ impl fmt::Display for SharedError {
                 f,
                 "mesh table format version {found}, this build reads version {supported}"
             ),
-            SharedError::TableHeader => write!(f, "mesh table header corrupt or inconsistent"),
+            SharedError::TableHeader => write!(f, "mesh table header corrupt"),
+            SharedError::TableInconsistent(why) => {
+                write!(f, "mesh table inconsistent: {why}")
+            }
             SharedError::TableLength { expected, found } => write!(
                 f,
                 "mesh table length {found} bytes, header implies {expected}"
@@ -107,6 +126,10 @@ impl fmt::Display for SharedError {
             SharedError::UnknownMessage(id) => {
                 write!(f, "CAN id {id:#05x} is not a canid message")
             }
+            SharedError::UndefinedValue { id, signal, raw } => write!(
+                f,
+                "CAN id {id:#05x}: {signal} = {raw} is not a defined value"
+            ),
             SharedError::MessageLength {
                 id,
                 expected,

@@ -128,6 +128,96 @@ fn non_finite_values_arrive_as_nan_and_out_of_range_ones_saturate() {
 }
 
 #[test]
+fn non_finite_unsigned_values_arrive_as_nan_not_as_zero() {
+    // Leg lengths, hip height and gap width are unsigned: a NaN or an
+    // infinity must not become a plausible 0 m.
+    let legs = Message::LegSensors(LegSensors {
+        rear_length: f32::NAN,
+        front_length: f32::INFINITY,
+        ..LegSensors::default()
+    });
+    let Message::LegSensors(back) = Message::decode(&legs.encode(0)).unwrap().message else {
+        panic!("kind changed")
+    };
+    assert!(
+        back.rear_length.is_nan() && back.front_length.is_nan(),
+        "{back:?}"
+    );
+    let estimate = Message::StateEstimate(StateEstimate {
+        hip_height: f32::NEG_INFINITY,
+        ..StateEstimate::default()
+    });
+    let Message::StateEstimate(back) = Message::decode(&estimate.encode(0)).unwrap().message else {
+        panic!("kind changed")
+    };
+    assert!(back.hip_height.is_nan(), "{back:?}");
+    let terrain = Message::TerrainAhead(Some(TerrainAhead {
+        distance_to_near_edge: 1.0,
+        width: f32::NAN,
+    }));
+    let Message::TerrainAhead(Some(back)) = Message::decode(&terrain.encode(0)).unwrap().message
+    else {
+        panic!("kind changed")
+    };
+    assert!(back.width.is_nan(), "{back:?}");
+    // The largest number still fits, one count below the reserved code.
+    let long = Message::LegSensors(LegSensors {
+        rear_length: 10.0,
+        ..LegSensors::default()
+    });
+    let Message::LegSensors(back) = Message::decode(&long.encode(0)).unwrap().message else {
+        panic!("kind changed")
+    };
+    assert!((back.rear_length - 0.4094).abs() < 1e-6, "{back:?}");
+}
+
+#[test]
+fn unsigned_not_available_bytes_are_frozen() {
+    // The reserved code is all ones: 0xFFF in 12 bits, 0xFFFF in 16.
+    let frames = [
+        Message::LegSensors(LegSensors {
+            rear_length: f32::NAN,
+            front_length: f32::INFINITY,
+            ..LegSensors::default()
+        }),
+        Message::StateEstimate(StateEstimate {
+            hip_height: f32::NAN,
+            ..StateEstimate::default()
+        }),
+        Message::TerrainAhead(Some(TerrainAhead {
+            distance_to_near_edge: 0.0,
+            width: f32::NAN,
+        })),
+    ];
+    let frozen: [&[u8]; 3] = [
+        &[0xC9, 0x05, 0xFF, 0xFF, 0xFF, 0x00, 0x00, 0x00],
+        &[0x4D, 0x05, 0xFF, 0xFF, 0x00, 0x00, 0x00, 0x00],
+        &[0x50, 0x15, 0x00, 0x00, 0xFF, 0xFF],
+    ];
+    for (m, bytes) in frames.iter().zip(frozen) {
+        let f = m.encode(5);
+        assert_eq!(f.bytes(), bytes, "{m:?}: got {:02X?}", f.bytes());
+    }
+}
+
+#[test]
+fn a_controller_index_beyond_the_seven_is_refused() {
+    let command = |controller| {
+        Message::MotorCommand(MotorCommand {
+            controller,
+            ..MotorCommand::default()
+        })
+        .encode(0)
+    };
+    assert!(Message::decode(&command(6)).is_ok());
+    let bad = Message::decode(&command(7));
+    assert!(bad.is_err(), "{bad:?}");
+    let mut inbox = Inbox::for_receivers(&[Node::SpineDriver]);
+    assert!(inbox.accept_frame(&command(7), 0).is_err());
+    assert_eq!(inbox.stats.rejected(), 1);
+}
+
+#[test]
 fn every_single_bit_flip_is_caught() {
     for message in samples() {
         let frame = message.encode(3);
@@ -207,4 +297,93 @@ fn freshness_follows_the_message_age_and_a_stale_stream_resyncs() {
     assert!(inbox.accept_frame(&imu(2), 20_000).is_ok());
     assert_eq!(inbox.stats.resyncs, 1);
     assert!(inbox.accept_frame(&imu(2), 20_100).is_err());
+}
+
+/// Imu frame `k` of a stream: content and counter of cycle `k`.
+fn imu_at(k: u64) -> CanFrame {
+    Message::Imu(Imu {
+        rear_angle: 0.001 * k as f32,
+        ..Imu::default()
+    })
+    .encode((k % 16) as u8)
+}
+
+#[test]
+fn a_replayed_frame_is_refused_whatever_its_counter_and_the_live_stream_goes_on() {
+    // After every live frame, the frame of `age` cycles before it: a
+    // 15-cycle-old frame carries a counter one ahead of the live one.
+    for age in 1..=15u64 {
+        let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+        for k in 0..100u64 {
+            let now = k * 1000;
+            let live = inbox.accept_frame(&imu_at(k), now);
+            assert!(live.is_ok(), "age {age}, cycle {k}: live frame {live:?}");
+            if k >= age {
+                let old = inbox.accept_frame(&imu_at(k - age), now + 10);
+                assert!(old.is_err(), "age {age}, cycle {k}: old frame taken");
+            }
+            // The data kept is the live frame's.
+            let live = Message::decode(&imu_at(k)).unwrap().message;
+            assert_eq!(inbox.fresh(MessageKind::Imu, now + 20), Some(&live));
+        }
+        assert_eq!(inbox.stats.accepted, 100, "age {age}");
+        assert_eq!(inbox.stats.rejected(), 100 - age as u32, "age {age}");
+    }
+}
+
+#[test]
+fn event_frames_repeat_their_period_counter_and_old_ones_are_refused() {
+    let legs = |counter: u8, event: bool, length: f32| {
+        Message::LegSensors(LegSensors {
+            contact_event: event,
+            rear_length: length,
+            ..LegSensors::default()
+        })
+        .encode(counter)
+    };
+    let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+    assert!(inbox.accept_frame(&legs(4, false, 0.30), 0).is_ok());
+    // Two contact events in the period, then the next periodic frame.
+    assert!(inbox.accept_frame(&legs(4, true, 0.29), 300).is_ok());
+    assert!(inbox.accept_frame(&legs(4, true, 0.28), 300).is_ok());
+    assert!(inbox.accept_frame(&legs(5, false, 0.27), 1000).is_ok());
+    // An old event frame (one counter ahead, or behind).
+    assert!(inbox.accept_frame(&legs(6, true, 0.26), 1100).is_err());
+    assert!(inbox.accept_frame(&legs(4, true, 0.29), 1200).is_err());
+    // A periodic frame with the period's counter is no event either.
+    assert!(inbox.accept_frame(&legs(5, false, 0.25), 1300).is_err());
+    let s = inbox.stats;
+    assert_eq!((s.accepted, s.out_of_sequence, s.early), (4, 2, 1), "{s:?}");
+}
+
+#[test]
+fn counters_saturate_instead_of_overflowing() {
+    // Ten days of 1 kHz frames overflow a u32 counter: with overflow checks
+    // on (tests, debug builds) a plain `+=` panics there.
+    let mut inbox = Inbox::for_receivers(&[Node::Firmware]);
+    let max = u32::MAX;
+    inbox.stats = LinkStats {
+        accepted: max,
+        unknown_id: max,
+        foreign_format: max,
+        bad_length: max,
+        bad_crc: max,
+        bad_value: max,
+        repeated: max,
+        early: max,
+        out_of_sequence: max,
+        lost: max,
+        resyncs: max,
+    };
+    inbox.accept_frame(&imu(0), 0).unwrap();
+    let _ = inbox.accept_frame(&imu(0), 100);
+    let _ = inbox.accept_frame(&imu(14), 200);
+    inbox.accept_frame(&imu(2), 1000).unwrap();
+    inbox.accept_frame(&imu(9), 10_000).unwrap();
+    let _ = inbox.accept_frame(&CanFrame::standard(0x7FF, &[0; 8]).unwrap(), 10_000);
+    let _ = inbox.accept_frame(&CanFrame::standard(0x110, &[0; 3]).unwrap(), 10_000);
+    let _ = inbox.accept_frame(&CanFrame::standard(0x110, &[0; 8]).unwrap(), 10_000);
+    assert_eq!(inbox.stats.accepted, max);
+    assert_eq!(inbox.stats.lost, max);
+    assert_eq!(inbox.stats.rejected(), max);
 }

@@ -7,13 +7,9 @@
 //! The same faults over a real vcan interface are in `vcan.rs`.
 #![allow(clippy::expect_used, clippy::panic, clippy::unwrap_used)]
 
-use canid_firmware::host::configured_firmware;
-use canid_firmware::FirmwareConfig;
-use canid_host_sim::faults::{Direction, Fault, FaultyLink};
-use canid_host_sim::link::{FirmwareClock, InProcess};
-use canid_host_sim::{cycles, ClosedLoop, Model, SimConfig, Terrain};
+use canid_host_sim::faults::{Direction, Fault};
 use canid_shared::protocol::{Message, SAFE_STATE_PHASE};
-use canid_shared::ModelParams;
+use canid_tests::faulty_u1_closed_loop;
 
 struct Outcome {
     steps: usize,
@@ -23,24 +19,14 @@ struct Outcome {
     firmware_safe_entries: u32,
     driver_safe_ticks: u32,
     driver_refused: u32,
+    saturated_ticks: u32,
+    stale_commands: u32,
+    max_safe_latency_us: u32,
 }
 
 fn run(fault: &str, direction: Direction) -> Outcome {
-    let start = cycles::committed_u1().unwrap();
-    let firmware = configured_firmware(&FirmwareConfig::default(), &[], None).unwrap();
     let fault = Fault::parse(fault, direction).unwrap();
-    let link = FaultyLink::new(
-        InProcess::with_clock(firmware, FirmwareClock::Simulated),
-        fault,
-    );
-    let mut cl = ClosedLoop::with_link(
-        Model::new(ModelParams::CANID),
-        Terrain::flat(),
-        SimConfig::default(),
-        &start,
-        Box::new(link),
-    )
-    .with_bus_log();
+    let mut cl = faulty_u1_closed_loop(fault).unwrap().with_bus_log();
     let mut steps = 0;
     for _ in 0..10 {
         if cl.run_step().is_err() {
@@ -62,14 +48,27 @@ fn run(fault: &str, direction: Direction) -> Outcome {
         })
         .collect();
     let node = cl.firmware_node().unwrap();
-    let (l, n) = (node.link_stats(), node.stats());
+    let l = node.link_stats();
+    let saturated_ticks = node.firmware.status().saturated_ticks;
+    let (stale_commands, max_safe_latency_us) = (
+        node.stats().stale_commands,
+        node.stats().max_safe_latency_us,
+    );
+    // Whatever the fault: no command from stale data.
+    assert_eq!(stale_commands, 0, "{fault:?}: commands from stale data");
+    // The tick schedule: the next tick at most 1.5 ms after the data went
+    // stale (on the simulated clock no tick is ever late).
+    assert!(node.stats().max_safe_after_stale_us <= 1_500);
     Outcome {
         steps,
         safe_at,
         firmware_refused: l.rejected(),
-        firmware_safe_entries: n.safe_entries,
+        firmware_safe_entries: node.firmware.status().safe_entries,
         driver_safe_ticks: cl.drivers.stats.safe_ticks,
         driver_refused: cl.drivers.link_stats().rejected(),
+        saturated_ticks,
+        stale_commands,
+        max_safe_latency_us,
     }
 }
 
@@ -82,16 +81,24 @@ fn assert_safe_within_bound(o: &Outcome, end_us: u64, what: &str) {
         .unwrap_or_else(|| panic!("{what}: no safe command"));
     let last = *o.safe_at.last().unwrap();
     eprintln!(
-        "{what}: safe state from {:.1} ms after the fault began to {:.1} ms after it ended, {} safe commands",
+        "{what}: safe state from {:.1} ms after the fault began to {:.1} ms after it ended, {} safe commands, {} us after the last valid frame",
         (first - START) as f64 / 1e3,
         (last as f64 - end_us as f64) / 1e3,
-        o.safe_at.len()
+        o.safe_at.len(),
+        o.max_safe_latency_us
     );
-    // The bound: 1.5 ms of freshness, then the next tick (<= 1 ms).
+    // The bound: 1.5 ms of freshness, then the next tick (<= 1 ms), on
+    // the bus and on the firmware's own clock.
     assert!(
         (START..=START + 2_500).contains(&first),
         "{what}: first safe command at {first}"
     );
+    assert!(
+        o.max_safe_latency_us <= 2_500,
+        "{what}: {}",
+        o.max_safe_latency_us
+    );
+    assert_eq!(o.stale_commands, 0);
     // Back to control at the first complete, fresh sample.
     assert!(last < end_us + 2_000, "{what}: safe until {last}");
     assert_eq!(o.steps, 10, "{what}: the robot did not bound on");
@@ -156,10 +163,33 @@ fn duplicates_and_unknown_ids_are_counted_and_change_nothing() {
 }
 
 #[test]
+fn a_zero_delay_changes_nothing() {
+    let run = |fault: &str| {
+        let fault = Fault::parse(fault, Direction::ToFirmware).unwrap();
+        let mut cl = faulty_u1_closed_loop(fault).unwrap().with_trajectory();
+        for _ in 0..6 {
+            cl.run_step().unwrap();
+        }
+        cl.trajectory.take().unwrap()
+    };
+    assert!(run("delay=0@1000+200") == run("silence@0+0"));
+}
+
+#[test]
 fn late_frames_are_refused_when_they_arrive_out_of_order() {
     let o = run("delay=3@1000+50", Direction::ToFirmware);
     assert!(o.firmware_refused > 0);
     assert_safe_within_bound(&o, START + 50_000, "delay 3 ms");
+}
+
+#[test]
+fn torque_beyond_the_actuators_is_limited_and_counted() {
+    let clean = run("silence@0+0", Direction::ToFirmware);
+    assert_eq!(clean.saturated_ticks, 0);
+    // Late sensor frames wind the spine law up against its limit.
+    let o = run("delay=5@1000+1000", Direction::ToFirmware);
+    eprintln!("delay 5 ms for 1 s: {} saturated ticks", o.saturated_ticks);
+    assert!(o.saturated_ticks >= 100, "{}", o.saturated_ticks);
 }
 
 #[test]

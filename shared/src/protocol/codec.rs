@@ -117,6 +117,11 @@ const MAX_SIGNALS: usize = 7;
 /// The MotorCommand phase value of the safe state (zero torque, stale data).
 pub const SAFE_STATE_PHASE: u8 = 3;
 
+/// The largest torque a MotorCommand carries, N m (13-bit signed torques
+/// at 0.04 N m: raw +-4095): the range of the motor drivers, which the
+/// firmware limits its torques to.
+pub const MAX_TORQUE: f32 = 163.8;
+
 fn flag(v: bool) -> f32 {
     if v {
         1.0
@@ -137,6 +142,15 @@ impl Message {
             Message::FrontHipEncoder(_) => MessageKind::FrontHipEncoder,
             Message::StateEstimate(_) => MessageKind::StateEstimate,
             Message::TerrainAhead(_) => MessageKind::TerrainAhead,
+        }
+    }
+
+    /// What the frame says of itself where the message has a flag for it:
+    /// LegSensors' `contact_event` (sent out of cycle), else none.
+    pub fn event_flag(&self) -> Option<bool> {
+        match self {
+            Message::LegSensors(l) => Some(l.contact_event),
+            _ => None,
         }
     }
 
@@ -241,8 +255,9 @@ impl Message {
     }
 
     /// The message a received frame carries, after the length and CRC
-    /// checks. Unknown ids, wrong lengths and bad CRCs are errors; the
-    /// counter is the caller's to check (see [`crate::e2e::CounterCheck`]).
+    /// checks. Unknown ids, wrong lengths, bad CRCs and codes beyond their
+    /// values (a controller index of 7) are errors; the counter is the
+    /// caller's to check (see [`super::stream::StreamCheck`]).
     pub fn decode(frame: &CanFrame) -> Result<Received, SharedError> {
         let id = frame.standard_id();
         let kind = MessageKind::from_id(id).ok_or(SharedError::UnknownMessage(id))?;
@@ -258,7 +273,15 @@ impl Message {
         let counter = e2e::check(spec.data_id, data)?;
         let mut values = [0.0; MAX_SIGNALS];
         for (signal, value) in spec.signals.iter().zip(values.iter_mut()) {
-            *value = signal.read(data);
+            let raw = signal.read_raw(data);
+            if !signal.defines(raw) {
+                return Err(SharedError::UndefinedValue {
+                    id,
+                    signal: signal.name,
+                    raw,
+                });
+            }
+            *value = signal.physical(raw);
         }
         Ok(Received {
             message: Message::from_values(kind, &values),

@@ -1,18 +1,16 @@
 //! The receiving side of the protocol: every frame is checked (id, length,
-//! CRC, rolling counter) before its content is kept, and the newest accepted
+//! CRC, code values, then its counter against the message's period, see
+//! [`super::stream`]) before its content is kept, and the newest accepted
 //! content of each message is held with its arrival time so a reader can ask
 //! for it only while it is fresh.
 
 use super::codec::{Message, Received};
 use super::frame::CanFrame;
-use super::messages::{MessageKind, Node, MESSAGES};
-use crate::e2e::{CounterCheck, Sequence};
+use super::messages::{MessageKind, Node, Transmission, MESSAGES};
+use super::stream::{StreamCheck, StreamRules, Verdict};
 use crate::SharedError;
 
-/// The counter step accepted as fresh: up to two frames may be lost in
-/// between. A larger step (and a replayed frame, whose counter lies behind)
-/// is refused until the message has gone stale, when the check re-syncs.
-pub const MAX_COUNTER_DELTA: u8 = 3;
+pub use super::stream::MAX_COUNTER_DELTA;
 
 /// What the receiver refused or noticed, by reason.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -27,9 +25,16 @@ pub struct LinkStats {
     pub bad_length: u32,
     /// Frames whose CRC failed.
     pub bad_crc: u32,
-    /// Frames whose counter repeated the last one (duplicates).
+    /// Frames with a code the protocol does not define (a controller
+    /// index beyond the seven).
+    pub bad_value: u32,
+    /// Frames already taken in their period, byte for byte (duplicates).
     pub repeated: u32,
-    /// Frames whose counter jumped too far or went backwards (replays).
+    /// Second frames within one period (a replayed frame among live ones,
+    /// late frames catching up), refused: the period's first frame stands.
+    pub early: u32,
+    /// Frames whose counter went backwards or jumped too far (replays,
+    /// late frames), or an event flag on an advancing counter.
     pub out_of_sequence: u32,
     /// Frames the counters say were lost in between accepted ones.
     pub lost: u32,
@@ -40,12 +45,18 @@ pub struct LinkStats {
 impl LinkStats {
     /// Frames refused, all reasons together.
     pub fn rejected(&self) -> u32 {
-        self.unknown_id
-            + self.foreign_format
-            + self.bad_length
-            + self.bad_crc
-            + self.repeated
-            + self.out_of_sequence
+        [
+            self.unknown_id,
+            self.foreign_format,
+            self.bad_length,
+            self.bad_crc,
+            self.bad_value,
+            self.repeated,
+            self.early,
+            self.out_of_sequence,
+        ]
+        .iter()
+        .fold(0u32, |sum, n| sum.saturating_add(*n))
     }
 }
 
@@ -58,16 +69,19 @@ pub enum Refusal {
     Invalid(SharedError),
     /// A valid message this receiver does not listen to (not an error).
     NotForUs,
-    /// The counter says duplicate or replay.
-    Sequence(Sequence),
+    /// The counter and the period say duplicate, early or out of sequence.
+    Sequence(Verdict),
 }
 
 /// The newest accepted content of every message a node listens to.
 #[derive(Debug, Clone)]
 pub struct Inbox {
     listens: [bool; MESSAGES.len()],
-    checks: [CounterCheck; MESSAGES.len()],
+    streams: [StreamCheck; MESSAGES.len()],
     latest: [Option<(Message, u64)>; MESSAGES.len()],
+    /// The shortest spacing of two periodic frames taken, µs (none: the
+    /// message's period).
+    min_spacing_us: Option<u32>,
     /// What was accepted and refused.
     pub stats: LinkStats,
 }
@@ -81,10 +95,23 @@ impl Inbox {
         }
         Inbox {
             listens,
-            checks: [CounterCheck::new(MAX_COUNTER_DELTA); MESSAGES.len()],
+            streams: [StreamCheck::default(); MESSAGES.len()],
             latest: [None; MESSAGES.len()],
+            min_spacing_us: None,
             stats: LinkStats::default(),
         }
+    }
+
+    /// The same inbox for arrival times that scatter around the senders'
+    /// periods (a wall clock, a loaded bus): a periodic frame is taken from
+    /// `min_spacing_us` after the previous one of its message instead of a
+    /// full period after it (the default, for exact arrival times such as
+    /// the simulated clock's). A frame sent right after a live one is still
+    /// refused; a replayed one arriving later in the period, with the next
+    /// counter, is not (see `docs/can-protocol.md`, "Limits").
+    pub fn with_min_spacing(mut self, min_spacing_us: u32) -> Inbox {
+        self.min_spacing_us = Some(min_spacing_us);
+        self
     }
 
     /// Checks a frame received at `now_us` and keeps its content if it is
@@ -95,7 +122,7 @@ impl Inbox {
         now_us: u64,
     ) -> Result<Received, Refusal> {
         let Some(frame) = CanFrame::from_frame(frame) else {
-            self.stats.foreign_format += 1;
+            self.stats.foreign_format = self.stats.foreign_format.saturating_add(1);
             return Err(Refusal::ForeignFormat);
         };
         self.accept_frame(&frame, now_us)
@@ -107,9 +134,16 @@ impl Inbox {
             Ok(r) => r,
             Err(e) => {
                 match e {
-                    SharedError::UnknownMessage(_) => self.stats.unknown_id += 1,
-                    SharedError::MessageLength { .. } => self.stats.bad_length += 1,
-                    _ => self.stats.bad_crc += 1,
+                    SharedError::UnknownMessage(_) => {
+                        self.stats.unknown_id = self.stats.unknown_id.saturating_add(1)
+                    }
+                    SharedError::UndefinedValue { .. } => {
+                        self.stats.bad_value = self.stats.bad_value.saturating_add(1)
+                    }
+                    SharedError::MessageLength { .. } => {
+                        self.stats.bad_length = self.stats.bad_length.saturating_add(1)
+                    }
+                    _ => self.stats.bad_crc = self.stats.bad_crc.saturating_add(1),
                 }
                 return Err(Refusal::Invalid(e));
             }
@@ -124,22 +158,40 @@ impl Inbox {
             .is_some_and(|age| age > kind.spec().max_age_us as u64)
         {
             // Stale: whatever the counter did meanwhile, start over.
-            self.checks[i].reset();
-            self.stats.resyncs += 1;
+            self.streams[i].reset();
+            self.stats.resyncs = self.stats.resyncs.saturating_add(1);
         }
-        match self.checks[i].accept(received.counter) {
-            Sequence::Initial => {}
-            Sequence::Next { lost } => self.stats.lost += u32::from(lost),
-            s @ Sequence::Repeated => {
-                self.stats.repeated += 1;
-                return Err(Refusal::Sequence(s));
+        let spec = kind.spec();
+        let rules = StreamRules {
+            min_spacing_us: u64::from(
+                self.min_spacing_us
+                    .unwrap_or(spec.transmission.period_us())
+                    .min(spec.transmission.period_us()),
+            ),
+            events: matches!(spec.transmission, Transmission::PeriodicAndEvent { .. }),
+        };
+        let verdict = self.streams[i].check(
+            frame,
+            received.counter,
+            received.message.event_flag(),
+            now_us,
+            rules,
+        );
+        let count = match verdict {
+            Verdict::NewPeriod { lost } => {
+                self.stats.lost = self.stats.lost.saturating_add(u32::from(lost));
+                None
             }
-            s @ Sequence::OutOfSequence => {
-                self.stats.out_of_sequence += 1;
-                return Err(Refusal::Sequence(s));
-            }
+            Verdict::Initial | Verdict::Event => None,
+            Verdict::Duplicate => Some(&mut self.stats.repeated),
+            Verdict::Early => Some(&mut self.stats.early),
+            Verdict::OutOfSequence => Some(&mut self.stats.out_of_sequence),
+        };
+        if let Some(count) = count {
+            *count = count.saturating_add(1);
+            return Err(Refusal::Sequence(verdict));
         }
-        self.stats.accepted += 1;
+        self.stats.accepted = self.stats.accepted.saturating_add(1);
         self.latest[i] = Some((received.message, now_us));
         Ok(received)
     }
