@@ -3,7 +3,7 @@
 use canid_firmware::planner::GapTask;
 use canid_firmware::{Planner, PlannerConfig};
 use canid_host_sim::{cycles, Model, SimConfig};
-use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext, MAX_NODES};
+use canid_mesh_tables::mesh::{generate, reachable_scaling, StepContext, MAX_NODES};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::ModelParams;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -43,7 +43,7 @@ fn planning(c: &mut Criterion) {
         config: SimConfig::default(),
         firmware: canid_firmware::FirmwareConfig::default(),
     };
-    let (mean, sigma) = pilot_scaling(&ctx, &seed);
+    let (mean, sigma) = reachable_scaling(&ctx, &seed);
     let mut group = c.benchmark_group("mesh");
     group.sample_size(10);
     group.bench_function("generate_dthr_2.0", |b| {

@@ -215,7 +215,7 @@ fn mesh(
     limit_cycles: PathBuf,
     max_nodes: usize,
 ) -> Result<(), MeshToolError> {
-    use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext};
+    use canid_mesh_tables::mesh::{generate, reachable_scaling, StepContext};
     let seed = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let ctx = StepContext {
         model: Model::new(ModelParams::CANID),
@@ -223,8 +223,8 @@ fn mesh(
         firmware: FirmwareConfig::default(),
     };
     let start = std::time::Instant::now();
-    let (mean, sigma) = pilot_scaling(&ctx, &seed);
-    let pilot_s = start.elapsed().as_secs_f64();
+    let (mean, sigma) = reachable_scaling(&ctx, &seed);
+    let scaling_s = start.elapsed().as_secs_f64();
     let bar = indicatif::ProgressBar::new(7);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -248,7 +248,7 @@ fn mesh(
     );
     canid_host_sim::say!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
     canid_host_sim::say!(
-        "wall time {wall:.1} s ({pilot_s:.1} s pilot for sigma) on {} threads",
+        "wall time {wall:.1} s ({scaling_s:.1} s of random walks for sigma) on {} threads",
         rayon::current_num_threads()
     );
     canid_host_sim::say!(
@@ -258,7 +258,7 @@ fn mesh(
         out.display()
     );
     let own = mesh.own_sigma();
-    canid_host_sim::say!("{:<8} {:>12} {:>12}", "", "sigma pilot", "sigma mesh");
+    canid_host_sim::say!("{:<8} {:>12} {:>12}", "", "sigma walks", "sigma mesh");
     for (k, name) in canid_host_sim::ApexState::NAMES.iter().enumerate() {
         canid_host_sim::say!("{name:<8} {:>12.4e} {:>12.4e}", mesh.sigma[k], own[k]);
     }

@@ -6,10 +6,14 @@
 //! (and the next layer) when its eq.-(1) distance to every node exceeds
 //! d_thr, otherwise the transition points at its nearest node.
 //!
-//! sigma of eq. (1) depends on the mesh itself, so it is fixed *before*
-//! meshing from a pilot set: the u1 fixed point and the apex states reached by
-//! every controller sequence of up to [`PILOT_DEPTH`] steps from it. The
-//! final mesh's own sigma is reported beside it.
+//! sigma of eq. (1) is the spread of the states the controller set reaches,
+//! fixed *before* meshing from seeded random walks ([`reachable_scaling`]):
+//! a property of the robot and its controllers, not of d_thr. The paper
+//! takes the spread over the mesh's own nodes; here that definition has no
+//! usable fixed point: iterating it (damped, at d_thr 1.0) alternated
+//! between meshes of about 200 and about 3000 nodes, a small sigma letting
+//! the mesh reach far states that widen its spread and a large one keeping
+//! it near the limit cycle. The final mesh's own sigma is reported beside.
 //!
 //! Determinism: the simulations of a layer run in parallel, but results are
 //! inserted one by one in (node, controller) order, so the mesh does not
@@ -23,8 +27,6 @@ use canid_shared::mesh_table::{FailureCode, Successor, TableContents, Transition
 use canid_shared::ControllerId;
 use rayon::prelude::*;
 
-/// Depth of the pilot controller sequences that fix sigma.
-pub const PILOT_DEPTH: usize = 3;
 /// The table's u16 node indices cap any mesh at this many nodes.
 pub const MAX_NODES: usize = 65_000;
 
@@ -35,9 +37,9 @@ pub struct Mesh {
     pub nodes: Vec<ApexState>,
     /// Transitions, node-major, one per controller.
     pub transitions: Vec<Transition>,
-    /// Offset of the scaled states (pilot mean).
+    /// Offset of the scaled states (mean over the random walks).
     pub mean: [f64; APEX_DIM],
-    /// sigma of eq. (1) (pilot standard deviation).
+    /// sigma of eq. (1) (standard deviation over the random walks).
     pub sigma: [f64; APEX_DIM],
     /// d_thr.
     pub distance_threshold: f64,
@@ -101,37 +103,62 @@ fn transition_of(result: &Result<StepRecord, Failure>, successor: Successor) -> 
     }
 }
 
-/// sigma and mean from the pilot set (see the module doc).
-pub fn pilot_scaling(ctx: &StepContext, seed: &ApexState) -> ([f64; APEX_DIM], [f64; APEX_DIM]) {
-    let mut layer = vec![*seed];
-    let mut all = vec![*seed];
-    for _ in 0..PILOT_DEPTH {
-        let next: Vec<ApexState> = layer
-            .par_iter()
-            .flat_map_iter(|s| {
-                ControllerId::all()
-                    .filter_map(|u| ctx.step(s, u).ok().map(|r| r.end_apex()))
-                    .collect::<Vec<_>>()
-            })
-            .collect();
-        all.extend_from_slice(&next);
-        layer = next;
-    }
-    let n = all.len() as f64;
-    let mut mean = [0.0; APEX_DIM];
-    for s in &all {
-        for (m, v) in mean.iter_mut().zip(s.to_vector()) {
-            *m += v / n;
-        }
-    }
-    let mut sigma = [0.0; APEX_DIM];
-    for s in &all {
-        for (k, v) in s.to_vector().iter().enumerate() {
-            sigma[k] += (v - mean[k]) * (v - mean[k]) / n;
-        }
-    }
-    // A component that never varies would divide by zero: floor it.
-    (mean, sigma.map(|v| v.sqrt().max(1e-9)))
+/// Random walks that fix sigma: this many walks of [`SCALING_WALK_STEPS`] steps.
+pub const SCALING_WALKS: usize = 200;
+/// Steps per walk.
+pub const SCALING_WALK_STEPS: usize = 20;
+
+/// sigma and mean of eq. (1): the spread of the states the controller set
+/// reaches, from [`SCALING_WALKS`] seeded random walks of
+/// [`SCALING_WALK_STEPS`] steps from `seed`, each step under a controller
+/// drawn uniformly (a walk ends where it fails). See the module doc for why
+/// not the mesh's own spread.
+pub fn reachable_scaling(
+    ctx: &StepContext,
+    seed: &ApexState,
+) -> ([f64; APEX_DIM], [f64; APEX_DIM]) {
+    let walks: Vec<Vec<ApexState>> = (0..SCALING_WALKS as u64)
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|&w| {
+            // xorshift64, seeded per walk: the same walks on any thread.
+            let mut state = 0x9E37_79B9_7F4A_7C15u64 ^ (w + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
+            let mut draw = move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                state
+            };
+            let mut x = *seed;
+            let mut visited = Vec::with_capacity(SCALING_WALK_STEPS);
+            for _ in 0..SCALING_WALK_STEPS {
+                let Some(u) = ControllerId::new((draw() % 7) as u8).ok() else {
+                    break;
+                };
+                match ctx.step(&x, u) {
+                    Ok(r) => {
+                        x = r.end_apex();
+                        visited.push(x);
+                    }
+                    Err(_) => break,
+                }
+            }
+            visited
+        })
+        .collect();
+    let all: Vec<[f64; APEX_DIM]> = walks.iter().flatten().map(|s| s.to_vector()).collect();
+    let n = all.len().max(1) as f64;
+    let mean: [f64; APEX_DIM] = core::array::from_fn(|k| all.iter().map(|v| v[k]).sum::<f64>() / n);
+    let sigma = core::array::from_fn(|k| {
+        let var = all
+            .iter()
+            .map(|v| (v[k] - mean[k]) * (v[k] - mean[k]))
+            .sum::<f64>()
+            / n;
+        // A component that never varies would divide by zero: floor it.
+        var.sqrt().max(1e-9)
+    });
+    (mean, sigma)
 }
 
 fn scaled(s: &ApexState, mean: &[f64; APEX_DIM], sigma: &[f64; APEX_DIM]) -> [f64; APEX_DIM] {
@@ -286,7 +313,7 @@ impl Mesh {
         ok.iter().sum::<f64>() / ok.len().max(1) as f64
     }
 
-    /// sigma of each component over the final mesh (reported beside the pilot's).
+    /// sigma of each component over the final mesh (reported beside the walks').
     pub fn own_sigma(&self) -> [f64; APEX_DIM] {
         let n = self.nodes.len() as f64;
         let v: Vec<[f64; APEX_DIM]> = self.nodes.iter().map(|s| s.to_vector()).collect();

@@ -2,7 +2,7 @@
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::{cycles, Model, SimConfig};
-use canid_mesh_tables::mesh::{generate, pilot_scaling, StepContext, MAX_NODES};
+use canid_mesh_tables::mesh::{generate, reachable_scaling, StepContext, MAX_NODES};
 use canid_shared::mesh_table::{encode, MeshTable, Successor};
 use canid_shared::ModelParams;
 
@@ -18,7 +18,7 @@ fn ctx() -> StepContext {
 fn two_mesh_runs_give_identical_bytes() {
     let seed = cycles::committed_u1().expect("committed limit cycle");
     let c = ctx();
-    let (mean, sigma) = pilot_scaling(&c, &seed);
+    let (mean, sigma) = reachable_scaling(&c, &seed);
     let run = || {
         encode(
             &generate(&c, &seed, 2.0, mean, sigma, MAX_NODES, &())
