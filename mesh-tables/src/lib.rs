@@ -5,8 +5,10 @@
 //! * [`mesh`]: the reachable apex states (paper Alg. 1).
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
 //! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
+//! * [`four_dof`]: the 4-DOF model of Sec. III and its controller search.
 
 pub mod figures;
+pub mod four_dof;
 pub mod limit_cycle;
 pub mod mesh;
 pub mod sweep;
