@@ -13,7 +13,7 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(
     name = "canid-mesh-tables",
-    about = "canid offline tools: limit cycles (meshing and sweeps follow)"
+    about = "canid offline tools: limit cycles, meshing, sweeps, the 4-DOF controller search"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -72,6 +72,87 @@ enum Command {
         #[arg(long)]
         no_recovery: bool,
     },
+    /// The step-length controllers of paper Sec. III-B: Newton-Raphson with
+    /// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
+    /// apart around the nominal bound, and each controller's fixed point and
+    /// eigenvalues (docs/four-dof-model.md).
+    Controllers {
+        /// The model (the 8-DOF controllers are given: see limit-cycle).
+        #[arg(long, value_enum, default_value_t = ModelKind::FourDof)]
+        model: ModelKind,
+        /// Where to write the JSON.
+        #[arg(long, default_value = "results/4dof/controllers.json")]
+        out: PathBuf,
+        /// Start every search from the nominal controller instead of from
+        /// the one found for the neighbouring step length.
+        #[arg(long)]
+        from_nominal: bool,
+        /// Take the next round's state as the found controller's fixed point
+        /// (Newton) instead of the end of its step (the paper's Fig. 4).
+        #[arg(long)]
+        fixed_point_update: bool,
+        /// Walk from one offset to the next through targets at most this
+        /// far apart, cm (5: straight from one offset to the next).
+        #[arg(long, default_value_t = 5.0)]
+        continuation_cm: f64,
+    },
+}
+
+fn controllers(
+    model: ModelKind,
+    out: PathBuf,
+    from_nominal: bool,
+    fixed_point_update: bool,
+    continuation_cm: f64,
+) -> Result<(), String> {
+    if !(continuation_cm.is_finite() && (0.1..=5.0).contains(&continuation_cm)) {
+        return Err(format!(
+            "--continuation-cm {continuation_cm}: must be between 0.1 and 5"
+        ));
+    }
+    use canid_mesh_tables::four_dof::nominal::{NOMINAL, NOMINAL_GUESS};
+    use canid_mesh_tables::four_dof::search::{SearchSettings, StateUpdate};
+    use canid_mesh_tables::four_dof::section::StepMap;
+    use canid_mesh_tables::four_dof::study::{run_study, StudySettings, WarmStart};
+    let ModelKind::FourDof = model;
+    let settings = StudySettings {
+        warm_start: if from_nominal {
+            WarmStart::Nominal
+        } else {
+            WarmStart::Neighbour
+        },
+        search: SearchSettings {
+            state_update: if fixed_point_update {
+                StateUpdate::FixedPoint
+            } else {
+                StateUpdate::StepEnd
+            },
+            ..SearchSettings::default()
+        },
+        continuation_step_cm: continuation_cm,
+        ..StudySettings::default()
+    };
+    let start = std::time::Instant::now();
+    let study = run_study(&StepMap::paper(), NOMINAL, &NOMINAL_GUESS, &settings)?;
+    let wall = start.elapsed().as_secs_f64();
+    for line in canid_mesh_tables::four_dof::report::table(&study) {
+        canid_host_sim::say!("{line}");
+    }
+    write_json(&out, &study)?;
+    canid_host_sim::say!(
+        "wrote {} in {wall:.1} s on {} threads",
+        out.display(),
+        rayon::current_num_threads().min(2)
+    );
+    Ok(())
+}
+
+/// Which model a command works on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ModelKind {
+    /// The 4-DOF model of paper Sec. III.
+    #[value(name = "4dof")]
+    FourDof,
 }
 
 #[derive(serde::Serialize)]
@@ -267,6 +348,19 @@ fn run(cli: Cli) -> Result<(), String> {
             limit_cycles,
             no_recovery,
         } => sweep(out, mesh, step, limit_cycles, !no_recovery),
+        Command::Controllers {
+            model,
+            out,
+            from_nominal,
+            fixed_point_update,
+            continuation_cm,
+        } => controllers(
+            model,
+            out,
+            from_nominal,
+            fixed_point_update,
+            continuation_cm,
+        ),
         Command::LimitCycle {
             out,
             fd_step,
@@ -364,11 +458,7 @@ fn run(cli: Cli) -> Result<(), String> {
                         .unwrap_or_default()
                 );
             }
-            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-            }
-            let json = serde_json::to_string_pretty(&cycles).map_err(|e| e.to_string())?;
-            std::fs::write(&out, json + "\n").map_err(|e| format!("{}: {e}", out.display()))?;
+            write_json(&out, &cycles)?;
             canid_host_sim::say!(
                 "wrote {} in {:.1} s",
                 out.display(),
@@ -380,6 +470,16 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// Writes `value` as pretty JSON (and a final newline) to `out`, making its
+/// directory if needed.
+fn write_json(out: &std::path::Path, value: &impl serde::Serialize) -> Result<(), String> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let json = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+    std::fs::write(out, json + "\n").map_err(|e| format!("{}: {e}", out.display()))
 }
 
 fn parse_positive(s: &str) -> Result<f64, String> {

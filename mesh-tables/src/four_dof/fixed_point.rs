@@ -22,6 +22,10 @@ pub struct FixedPointSettings {
     pub difference_step: f64,
     /// Most halvings of a Newton step that does not lower the residual.
     pub max_halvings: usize,
+    /// A Newton step is halved until no coordinate moves more than this
+    /// (m, rad, m/s, rad/s): far from a fixed point the linear model is no
+    /// guide, and a wild step can land on a state that steps without falling.
+    pub max_step: f64,
 }
 
 impl Default for FixedPointSettings {
@@ -33,6 +37,7 @@ impl Default for FixedPointSettings {
             tolerance: 1e-8,
             difference_step: 1e-5,
             max_halvings: 30,
+            max_step: 0.5,
         }
     }
 }
@@ -147,7 +152,7 @@ pub fn find_fixed_point<E: ToString>(
             break;
         };
         // Step halving: the first step that lowers the residual.
-        let mut scale = 1.0;
+        let mut scale = (settings.max_step / max_abs(ds.as_slice())).min(1.0);
         let mut next = None;
         for _ in 0..=settings.max_halvings {
             let trial: Section = core::array::from_fn(|i| s[i] + scale * ds[i]);
