@@ -96,6 +96,59 @@ enum Command {
         #[arg(long, default_value_t = 5.0)]
         continuation_cm: f64,
     },
+    /// The random sample of 4-DOF controllers the nominal bound was chosen
+    /// from: each settles 40 steps, Newton finds its fixed point, and the
+    /// stable bounds with a true apex at 1-3 m/s are ranked by spectral radius.
+    NominalSample {
+        /// The model (only the 4-DOF model has one).
+        #[arg(long, value_enum, default_value_t = ModelKind::FourDof)]
+        model: ModelKind,
+        /// Where to write the JSON.
+        #[arg(long, default_value = "results/4dof/nominal-sample.json")]
+        out: PathBuf,
+        /// How many (controller, apex) pairs to draw.
+        #[arg(long, default_value_t = 60_000)]
+        samples: usize,
+        /// The generator's seed.
+        #[arg(long, default_value_t = 11)]
+        seed: u64,
+    },
+}
+
+fn nominal_sample(model: ModelKind, out: PathBuf, samples: usize, seed: u64) -> Result<(), String> {
+    use canid_mesh_tables::four_dof::sample::{sample_nominal, SampleBox};
+    use canid_mesh_tables::four_dof::section::StepMap;
+    let ModelKind::FourDof = model;
+    let start = std::time::Instant::now();
+    let sample = sample_nominal(&StepMap::paper(), &SampleBox::default(), samples, seed, 40);
+    canid_host_sim::say!(
+        "{samples} samples: {} fixed points, {} stable, {} candidates (stable, true apex, 1-3 m/s)",
+        sample.fixed_points,
+        sample.stable,
+        sample.candidates.len()
+    );
+    for c in sample.candidates.iter().take(5) {
+        canid_host_sim::say!(
+            "#{:<6} |l|max {:.3}  v {:.2} m/s  L {:.3} m  u=[{:.1}, {:.1}, {:.2}, {:.1}, {:.3}, {:.1}]",
+            c.index,
+            c.spectral_radius,
+            c.forward_velocity_mps,
+            c.step_length_m,
+            c.u.rear_touchdown.to_degrees(),
+            c.u.front_touchdown.to_degrees(),
+            c.u.k1,
+            c.u.k2,
+            c.u.t_switch,
+            c.u.delta_theta.to_degrees()
+        );
+    }
+    write_json(&out, &sample)?;
+    canid_host_sim::say!(
+        "wrote {} in {:.1} s",
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 fn controllers(
@@ -361,6 +414,12 @@ fn run(cli: Cli) -> Result<(), String> {
             fixed_point_update,
             continuation_cm,
         ),
+        Command::NominalSample {
+            model,
+            out,
+            samples,
+            seed,
+        } => nominal_sample(model, out, samples, seed),
         Command::LimitCycle {
             out,
             fd_step,

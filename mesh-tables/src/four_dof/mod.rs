@@ -8,6 +8,7 @@
 //! * [`section`]: the Poincare section and the apex-to-apex map.
 //! * [`fixed_point`]: fixed points of the map and their eigenvalues.
 //! * [`nominal`]: the nominal bound the search starts from.
+//! * [`sample`]: the random sample it was chosen from.
 //! * [`cost`]: the cost of eqs. (6)-(8).
 //! * [`search`]: Alg. 3 (Newton-Raphson, Armijo) and Fig. 4's process.
 //! * [`study`]: the nine controllers, as in `results/4dof/controllers.json`.
@@ -19,6 +20,7 @@ pub mod fixed_point;
 pub mod model;
 pub mod nominal;
 pub mod report;
+pub mod sample;
 pub mod search;
 pub mod section;
 pub mod simulation;
