@@ -23,7 +23,7 @@ fn row(c: &ControllerRecord) -> String {
         converged,
         opt(c.spectral_radius, 1.0, 6, 3),
         c.stable,
-        opt(c.apex_forward_velocity_mps, 1.0, 5, 2),
+        opt(c.step.as_ref().map(|f| f.section_com_velocity_mps[0]), 1.0, 5, 2),
         c.u_angles_deg[0],
         c.u_angles_deg[1],
         c.u.k1,

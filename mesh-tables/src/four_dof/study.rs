@@ -8,6 +8,7 @@ use super::fixed_point::{find_fixed_point, Eigenvalue, FixedPoint, FixedPointSet
 use super::model::{paper_state, split, Leg, Params};
 use super::search::{find_controller, OuterRound, SearchResult, SearchSettings};
 use super::section::{Section, StepMap};
+use super::simulation::Touchdown;
 use serde::Serialize;
 
 /// Where each search starts.
@@ -99,6 +100,25 @@ pub struct SearchSummary {
     pub failure: Option<String>,
 }
 
+/// What the step from a fixed point does.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepFigures {
+    /// Apex-to-apex time, s.
+    pub period_s: f64,
+    /// COM velocity at the section `[forward, vertical]`, m/s: vertical 0
+    /// at a true apex, negative when the COM was already falling at the
+    /// rear liftoff (the section is then the liftoff, as for the 8-DOF).
+    pub section_com_velocity_mps: [f64; 2],
+    /// COM height at the section, m.
+    pub section_com_height_m: f64,
+    /// The touchdowns, in order (time from the section, leg, toe x from the
+    /// rear hip's x at the section).
+    pub touchdowns: Vec<Touchdown>,
+    /// The state at the rear touchdown in the paper's coordinates
+    /// `[th1, th2, th3, l, th1', th2', th3', l']` (eq. 3).
+    pub rear_touchdown_paper_state: Option<[f64; 8]>,
+}
+
 /// One controller's figures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ControllerRecord {
@@ -131,15 +151,8 @@ pub struct ControllerRecord {
     pub step_length_m: Option<f64>,
     /// `|L - L_d|` at the fixed point, cm.
     pub step_length_error_cm: Option<f64>,
-    /// Apex-to-apex time at the fixed point, s.
-    pub period_s: Option<f64>,
-    /// COM forward velocity at the apex, m/s.
-    pub apex_forward_velocity_mps: Option<f64>,
-    /// COM height at the apex, m.
-    pub apex_com_height_m: Option<f64>,
-    /// The state at the rear touchdown in the paper's coordinates
-    /// `[th1, th2, th3, l, th1', th2', th3', l']` (eq. 3).
-    pub rear_touchdown_paper_state: Option<[f64; 8]>,
+    /// The step from the fixed point.
+    pub step: Option<StepFigures>,
     /// Why the fixed point or its step failed, if one did.
     pub failure: Option<String>,
 }
@@ -170,27 +183,25 @@ fn describe(
     settings: &FixedPointSettings,
 ) -> (ControllerRecord, FixedPoint) {
     let fp = find_fixed_point(&|s: &Section| map.map(s, &u), guess, settings);
-    let step = map.step(&fp.point, &u);
     let mut failure = fp.failure.clone();
-    let (mut step_length_m, mut period_s, mut velocity, mut height, mut paper) =
-        (None, None, None, None, None);
-    match &step {
-        Ok(r) => {
-            step_length_m = r.step_length().ok();
-            period_s = Some(r.period());
-            let (z, zd) = split(&r.start);
-            let (com, com_velocity) = map.model.com(&z, &zd);
-            velocity = Some(com_velocity[0]);
-            height = Some(com[1]);
-            paper = r
+    let step = map.step(&fp.point, &u).map_err(|e| {
+        failure.get_or_insert(e.to_string());
+    });
+    let step_length_m = step.as_ref().ok().and_then(|r| r.step_length().ok());
+    let figures = step.ok().map(|r| {
+        let (z, zd) = split(&r.start);
+        let (com, velocity) = map.model.com(&z, &zd);
+        StepFigures {
+            period_s: r.period(),
+            section_com_velocity_mps: velocity,
+            section_com_height_m: com[1],
+            touchdowns: r.touchdowns.clone(),
+            rear_touchdown_paper_state: r
                 .rear_touchdown_state
                 .zip(r.touchdowns.iter().find(|t| t.leg == Leg::Rear))
-                .map(|(x, t)| paper_state(&x, [t.x, 0.0]));
+                .map(|(x, t)| paper_state(&x, [t.x, 0.0])),
         }
-        Err(e) => {
-            failure.get_or_insert(e.to_string());
-        }
-    }
+    });
     let record = ControllerRecord {
         name,
         offset_cm,
@@ -210,10 +221,7 @@ fn describe(
         stable: fp.stable,
         step_length_m,
         step_length_error_cm: step_length_m.map(|l| 100.0 * (l - target_m).abs()),
-        period_s,
-        apex_forward_velocity_mps: velocity,
-        apex_com_height_m: height,
-        rear_touchdown_paper_state: paper,
+        step: figures,
         failure,
     };
     (record, fp)
