@@ -48,6 +48,10 @@ pub enum MeshToolError {
     Progress(String),
     /// An internal invariant did not hold (a bug).
     Internal(&'static str),
+    /// An argument out of its range.
+    Argument(String),
+    /// The 4-DOF study could not start (its nominal controller fell).
+    FourDof(String),
 }
 
 impl fmt::Display for MeshToolError {
@@ -76,6 +80,8 @@ impl fmt::Display for MeshToolError {
             MeshToolError::Unstable => write!(f, "u1 did not come out stable"),
             MeshToolError::Progress(e) => write!(f, "progress bar: {e}"),
             MeshToolError::Internal(what) => write!(f, "internal: {what}"),
+            MeshToolError::Argument(what) => write!(f, "{what}"),
+            MeshToolError::FourDof(what) => write!(f, "4-DOF study: {what}"),
         }
     }
 }

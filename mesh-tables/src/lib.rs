@@ -6,9 +6,11 @@
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
 //! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
 //! * [`error`]: the tools' error type.
+//! * [`four_dof`]: the 4-DOF model of Sec. III and its controller search.
 
 pub mod error;
 pub mod figures;
+pub mod four_dof;
 pub mod limit_cycle;
 pub mod mesh;
 pub mod sweep;

@@ -12,7 +12,7 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(
     name = "canid-mesh-tables",
-    about = "canid offline tools: limit cycles (meshing and sweeps follow)"
+    about = "canid offline tools: limit cycles, meshing, sweeps, the 4-DOF controller search"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -71,6 +71,146 @@ enum Command {
         #[arg(long)]
         no_recovery: bool,
     },
+    /// The step-length controllers of paper Sec. III-B: Newton-Raphson with
+    /// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
+    /// apart around the nominal bound, and each controller's fixed point and
+    /// eigenvalues (docs/four-dof-model.md).
+    Controllers {
+        /// The model (the 8-DOF controllers are given: see limit-cycle).
+        #[arg(long, value_enum, default_value_t = ModelKind::FourDof)]
+        model: ModelKind,
+        /// Where to write the JSON.
+        #[arg(long, default_value = "results/4dof/controllers.json")]
+        out: PathBuf,
+        /// Start every search from the nominal controller instead of from
+        /// the one found for the neighbouring step length.
+        #[arg(long)]
+        from_nominal: bool,
+        /// Take the next round's state as the found controller's fixed point
+        /// (Newton) instead of the end of its step (the paper's Fig. 4).
+        #[arg(long)]
+        fixed_point_update: bool,
+        /// Walk from one offset to the next through targets at most this
+        /// far apart, cm (5: straight from one offset to the next).
+        #[arg(long, default_value_t = 5.0)]
+        continuation_cm: f64,
+    },
+    /// The random sample of 4-DOF controllers the nominal bound was chosen
+    /// from: each settles 40 steps, Newton finds its fixed point, and the
+    /// stable bounds with a true apex at 1-3 m/s are ranked by spectral radius.
+    NominalSample {
+        /// The model (only the 4-DOF model has one).
+        #[arg(long, value_enum, default_value_t = ModelKind::FourDof)]
+        model: ModelKind,
+        /// Where to write the JSON.
+        #[arg(long, default_value = "results/4dof/nominal-sample.json")]
+        out: PathBuf,
+        /// How many (controller, apex) pairs to draw.
+        #[arg(long, default_value_t = 60_000)]
+        samples: usize,
+        /// The generator's seed.
+        #[arg(long, default_value_t = 11)]
+        seed: u64,
+    },
+}
+
+fn nominal_sample(
+    model: ModelKind,
+    out: PathBuf,
+    samples: usize,
+    seed: u64,
+) -> Result<(), MeshToolError> {
+    use canid_mesh_tables::four_dof::sample::{sample_nominal, SampleBox};
+    use canid_mesh_tables::four_dof::section::StepMap;
+    let ModelKind::FourDof = model;
+    let start = std::time::Instant::now();
+    let sample = sample_nominal(&StepMap::paper(), &SampleBox::default(), samples, seed, 40);
+    canid_host_sim::say!(
+        "{samples} samples: {} fixed points, {} stable, {} candidates (stable, true apex, 1-3 m/s)",
+        sample.fixed_points,
+        sample.stable,
+        sample.candidates.len()
+    );
+    for c in sample.candidates.iter().take(5) {
+        canid_host_sim::say!(
+            "#{:<6} |l|max {:.3}  v {:.2} m/s  L {:.3} m  u=[{:.1}, {:.1}, {:.2}, {:.1}, {:.3}, {:.1}]",
+            c.index,
+            c.spectral_radius,
+            c.forward_velocity_mps,
+            c.step_length_m,
+            c.u.rear_touchdown.to_degrees(),
+            c.u.front_touchdown.to_degrees(),
+            c.u.k1,
+            c.u.k2,
+            c.u.t_switch,
+            c.u.delta_theta.to_degrees()
+        );
+    }
+    write_json(&out, &sample)?;
+    canid_host_sim::say!(
+        "wrote {} in {:.1} s",
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn controllers(
+    model: ModelKind,
+    out: PathBuf,
+    from_nominal: bool,
+    fixed_point_update: bool,
+    continuation_cm: f64,
+) -> Result<(), MeshToolError> {
+    if !(continuation_cm.is_finite() && (0.1..=5.0).contains(&continuation_cm)) {
+        return Err(MeshToolError::Argument(format!(
+            "--continuation-cm {continuation_cm}: must be between 0.1 and 5"
+        )));
+    }
+    use canid_mesh_tables::four_dof::nominal::{NOMINAL, NOMINAL_GUESS};
+    use canid_mesh_tables::four_dof::search::{SearchSettings, StateUpdate};
+    use canid_mesh_tables::four_dof::section::StepMap;
+    use canid_mesh_tables::four_dof::study::{run_study, StudySettings, WarmStart};
+    let ModelKind::FourDof = model;
+    let settings = StudySettings {
+        warm_start: if from_nominal {
+            WarmStart::Nominal
+        } else {
+            WarmStart::Neighbour
+        },
+        search: SearchSettings {
+            state_update: if fixed_point_update {
+                StateUpdate::FixedPoint
+            } else {
+                StateUpdate::StepEnd
+            },
+            ..SearchSettings::default()
+        },
+        continuation_step_cm: continuation_cm,
+        ..StudySettings::default()
+    };
+    let start = std::time::Instant::now();
+    let study = run_study(&StepMap::paper(), NOMINAL, &NOMINAL_GUESS, &settings)
+        .map_err(MeshToolError::FourDof)?;
+    let wall = start.elapsed().as_secs_f64();
+    for line in canid_mesh_tables::four_dof::report::table(&study) {
+        canid_host_sim::say!("{line}");
+    }
+    write_json(&out, &study)?;
+    canid_host_sim::say!(
+        "wrote {} in {wall:.1} s on {} threads",
+        out.display(),
+        rayon::current_num_threads().min(2)
+    );
+    Ok(())
+}
+
+/// Which model a command works on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ModelKind {
+    /// The 4-DOF model of paper Sec. III.
+    #[value(name = "4dof")]
+    FourDof,
 }
 
 #[derive(serde::Serialize)]
@@ -280,6 +420,25 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             limit_cycles,
             no_recovery,
         } => sweep(out, mesh, step, limit_cycles, !no_recovery),
+        Command::Controllers {
+            model,
+            out,
+            from_nominal,
+            fixed_point_update,
+            continuation_cm,
+        } => controllers(
+            model,
+            out,
+            from_nominal,
+            fixed_point_update,
+            continuation_cm,
+        ),
+        Command::NominalSample {
+            model,
+            out,
+            samples,
+            seed,
+        } => nominal_sample(model, out, samples, seed),
         Command::LimitCycle {
             out,
             fd_step,
@@ -370,11 +529,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
                         .unwrap_or_default()
                 );
             }
-            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-                create_dir_all(dir)?;
-            }
-            let json = serde_json::to_string_pretty(&cycles)?;
-            write(&out, json + "\n")?;
+            write_json(&out, &cycles)?;
             canid_host_sim::say!(
                 "wrote {} in {:.1} s",
                 out.display(),
@@ -408,6 +563,16 @@ fn parse_grid_step(s: &str) -> Result<f64, String> {
     } else {
         Err(format!("{v}: the grid step must be between 0.01 and 0.7 m"))
     }
+}
+
+/// Writes `value` as pretty JSON (and a final newline) to `out`, making its
+/// directory if needed.
+fn write_json(out: &Path, value: &impl serde::Serialize) -> Result<(), MeshToolError> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        create_dir_all(dir)?;
+    }
+    let json = serde_json::to_string_pretty(value)?;
+    write(out, json + "\n")
 }
 
 fn parse_positive(s: &str) -> Result<f64, String> {
