@@ -10,23 +10,18 @@
 
 use crate::SharedError;
 
+/// The table-driven CRC-8 SAE J1850 (the `crc` crate's catalogue entry),
+/// built at compile time.
+const J1850: crc::Crc<u8> = crc::Crc::<u8>::new(&crc::CRC_8_SAE_J1850);
+
 /// CRC-8 SAE J1850: polynomial 0x1D, initial value 0xFF, final XOR 0xFF
 /// (check value of "123456789": 0x4B).
 pub fn crc8_j1850(chunks: &[&[u8]]) -> u8 {
-    let mut crc: u8 = 0xFF;
+    let mut digest = J1850.digest();
     for chunk in chunks {
-        for &b in *chunk {
-            crc ^= b;
-            for _ in 0..8 {
-                crc = if crc & 0x80 != 0 {
-                    (crc << 1) ^ 0x1D
-                } else {
-                    crc << 1
-                };
-            }
-        }
+        digest.update(chunk);
     }
-    crc ^ 0xFF
+    digest.finalize()
 }
 
 fn frame_crc(data_id: u16, frame: &[u8]) -> u8 {

@@ -111,33 +111,28 @@ impl SignalSpec {
         }
     }
 
-    /// Writes a raw value's low `bits` bits into `data`.
+    /// Writes a raw value's low `bits` bits into `data` (a frame of at most
+    /// 8 bytes, read as one little-endian word).
     pub fn write_raw(&self, data: &mut [u8], raw: i32) {
-        let mut value = raw as u32;
-        for i in 0..self.bits {
-            let bit = (self.start + i) as usize;
-            let mask = 1u8 << (bit % 8);
-            if value & 1 != 0 {
-                data[bit / 8] |= mask;
-            } else {
-                data[bit / 8] &= !mask;
-            }
-            value >>= 1;
-        }
+        let mask = self.width_mask() << self.start;
+        let word = load_word(data);
+        let bits = (u64::from(raw as u32) << self.start) & mask;
+        store_word(data, (word & !mask) | bits);
     }
 
     /// Reads the raw value (sign-extended when signed).
     pub fn read_raw(&self, data: &[u8]) -> i32 {
-        let mut value: u32 = 0;
-        for i in (0..self.bits).rev() {
-            let bit = (self.start + i) as usize;
-            value = (value << 1) | u32::from((data[bit / 8] >> (bit % 8)) & 1);
-        }
+        let value = ((load_word(data) >> self.start) & self.width_mask()) as u32;
         if self.signed && self.bits < 32 && value & (1 << (self.bits - 1)) != 0 {
             (value | !((1u32 << self.bits) - 1)) as i32
         } else {
             value as i32
         }
+    }
+
+    /// `bits` ones.
+    fn width_mask(&self) -> u64 {
+        (1u64 << self.bits) - 1
     }
 
     /// Quantizes and writes a physical value.
@@ -154,6 +149,20 @@ impl SignalSpec {
     pub const fn end(&self) -> u8 {
         self.start + self.bits
     }
+}
+
+/// A frame's bytes as a little-endian word (missing bytes zero).
+fn load_word(data: &[u8]) -> u64 {
+    let mut bytes = [0u8; 8];
+    let n = data.len().min(8);
+    bytes[..n].copy_from_slice(&data[..n]);
+    u64::from_le_bytes(bytes)
+}
+
+/// Stores the word back into the frame's bytes.
+fn store_word(data: &mut [u8], word: u64) {
+    let n = data.len().min(8);
+    data[..n].copy_from_slice(&word.to_le_bytes()[..n]);
 }
 
 #[cfg(test)]
