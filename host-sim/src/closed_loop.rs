@@ -52,7 +52,8 @@ pub struct TickSample {
 /// What one apex-to-apex step did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepRecord {
-    /// The controller the firmware ran in this step.
+    /// The controller the firmware ran in this step (reported at its last
+    /// tick before the closing apex).
     pub controller: ControllerId,
     /// Start time (apex), s.
     pub start_time: f64,
@@ -277,12 +278,17 @@ impl ClosedLoop {
         let start_time = self.sim.state.time;
         let start = self.sim.state.x;
         self.sim.contact_log.clear();
+        // The controller the firmware reported at the step's last tick:
+        // the one that ran its stances. (It switches on its own apex
+        // detection from quantized sensors, which can be a tick after the
+        // simulator's exact apex, so the first tick may still report the
+        // previous step's.)
         let mut controller = None;
         let mut max_friction_ratio: f64 = 0.0;
         loop {
             if self.sim.state.time >= self.tick_time(self.next_tick) {
                 self.tick(true)?;
-                controller.get_or_insert(self.reported_controller());
+                controller = Some(self.reported_controller());
                 // Friction use is judged where the toe carries real load
                 // (over a tenth of body weight), not in the first microseconds.
                 let load = 0.1 * self.sim.model.params.total_mass() * self.sim.model.params.gravity;
