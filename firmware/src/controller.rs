@@ -1,5 +1,6 @@
 //! The [`Firmware`]: one control tick from a sensor sample to a motor command.
 
+use crate::feedback::ApexFeedback;
 use crate::leg::SwingControl;
 use crate::navigator::{ApexObservation, ApexPlanner, NoPlanner};
 use crate::phase::{GaitPhase, PhaseMachine};
@@ -13,13 +14,17 @@ use canid_shared::params::within_clearance_window;
 use canid_shared::protocol::MAX_TORQUE;
 use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
 
-/// What the firmware is built from: the model it controls and its gains.
+/// What the firmware is built from: the model it controls, its gains, and
+/// the apex feedback of the controller set in use (none for the paper's).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FirmwareConfig {
     /// Model parameters (masses, springs, geometry).
     pub params: ModelParams,
     /// Control gains.
     pub gains: ControlGains,
+    /// Step-to-step feedback at each apex; `None` runs the paper's
+    /// controllers as they are.
+    pub feedback: Option<ApexFeedback>,
 }
 
 /// Telemetry: what the firmware is doing.
@@ -141,6 +146,9 @@ pub struct Firmware<P = NoPlanner> {
     status: FirmwareStatus,
     planner: P,
     plan_at_next_tick: bool,
+    feedback: Option<ApexFeedback>,
+    /// The apex feedback's correction of this step's controller, deg.
+    correction: [f32; 3],
 }
 
 /// The safe state: all three motors unpowered (zero torque), which leaves the
@@ -214,6 +222,8 @@ impl<P: ApexPlanner> Firmware<P> {
             },
             planner,
             plan_at_next_tick: true,
+            feedback: config.feedback,
+            correction: [0.0; 3],
         }
     }
 
@@ -260,6 +270,16 @@ impl<P: ApexPlanner> Firmware<P> {
         self.active = controller;
         self.status.controller = controller;
         self.status.phase = self.phase.phase();
+    }
+
+    /// The apex feedback's correction of this step's controller
+    /// `[rear, front, force]`, deg (zero without feedback).
+    pub fn correction(&self) -> [f32; 3] {
+        self.correction
+    }
+
+    fn correct(&mut self, state: &[f32; canid_shared::mesh_table::STATE_DIM]) {
+        self.correction = self.feedback.map_or([0.0; 3], |f| f.correction(state));
     }
 
     /// The planned controller sequence (popped one per apex).
@@ -328,6 +348,7 @@ impl<P: ApexPlanner> Firmware<P> {
             let observation = self.observe(s);
             self.planner.at_apex(&observation, &mut self.schedule);
             self.active = self.schedule.next_step();
+            self.correct(&observation.state);
             self.status.apex_count = self.status.apex_count.wrapping_add(1);
         } else if self.plan_at_next_tick {
             // The start is an apex too: plan for the first step; without a
@@ -336,15 +357,17 @@ impl<P: ApexPlanner> Firmware<P> {
             if self.planner.at_apex(&observation, &mut self.schedule) && !self.schedule.is_empty() {
                 self.active = self.schedule.next_step();
             }
+            self.correct(&observation.state);
         }
         self.plan_at_next_tick = false;
         self.status.phase = self.phase.phase();
         self.status.controller = self.active;
 
         let u = self.active.controller();
-        let rear_target = u.rear_touchdown_deg.to_radians();
-        let front_target = u.front_touchdown_deg.to_radians();
-        let force_angle = u.force_angle_deg.to_radians();
+        let [d_rear, d_front, d_force] = self.correction;
+        let rear_target = (u.rear_touchdown_deg + d_rear).to_radians();
+        let front_target = (u.front_touchdown_deg + d_front).to_radians();
+        let force_angle = (u.force_angle_deg + d_force).to_radians();
 
         let spine_torque = self.spine.torque(
             s.front_body_angle - s.rear_body_angle,

@@ -14,6 +14,7 @@
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30), bounded memory.
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
+//! * [`feedback`]: the step-to-step apex feedback of the stabilized controller set.
 //! * [`bus`]: the firmware as a CAN node: checked frames in, watchdog, commands out.
 //! * [`controller`]: the [`Firmware`] that ties them together once per control tick.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
@@ -21,6 +22,7 @@
 pub mod bus;
 pub mod controller;
 pub mod error;
+pub mod feedback;
 #[cfg(feature = "std")]
 pub mod host;
 pub mod leg;
@@ -35,6 +37,7 @@ pub mod stance;
 pub use bus::{FirmwareNode, NodeStats, Trigger};
 pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
 pub use error::FirmwareError;
+pub use feedback::ApexFeedback;
 pub use link::RobotLink;
 pub use navigator::NavigatorStats;
 pub use navigator::{ApexObservation, ApexPlanner, Navigator, NoPlanner, PlanMode};
