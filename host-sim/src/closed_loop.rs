@@ -63,7 +63,8 @@ pub struct StepRecord {
     pub start: State,
     /// Full state at the end apex.
     pub end: State,
-    /// Touchdowns in this step, in order.
+    /// Touchdowns in this step, in order (not counting a toe meeting again
+    /// the dent it has just left).
     pub footholds: Vec<ContactEvent>,
     /// Largest |f_x| / f_y seen at a tick in stance.
     pub max_friction_ratio: f64,
@@ -311,11 +312,12 @@ impl ClosedLoop {
                 });
             }
         }
+        // A toe meeting the dent it has just left is no new foothold.
         let footholds = self
             .sim
             .contact_log
             .iter()
-            .filter(|e| e.touchdown)
+            .filter(|e| e.touchdown && !e.on_dent)
             .copied()
             .collect();
         Ok(StepRecord {

@@ -160,6 +160,11 @@ impl LegMode {
     }
 }
 
+/// A touchdown within this horizontal distance of where the toe lifted off,
+/// while the dent there still relaxes, meets the ground it has just left:
+/// no new foothold, m.
+pub const SAME_FOOTHOLD: f64 = 0.01;
+
 /// The ground a toe has just left. The Kelvin-Voigt ground of eqs. (16-17)
 /// is a massless spring-damper: at liftoff (`f = 0`) its surface still holds
 /// the deflection the toe gave it, and it relaxes back freely,
@@ -203,6 +208,10 @@ pub struct ContactEvent {
     pub leg: Leg,
     /// True for touchdown, false for liftoff.
     pub touchdown: bool,
+    /// A touchdown on the still-relaxing dent of the toe's last liftoff,
+    /// within [`SAME_FOOTHOLD`] of where it left: the toe meets again the
+    /// ground it has just left (no foothold of its own).
+    pub on_dent: bool,
     /// Toe position, m.
     pub position: [f64; 2],
 }
@@ -369,6 +378,14 @@ pub struct Simulator {
 impl Simulator {
     /// A simulator starting in flight at `x` (both legs swinging, extended
     /// until the first actuation says otherwise), at a flight apex.
+    ///
+    /// A toe that starts below the ground (not over a gap) has just lifted
+    /// off it: an apex can come the instant a toe leaves the ground, with
+    /// the toe still in the dent it made. It starts on that dent, relaxing
+    /// from the toe's depth, as the run it came from had it; without it the
+    /// toe would touch down again at once, a step the continuing run never
+    /// takes (the apex map restarted from such a state put a foothold 0.3 m
+    /// short of the real one).
     pub fn new(
         model: Model,
         terrain: Terrain,
@@ -376,6 +393,21 @@ impl Simulator {
         time: f64,
         x: State,
     ) -> Simulator {
+        let (q, _) = split(&x);
+        let legs = Leg::BOTH.map(|leg| {
+            let toe = model.toe_position(leg, &q);
+            let dent =
+                (toe[1] < 0.0 && terrain.gap_at(toe[0]).is_none() && model.params.c_ground > 0.0)
+                    .then_some(GroundDent {
+                        liftoff_time: time,
+                        anchor: [toe[0], 0.0],
+                        deflection: [0.0, toe[1]],
+                    });
+            LegMode::Swing {
+                extended: true,
+                dent,
+            }
+        });
         Simulator {
             model,
             terrain,
@@ -384,10 +416,7 @@ impl Simulator {
             state: HybridState {
                 time,
                 x,
-                legs: [LegMode::Swing {
-                    extended: true,
-                    dent: None,
-                }; 2],
+                legs,
                 phase: PhaseMachine::at_apex(),
                 released_ground_energy: 0.0,
                 linkage_work: 0.0,
@@ -575,7 +604,7 @@ impl Simulator {
         });
         let extended = self.in_window(leg, &q, actuation);
         self.set_mode(leg, LegMode::Swing { extended, dent });
-        self.log(leg, false);
+        self.log(leg, false, false);
     }
 
     /// A touchdown on the surface under the toe: on the ground at rest, or
@@ -589,7 +618,12 @@ impl Simulator {
     ) -> Result<(), Failure> {
         let (q, _) = split(&self.state.x);
         let toe = self.model.toe_position(leg, &q);
-        self.log(leg, true);
+        // The same foothold only where the toe left it: the dent is kept
+        // for 40 time constants (59 ms), in which a toe can swing to a new
+        // foothold 10 cm on (measured, after a liftoff at an apex).
+        let same_foothold =
+            dent.is_some_and(|d| (toe[0] - d.anchor[0] - d.deflection[0]).abs() < SAME_FOOTHOLD);
+        self.log(leg, true, same_foothold);
         if self.terrain.gap_at(toe[0]).is_some() {
             return Err(Failure::ToeInGap { leg, x: toe[0] });
         }
@@ -741,12 +775,13 @@ impl Simulator {
         }
     }
 
-    fn log(&mut self, leg: Leg, touchdown: bool) {
+    fn log(&mut self, leg: Leg, touchdown: bool, on_dent: bool) {
         let (q, _) = split(&self.state.x);
         self.contact_log.push(ContactEvent {
             time: self.state.time,
             leg,
             touchdown,
+            on_dent,
             position: self.model.toe_position(leg, &q),
         });
     }

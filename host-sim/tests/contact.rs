@@ -164,3 +164,123 @@ fn the_toe_invariant_check_sees_a_toe_through_the_floor() {
     assert_eq!(violations.len(), 1);
     assert!((lowest + 0.02).abs() < 1e-9, "{lowest}");
 }
+
+#[test]
+fn the_apex_map_restarted_at_an_apex_steps_like_the_continuing_run() {
+    // An apex can come the instant a toe leaves the ground, the toe still in
+    // its dent; a restart from that state must not touch down again at
+    // once. Footholds of each step, restarted at its start apex, against the
+    // continuing run (ticks fall on a different grid, so not bit for bit).
+    let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let model = Model::new(ModelParams::CANID);
+    let firmware = FirmwareConfig::default();
+    let mut cases = Cases(0xA9E7_0001);
+    let (mut compared, mut outliers) = (0, 0);
+    let mut spreads = Vec::new();
+    for _ in 0..12 {
+        let sequence: Vec<ControllerId> = (0..6)
+            .filter_map(|_| ControllerId::new((cases.next() % 7) as u8).ok())
+            .collect();
+        let mut cl = ClosedLoop::new(
+            model.clone(),
+            Terrain::flat(),
+            SimConfig::default(),
+            &firmware,
+            &start,
+            sequence[0],
+        );
+        if let Some(fw) = cl.firmware() {
+            for c in &sequence[1..] {
+                fw.schedule_mut().push(*c).expect("short schedule");
+            }
+        }
+        for _ in 0..sequence.len() {
+            let Ok(step) = cl.run_step() else { break };
+            let apex = canid_host_sim::ApexState::from_state(&step.start);
+            let x0 = step.start[canid_shared::Coordinate::X1.index()];
+            let Ok(again) = canid_host_sim::apex_map(
+                &model,
+                &SimConfig::default(),
+                &firmware,
+                step.controller,
+                &apex,
+            ) else {
+                continue;
+            };
+            for leg in Leg::BOTH {
+                let first = |s: &canid_host_sim::StepRecord, dx: f64| {
+                    s.footholds
+                        .iter()
+                        .find(|f| f.leg == leg)
+                        .map(|f| f.position[0] - dx)
+                };
+                if let (Some(a), Some(b)) = (first(&step, x0), first(&again, 0.0)) {
+                    outliers += usize::from((a - b).abs() > 0.03);
+                    compared += 1;
+                    let mut sorted = [a, b];
+                    sorted.sort_by(f64::total_cmp);
+                    spreads.push((a - b).abs());
+                }
+            }
+        }
+    }
+    spreads.sort_by(f64::total_cmp);
+    let worst = spreads.last().copied().unwrap_or(0.0);
+    let p95 = spreads[(spreads.len() - 1) * 95 / 100];
+    eprintln!(
+        "{compared} footholds: restarted apex map within {p95:.4} m of the continuing run (p95), {outliers} beyond 3 cm, worst {worst:.4} m"
+    );
+    assert!(compared > 80, "{compared} footholds");
+    assert!(p95 < 0.01, "p95 {p95} m");
+    // The section switches the controller at the apex instant, the
+    // firmware at its first tick after it: where a toe is within a
+    // millisecond of the ground at the apex, the two can differ (1 of 143
+    // here). Without the dent kept at a restart, 3 of these 143 footholds
+    // were beyond 3 cm, the worst 0.33 m off (a spurious touchdown).
+    assert!(
+        outliers * 50 <= compared,
+        "{outliers} of {compared} beyond 3 cm"
+    );
+}
+
+#[test]
+fn a_toe_that_lifts_off_at_an_apex_and_lands_further_on_makes_a_foothold() {
+    // fl-5 then rl+5 from u1: the front toe leaves the ground at step 1's
+    // end apex and lands 10 cm further on 58 ms later, while its dent is
+    // still kept. That touchdown is a foothold of step 2 (the planner must
+    // see it: over a gap it is where the robot falls), not a return to the
+    // dent it left.
+    let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let model = Model::new(ModelParams::CANID);
+    let firmware = FirmwareConfig::default();
+    let mut cl = ClosedLoop::new(
+        model,
+        Terrain::flat(),
+        SimConfig::default(),
+        &firmware,
+        &start,
+        ControllerId::new(4).expect("fl-5"),
+    );
+    if let Some(fw) = cl.firmware() {
+        fw.schedule_mut()
+            .push(ControllerId::new(1).expect("rl+5"))
+            .expect("short schedule");
+    }
+    let first = cl.run_step().expect("step 1");
+    let second = cl.run_step().expect("step 2");
+    let last_front_event = first
+        .footholds
+        .iter()
+        .rfind(|f| f.leg == Leg::Front)
+        .expect("a front stance in step 1");
+    let front = second
+        .footholds
+        .iter()
+        .find(|f| f.leg == Leg::Front)
+        .expect("a front foothold in step 2");
+    assert!(
+        front.position[0] - last_front_event.position[0] > 0.05,
+        "{front:?} after {last_front_event:?}"
+    );
+    assert!(!front.on_dent);
+}
