@@ -23,6 +23,10 @@ impl Gap {
     }
 }
 
+/// Ground between two gaps narrower than this, m, is no ground: the gaps
+/// are one (1 mm, far below a toe's footprint and the codec's resolution).
+pub const TOUCHING: f64 = 1e-3;
+
 /// The ground: flat, with gaps sorted by their near edge.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Terrain {
@@ -35,10 +39,24 @@ impl Terrain {
         Terrain::default()
     }
 
-    /// Ground with these gaps (sorted by near edge).
+    /// Ground with these gaps, sorted by near edge. Gaps that overlap or
+    /// touch (within [`TOUCHING`]) are one hole and become one gap: the
+    /// terrain sensor reports the next gap only, and two touching gaps
+    /// reported one at a time would show the planner a far edge with no
+    /// ground behind it.
     pub fn with_gaps(mut gaps: Vec<Gap>) -> Terrain {
         gaps.sort_by(|a, b| a.start.total_cmp(&b.start));
-        Terrain { gaps }
+        let mut merged: Vec<Gap> = Vec::with_capacity(gaps.len());
+        for gap in gaps {
+            match merged.last_mut() {
+                Some(last) if gap.start <= last.end() + TOUCHING => {
+                    let end = last.end().max(gap.end());
+                    last.width = end - last.start;
+                }
+                _ => merged.push(gap),
+            }
+        }
+        Terrain { gaps: merged }
     }
 
     /// The gaps.
@@ -78,5 +96,23 @@ mod tests {
         assert_eq!(t.next_gap(0.0).map(|g| g.start), Some(1.0));
         assert_eq!(t.next_gap(1.6).map(|g| g.start), Some(3.0));
         assert!(t.next_gap(3.3).is_none());
+    }
+
+    #[test]
+    fn touching_and_overlapping_gaps_are_one_hole() {
+        let gap = |start, width| Gap { start, width };
+        let t = Terrain::with_gaps(vec![
+            gap(1.4, 0.2),
+            gap(1.2, 0.2),
+            gap(2.0, 0.3),
+            gap(2.1, 0.1),
+        ]);
+        assert_eq!(t.gaps().len(), 2);
+        assert_eq!(t.gaps()[0].start, 1.2);
+        assert!((t.gaps()[0].end() - 1.6).abs() < 1e-12);
+        assert!((t.gaps()[1].end() - 2.3).abs() < 1e-12);
+        // A strip of ground wider than TOUCHING stays.
+        let t = Terrain::with_gaps(vec![gap(1.2, 0.2), gap(1.41, 0.2)]);
+        assert_eq!(t.gaps().len(), 2);
     }
 }

@@ -12,6 +12,11 @@ use canid_shared::Coordinate;
 use canid_tests::u1_closed_loop;
 
 fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
+    cross_gaps(mode, &[(x_near, width)])
+}
+
+/// Crosses gaps given as (distance ahead of the front toe, width), m.
+fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64) {
     let table = load_table(
         concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -21,15 +26,20 @@ fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
     )
     .expect("committed table");
     let mut cl = u1_closed_loop().expect("limit cycle");
+    let limit_cycle_speed = cl.sim.state.x[8 + Coordinate::X1.index()];
     let front_toe = cl
         .sim
         .model
         .toe_position(Leg::Front, &split(&cl.sim.state.x).0)[0];
-    let gap = Gap {
-        start: front_toe + x_near,
-        width,
-    };
-    cl.sim.terrain = Terrain::with_gaps(vec![gap]);
+    cl.sim.terrain = Terrain::with_gaps(
+        gaps.iter()
+            .map(|&(x_near, width)| Gap {
+                start: front_toe + x_near,
+                width,
+            })
+            .collect(),
+    );
+    let gap = *cl.sim.terrain.gaps().last().expect("a gap");
     let mut cl = cl.with_navigator(Box::new(Navigator::new(
         table,
         PlannerConfig::default(),
@@ -37,7 +47,7 @@ fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
     )));
     let mut feet = Vec::new();
     let mut last = None;
-    for k in 0..16 {
+    for k in 0..STEPS {
         let step = cl
             .run_step()
             .unwrap_or_else(|e| panic!("{mode:?}: fell in step {}: {e}", k + 1));
@@ -61,18 +71,31 @@ fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
         .expect("navigator")
         .stats;
     assert!(stats.plans >= 1, "{stats:?}");
-    (feet, end[8 + Coordinate::X1.index()])
+    (feet, end[8 + Coordinate::X1.index()] - limit_cycle_speed)
 }
+
+/// Steps each crossing runs. After the maneuvers u1 keeps bounding but
+/// comes back slowly, through a transient of longer steps (measured:
+/// `bound --plan fl+5,fl-5,rl+5,fl-5 --steps 60` is back within 0.01 m/s of
+/// the limit cycle's apex speed from step 40 on).
+const STEPS: usize = 48;
 
 #[test]
 fn crosses_a_0_4_m_gap_and_returns_to_bounding() {
-    // Replanning crosses the README's example, 1.2 m ahead; open loop, on
-    // the quantized loop, falls after that one (as the sweep shows, its plans
-    // come true less often) and is tested 1.4 m ahead, which the sweep
-    // reports crossed in both modes.
-    for (mode, x_near) in [(PlanMode::Replan, 1.2), (PlanMode::OpenLoop, 1.4)] {
-        let (_, vx) = cross(mode, x_near, 0.4);
-        // Back near the limit cycle's 2.08 m/s hip speed at the apex.
-        assert!((vx - 2.08).abs() < 0.1, "{mode:?}: hip speed {vx}");
+    // The README's example, 1.2 m ahead, which the sweep reports crossed in
+    // both modes.
+    for (mode, x_near) in [(PlanMode::Replan, 1.2), (PlanMode::OpenLoop, 1.2)] {
+        let (_, dvx) = cross(mode, x_near, 0.4);
+        // Back near the limit cycle's hip speed at the apex.
+        assert!(dvx.abs() < 0.05, "{mode:?}: hip speed {dvx} m/s off");
     }
+}
+
+#[test]
+fn two_touching_gaps_are_crossed_as_the_one_hole_they_make() {
+    // Given as two gaps, the hole used to be reported one half at a time:
+    // the planner aimed at the ground the second half takes away.
+    let (one, _) = cross(PlanMode::Replan, 1.2, 0.4);
+    let (two, _) = cross_gaps(PlanMode::Replan, &[(1.2, 0.2), (1.4, 0.2)]);
+    assert_eq!(one, two);
 }
