@@ -42,5 +42,5 @@ pub use link::RobotLink;
 pub use navigator::NavigatorStats;
 pub use navigator::{ApexObservation, ApexPlanner, Navigator, NoPlanner, PlanMode};
 pub use phase::{GaitPhase, PhaseMachine};
-pub use planner::{GapTask, NoPlan, Plan, Planner, PlannerConfig};
+pub use planner::{GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};
 pub use schedule::ControllerSchedule;

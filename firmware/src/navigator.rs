@@ -3,8 +3,10 @@
 //! the gap its terrain sensor reports, and queues the plan, one controller a
 //! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
 //! plans again at every apex from the measured state. With no plan, u1.
+//! Open loop plans once per gap: a gap whose near edge jumps forward
+//! between two apexes is a new one and gets its own plan.
 
-use crate::planner::{GapTask, NoPlan, Planner, PlannerConfig};
+use crate::planner::{GapTask, Goal, NoPlan, Planner, PlannerConfig};
 use crate::schedule::ControllerSchedule;
 use canid_shared::mesh_table::{MeshTable, STATE_DIM};
 
@@ -80,10 +82,15 @@ pub struct Navigator<'t, const N: usize> {
     pub config: PlannerConfig,
     /// Open loop or replanning.
     pub mode: PlanMode,
-    /// In replanning mode, after the gap, keep planning back to the limit
-    /// cycle until the measured state's node is within d_thr of it.
+    /// In replanning mode, after the gap, keep planning back to a goal (a
+    /// verified node, or the limit cycle's neighbourhood: the planner's
+    /// [`crate::planner::Goal`]) until the measured state's node is one.
     pub recover: bool,
     planned: bool,
+    /// The near edge (relative to the rear hip) of the gap at the last
+    /// apex: a new gap shows as a jump forward of the near edge, since the
+    /// same gap's comes closer by a step each apex.
+    last_near_edge: Option<f32>,
     /// Counters.
     pub stats: NavigatorStats,
 }
@@ -98,6 +105,7 @@ impl<'t, const N: usize> Navigator<'t, N> {
             mode,
             recover: true,
             planned: false,
+            last_near_edge: None,
             stats: NavigatorStats::default(),
         }
     }
@@ -108,27 +116,51 @@ impl<'t, const N: usize> Navigator<'t, N> {
     }
 }
 
-impl<const N: usize> ApexPlanner for Navigator<'_, N> {
-    fn at_apex(
-        &mut self,
-        observation: &ApexObservation,
-        schedule: &mut ControllerSchedule,
-    ) -> bool {
-        let gap = match observation.gap.filter(|g| g.far_edge > 0.0) {
-            Some(gap) => gap,
-            None if self.mode == PlanMode::Replan && self.recover && self.planned => {
-                // Beyond the paper: after a gap, steer back to the limit
-                // cycle through the mesh until the measured state is there.
-                let (node, _) = self.table.nearest(&observation.state);
+/// How far forward a gap's near edge must jump between two apexes to be
+/// taken for a new gap, m.
+const NEW_GAP_JUMP: f32 = 0.05;
+
+impl<const N: usize> Navigator<'_, N> {
+    /// True when `node` is where the planner's goal rule lets a plan end.
+    fn at_goal(&self, node: usize) -> bool {
+        match self.config.goal {
+            Goal::Verified => self.table.is_goal(node),
+            Goal::NearLimitCycle => {
                 let lc = self.table.header().limit_cycle_node as usize;
                 let radius = self
                     .config
                     .goal_radius
                     .unwrap_or(self.table.header().distance_threshold);
                 let z = self.table.scaled_state(node);
-                let d2 =
-                    canid_shared::mesh_table::scaled_distance(&z, &self.table.scaled_state(lc));
-                if d2 <= radius * radius {
+                canid_shared::mesh_table::scaled_distance(&z, &self.table.scaled_state(lc))
+                    <= radius * radius
+            }
+        }
+    }
+}
+
+impl<const N: usize> ApexPlanner for Navigator<'_, N> {
+    fn at_apex(
+        &mut self,
+        observation: &ApexObservation,
+        schedule: &mut ControllerSchedule,
+    ) -> bool {
+        let observed = observation.gap.filter(|g| g.far_edge > 0.0);
+        // A gap whose near edge moved forward since the last apex is a new
+        // one (the same gap's comes closer by a step each apex).
+        let new_gap = match (observed, self.last_near_edge) {
+            (Some(g), Some(last)) => g.near_edge > last + NEW_GAP_JUMP,
+            (Some(_), None) => true,
+            (None, _) => false,
+        };
+        self.last_near_edge = observed.map(|g| g.near_edge);
+        let gap = match observed {
+            Some(gap) => gap,
+            None if self.mode == PlanMode::Replan && self.recover && self.planned => {
+                // Beyond the paper: after a gap, steer back to a goal
+                // through the mesh until the measured state is at one.
+                let (node, _) = self.table.nearest(&observation.state);
+                if self.at_goal(node) {
                     self.planned = false;
                     let _ = schedule.set(&[]);
                     return true;
@@ -144,7 +176,8 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 return false;
             }
         };
-        if self.mode == PlanMode::OpenLoop && self.planned {
+        // The paper's way: plan once per gap, then run the plan open loop.
+        if self.mode == PlanMode::OpenLoop && self.planned && !new_gap {
             return false;
         }
         let (start, distance) = self.table.nearest(&observation.state);

@@ -10,11 +10,22 @@
 //! is short of the far edge. With the paper's beta = 4 the heuristic is not
 //! admissible: plans are short rather than optimal (as in the paper).
 //!
-//! The goal: the rear hip past the far edge, on a node within the table's
-//! d_thr of the limit-cycle node. CLOSED holds (node, hip position in 1 cm
-//! bins): two sequences that reach the same node at the same place are one.
+//! Beyond the paper ([`PlannerConfig::default`]; [`PlannerConfig::paper`]
+//! is the paper's algorithm as it is), the planner uses what the table
+//! knows of its own error (format v2):
+//! * a transition whose sampled starts failed in more than `max_risk` of
+//!   the cases is pruned, and the step cost adds `risk_weight` times its
+//!   failure share;
+//! * footholds count in their worst case: each is an interval, the nominal
+//!   plus and minus its stored spread and a `margin`, which must clear the
+//!   gap, and `dx_gap` is that interval's distance to the nearest edge;
+//! * the goal is a node verified offline to keep bounding under u1 from
+//!   every start of its cell ([`canid_shared::mesh_table::NODE_GOAL`]).
+//!
+//! CLOSED holds (node, hip position in 1 cm bins): two sequences that reach
+//! the same node at the same place are one.
 
-use canid_shared::mesh_table::{scaled_distance, MeshTable, Successor, STATE_DIM};
+use canid_shared::mesh_table::{scaled_distance, MeshTable, Successor, Transition, STATE_DIM};
 use canid_shared::ControllerId;
 use core::fmt;
 use heapless::binary_heap::{BinaryHeap, Min};
@@ -33,6 +44,15 @@ pub struct GapTask {
     pub far_edge: f32,
 }
 
+/// Where a plan may end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Goal {
+    /// The paper's: within the goal radius of the limit-cycle node.
+    NearLimitCycle,
+    /// A node verified to keep bounding under u1 (the table's goal flag).
+    Verified,
+}
+
 /// Planner weights and limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlannerConfig {
@@ -44,19 +64,51 @@ pub struct PlannerConfig {
     pub mean_advance: Option<f32>,
     /// Plans longer than this are not searched.
     pub max_steps: usize,
-    /// Goal: within this scaled distance of the limit-cycle node; `None`:
-    /// the table's d_thr.
+    /// For [`Goal::NearLimitCycle`]: within this scaled distance of the
+    /// limit-cycle node; `None`: the table's d_thr.
     pub goal_radius: Option<f32>,
+    /// Where a plan may end.
+    pub goal: Goal,
+    /// Step cost per unit of a transition's failure share (0: ignore risk).
+    pub risk_weight: f32,
+    /// Transitions that failed from more than this share of their sampled
+    /// starts are pruned (1: none).
+    pub max_risk: f32,
+    /// Take each foothold's stored spread into account.
+    pub use_spread: bool,
+    /// Extra clearance around every foothold, m.
+    pub margin: f32,
 }
 
 impl Default for PlannerConfig {
+    /// The risk-aware planner (beyond the paper).
     fn default() -> Self {
+        PlannerConfig {
+            risk_weight: 10.0,
+            max_risk: 0.25,
+            use_spread: true,
+            margin: 0.01,
+            goal: Goal::Verified,
+            ..PlannerConfig::paper()
+        }
+    }
+}
+
+impl PlannerConfig {
+    /// The paper's planner: eqs. (29-30) on the nominal transitions, the
+    /// goal near the limit cycle.
+    pub const fn paper() -> PlannerConfig {
         PlannerConfig {
             alpha: 1.0,
             beta: 4.0,
             mean_advance: None,
             max_steps: 24,
             goal_radius: None,
+            goal: Goal::NearLimitCycle,
+            risk_weight: 0.0,
+            max_risk: 1.0,
+            use_spread: false,
+            margin: 0.0,
         }
     }
 }
@@ -98,7 +150,8 @@ pub struct PlannedStep {
 pub struct Plan {
     /// The steps, in order.
     pub steps: Vec<PlannedStep, MAX_PLAN_STEPS>,
-    /// Least predicted foothold distance to a gap edge, m.
+    /// Least predicted foothold distance to a gap edge, m: in the worst
+    /// case of the stored spreads and the margin when the planner uses them.
     pub min_clearance: f32,
     /// Path cost g of the goal.
     pub cost: f32,
@@ -115,6 +168,8 @@ struct SearchNode {
     hip: f32,
     g: f32,
     footholds: [Option<f32>; 2],
+    /// The step's worst-case foothold clearance, m.
+    clearance: f32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -139,21 +194,52 @@ impl<const N: usize> Default for Planner<N> {
 
 const ROOT: u16 = u16::MAX;
 
-fn clearance(footholds: &[Option<f32>; 2], gap: &GapTask) -> f32 {
+/// A foothold as the interval it may fall in, relative to the start, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Interval {
+    low: f32,
+    high: f32,
+}
+
+/// The footholds of transition `t` taken from hip position `hip` (each toe's
+/// first touchdown and, where it touched down again, its last), each
+/// widened by its spread (when used) and the margin.
+fn foothold_intervals(t: &Transition, hip: f32, config: &PlannerConfig) -> [Option<Interval>; 4] {
+    let spread = |s: f32| if config.use_spread { s } else { 0.0 };
+    let widen = |x: Option<f32>, s: f32| {
+        x.map(|x| {
+            let w = spread(s) + config.margin;
+            Interval {
+                low: x + hip - w,
+                high: x + hip + w,
+            }
+        })
+    };
+    [
+        widen(t.rear_foothold, t.rear_spread),
+        widen(t.front_foothold, t.front_spread),
+        widen(t.rear_last_foothold, t.rear_spread),
+        widen(t.front_last_foothold, t.front_spread),
+    ]
+}
+
+/// Least distance of the footholds' intervals to a gap edge, m.
+fn clearance(footholds: &[Option<Interval>], gap: &GapTask) -> f32 {
     let mut d = f32::INFINITY;
-    for x in footholds.iter().flatten() {
-        d = d
-            .min(libm::fabsf(x - gap.near_edge))
-            .min(libm::fabsf(x - gap.far_edge));
+    for f in footholds.iter().flatten() {
+        let below = gap.near_edge - f.high;
+        let above = f.low - gap.far_edge;
+        d = d.min(if below >= 0.0 { below } else { above.max(0.0) });
     }
     d
 }
 
-fn in_gap(footholds: &[Option<f32>; 2], gap: &GapTask) -> bool {
+/// True when a foothold's interval overlaps the gap `[near, far)`.
+fn in_gap(footholds: &[Option<Interval>], gap: &GapTask) -> bool {
     footholds
         .iter()
         .flatten()
-        .any(|x| *x >= gap.near_edge && *x < gap.far_edge)
+        .any(|f| f.high >= gap.near_edge && f.low < gap.far_edge)
 }
 
 impl<const N: usize> Planner<N> {
@@ -214,6 +300,7 @@ impl<const N: usize> Planner<N> {
             hip: 0.0,
             g: 0.0,
             footholds: [None, None],
+            clearance: f32::INFINITY,
         };
         let h0 = self.heuristic(
             &table.scaled_state(start),
@@ -243,8 +330,12 @@ impl<const N: usize> Planner<N> {
                 .insert(key)
                 .map_err(|_| NoPlan::SearchMemoryExhausted)?;
             let z = table.scaled_state(current.node as usize);
-            if current.hip >= gap.far_edge && scaled_distance(&z, &goal_z) <= radius2 {
-                return Ok(self.unwind(entry.index, gap, expanded, current.g));
+            let at_goal = match config.goal {
+                Goal::NearLimitCycle => scaled_distance(&z, &goal_z) <= radius2,
+                Goal::Verified => table.is_goal(current.node as usize),
+            };
+            if current.hip >= gap.far_edge && at_goal {
+                return Ok(self.unwind(entry.index, expanded, current.g));
             }
             expanded += 1;
             if current.steps as usize >= config.max_steps.min(MAX_PLAN_STEPS) {
@@ -255,11 +346,12 @@ impl<const N: usize> Planner<N> {
                 let Successor::Node(next) = t.successor else {
                     continue;
                 };
-                let footholds = [
-                    t.rear_foothold.map(|x| x + current.hip),
-                    t.front_foothold.map(|x| x + current.hip),
-                ];
-                if in_gap(&footholds, gap) {
+                let risk = table.risk(&t);
+                if risk > config.max_risk {
+                    continue;
+                }
+                let intervals = foothold_intervals(&t, current.hip, config);
+                if in_gap(&intervals, gap) {
                     continue;
                 }
                 let hip = current.hip + t.hip_advance;
@@ -269,8 +361,9 @@ impl<const N: usize> Planner<N> {
                 {
                     continue;
                 }
-                let dx = clearance(&footholds, gap).max(1e-3);
-                let g = current.g + 1.0 + config.alpha / dx;
+                let worst = clearance(&intervals, gap);
+                let g =
+                    current.g + 1.0 + config.alpha / worst.max(1e-3) + config.risk_weight * risk;
                 let h = self.heuristic(
                     &table.scaled_state(next as usize),
                     &goal_z,
@@ -288,7 +381,11 @@ impl<const N: usize> Planner<N> {
                         steps: current.steps + 1,
                         hip,
                         g,
-                        footholds,
+                        footholds: [
+                            t.rear_foothold.map(|x| x + current.hip),
+                            t.front_foothold.map(|x| x + current.hip),
+                        ],
+                        clearance: worst,
                     })
                     .map_err(|_| NoPlan::SearchMemoryExhausted)?;
                 self.open
@@ -302,7 +399,7 @@ impl<const N: usize> Planner<N> {
         Err(NoPlan::Infeasible)
     }
 
-    fn unwind(&self, mut index: u16, gap: &GapTask, expanded: u32, cost: f32) -> Plan {
+    fn unwind(&self, mut index: u16, expanded: u32, cost: f32) -> Plan {
         let mut reversed: Vec<PlannedStep, MAX_PLAN_STEPS> = Vec::new();
         let mut min_clearance = f32::INFINITY;
         while index != ROOT {
@@ -310,7 +407,7 @@ impl<const N: usize> Planner<N> {
             if n.parent == ROOT {
                 break;
             }
-            min_clearance = min_clearance.min(clearance(&n.footholds, gap));
+            min_clearance = min_clearance.min(n.clearance);
             // Plans are at most MAX_PLAN_STEPS long by construction.
             let _ = reversed.push(PlannedStep {
                 controller: ControllerId::new(n.controller).unwrap_or(ControllerId::PRIMARY),

@@ -19,12 +19,19 @@ fn tr(successor: Successor, adv: f32, rear: f32, front: f32) -> Transition {
         hip_advance: adv,
         rear_foothold: Some(rear),
         front_foothold: Some(front),
+        rear_last_foothold: None,
+        front_last_foothold: None,
+        failed_samples: 0,
+        rear_spread: 0.0,
+        front_spread: 0.0,
+        hip_spread: 0.0,
     }
 }
 
 /// Node 0 is the limit cycle (0.5 m steps under controller 0); controller 1
 /// takes a longer step to node 1, from which controller 0 returns. The
-/// other five controllers fail everywhere.
+/// other five controllers fail everywhere. Node 0 is a verified goal,
+/// node 1 is not.
 fn table_bytes() -> Vec<u8> {
     let n = |i| Successor::Node(i);
     let fail = tr(Successor::Failed(FailureCode::PitchLimit), 0.0, 0.0, 0.0);
@@ -43,6 +50,9 @@ fn table_bytes() -> Vec<u8> {
         mean_hip_advance: 0.5,
         state_mean: [0.0; STATE_DIM],
         sigma: [1.0; STATE_DIM],
+        goal: vec![true, false],
+        samples: 4,
+        goal_steps: 20,
     })
     .expect("encodes")
 }
@@ -73,9 +83,21 @@ fn plans_across_a_gap_and_queues_the_plan() {
     assert_eq!(nav.stats.plans, 1, "{:?}", nav.stats);
     assert!(!schedule.is_empty());
     assert_eq!(schedule.next_step(), ControllerId::new(1).expect("id"));
-    // Open loop: the next apex does not plan again.
-    assert!(!nav.at_apex(&observation(Some(gap), 3.0), &mut schedule));
+    // Open loop: the next apex does not plan again (the same gap, a step
+    // closer)...
+    let closer = GapTask {
+        near_edge: gap.near_edge - 0.5,
+        far_edge: gap.far_edge - 0.5,
+    };
+    assert!(!nav.at_apex(&observation(Some(closer), 3.0), &mut schedule));
     assert_eq!(nav.stats.plans, 1);
+    // ...but the next gap, once this one is behind, gets a plan of its own.
+    let next = GapTask {
+        near_edge: 0.56,
+        far_edge: 0.69,
+    };
+    assert!(nav.at_apex(&observation(Some(next), 0.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 2);
 }
 
 #[test]

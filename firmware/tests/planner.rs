@@ -1,10 +1,15 @@
 //! The A* planner against an independent search (the `pathfinding` crate's
 //! Dijkstra) on small hand-made meshes: with an admissible, consistent
 //! heuristic (beta = 0, mu_dx = the largest advance) both find the same
-//! optimal cost. Advances and footholds are multiples of 1/8 m, exact in the
-//! table's millimetres and in f32, so both searches see the same states.
+//! optimal cost, for the paper's planner and for the risk-aware one (worst-
+//! case foothold intervals, risk cost and pruning, verified goals).
+//! Advances and footholds are multiples of 1/8 m, exact in the table's
+//! millimetres and in f32, so both searches see the same states.
 
-use canid_firmware::planner::{GapTask, NoPlan, Planner, PlannerConfig};
+// Test helpers outside #[test] functions may panic: that is a test failure.
+#![allow(clippy::expect_used, clippy::panic)]
+
+use canid_firmware::planner::{GapTask, Goal, NoPlan, Planner, PlannerConfig};
 use canid_shared::mesh_table::{
     encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM,
 };
@@ -47,6 +52,13 @@ fn random_mesh(seed: u64, nodes: usize) -> TableContents {
                 hip_advance: EIGHTH * (2 + r.pick(4)) as f32,
                 rear_foothold: Some(EIGHTH * (1 + r.pick(2)) as f32),
                 front_foothold: Some(EIGHTH * (3 + r.pick(3)) as f32),
+                // Some steps touch down twice with the front toe.
+                rear_last_foothold: None,
+                front_last_foothold: (r.pick(3) == 0).then(|| EIGHTH * (5 + r.pick(2)) as f32),
+                failed_samples: r.pick(3) as u8,
+                rear_spread: 0.001 * (10 * r.pick(4)) as f32,
+                front_spread: 0.001 * (10 * r.pick(4)) as f32,
+                hip_spread: 0.0,
             });
         }
         for _ in CONTROLLERS..7 {
@@ -55,6 +67,12 @@ fn random_mesh(seed: u64, nodes: usize) -> TableContents {
                 hip_advance: 0.0,
                 rear_foothold: None,
                 front_foothold: None,
+                rear_last_foothold: None,
+                front_last_foothold: None,
+                failed_samples: 4,
+                rear_spread: 0.0,
+                front_spread: 0.0,
+                hip_spread: 0.0,
             });
         }
     }
@@ -67,17 +85,27 @@ fn random_mesh(seed: u64, nodes: usize) -> TableContents {
         mean_hip_advance: 0.45,
         state_mean: [0.0; STATE_DIM],
         sigma: [1.0; STATE_DIM],
+        goal: (0..nodes).map(|i| i == 0 || r.next() < 0.3).collect(),
+        samples: 4,
+        goal_steps: 20,
     }
 }
 
 /// The same problem searched by pathfinding's Dijkstra over (node, hip in
-/// eighths), costs in integer micro-units.
-fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, alpha: f64) -> Option<f64> {
+/// eighths), costs in integer micro-units, with the planner's rules written
+/// out again: each foothold the interval `x +- (spread + margin)`, pruned if
+/// it meets the gap, `dx` that interval's distance to the nearer edge, the
+/// risk share priced and capped.
+fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> Option<f64> {
     let goal_z = t.scaled_state(0);
     let is_goal = |&(node, hip8, _): &(u16, i32, u8)| {
         let z = t.scaled_state(node as usize);
         let d2: f32 = z.iter().zip(goal_z).map(|(a, b)| (a - b) * (a - b)).sum();
-        hip8 as f32 * EIGHTH >= gap.far_edge && d2 <= 0.25
+        let at_goal = match config.goal {
+            Goal::NearLimitCycle => d2 <= 0.25,
+            Goal::Verified => t.is_goal(node as usize),
+        };
+        hip8 as f32 * EIGHTH >= gap.far_edge && at_goal
     };
     let successors = |&(node, hip8, steps): &(u16, i32, u8)| {
         let mut out = Vec::new();
@@ -91,27 +119,36 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, alpha: f64) -> Option<f64> {
             let Successor::Node(next) = tr.successor else {
                 continue;
             };
-            let feet: Vec<f64> = [tr.rear_foothold, tr.front_foothold]
-                .iter()
-                .flatten()
-                .map(|x| hip + *x as f64)
-                .collect();
-            if feet
-                .iter()
-                .any(|x| *x >= gap.near_edge as f64 && *x < gap.far_edge as f64)
-            {
+            let risk = tr.failed_samples as f64 / 4.0;
+            if risk > config.max_risk as f64 {
+                continue;
+            }
+            let spread = |s: f32| if config.use_spread { s as f64 } else { 0.0 };
+            let feet: Vec<(f64, f64)> = [
+                (tr.rear_foothold, tr.rear_spread),
+                (tr.front_foothold, tr.front_spread),
+                (tr.rear_last_foothold, tr.rear_spread),
+                (tr.front_last_foothold, tr.front_spread),
+            ]
+            .iter()
+            .filter_map(|(x, s)| x.map(|x| (hip + x as f64, spread(*s) + config.margin as f64)))
+            .collect();
+            let (near, far) = (gap.near_edge as f64, gap.far_edge as f64);
+            if feet.iter().any(|(x, w)| x + w >= near && x - w < far) {
                 continue;
             }
             let dx = feet
                 .iter()
-                .map(|x| {
-                    (x - gap.near_edge as f64)
-                        .abs()
-                        .min((x - gap.far_edge as f64).abs())
+                .map(|(x, w)| {
+                    if x + w <= near {
+                        near - (x + w)
+                    } else {
+                        (x - w) - far
+                    }
                 })
                 .fold(f64::INFINITY, f64::min)
                 .max(1e-3);
-            let cost = 1.0 + alpha / dx;
+            let cost = 1.0 + config.alpha as f64 / dx + config.risk_weight as f64 * risk;
             let adv8 = (tr.hip_advance as f64 * 8.0).round() as i32;
             out.push(((next, hip8 + adv8, steps + 1), (cost * 1e6).round() as u64));
         }
@@ -121,8 +158,9 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, alpha: f64) -> Option<f64> {
         .map(|(_, c)| c as f64 / 1e6)
 }
 
-#[test]
-fn a_star_finds_the_same_optimum_as_an_independent_dijkstra() {
+/// A* and the reference over 40 random meshes under `config` (with an
+/// admissible heuristic); returns the feasible cases compared.
+fn compare_with_dijkstra(config: PlannerConfig) -> usize {
     let mut planner: Box<Planner<16384>> = Box::new(Planner::new());
     let mut compared = 0;
     let mut infeasible = 0;
@@ -138,15 +176,8 @@ fn a_star_finds_the_same_optimum_as_an_independent_dijkstra() {
             near_edge: near,
             far_edge: near + width,
         };
-        let config = PlannerConfig {
-            alpha: 1.0,
-            beta: 0.0,
-            mean_advance: Some(0.625),
-            max_steps: 32,
-            goal_radius: Some(0.5),
-        };
         let ours = planner.plan(&table, 0, &gap, &config);
-        let theirs = reference_cost(&table, &gap, 1.0);
+        let theirs = reference_cost(&table, &gap, &config);
         match (ours, theirs) {
             (Ok(plan), Some(cost)) => {
                 assert!(
@@ -162,11 +193,15 @@ fn a_star_finds_the_same_optimum_as_an_independent_dijkstra() {
                     let Successor::Node(next) = t.successor else {
                         panic!("plan through a failure")
                     };
+                    assert!(table.risk(&t) <= config.max_risk);
                     hip += t.hip_advance;
                     node = next as usize;
                     assert_eq!(s.hip_after, hip);
                 }
                 assert!(hip >= gap.far_edge && plan.min_clearance > 0.0);
+                if config.goal == Goal::Verified {
+                    assert!(table.is_goal(node));
+                }
                 compared += 1;
             }
             (Err(NoPlan::Infeasible), None) => infeasible += 1,
@@ -174,8 +209,74 @@ fn a_star_finds_the_same_optimum_as_an_independent_dijkstra() {
         }
     }
     assert!(
-        compared >= 20,
+        compared >= 15,
         "only {compared} feasible cases ({infeasible} infeasible)"
+    );
+    compared
+}
+
+#[test]
+fn a_star_finds_the_same_optimum_as_an_independent_dijkstra() {
+    compare_with_dijkstra(PlannerConfig {
+        beta: 0.0,
+        mean_advance: Some(0.625),
+        max_steps: 32,
+        goal_radius: Some(0.5),
+        ..PlannerConfig::paper()
+    });
+}
+
+#[test]
+fn the_risk_aware_planner_finds_the_same_optimum_as_an_independent_dijkstra() {
+    compare_with_dijkstra(PlannerConfig {
+        beta: 0.0,
+        mean_advance: Some(0.625),
+        max_steps: 32,
+        max_risk: 0.3,
+        ..PlannerConfig::default()
+    });
+}
+
+#[test]
+fn worst_case_footholds_keep_their_margin_from_the_gap() {
+    // One node: a step whose nominal front foothold clears the gap's near
+    // edge by 2 cm, with a 3 cm spread: the paper's planner takes it, the
+    // risk-aware one refuses it.
+    let mut c = random_mesh(3, 1);
+    for (u, t) in c.transitions.iter_mut().enumerate() {
+        *t = Transition {
+            successor: if u == 0 {
+                Successor::Node(0)
+            } else {
+                Successor::Failed(FailureCode::NoApex)
+            },
+            hip_advance: 0.5,
+            rear_foothold: Some(0.25),
+            front_foothold: Some(0.5),
+            rear_last_foothold: None,
+            front_last_foothold: None,
+            failed_samples: if u == 0 { 0 } else { 4 },
+            rear_spread: 0.0,
+            front_spread: 0.03,
+            hip_spread: 0.0,
+        };
+    }
+    let bytes = encode(&c).expect("encodes");
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let gap = GapTask {
+        near_edge: 0.52,
+        far_edge: 0.62,
+    };
+    let mut planner: Box<Planner<1024>> = Box::new(Planner::new());
+    let paper = planner
+        .plan(&table, 0, &gap, &PlannerConfig::paper())
+        .expect("the nominal clears the gap");
+    assert!((paper.min_clearance - 0.02).abs() < 1e-6);
+    assert_eq!(
+        planner
+            .plan(&table, 0, &gap, &PlannerConfig::default())
+            .err(),
+        Some(NoPlan::Infeasible)
     );
 }
 

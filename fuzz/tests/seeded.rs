@@ -64,6 +64,12 @@ fn seed_table() -> Vec<u8> {
         hip_advance: adv,
         rear_foothold: Some(0.25),
         front_foothold: Some(0.5),
+        rear_last_foothold: None,
+        front_last_foothold: Some(0.75),
+        failed_samples: 1,
+        rear_spread: 0.02,
+        front_spread: 0.03,
+        hip_spread: 0.01,
     };
     let mut transitions = Vec::new();
     for node in 0..3u16 {
@@ -84,6 +90,9 @@ fn seed_table() -> Vec<u8> {
         mean_hip_advance: 0.45,
         state_mean: [0.1; 15],
         sigma: [0.5; 15],
+        goal: vec![true, false, true],
+        samples: 4,
+        goal_steps: 20,
     })
     .unwrap_or_else(|e| panic!("the seed table: {e}"))
 }

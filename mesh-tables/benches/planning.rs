@@ -3,7 +3,8 @@
 use canid_firmware::planner::GapTask;
 use canid_firmware::{Planner, PlannerConfig};
 use canid_host_sim::{cycles, Model, SimConfig};
-use canid_mesh_tables::mesh::{generate, reachable_scaling, StepContext, MAX_NODES};
+use canid_mesh_tables::mesh::canid8::{reachable_scaling, StepContext};
+use canid_mesh_tables::mesh::{generate, MAX_NODES};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::ModelParams;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -44,10 +45,11 @@ fn planning(c: &mut Criterion) {
         firmware: canid_firmware::FirmwareConfig::default(),
     };
     let (mean, sigma) = reachable_scaling(&ctx, &seed);
+    let seed = seed.to_vector();
     let mut group = c.benchmark_group("mesh");
     group.sample_size(10);
-    group.bench_function("generate_dthr_2.0", |b| {
-        b.iter(|| black_box(generate(&ctx, &seed, 2.0, mean, sigma, MAX_NODES, &())))
+    group.bench_function("generate_dthr_3.0", |b| {
+        b.iter(|| black_box(generate(&ctx, &seed, 3.0, mean, sigma, MAX_NODES, 0, &())))
     });
     group.finish();
 }

@@ -39,11 +39,15 @@ enum Command {
     Mesh {
         /// Distance threshold d_thr of eq. (1), in units of sigma (the paper's
         /// 0.5 makes a mesh too large for us: see the README).
-        #[arg(long, default_value_t = 1.0, value_parser = parse_dthr)]
+        #[arg(long, default_value_t = 2.0, value_parser = parse_dthr)]
         dthr: f64,
         /// Stop with an error when the mesh grows past this many nodes.
         #[arg(long, default_value_t = 65_000)]
         max_nodes: usize,
+        /// Starts each transition is simulated from (the node's own state
+        /// and states in its cell), for the table's risk and spreads.
+        #[arg(long, default_value_t = canid_mesh_tables::mesh::samples::SAMPLES, value_parser = parse_samples)]
+        samples: usize,
         /// Where to write the table.
         #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
         out: PathBuf,
@@ -67,9 +71,21 @@ enum Command {
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
         /// Replanning runs stop planning once the gap is behind (no steering
-        /// back to the limit cycle through the mesh).
+        /// back to a goal through the mesh).
         #[arg(long)]
         no_recovery: bool,
+        /// Plan with the paper's A* (eqs. 29-30 on the nominal transitions,
+        /// the goal near the limit cycle) instead of the risk-aware planner.
+        #[arg(long)]
+        paper_planner: bool,
+        /// Instead of the grid, this many random single-gap cases (w_gap
+        /// 0.03-0.30 m, x_near 0.5-2.2 m) and a third as many two-gap
+        /// cases, from --seed; writes offgrid.json (no figures).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        off_grid: Option<u32>,
+        /// Seed of the off-grid cases.
+        #[arg(long, default_value_t = canid_mesh_tables::sweep::OFF_GRID_SEED)]
+        seed: u64,
     },
     /// The step-length controllers of paper Sec. III-B: Newton-Raphson with
     /// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
@@ -213,8 +229,15 @@ enum ModelKind {
     FourDof,
 }
 
+/// The paper's guaranteed width for the 8-DOF maneuvers (Fig. 10's black
+/// line as its text states it): about 0.04 m for a lookahead of 0-0.5 m,
+/// 0.375 m beyond.
+const PAPER_GUARANTEED_WIDTH: [(f64, f64); 3] = [(0.0, 0.04), (0.5, 0.375), (2.8, 0.375)];
+
 #[derive(serde::Serialize)]
 struct SweepSummary {
+    /// "risk-aware" or "paper".
+    planner: &'static str,
     cases: usize,
     planned: usize,
     open_loop_success: usize,
@@ -238,19 +261,33 @@ fn sweep(
     step: f64,
     limit_cycles: PathBuf,
     recover: bool,
+    paper_planner: bool,
+    off_grid: Option<(usize, u64)>,
 ) -> Result<(), MeshToolError> {
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
     let table = canid_host_sim::files::load_table(&mesh)?;
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
-    let cases = grid(step);
+    let cases = match off_grid {
+        Some((n, seed)) => canid_mesh_tables::sweep::off_grid(seed, n, n / 3),
+        None => grid(step),
+    };
     let t0 = std::time::Instant::now();
-    let results = run_sweep(table, &start, &cases, recover);
+    let planner = canid_mesh_tables::sweep::SweepPlanner {
+        config: if paper_planner {
+            canid_firmware::PlannerConfig::paper()
+        } else {
+            canid_firmware::PlannerConfig::default()
+        },
+        recover,
+    };
+    let results = run_sweep(table, &start, &cases, &planner);
     let wall = t0.elapsed().as_secs_f64();
     let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
     let ok =
         |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
     let summary = SweepSummary {
+        planner: if paper_planner { "paper" } else { "risk-aware" },
         cases: results.len(),
         planned: planned.len(),
         open_loop_success: results.iter().filter(|c| ok(&c.open_loop)).count(),
@@ -278,6 +315,9 @@ fn sweep(
             .map(|p| p.1)
             .unwrap_or(0.0)
     };
+    if let Some((n, seed)) = off_grid {
+        return write_off_grid(&out, seed, n, summary, results);
+    }
     for l in [0.0, 0.5, 1.0, 1.5, 2.0, 2.5] {
         canid_host_sim::say!(
             "guaranteed width from lookahead {l:.1} m: open loop {:.2} m, replanning {:.2} m",
@@ -310,6 +350,11 @@ fn sweep(
                 &summary.guaranteed_width_replan,
                 plotters::style::RGBColor(200, 30, 30),
             ),
+            (
+                "paper, 8-DOF (0.04 m to 0.5 m, then 0.375 m)",
+                &PAPER_GUARANTEED_WIDTH,
+                plotters::style::RGBColor(150, 150, 150),
+            ),
         ],
     )?;
     // A* times are wall-clock and vary run to run; everything else is deterministic.
@@ -320,6 +365,47 @@ fn sweep(
     let json = serde_json::to_string_pretty(&file)?;
     write(&out.join("sweep.json"), json + "\n")?;
     canid_host_sim::say!("wrote {}/sweep.json and three figures", out.display());
+    Ok(())
+}
+
+/// Reports and writes an off-grid sweep (`offgrid.json`).
+fn write_off_grid(
+    out: &Path,
+    seed: u64,
+    singles: usize,
+    summary: SweepSummary,
+    results: Vec<canid_mesh_tables::sweep::SweepCase>,
+) -> Result<(), MeshToolError> {
+    let ok =
+        |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
+    let (one, two) = results.split_at(singles.min(results.len()));
+    for (name, part) in [("one gap", one), ("two gaps", two)] {
+        let narrowest = part
+            .iter()
+            .filter(|c| !ok(&c.replan))
+            .map(|c| c.second_gap.map_or(c.w_gap, |g| c.w_gap.min(g[1])))
+            .fold(f64::INFINITY, f64::min);
+        canid_host_sim::say!(
+            "{name}: {} cases, crossed open loop {}, with replanning {}; narrowest gap of a case replanning did not cross: {}",
+            part.len(),
+            part.iter().filter(|c| ok(&c.open_loop)).count(),
+            part.iter().filter(|c| ok(&c.replan)).count(),
+            if narrowest.is_finite() { format!("{narrowest:.3} m") } else { "none".into() }
+        );
+    }
+    #[derive(serde::Serialize)]
+    struct OffGridFile {
+        seed: u64,
+        summary: SweepSummary,
+        cases: Vec<canid_mesh_tables::sweep::SweepCase>,
+    }
+    let json = serde_json::to_string_pretty(&OffGridFile {
+        seed,
+        summary,
+        cases: results,
+    })?;
+    write(&out.join("offgrid.json"), json + "\n")?;
+    canid_host_sim::say!("wrote {}/offgrid.json", out.display());
     Ok(())
 }
 
@@ -354,8 +440,13 @@ fn mesh(
     out: PathBuf,
     limit_cycles: PathBuf,
     max_nodes: usize,
+    samples: usize,
 ) -> Result<(), MeshToolError> {
-    use canid_mesh_tables::mesh::{generate, reachable_scaling, StepContext};
+    use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
+    use canid_mesh_tables::mesh::generate;
+    use canid_mesh_tables::mesh::samples::{
+        sample_transitions, verify_goals, GOAL_RADIUS, GOAL_STEPS,
+    };
     let seed = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let ctx = StepContext {
         model: Model::new(ModelParams::CANID),
@@ -372,24 +463,90 @@ fn mesh(
         )
         .map_err(|e| MeshToolError::Progress(e.to_string()))?,
     );
-    let mesh = generate(&ctx, &seed, dthr, mean, sigma, max_nodes, &Bar(bar.clone()))?;
+    let seed = seed.to_vector();
+    let mut mesh = generate(
+        &ctx,
+        &seed,
+        dthr,
+        mean,
+        sigma,
+        max_nodes,
+        samples.saturating_sub(1),
+        &Bar(bar.clone()),
+    )?;
     bar.finish_and_clear();
+    let meshed_s = start.elapsed().as_secs_f64();
+    let meshed_steps = mesh.simulated_steps;
+    let across = sample_transitions(&ctx, &mut mesh, samples)?;
+    let sampled_s = start.elapsed().as_secs_f64();
+    let (candidates, goals) = verify_goals(&ctx, &mut mesh, samples, GOAL_RADIUS, GOAL_STEPS)?;
+    if !mesh.goal[0] {
+        return Err(MeshToolError::Unstable);
+    }
     let wall = start.elapsed().as_secs_f64();
-    let bytes = canid_shared::mesh_table::encode(&mesh.table_contents())?;
+    let bytes = canid_shared::mesh_table::encode(&table_contents(&mesh, GOAL_STEPS))?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         create_dir_all(dir)?;
     }
     write(&out, &bytes)?;
     canid_host_sim::say!(
-        "d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail",
+        "d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail ({meshed_steps} steps)",
         mesh.nodes.len(),
         mesh.transitions.len(),
         100.0 * mesh.failure_fraction()
     );
+    let mut by_code = std::collections::BTreeMap::new();
+    for t in &mesh.transitions {
+        if let canid_shared::mesh_table::Successor::Failed(code) = t.successor {
+            *by_code.entry(format!("{code:?}")).or_insert(0usize) += 1;
+        }
+    }
+    canid_host_sim::say!(
+        "failed transitions by cause: {}",
+        by_code
+            .iter()
+            .map(|(code, n)| format!("{code} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let risky = mesh
+        .transitions
+        .iter()
+        .filter(|t| {
+            matches!(t.successor, canid_shared::mesh_table::Successor::Node(_))
+                && t.failed_samples > 0
+        })
+        .count();
+    let mut spreads: Vec<f32> = mesh
+        .transitions
+        .iter()
+        .filter(|t| matches!(t.successor, canid_shared::mesh_table::Successor::Node(_)))
+        .flat_map(|t| [t.rear_spread, t.front_spread])
+        .collect();
+    spreads.sort_by(f32::total_cmp);
+    let percentile = |p: f64| {
+        spreads
+            .get(((spreads.len().max(1) - 1) as f64 * p) as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    canid_host_sim::say!(
+        "samples: {samples} starts per transition; {risky} of the successful transitions failed from some start; foothold spread p50 {:.1} mm, p90 {:.1} mm, max {:.1} mm; {across} sampled touchdowns on the other side of the step's end apex from the nominal",
+        percentile(0.5) * 1e3,
+        percentile(0.9) * 1e3,
+        percentile(1.0) * 1e3
+    );
+    canid_host_sim::say!(
+        "goals: {goals} of {candidates} nodes within {GOAL_RADIUS} d_thr of the limit cycle keep bounding {GOAL_STEPS} u1 steps from all their starts"
+    );
     canid_host_sim::say!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
     canid_host_sim::say!(
-        "wall time {wall:.1} s ({scaling_s:.1} s of random walks for sigma) on {} threads",
-        rayon::current_num_threads()
+        "wall time {wall:.1} s on {} threads: {scaling_s:.1} s random walks for sigma, {:.1} s meshing, {:.1} s samples, {:.1} s goals; {} steps simulated",
+        rayon::current_num_threads(),
+        meshed_s - scaling_s,
+        sampled_s - meshed_s,
+        wall - sampled_s,
+        mesh.simulated_steps
     );
     canid_host_sim::say!(
         "table {} bytes ({:.1} KiB) -> {}",
@@ -412,14 +569,26 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             out,
             limit_cycles,
             max_nodes,
-        } => mesh(dthr, out, limit_cycles, max_nodes),
+            samples,
+        } => mesh(dthr, out, limit_cycles, max_nodes, samples),
         Command::Sweep {
             out,
             mesh,
             step,
             limit_cycles,
             no_recovery,
-        } => sweep(out, mesh, step, limit_cycles, !no_recovery),
+            paper_planner,
+            off_grid,
+            seed,
+        } => sweep(
+            out,
+            mesh,
+            step,
+            limit_cycles,
+            !no_recovery,
+            paper_planner,
+            off_grid.map(|n| (n as usize, seed)),
+        ),
         Command::Controllers {
             model,
             out,
@@ -540,6 +709,13 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             }
             Ok(())
         }
+    }
+}
+
+fn parse_samples(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(v) if (1..=64).contains(&v) => Ok(v),
+        _ => Err(format!("'{s}': the samples per transition must be 1 to 64")),
     }
 }
 

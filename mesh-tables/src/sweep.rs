@@ -35,6 +35,9 @@ pub struct SweepCase {
     pub x_near: f64,
     /// Gap width, m.
     pub w_gap: f64,
+    /// A second gap, [x_near, width] as the first (off-grid two-gap cases).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second_gap: Option<[f64; 2]>,
     /// A* found a plan.
     pub planned: bool,
     /// Plan length, steps.
@@ -66,9 +69,22 @@ fn edge_distance<'a>(touchdowns: impl Iterator<Item = &'a ContactEvent>, gaps: &
     d
 }
 
-/// Steps run after the rear hip has passed the far edge, to see the robot
-/// back on its feet.
-pub const STEPS_AFTER_GAP: usize = 8;
+/// Steps run after the rear hip has passed the far edge: a case counts as
+/// crossed only when the robot keeps bounding this long.
+pub const STEPS_AFTER_GAP: usize = 20;
+
+/// The most steps a verification runs.
+pub const MAX_STEPS: usize = 60;
+
+/// How a sweep plans: the planner's weights and rules, and whether
+/// replanning runs steer back to a goal after the gap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepPlanner {
+    /// The planner.
+    pub config: PlannerConfig,
+    /// As [`Navigator::recover`], in the replanning runs.
+    pub recover: bool,
+}
 
 fn verify(
     table: MeshTable<'static>,
@@ -76,9 +92,10 @@ fn verify(
     terrain: &Terrain,
     far: f64,
     mode: PlanMode,
-    recover: bool,
+    planner: &SweepPlanner,
 ) -> Verification {
-    let mut navigator = Box::new(Navigator::new(table, PlannerConfig::default(), mode));
+    let recover = planner.recover;
+    let mut navigator = Box::new(Navigator::new(table, planner.config, mode));
     navigator.recover = recover;
     let mut cl = ClosedLoop::new(
         Model::new(ModelParams::CANID),
@@ -94,7 +111,7 @@ fn verify(
     let mut after = 0;
     let mut steps = 0;
     let mut failure = None;
-    while steps < 40 {
+    while steps < MAX_STEPS {
         match cl.run_step() {
             Ok(step) => {
                 steps += 1;
@@ -118,43 +135,56 @@ fn verify(
     Verification {
         success: failure.is_none() && after >= STEPS_AFTER_GAP,
         failure: failure.or_else(|| {
-            (after < STEPS_AFTER_GAP).then(|| "did not pass the gap in 40 steps".into())
+            (after < STEPS_AFTER_GAP).then(|| {
+                format!("did not pass the gap and {STEPS_AFTER_GAP} more steps in {MAX_STEPS}")
+            })
         }),
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
     }
 }
 
-/// Runs one case; `recover` as [`Navigator::recover`] in the replanning runs.
+/// The gaps of one case: (x_near, width) each, x_near ahead of the front toe
+/// at the start apex, m.
+pub type CaseGaps = Vec<(f64, f64)>;
+
+/// Runs one case: the first A* plans across the first gap; the closed-loop
+/// runs meet every gap and must pass the last one.
 pub fn run_case(
     table: MeshTable<'static>,
     start: &ApexState,
-    x_near: f64,
-    w_gap: f64,
-    recover: bool,
+    gaps: &[(f64, f64)],
+    planner: &SweepPlanner,
 ) -> SweepCase {
     let model = Model::new(ModelParams::CANID);
     let x = start.to_state(0.0);
     let front_toe = model.toe_position(Leg::Front, &split(&x).0)[0];
+    let (x_near, w_gap) = gaps.first().copied().unwrap_or((0.0, 0.0));
     let near = front_toe + x_near;
-    let far = near + w_gap;
+    let terrain = Terrain::with_gaps(
+        gaps.iter()
+            .filter(|g| g.1 > 0.0)
+            .map(|&(x_near, width)| Gap {
+                start: front_toe + x_near,
+                width,
+            })
+            .collect(),
+    );
+    // The first gap as the terrain has it (merged with any it touches).
+    let (near, first_far) = terrain
+        .gaps()
+        .first()
+        .map_or((near, near), |g| (g.start, g.end()));
+    let far = terrain.gaps().last().map_or(near, |g| g.end());
     let gap = GapTask {
         near_edge: near as f32,
-        far_edge: far as f32,
+        far_edge: first_far as f32,
     };
-    let mut planner: Box<Planner<16384>> = Box::new(Planner::new());
+    let mut search: Box<Planner<16384>> = Box::new(Planner::new());
     let (start_node, _) = table.nearest(&start.to_vector().map(|v| v as f32));
     let t0 = std::time::Instant::now();
-    let plan = planner.plan(&table, start_node, &gap, &PlannerConfig::default());
+    let plan = search.plan(&table, start_node, &gap, &planner.config);
     let astar_s = t0.elapsed().as_secs_f64();
-    let terrain = if w_gap > 0.0 {
-        Terrain::with_gaps(vec![Gap {
-            start: near,
-            width: w_gap,
-        }])
-    } else {
-        Terrain::flat()
-    };
     let astar_expanded = plan.as_ref().map(|p| p.expanded).unwrap_or(0);
     let (planned, plan_length, predicted, reason) = match &plan {
         Ok(p) => (
@@ -170,18 +200,19 @@ pub fn run_case(
     // Replanning runs even without a first plan: it may find a way once
     // the robot is under way.
     let open_loop =
-        planned.then(|| verify(table, start, &terrain, far, PlanMode::OpenLoop, recover));
+        planned.then(|| verify(table, start, &terrain, far, PlanMode::OpenLoop, planner));
     let replan = Some(verify(
         table,
         start,
         &terrain,
         far,
         PlanMode::Replan,
-        recover,
+        planner,
     ));
     SweepCase {
         x_near,
         w_gap,
+        second_gap: gaps.get(1).map(|g| [g.0, g.1]),
         planned,
         plan_length,
         predicted_min_clearance_m: predicted,
@@ -195,16 +226,16 @@ pub fn run_case(
 
 /// The grid: x_near in [0, 2.8], w_gap in [0, 0.7], step 0.05 m (gaps of zero
 /// width are left out: there is nothing to cross).
-pub fn grid(step: f64) -> Vec<(f64, f64)> {
+pub fn grid(step: f64) -> Vec<CaseGaps> {
     let nx = (2.8 / step).round() as usize;
     let nw = (0.7 / step).round() as usize;
     let mut cases = Vec::new();
     for i in 0..=nx {
         for j in 1..=nw {
-            cases.push((
+            cases.push(vec![(
                 (i as f64 * step * 1e6).round() / 1e6,
                 (j as f64 * step * 1e6).round() / 1e6,
-            ));
+            )]);
         }
     }
     cases
@@ -214,13 +245,51 @@ pub fn grid(step: f64) -> Vec<(f64, f64)> {
 pub fn run_sweep(
     table: MeshTable<'static>,
     start: &ApexState,
-    cases: &[(f64, f64)],
-    recover: bool,
+    cases: &[CaseGaps],
+    planner: &SweepPlanner,
 ) -> Vec<SweepCase> {
     cases
         .par_iter()
-        .map(|&(x, w)| run_case(table, start, x, w, recover))
+        .map(|gaps| run_case(table, start, gaps, planner))
         .collect()
+}
+
+/// The committed seed of the off-grid set.
+pub const OFF_GRID_SEED: u64 = 20_261_214;
+
+/// An off-grid set of cases, reproducible from `seed`: `singles` gaps of
+/// width 0.03-0.30 m with x_near 0.5-2.2 m (where the paper crosses
+/// "consistently"), then `doubles` cases of two such gaps, the first
+/// 0.5-1.5 m ahead and the second 0.6-1.5 m beyond its far edge. Values
+/// in whole millimetres, so the JSON is exact.
+pub fn off_grid(seed: u64, singles: usize, doubles: usize) -> Vec<CaseGaps> {
+    // splitmix64: a fixed, documented generator, so the set never depends
+    // on a crate's version.
+    let mut state = seed;
+    let mut uniform = |low: f64, high: f64| {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        let u = (z >> 11) as f64 / (1u64 << 53) as f64;
+        ((low + (high - low) * u) * 1000.0).round() / 1000.0
+    };
+    let mut cases = Vec::with_capacity(singles + doubles);
+    for _ in 0..singles {
+        let x = uniform(0.5, 2.2);
+        cases.push(vec![(x, uniform(0.03, 0.30))]);
+    }
+    for _ in 0..doubles {
+        let (x, w) = (uniform(0.5, 1.5), uniform(0.03, 0.30));
+        let beyond = uniform(0.6, 1.5);
+        let w2 = uniform(0.03, 0.30);
+        cases.push(vec![
+            (x, w),
+            (((x + w + beyond) * 1000.0).round() / 1000.0, w2),
+        ]);
+    }
+    cases
 }
 
 /// The largest width guaranteed from each lookahead: for lookahead L, the
@@ -250,4 +319,28 @@ pub fn guaranteed_width(cases: &[SweepCase], ok: impl Fn(&SweepCase) -> bool) ->
             (l, best)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_off_grid_set_is_reproducible_and_in_its_ranges() {
+        let a = off_grid(OFF_GRID_SEED, 50, 20);
+        assert_eq!(a, off_grid(OFF_GRID_SEED, 50, 20));
+        assert_ne!(a, off_grid(OFF_GRID_SEED + 1, 50, 20));
+        assert_eq!(a.len(), 70);
+        for case in &a[..50] {
+            assert_eq!(case.len(), 1);
+            assert!((0.5..=2.2).contains(&case[0].0) && (0.03..=0.30).contains(&case[0].1));
+        }
+        for case in &a[50..] {
+            let [(x, w), (x2, w2)] = case[..] else {
+                panic!("two gaps: {case:?}")
+            };
+            assert!((0.5..=1.5).contains(&x) && (0.03..=0.30).contains(&w2));
+            assert!(x2 - (x + w) >= 0.6 - 1e-9 && x2 - (x + w) <= 1.5 + 1e-9);
+        }
+    }
 }

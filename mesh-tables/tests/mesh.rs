@@ -2,7 +2,9 @@
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::{cycles, Model, SimConfig};
-use canid_mesh_tables::mesh::{generate, reachable_scaling, StepContext, MAX_NODES};
+use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
+use canid_mesh_tables::mesh::samples::{sample_transitions, verify_goals};
+use canid_mesh_tables::mesh::{generate, MAX_NODES};
 use canid_shared::mesh_table::{encode, MeshTable, Successor};
 use canid_shared::ModelParams;
 
@@ -15,22 +17,31 @@ fn ctx() -> StepContext {
 }
 
 #[test]
-fn two_mesh_runs_give_identical_bytes() {
+fn two_mesh_runs_give_identical_bytes_and_know_their_error() {
     let seed = cycles::committed_u1().expect("committed limit cycle");
     let c = ctx();
     let (mean, sigma) = reachable_scaling(&c, &seed);
+    let seed = seed.to_vector();
     let run = || {
-        encode(
-            &generate(&c, &seed, 2.0, mean, sigma, MAX_NODES, &())
-                .expect("meshes")
-                .table_contents(),
-        )
-        .expect("encodes")
+        let mut mesh = generate(&c, &seed, 3.0, mean, sigma, MAX_NODES, 3, &()).expect("meshes");
+        sample_transitions(&c, &mut mesh, 4).expect("samples");
+        let (candidates, goals) = verify_goals(&c, &mut mesh, 4, 1.0, 3).expect("goals");
+        assert!(candidates >= 1 && goals <= candidates);
+        assert!(mesh.goal[0], "the limit-cycle node is a goal");
+        (encode(&table_contents(&mesh, 3)).expect("encodes"), mesh)
     };
-    let (a, b) = (run(), run());
+    let ((a, mesh), (b, _)) = (run(), run());
     assert_eq!(a, b);
     let t = MeshTable::parse(&a).expect("parses");
     assert!(t.node_count() > 3, "{} nodes", t.node_count());
+    assert_eq!(t.header().samples, 4);
+    // Sampling measured something: some transition's footholds spread.
+    assert!(
+        mesh.transitions
+            .iter()
+            .any(|t| t.rear_spread > 0.0 || t.front_spread > 0.0),
+        "no spread anywhere"
+    );
 }
 
 #[test]
