@@ -12,9 +12,10 @@
 //! and prints its counters as one `canid-firmware:` line. Exit status 0, 2
 //! for bad arguments, 1 when the interface or the mesh cannot be opened.
 
+use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::host::{
-    configured_firmware, keep_table, navigator, parse_controller, parse_time_scale,
-    read_table_file, HostPlanner,
+    configured_firmware, keep_table, navigator_with, parse_controller, parse_planner_nodes,
+    parse_time_scale, plan_mode, read_table_file, HostPlanner,
 };
 use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
@@ -59,6 +60,10 @@ struct Cli {
     /// Plan once per gap instead of at every apex.
     #[arg(long)]
     open_loop: bool,
+    /// The planner's search memory, nodes (256 .. 16384, a power of two):
+    /// 16384 as on a host, 2048 as the board's.
+    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes)]
+    planner_nodes: PlannerCapacity,
     /// Real time slowed down by this factor (0 < S <= 1), as the
     /// simulator's `--time-scale`: the firmware's clock runs at S times the
     /// wall clock.
@@ -93,7 +98,13 @@ fn run(cli: Cli) -> Result<(), String> {
             )
         })?;
         let table = keep_table(bytes).map_err(|e| format!("{}: {e}", cli.mesh.display()))?;
-        Some(navigator(table, cli.open_loop))
+        Some(navigator_with(
+            table,
+            canid_firmware::PlannerConfig::default(),
+            plan_mode(cli.open_loop),
+            true,
+            cli.planner_nodes,
+        ))
     };
     let firmware = configured_firmware(&FirmwareConfig::default(), &cli.plan, navigator)
         .map_err(|e| format!("--plan: {e}"))?;

@@ -10,6 +10,8 @@ pub enum FirmwareError {
     ScheduleFull,
     /// The link to the robot failed to deliver sensors or accept a command.
     Link,
+    /// A planner capacity (search nodes) this build has no planner for.
+    PlannerCapacity(usize),
 }
 
 impl fmt::Display for FirmwareError {
@@ -21,6 +23,11 @@ impl fmt::Display for FirmwareError {
                 crate::schedule::SCHEDULE_CAPACITY
             ),
             FirmwareError::Link => write!(f, "robot link failed"),
+            FirmwareError::PlannerCapacity(n) => write!(
+                f,
+                "no planner with room for {n} search nodes (one of {:?})",
+                crate::capacity::PLANNER_CAPACITIES
+            ),
         }
     }
 }

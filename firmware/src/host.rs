@@ -1,8 +1,9 @@
 //! Host-side helpers (with the `std` feature): the boxed navigator the
 //! simulator and the firmware host process both put into the firmware.
 
-use crate::navigator::{ApexObservation, ApexPlanner, Navigator, PlanMode};
-use crate::planner::PlannerConfig;
+use crate::capacity::{PlannerCapacity, HOST_PLANNER_NODES};
+use crate::navigator::{ApexObservation, ApexPlanner, Navigator, NavigatorStats, PlanMode};
+use crate::planner::{GapTask, NoPlan, Plan, Planner, PlannerConfig};
 use crate::schedule::ControllerSchedule;
 use crate::{Firmware, FirmwareConfig, FirmwareError};
 use canid_shared::mesh_table::{MeshTable, MAX_TABLE_BYTES};
@@ -10,8 +11,33 @@ use canid_shared::{ControllerId, SharedError};
 use std::boxed::Box;
 use std::vec::Vec;
 
-/// The navigator a host runs inside the firmware (search room for 16384 nodes).
-pub type HostNavigator = Navigator<'static, 16384>;
+/// A navigator of any planner capacity, as a host holds it.
+pub trait HostNavigation: ApexPlanner + Send {
+    /// The navigator's counters.
+    fn stats(&self) -> NavigatorStats;
+    /// The mesh table.
+    fn table(&self) -> &MeshTable<'static>;
+    /// Search nodes its planner has room for.
+    fn capacity(&self) -> usize;
+}
+
+impl<const N: usize> HostNavigation for Navigator<'static, N> {
+    fn stats(&self) -> NavigatorStats {
+        self.stats
+    }
+
+    fn table(&self) -> &MeshTable<'static> {
+        Navigator::table(self)
+    }
+
+    fn capacity(&self) -> usize {
+        N
+    }
+}
+
+/// The navigator a host runs inside the firmware (search room for
+/// [`HOST_PLANNER_NODES`] unless made by [`navigator_with`]).
+pub type HostNavigator = dyn HostNavigation;
 
 /// The firmware's planner on a host: a boxed navigator, or none.
 #[derive(Default)]
@@ -35,9 +61,10 @@ impl core::fmt::Debug for HostPlanner {
         match &self.0 {
             Some(n) => write!(
                 f,
-                "HostPlanner({} nodes, {:?})",
+                "HostPlanner({} nodes, room for {}, {:?})",
                 n.table().node_count(),
-                n.stats
+                n.capacity(),
+                n.stats()
             ),
             None => write!(f, "HostPlanner(none)"),
         }
@@ -77,14 +104,92 @@ pub fn keep_table(bytes: Vec<u8>) -> Result<MeshTable<'static>, SharedError> {
 }
 
 /// The navigator over `table`: replanning at every apex, or planning once
-/// per gap (`open_loop`, the paper's way).
+/// per gap (`open_loop`, the paper's way), with the host's planner
+/// capacity.
 pub fn navigator(table: MeshTable<'static>, open_loop: bool) -> Box<HostNavigator> {
-    let mode = if open_loop {
+    Box::new(Navigator::<HOST_PLANNER_NODES>::new(
+        table,
+        PlannerConfig::default(),
+        plan_mode(open_loop),
+    ))
+}
+
+/// Replanning, or open loop.
+pub fn plan_mode(open_loop: bool) -> PlanMode {
+    if open_loop {
         PlanMode::OpenLoop
     } else {
         PlanMode::Replan
+    }
+}
+
+/// Runs `$f::<N>($args)` for the planner capacity `$capacity`.
+macro_rules! with_capacity {
+    ($capacity:expr, $f:ident($($arg:expr),*)) => {
+        match $capacity {
+            PlannerCapacity::N256 => $f::<256>($($arg),*),
+            PlannerCapacity::N512 => $f::<512>($($arg),*),
+            PlannerCapacity::N1024 => $f::<1024>($($arg),*),
+            PlannerCapacity::N2048 => $f::<2048>($($arg),*),
+            PlannerCapacity::N4096 => $f::<4096>($($arg),*),
+            PlannerCapacity::N8192 => $f::<8192>($($arg),*),
+            PlannerCapacity::N16384 => $f::<16384>($($arg),*),
+        }
     };
-    Box::new(Navigator::new(table, PlannerConfig::default(), mode))
+}
+
+fn boxed_navigator<const N: usize>(
+    table: MeshTable<'static>,
+    config: PlannerConfig,
+    mode: PlanMode,
+    recover: bool,
+) -> Box<HostNavigator> {
+    let mut n = Box::new(Navigator::<N>::new(table, config, mode));
+    n.recover = recover;
+    n
+}
+
+/// A navigator whose planner has `capacity`: the board's planner can be
+/// run on a host ([`Navigator::recover`] as given).
+pub fn navigator_with(
+    table: MeshTable<'static>,
+    config: PlannerConfig,
+    mode: PlanMode,
+    recover: bool,
+    capacity: PlannerCapacity,
+) -> Box<HostNavigator> {
+    with_capacity!(capacity, boxed_navigator(table, config, mode, recover))
+}
+
+fn plan_once<const N: usize>(
+    table: &MeshTable<'_>,
+    start: usize,
+    gap: &GapTask,
+    config: &PlannerConfig,
+) -> Result<Plan, NoPlan> {
+    let mut planner: Box<Planner<N>> = Box::default();
+    planner.plan(table, start, gap, config)
+}
+
+/// One A* search by a planner of `capacity`.
+pub fn plan_with(
+    capacity: PlannerCapacity,
+    table: &MeshTable<'_>,
+    start: usize,
+    gap: &GapTask,
+    config: &PlannerConfig,
+) -> Result<Plan, NoPlan> {
+    with_capacity!(capacity, plan_once(table, start, gap, config))
+}
+
+/// A planner capacity from a command line (search nodes, one of
+/// [`PLANNER_CAPACITIES`](crate::capacity::PLANNER_CAPACITIES)).
+pub fn parse_planner_nodes(s: &str) -> Result<PlannerCapacity, String> {
+    let n: usize = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}': not a number"))?;
+    PlannerCapacity::from_nodes(n).map_err(|e| e.to_string())
 }
 
 /// A host firmware at a flight apex with `first` for the step that begins,

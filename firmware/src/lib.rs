@@ -12,6 +12,7 @@
 //! * [`stance`]: rear-stance ground-force direction control (eq. 27).
 //! * [`phase`]: the gait phase machine and the apex (Poincare section) detector.
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30), bounded memory.
+//! * [`capacity`]: the planner's search memory on a host and on the board.
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
 //! * [`feedback`]: the step-to-step apex feedback of the stabilized controller set.
@@ -20,6 +21,7 @@
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 
 pub mod bus;
+pub mod capacity;
 pub mod controller;
 pub mod error;
 pub mod feedback;
@@ -35,6 +37,7 @@ pub mod spine;
 pub mod stance;
 
 pub use bus::{FirmwareNode, NodeStats, Trigger};
+pub use capacity::{BoardNavigator, BOARD_PLANNER_NODES, HOST_PLANNER_NODES};
 pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
 pub use error::FirmwareError;
 pub use feedback::ApexFeedback;

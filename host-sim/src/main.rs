@@ -4,7 +4,11 @@
 //! reason is printed), 2 for bad arguments (clap's usage errors), 1 for
 //! I/O and input-file errors.
 
-use canid_firmware::host::{configured_firmware, navigator, parse_controller, parse_time_scale};
+use canid_firmware::capacity::PlannerCapacity;
+use canid_firmware::host::{
+    configured_firmware, navigator_with, parse_controller, parse_planner_nodes, parse_time_scale,
+    plan_mode,
+};
 use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::can::{CanLink, Timing};
@@ -83,6 +87,11 @@ struct BoundArgs {
     /// only (with --can, give it to canid-firmware).
     #[arg(long, conflicts_with = "can")]
     open_loop: bool,
+    /// The firmware planner's search memory, nodes (256 .. 16384, a power
+    /// of two): 16384 as the host firmware, 2048 as the board's. In-process
+    /// only.
+    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes, conflicts_with = "can")]
+    planner_nodes: PlannerCapacity,
     /// Run the firmware as another process over this SocketCAN interface
     /// (start `canid-firmware --can IFACE` first) instead of in-process.
     #[arg(long, value_name = "IFACE")]
@@ -203,6 +212,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         limit_cycles,
         mesh,
         open_loop,
+        planner_nodes,
         can,
         timing,
         answer_timeout_ms,
@@ -275,7 +285,13 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
                         "replanning at every apex"
                     }
                 );
-                Some(navigator(table, open_loop))
+                Some(navigator_with(
+                    table,
+                    canid_firmware::PlannerConfig::default(),
+                    plan_mode(open_loop),
+                    true,
+                    planner_nodes,
+                ))
             };
             let firmware = match configured_firmware(&FirmwareConfig::default(), &plan, navigator) {
                 Ok(f) => f,
@@ -373,7 +389,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let wall_s = wall.elapsed().as_secs_f64();
     report_link(&mut cl);
     if let Some(nav) = cl.firmware().and_then(|f| f.planner().0.as_deref()) {
-        let st = nav.stats;
+        let st = nav.stats();
         canid_host_sim::say!(
             "navigator: {} plans, {} searches without a plan{}",
             st.plans,

@@ -5,7 +5,7 @@
 
 use canid_firmware::planner::GapTask;
 use canid_firmware::FirmwareConfig;
-use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig};
+use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig, HOST_PLANNER_NODES};
 use canid_host_sim::closed_loop::ClosedLoop;
 use canid_host_sim::model::split;
 use canid_host_sim::simulation::ContactEvent;
@@ -78,7 +78,11 @@ fn verify(
     mode: PlanMode,
     recover: bool,
 ) -> Verification {
-    let mut navigator = Box::new(Navigator::new(table, PlannerConfig::default(), mode));
+    let mut navigator = Box::new(Navigator::<HOST_PLANNER_NODES>::new(
+        table,
+        PlannerConfig::default(),
+        mode,
+    ));
     navigator.recover = recover;
     let mut cl = ClosedLoop::new(
         Model::new(ModelParams::CANID),

@@ -4,7 +4,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic)]
 
-use canid_firmware::{Navigator, PlanMode, PlannerConfig};
+use canid_firmware::{Navigator, PlanMode, PlannerConfig, HOST_PLANNER_NODES};
 use canid_host_sim::files::load_table;
 use canid_host_sim::model::split;
 use canid_host_sim::{Gap, Leg, Terrain};
@@ -30,7 +30,7 @@ fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
         width,
     };
     cl.sim.terrain = Terrain::with_gaps(vec![gap]);
-    let mut cl = cl.with_navigator(Box::new(Navigator::new(
+    let mut cl = cl.with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
         table,
         PlannerConfig::default(),
         mode,
@@ -59,7 +59,7 @@ fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
         .0
         .as_ref()
         .expect("navigator")
-        .stats;
+        .stats();
     assert!(stats.plans >= 1, "{stats:?}");
     (feet, end[8 + Coordinate::X1.index()])
 }
