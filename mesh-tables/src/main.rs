@@ -70,6 +70,10 @@ enum Command {
         /// back to the limit cycle through the mesh).
         #[arg(long)]
         no_recovery: bool,
+        /// The planner's search memory, nodes (256 .. 16384, a power of
+        /// two): 16384 as the host firmware, 2048 as the board's.
+        #[arg(long, default_value = "16384", value_parser = canid_firmware::host::parse_planner_nodes)]
+        planner_nodes: canid_firmware::capacity::PlannerCapacity,
     },
     /// The step-length controllers of paper Sec. III-B: Newton-Raphson with
     /// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
@@ -215,6 +219,7 @@ enum ModelKind {
 
 #[derive(serde::Serialize)]
 struct SweepSummary {
+    planner_nodes: usize,
     cases: usize,
     planned: usize,
     open_loop_success: usize,
@@ -238,6 +243,7 @@ fn sweep(
     step: f64,
     limit_cycles: PathBuf,
     recover: bool,
+    capacity: canid_firmware::capacity::PlannerCapacity,
 ) -> Result<(), MeshToolError> {
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
@@ -245,12 +251,13 @@ fn sweep(
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let cases = grid(step);
     let t0 = std::time::Instant::now();
-    let results = run_sweep(table, &start, &cases, recover);
+    let results = run_sweep(table, &start, &cases, recover, capacity);
     let wall = t0.elapsed().as_secs_f64();
     let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
     let ok =
         |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
     let summary = SweepSummary {
+        planner_nodes: capacity.nodes(),
         cases: results.len(),
         planned: planned.len(),
         open_loop_success: results.iter().filter(|c| ok(&c.open_loop)).count(),
@@ -419,7 +426,8 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             step,
             limit_cycles,
             no_recovery,
-        } => sweep(out, mesh, step, limit_cycles, !no_recovery),
+            planner_nodes,
+        } => sweep(out, mesh, step, limit_cycles, !no_recovery, planner_nodes),
         Command::Controllers {
             model,
             out,

@@ -3,9 +3,11 @@
 //! limit cycle), plan with A* and verify the plan in closed loop, both open
 //! loop (the paper's way: plan once) and replanning at every apex.
 
+use canid_firmware::capacity::PlannerCapacity;
+use canid_firmware::host::{navigator_with, plan_with};
 use canid_firmware::planner::GapTask;
 use canid_firmware::FirmwareConfig;
-use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig, HOST_PLANNER_NODES};
+use canid_firmware::{PlanMode, PlannerConfig};
 use canid_host_sim::closed_loop::ClosedLoop;
 use canid_host_sim::model::split;
 use canid_host_sim::simulation::ContactEvent;
@@ -77,13 +79,9 @@ fn verify(
     far: f64,
     mode: PlanMode,
     recover: bool,
+    capacity: PlannerCapacity,
 ) -> Verification {
-    let mut navigator = Box::new(Navigator::<HOST_PLANNER_NODES>::new(
-        table,
-        PlannerConfig::default(),
-        mode,
-    ));
-    navigator.recover = recover;
+    let navigator = navigator_with(table, PlannerConfig::default(), mode, recover, capacity);
     let mut cl = ClosedLoop::new(
         Model::new(ModelParams::CANID),
         terrain.clone(),
@@ -129,13 +127,15 @@ fn verify(
     }
 }
 
-/// Runs one case; `recover` as [`Navigator::recover`] in the replanning runs.
+/// Runs one case; `recover` as `Navigator::recover` in the replanning runs,
+/// every search with the planner's `capacity`.
 pub fn run_case(
     table: MeshTable<'static>,
     start: &ApexState,
     x_near: f64,
     w_gap: f64,
     recover: bool,
+    capacity: PlannerCapacity,
 ) -> SweepCase {
     let model = Model::new(ModelParams::CANID);
     let x = start.to_state(0.0);
@@ -146,10 +146,15 @@ pub fn run_case(
         near_edge: near as f32,
         far_edge: far as f32,
     };
-    let mut planner: Box<Planner<16384>> = Box::new(Planner::new());
     let (start_node, _) = table.nearest(&start.to_vector().map(|v| v as f32));
     let t0 = std::time::Instant::now();
-    let plan = planner.plan(&table, start_node, &gap, &PlannerConfig::default());
+    let plan = plan_with(
+        capacity,
+        &table,
+        start_node,
+        &gap,
+        &PlannerConfig::default(),
+    );
     let astar_s = t0.elapsed().as_secs_f64();
     let terrain = if w_gap > 0.0 {
         Terrain::with_gaps(vec![Gap {
@@ -173,8 +178,17 @@ pub fn run_case(
     };
     // Replanning runs even without a first plan: it may find a way once
     // the robot is under way.
-    let open_loop =
-        planned.then(|| verify(table, start, &terrain, far, PlanMode::OpenLoop, recover));
+    let open_loop = planned.then(|| {
+        verify(
+            table,
+            start,
+            &terrain,
+            far,
+            PlanMode::OpenLoop,
+            recover,
+            capacity,
+        )
+    });
     let replan = Some(verify(
         table,
         start,
@@ -182,6 +196,7 @@ pub fn run_case(
         far,
         PlanMode::Replan,
         recover,
+        capacity,
     ));
     SweepCase {
         x_near,
@@ -220,10 +235,11 @@ pub fn run_sweep(
     start: &ApexState,
     cases: &[(f64, f64)],
     recover: bool,
+    capacity: PlannerCapacity,
 ) -> Vec<SweepCase> {
     cases
         .par_iter()
-        .map(|&(x, w)| run_case(table, start, x, w, recover))
+        .map(|&(x, w)| run_case(table, start, x, w, recover, capacity))
         .collect()
 }
 
