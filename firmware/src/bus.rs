@@ -109,6 +109,7 @@ pub struct FirmwareNode<P> {
     /// over the ticks since the last one that came in time, µs.
     lateness_us: u64,
     stats: NodeStats,
+    last_command: Option<CommandFrame>,
 }
 
 /// The messages a control tick cannot do without.
@@ -142,6 +143,7 @@ impl<P: ApexPlanner> FirmwareNode<P> {
             last_trigger_was_timer: false,
             lateness_us: 0,
             stats: NodeStats::default(),
+            last_command: None,
         }
     }
 
@@ -164,6 +166,12 @@ impl<P: ApexPlanner> FirmwareNode<P> {
     /// The node's own counters.
     pub fn stats(&self) -> NodeStats {
         self.stats
+    }
+
+    /// The command the last control tick computed, before it was encoded
+    /// (the f32 values; `None` before the first tick).
+    pub fn last_command(&self) -> Option<CommandFrame> {
+        self.last_command
     }
 
     /// True while the last tick commanded the safe state (stale or missing
@@ -284,6 +292,7 @@ impl<P: ApexPlanner> FirmwareNode<P> {
                     self.stats.max_safe_after_stale_us.max(us(after_stale));
             }
         }
+        self.last_command = link.command;
         if let Some(command) = link.command {
             self.transmit_command(&command, trigger, bus);
         }

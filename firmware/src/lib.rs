@@ -16,6 +16,7 @@
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
 //! * [`feedback`]: the step-to-step apex feedback of the stabilized controller set.
+//! * [`replay`]: a recorded bus log replayed through the node, compared frame by frame.
 //! * [`bus`]: the firmware as a CAN node: checked frames in, watchdog, commands out.
 //! * [`controller`]: the [`Firmware`] that ties them together once per control tick.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
@@ -32,6 +33,7 @@ pub mod link;
 pub mod navigator;
 pub mod phase;
 pub mod planner;
+pub mod replay;
 pub mod schedule;
 pub mod spine;
 pub mod stance;

@@ -18,6 +18,7 @@
 //! * [`cycles`]: the committed limit cycles.
 //! * [`files`]: the mesh table file.
 //! * [`output`]: trajectory CSV and plot.
+//! * [`replay`]: a recorded bus log through the firmware, diffed against its commands.
 
 pub mod apex;
 pub mod can;
@@ -33,6 +34,7 @@ pub mod loopback;
 pub mod model;
 pub mod nodes;
 pub mod output;
+pub mod replay;
 pub mod rosenbrock;
 pub mod sensing;
 pub mod simulation;

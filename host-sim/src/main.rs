@@ -2,7 +2,7 @@
 //!
 //! Exit status: 0 when every step was completed, 3 when the robot fell (the
 //! reason is printed), 2 for bad arguments (clap's usage errors), 1 for
-//! I/O and input-file errors.
+//! I/O and input-file errors, 4 when `replay`'s frames differ from the log's.
 
 use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::host::{
@@ -52,6 +52,93 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Replay a bus log (`bound`'s bus.log, a `candump -l` capture, a
+    /// board's log) through the firmware node and diff the frames it sends
+    /// against the firmware's frames in the log; the first difference is
+    /// named. Exit status 0 identical, 4 different, 1 unreadable log.
+    Replay(ReplayArgs),
+}
+
+/// The `replay` command's arguments: the firmware as the recording ran it.
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// The log, `candump -l` format.
+    log: PathBuf,
+    /// Write the frames the replayed firmware sends here (`candump -l`,
+    /// interface `replay`, stamped with the log frame that caused them).
+    #[arg(long)]
+    commands: Option<PathBuf>,
+    /// The mesh table the recording's firmware planned with.
+    #[arg(long, default_value = DEFAULT_MESH)]
+    mesh: PathBuf,
+    /// The recording's firmware had no mesh table.
+    #[arg(long, conflicts_with = "mesh")]
+    no_mesh: bool,
+    /// The recording planned once per gap (`--open-loop`).
+    #[arg(long)]
+    open_loop: bool,
+    /// The recording's `--plan`.
+    #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
+    plan: Vec<ControllerId>,
+    /// The recording's planner search memory, nodes.
+    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes)]
+    planner_nodes: PlannerCapacity,
+    /// The firmware's clock: lockstep (sensor cycles served: `bound`
+    /// in-process or `--timing lockstep`) or log (the log's stamps with the
+    /// fallback timer between frames: `--fault` runs, real-time captures).
+    #[arg(long, value_enum, default_value_t = ReplayClockArg::Lockstep)]
+    clock: ReplayClockArg,
+}
+
+/// `--clock`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ReplayClockArg {
+    Lockstep,
+    Log,
+}
+
+fn replay(a: ReplayArgs) -> Result<Outcome, SimError> {
+    use canid_firmware::replay::ReplayClock;
+    use canid_host_sim::replay::{describe_outcome, replay_file, replay_node, ReplayFirmware};
+    if a.plan.len() > SCHEDULE_CAPACITY + 1 {
+        usage_error(format!(
+            "--plan: at most {} controllers",
+            SCHEDULE_CAPACITY + 1
+        ));
+    }
+    let navigator = if a.no_mesh {
+        None
+    } else {
+        Some(navigator_with(
+            load_table(&a.mesh)?,
+            canid_firmware::PlannerConfig::default(),
+            plan_mode(a.open_loop),
+            true,
+            a.planner_nodes,
+        ))
+    };
+    let clock = match a.clock {
+        ReplayClockArg::Lockstep => ReplayClock::Lockstep,
+        ReplayClockArg::Log => ReplayClock::Log,
+    };
+    let (node, clock) = match replay_node(ReplayFirmware {
+        plan: a.plan,
+        navigator,
+        clock,
+    }) {
+        Ok(n) => n,
+        Err(e) => usage_error(format!("--plan: {e}")),
+    };
+    let outcome = replay_file(&a.log, node, clock, a.commands.as_deref())?;
+    canid_host_sim::say!("{}", describe_outcome(&outcome));
+    if let Some(path) = &a.commands {
+        canid_host_sim::say!("wrote {}", path.display());
+    }
+    Ok(if outcome.summary.identical() {
+        Outcome::Completed
+    } else {
+        Outcome::Differs
+    })
 }
 
 /// The `bound` command's arguments.
@@ -201,6 +288,8 @@ enum Outcome {
     /// The robot fell; the outputs could not be written if there is an
     /// error (the fall still decides the exit status).
     Fell(Option<SimError>),
+    /// A replay's frames differ from the log's.
+    Differs,
 }
 
 fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
@@ -556,6 +645,7 @@ fn main() -> ExitCode {
             Ok(Outcome::Completed)
         }
         Command::Dbc { out } => write_dbc(out),
+        Command::Replay(args) => replay(args),
     };
     match result {
         Ok(Outcome::Completed) => ExitCode::SUCCESS,
@@ -565,6 +655,7 @@ fn main() -> ExitCode {
             }
             ExitCode::from(3)
         }
+        Ok(Outcome::Differs) => ExitCode::from(4),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

@@ -301,16 +301,8 @@ pub fn candump_lines(
     interface: &str,
 ) {
     for f in frames {
-        let _ = write!(
-            out,
-            "({}.{:06}) {interface} {:03X}#",
-            f.time_us / 1_000_000,
-            f.time_us % 1_000_000,
-            f.frame.standard_id()
-        );
-        for b in f.frame.bytes() {
-            let _ = write!(out, "{b:02X}");
-        }
+        // Writing to a String cannot fail.
+        let _ = canid_shared::protocol::candump::write_line(out, f.time_us, interface, &f.frame);
         out.push('\n');
     }
 }

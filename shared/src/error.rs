@@ -68,6 +68,8 @@ pub enum SharedError {
         /// The raw value received.
         raw: i32,
     },
+    /// A line that is not a `candump -l` log line, and why.
+    CandumpLine(&'static str),
     /// A frame of a defined message with the wrong number of bytes.
     MessageLength {
         /// The CAN id.
@@ -130,6 +132,12 @@ impl fmt::Display for SharedError {
                 f,
                 "CAN id {id:#05x}: {signal} = {raw} is not a defined value"
             ),
+            SharedError::CandumpLine(why) => {
+                write!(
+                    f,
+                    "not a candump -l line (`(SECONDS.MICROS) IFACE ID#DATA`): {why}"
+                )
+            }
             SharedError::MessageLength {
                 id,
                 expected,

@@ -11,8 +11,10 @@
 //! * [`frame`]: the frame type, an [`embedded_can::Frame`].
 //! * `dbc` (with `std`): the DBC text of the message set.
 //! * [`bus_load`]: worst-case wire lengths and the bus utilisation.
+//! * [`candump`]: the `candump -l` log line, read and written.
 
 pub mod bus_load;
+pub mod candump;
 pub mod codec;
 #[cfg(any(test, feature = "std"))]
 pub mod dbc;

@@ -1,0 +1,387 @@
+//! A recorded bus replayed through the firmware node: every logged frame
+//! the firmware did not send goes to [`FirmwareNode::handle_frame`] on the
+//! node's own clock, the frames the node transmits are collected, and they
+//! are compared in order with the frames the firmware sent in the log (the
+//! first difference is kept). The same code runs on a host (`canid-host-sim
+//! replay`) and on the emulated Cortex-M (`canid-firmware-replay`).
+//!
+//! # Clocks
+//! A lockstep run (`bound` in-process or over CAN with `--timing
+//! lockstep`) clocks the firmware by the sensor cycles it served
+//! ([`FirmwareNode::lockstep_time_us`]), whatever the log's stamps say:
+//! [`ReplayClock::Lockstep`] replays it exactly. A run on the simulated
+//! clock (`bound --fault`) or in real time clocks it by time;
+//! [`ReplayClock::Log`] takes the log's stamps as the node's clock and runs
+//! the fallback timer's ticks that come due between frames. That is exact
+//! for the simulated clock; for a real-time capture the stamps are the
+//! capture's, not the firmware's, so watchdog decisions near a bound may
+//! differ.
+
+use crate::bus::{FirmwareNode, Trigger};
+use crate::navigator::ApexPlanner;
+use canid_shared::protocol::candump::LogLine;
+use canid_shared::protocol::{CanFrame, MessageKind, Node};
+use canid_shared::CommandFrame;
+use embedded_can::nb::Can;
+use heapless::{Deque, Vec};
+
+/// The node's clock in a replay.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplayClock {
+    /// One control period per sensor cycle served (lockstep runs).
+    Lockstep,
+    /// The log's time stamps, with the fallback timer's ticks between frames.
+    Log,
+}
+
+/// True for the ids of the messages the firmware sends (its commands in a
+/// log); every other frame on the bus is one the firmware receives.
+pub fn sent_by_firmware(frame: &CanFrame) -> bool {
+    MessageKind::from_id(frame.standard_id()).is_some_and(|k| k.spec().sender == Node::Firmware)
+}
+
+/// Frames one control tick can transmit, and more.
+const CAPTURE_FRAMES: usize = 8;
+
+/// Produced frames waiting for the log's frame to be compared with.
+const PENDING_FRAMES: usize = 32;
+
+/// The bus the replayed node transmits on: it keeps the frames.
+#[derive(Debug, Default)]
+struct Capture {
+    frames: Vec<CanFrame, CAPTURE_FRAMES>,
+}
+
+impl Can for Capture {
+    type Frame = CanFrame;
+    type Error = core::convert::Infallible;
+
+    fn transmit(&mut self, frame: &CanFrame) -> nb::Result<Option<CanFrame>, Self::Error> {
+        // Full: the node retries a bounded number of times and counts it.
+        self.frames
+            .push(*frame)
+            .map(|_| None)
+            .map_err(|_| nb::Error::WouldBlock)
+    }
+
+    fn receive(&mut self) -> nb::Result<CanFrame, Self::Error> {
+        Err(nb::Error::WouldBlock)
+    }
+}
+
+/// A frame the replayed firmware sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Produced {
+    /// The time of the log frame whose tick sent it, µs (log stamps).
+    pub time_us: u64,
+    /// The frame.
+    pub frame: CanFrame,
+}
+
+/// The first place where the replay and the log part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Difference {
+    /// Which firmware frame, counted from 0 in the log's order.
+    pub index: u32,
+    /// The log's line number (from 1) of the frame the log has there, if any.
+    pub log_line: Option<u32>,
+    /// What the log has there (`None`: the log ended first).
+    pub expected: Option<Produced>,
+    /// What the replay sent there (`None`: it sent nothing more).
+    pub produced: Option<Produced>,
+}
+
+/// What a replay did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReplaySummary {
+    /// Log lines read.
+    pub lines: u32,
+    /// Frames given to the node.
+    pub fed: u32,
+    /// Control ticks the node ran.
+    pub ticks: u32,
+    /// Frames the node sent.
+    pub produced: u32,
+    /// Firmware frames in the log.
+    pub logged: u32,
+    /// Firmware frames compared equal, in order, before any difference.
+    pub matched: u32,
+    /// FNV-1a (64 bit) of every tick's command as computed, before the
+    /// codec: the five f32 bit patterns in order (or one 0xFF byte for a
+    /// tick without a command). Equal digests on two machines mean the
+    /// same f32 arithmetic, bit for bit.
+    pub command_digest: u64,
+    /// The first difference, if any.
+    pub first_difference: Option<Difference>,
+}
+
+impl ReplaySummary {
+    /// True when the replay sent exactly the firmware frames of the log.
+    pub fn identical(&self) -> bool {
+        self.first_difference.is_none()
+    }
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
+
+fn fnv(mut h: u64, bytes: &[u8]) -> u64 {
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(FNV_PRIME);
+    }
+    h
+}
+
+/// The firmware node replaying a log, line by line.
+#[derive(Debug)]
+pub struct Replay<P> {
+    /// The node being replayed.
+    pub node: FirmwareNode<P>,
+    clock: ReplayClock,
+    capture: Capture,
+    pending: Deque<Produced, PENDING_FRAMES>,
+    summary: ReplaySummary,
+}
+
+impl<P: ApexPlanner> Replay<P> {
+    /// A replay through `node` on `clock`.
+    pub fn new(node: FirmwareNode<P>, clock: ReplayClock) -> Self {
+        Replay {
+            node,
+            clock,
+            capture: Capture::default(),
+            pending: Deque::new(),
+            summary: ReplaySummary {
+                command_digest: FNV_OFFSET,
+                ..ReplaySummary::default()
+            },
+        }
+    }
+
+    /// The counters so far.
+    pub fn summary(&self) -> ReplaySummary {
+        self.summary
+    }
+
+    fn differ(&mut self, d: Difference) {
+        if self.summary.first_difference.is_none() {
+            self.summary.first_difference = Some(d);
+        }
+    }
+
+    /// After a tick: its command into the digest, its frames out.
+    fn ticked(&mut self, time_us: u64, sink: &mut impl FnMut(&Produced)) {
+        self.summary.ticks = self.summary.ticks.saturating_add(1);
+        let h = self.summary.command_digest;
+        self.summary.command_digest = match self.node.last_command() {
+            Some(CommandFrame {
+                rear_hip_torque,
+                front_hip_torque,
+                spine_torque,
+                rear_leg_target,
+                front_leg_target,
+            }) => [
+                rear_hip_torque,
+                front_hip_torque,
+                spine_torque,
+                rear_leg_target,
+                front_leg_target,
+            ]
+            .iter()
+            .fold(h, |h, v| fnv(h, &v.to_bits().to_le_bytes())),
+            None => fnv(h, &[0xFF]),
+        };
+        for frame in core::mem::take(&mut self.capture.frames) {
+            let p = Produced { time_us, frame };
+            self.summary.produced = self.summary.produced.saturating_add(1);
+            sink(&p);
+            if self.pending.push_back(p).is_err() {
+                // More frames than the log has shown in a long while.
+                let index = self.summary.logged;
+                self.differ(Difference {
+                    index,
+                    log_line: None,
+                    expected: None,
+                    produced: Some(p),
+                });
+            }
+        }
+    }
+
+    /// One log line (its number counted from 1): a firmware frame is
+    /// compared with the next one the replay sent; any other frame goes to
+    /// the node, and `sink` sees every frame the node sends. Returns the
+    /// ticks the line ran.
+    pub fn line(
+        &mut self,
+        number: u32,
+        line: &LogLine<'_>,
+        sink: &mut impl FnMut(&Produced),
+    ) -> u32 {
+        self.summary.lines = self.summary.lines.saturating_add(1);
+        if line.classic && sent_by_firmware(&line.frame) {
+            let expected = Produced {
+                time_us: line.time_us,
+                frame: line.frame,
+            };
+            let index = self.summary.logged;
+            self.summary.logged = self.summary.logged.saturating_add(1);
+            let produced = self.pending.pop_front();
+            if produced.map(|p| p.frame) == Some(line.frame) {
+                if self.summary.first_difference.is_none() {
+                    self.summary.matched = self.summary.matched.saturating_add(1);
+                }
+            } else {
+                self.differ(Difference {
+                    index,
+                    log_line: Some(number),
+                    expected: Some(expected),
+                    produced,
+                });
+            }
+            return 0;
+        }
+        self.summary.fed = self.summary.fed.saturating_add(1);
+        let mut ticks = 0;
+        let now = match self.clock {
+            ReplayClock::Lockstep => self.node.lockstep_time_us(),
+            ReplayClock::Log => {
+                // Timer ticks that came due while the bus was quiet run
+                // first, at their own times (as the simulated clock does).
+                while self.node.cycles() > 0 {
+                    match self.node.timer_due_at() {
+                        Some(due) if due <= line.time_us => {
+                            self.node
+                                .control_tick(Trigger::Timer, due, &mut self.capture);
+                            self.ticked(line.time_us, sink);
+                            ticks += 1;
+                        }
+                        _ => break,
+                    }
+                }
+                line.time_us
+            }
+        };
+        if self
+            .node
+            .handle_frame(&line.frame, now, &mut self.capture)
+            .is_some()
+        {
+            self.ticked(line.time_us, sink);
+            ticks += 1;
+        }
+        ticks
+    }
+
+    /// The summary at the end of the log: frames the replay sent that the
+    /// log does not have are a difference too (the node stays readable).
+    pub fn finish(&mut self) -> ReplaySummary {
+        if let Some(p) = self.pending.pop_front() {
+            let index = self.summary.logged;
+            self.differ(Difference {
+                index,
+                log_line: None,
+                expected: None,
+                produced: Some(p),
+            });
+        }
+        self.summary
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Firmware, FirmwareConfig};
+    use canid_shared::protocol::candump::parse_line;
+    use canid_shared::protocol::{HipEncoder, Imu, LegSensors, Message, StateEstimate};
+    use std::string::String;
+    use std::vec::Vec as StdVec;
+
+    /// A lockstep log of `cycles` sensor cycles with the firmware's answers,
+    /// made by a node as `bound` makes one.
+    fn recorded(cycles: u8) -> StdVec<String> {
+        let mut node = FirmwareNode::new(Firmware::new(&FirmwareConfig::default()));
+        let mut lines = StdVec::new();
+        for k in 0..cycles {
+            let t = u64::from(k) * 1000;
+            let frames: StdVec<CanFrame> = [
+                Message::StateEstimate(StateEstimate {
+                    hip_height: 0.3,
+                    hip_velocity_x: 2.0,
+                    hip_velocity_y: -0.1,
+                }),
+                Message::RearHipEncoder(HipEncoder {
+                    angle: -1.0,
+                    rate: 0.1 * f32::from(k),
+                }),
+                Message::FrontHipEncoder(HipEncoder {
+                    angle: -1.2,
+                    rate: 0.0,
+                }),
+                Message::LegSensors(LegSensors {
+                    rear_length: 0.3,
+                    front_length: 0.3,
+                    ..LegSensors::default()
+                }),
+                Message::Imu(Imu::default()),
+            ]
+            .iter()
+            .map(|m| m.encode(k & 0x0F))
+            .collect();
+            let mut capture = Capture::default();
+            for f in &frames {
+                node.handle_frame(f, node.lockstep_time_us(), &mut capture);
+            }
+            for f in frames.iter().chain(capture.frames.iter()) {
+                let mut s = String::new();
+                canid_shared::protocol::candump::write_line(&mut s, t, "loopback", f).unwrap();
+                lines.push(s);
+            }
+        }
+        lines
+    }
+
+    fn replay(lines: &[String]) -> (ReplaySummary, usize) {
+        let mut r = Replay::new(
+            FirmwareNode::new(Firmware::new(&FirmwareConfig::default())),
+            ReplayClock::Lockstep,
+        );
+        let mut produced = 0;
+        for (i, l) in lines.iter().enumerate() {
+            r.line(i as u32 + 1, &parse_line(l).unwrap(), &mut |_| {
+                produced += 1
+            });
+        }
+        (r.finish(), produced)
+    }
+
+    #[test]
+    fn a_log_replays_to_the_same_frames_and_a_changed_command_is_named() {
+        let lines = recorded(20);
+        let (s, produced) = replay(&lines);
+        assert!(s.identical(), "{s:?}");
+        assert_eq!((s.ticks, s.produced as usize), (20, produced));
+        assert_eq!(s.logged, s.matched);
+        assert!(s.logged >= 20);
+        // Change one command byte in the log: that frame is named.
+        let mut edited = lines.clone();
+        let (i, line) = edited
+            .iter_mut()
+            .enumerate()
+            .filter(|(_, l)| l.contains(&format!(" {:03X}#", MessageKind::MotorCommand.spec().id)))
+            .nth(7)
+            .unwrap();
+        let last = line.pop().unwrap();
+        line.push(if last == '0' { '1' } else { '0' });
+        let (s, _) = replay(&edited);
+        let d = s.first_difference.unwrap();
+        assert_eq!(d.log_line, Some(i as u32 + 1));
+        assert!(d.expected.is_some() && d.produced.is_some());
+        // A log cut before its last command: the replay's extra frame.
+        let (s, _) = replay(&lines[..lines.len() - 1]);
+        let d = s.first_difference.unwrap();
+        assert_eq!((d.log_line, d.expected), (None, None));
+    }
+}
