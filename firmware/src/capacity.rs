@@ -5,7 +5,8 @@
 //! 56 bytes each). The build chooses `N`: a host keeps a large search, a
 //! board sizes its planner to fit its RAM next to the inbox and the stacks.
 
-use crate::navigator::Navigator;
+use crate::navigator::{ApexObservation, ApexPlanner, Navigator};
+use crate::schedule::ControllerSchedule;
 
 /// Search nodes of the host firmware (the simulator, the firmware host
 /// process, the sweep by default): about 0.9 MB.
@@ -21,6 +22,27 @@ pub const PLANNER_CAPACITIES: [usize; 7] = [256, 512, 1024, 2048, 4096, 8192, HO
 
 /// The board's navigator.
 pub type BoardNavigator<'t> = Navigator<'t, BOARD_PLANNER_NODES>;
+
+/// The board's navigator by reference: the firmware holds a pointer and
+/// the navigator (its planner is most of the firmware's RAM) lives in a
+/// static, initialized in place, never moved through the stack.
+pub struct BoardPlanner<'n, 't>(pub &'n mut BoardNavigator<'t>);
+
+impl core::fmt::Debug for BoardPlanner<'_, '_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "BoardPlanner({:?})", self.0.stats)
+    }
+}
+
+impl ApexPlanner for BoardPlanner<'_, '_> {
+    fn at_apex(
+        &mut self,
+        observation: &ApexObservation,
+        schedule: &mut ControllerSchedule,
+    ) -> bool {
+        self.0.at_apex(observation, schedule)
+    }
+}
 
 /// A planner capacity a host can choose at run time: one of
 /// [`PLANNER_CAPACITIES`] (a host dispatches to the planner of that size).

@@ -39,7 +39,7 @@ pub mod spine;
 pub mod stance;
 
 pub use bus::{FirmwareNode, NodeStats, Trigger};
-pub use capacity::{BoardNavigator, BOARD_PLANNER_NODES, HOST_PLANNER_NODES};
+pub use capacity::{BoardNavigator, BoardPlanner, BOARD_PLANNER_NODES, HOST_PLANNER_NODES};
 pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
 pub use error::FirmwareError;
 pub use feedback::ApexFeedback;

@@ -1,0 +1,8 @@
+/* STM32F405RG as QEMU's netduinoplus2 has it, and as the board has it:
+   1 MiB of flash and the 128 KiB of SRAM1+SRAM2 (the 64 KiB of CCM RAM are
+   not used). These are the firmware's budgets (README, issue 11). */
+MEMORY
+{
+  FLASH : ORIGIN = 0x08000000, LENGTH = 1024K
+  RAM   : ORIGIN = 0x20000000, LENGTH = 128K
+}
