@@ -8,7 +8,7 @@ use crate::planner::GapTask;
 use crate::schedule::ControllerSchedule;
 use crate::spine::SpineControl;
 use crate::stance::force_direction_torque;
-use crate::RobotLink;
+use crate::{FirmwareError, RobotLink};
 use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::params::within_clearance_window;
 use canid_shared::protocol::MAX_TORQUE;
@@ -270,6 +270,22 @@ impl<P: ApexPlanner> Firmware<P> {
         self.active = controller;
         self.status.controller = controller;
         self.status.phase = self.phase.phase();
+    }
+
+    /// A plan made away from the control tick (a board plans at a lower
+    /// priority than its 1 kHz tick, so the apex tick goes on with the
+    /// controller it had): the schedule becomes `steps`, and the step's
+    /// controller becomes the plan's first. The caller adopts a plan only
+    /// in the flight after the apex it was made at (no touchdown since), so
+    /// the step's touchdown still uses it. Host runs plan within the tick
+    /// and never call this.
+    pub fn adopt_plan(&mut self, steps: &[ControllerId]) -> Result<(), FirmwareError> {
+        self.schedule.set(steps)?;
+        if !self.schedule.is_empty() {
+            self.active = self.schedule.next_step();
+            self.status.controller = self.active;
+        }
+        Ok(())
     }
 
     /// The apex feedback's correction of this step's controller
