@@ -12,14 +12,17 @@
 //! * [`stance`]: rear-stance ground-force direction control (eq. 27).
 //! * [`phase`]: the gait phase machine and the apex (Poincare section) detector.
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30), bounded memory.
+//! * [`capacity`]: the planner's search memory on a host and on the board.
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
 //! * [`feedback`]: the step-to-step apex feedback of the stabilized controller set.
+//! * [`replay`]: a recorded bus log replayed through the node, compared frame by frame.
 //! * [`bus`]: the firmware as a CAN node: checked frames in, watchdog, commands out.
 //! * [`controller`]: the [`Firmware`] that ties them together once per control tick.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 
 pub mod bus;
+pub mod capacity;
 pub mod controller;
 pub mod error;
 pub mod feedback;
@@ -30,11 +33,13 @@ pub mod link;
 pub mod navigator;
 pub mod phase;
 pub mod planner;
+pub mod replay;
 pub mod schedule;
 pub mod spine;
 pub mod stance;
 
 pub use bus::{FirmwareNode, NodeStats, Trigger};
+pub use capacity::{BoardNavigator, BoardPlanner, BOARD_PLANNER_NODES, HOST_PLANNER_NODES};
 pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
 pub use error::FirmwareError;
 pub use feedback::ApexFeedback;

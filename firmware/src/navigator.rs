@@ -72,6 +72,10 @@ pub struct NavigatorStats {
     pub last_plan_steps: u8,
     /// Scaled distance of the last measured apex to its nearest mesh node.
     pub last_node_distance: f32,
+    /// Apexes after a gap at which the nearest node was looked up to see
+    /// whether the robot is back at a goal (a table scan, as costly as a
+    /// short search on a board).
+    pub goal_checks: u32,
 }
 
 /// The mesh, the planner and the policy.
@@ -160,6 +164,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 // Beyond the paper: after a gap, steer back to a goal
                 // through the mesh until the measured state is at one.
                 let (node, _) = self.table.nearest(&observation.state);
+                self.stats.goal_checks = self.stats.goal_checks.saturating_add(1);
                 if self.at_goal(node) {
                     self.planned = false;
                     let _ = schedule.set(&[]);

@@ -167,9 +167,6 @@ struct SearchNode {
     steps: u8,
     hip: f32,
     g: f32,
-    footholds: [Option<f32>; 2],
-    /// The step's worst-case foothold clearance, m.
-    clearance: f32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -299,8 +296,6 @@ impl<const N: usize> Planner<N> {
             steps: 0,
             hip: 0.0,
             g: 0.0,
-            footholds: [None, None],
-            clearance: f32::INFINITY,
         };
         let h0 = self.heuristic(
             &table.scaled_state(start),
@@ -335,7 +330,7 @@ impl<const N: usize> Planner<N> {
                 Goal::Verified => table.is_goal(current.node as usize),
             };
             if current.hip >= gap.far_edge && at_goal {
-                return Ok(self.unwind(entry.index, expanded, current.g));
+                return Ok(self.unwind(table, gap, config, entry.index, expanded, current.g));
             }
             expanded += 1;
             if current.steps as usize >= config.max_steps.min(MAX_PLAN_STEPS) {
@@ -381,11 +376,6 @@ impl<const N: usize> Planner<N> {
                         steps: current.steps + 1,
                         hip,
                         g,
-                        footholds: [
-                            t.rear_foothold.map(|x| x + current.hip),
-                            t.front_foothold.map(|x| x + current.hip),
-                        ],
-                        clearance: worst,
                     })
                     .map_err(|_| NoPlan::SearchMemoryExhausted)?;
                 self.open
@@ -399,7 +389,18 @@ impl<const N: usize> Planner<N> {
         Err(NoPlan::Infeasible)
     }
 
-    fn unwind(&self, mut index: u16, expanded: u32, cost: f32) -> Plan {
+    /// The plan ending at pool entry `index`. A step's footholds and
+    /// clearance are computed again from its parent here rather than kept
+    /// in every search node: the pool is most of the board's RAM.
+    fn unwind(
+        &self,
+        table: &MeshTable<'_>,
+        gap: &GapTask,
+        config: &PlannerConfig,
+        mut index: u16,
+        expanded: u32,
+        cost: f32,
+    ) -> Plan {
         let mut reversed: Vec<PlannedStep, MAX_PLAN_STEPS> = Vec::new();
         let mut min_clearance = f32::INFINITY;
         while index != ROOT {
@@ -407,11 +408,17 @@ impl<const N: usize> Planner<N> {
             if n.parent == ROOT {
                 break;
             }
-            min_clearance = min_clearance.min(n.clearance);
+            let parent = self.pool[n.parent as usize];
+            let t = table.transition(parent.node as usize, n.controller as usize);
+            min_clearance =
+                min_clearance.min(clearance(&foothold_intervals(&t, parent.hip, config), gap));
             // Plans are at most MAX_PLAN_STEPS long by construction.
             let _ = reversed.push(PlannedStep {
                 controller: ControllerId::new(n.controller).unwrap_or(ControllerId::PRIMARY),
-                footholds: n.footholds,
+                footholds: [
+                    t.rear_foothold.map(|x| x + parent.hip),
+                    t.front_foothold.map(|x| x + parent.hip),
+                ],
                 hip_after: n.hip,
             });
             index = n.parent;

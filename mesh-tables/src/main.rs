@@ -86,6 +86,10 @@ enum Command {
         /// Seed of the off-grid cases.
         #[arg(long, default_value_t = canid_mesh_tables::sweep::OFF_GRID_SEED)]
         seed: u64,
+        /// The planner's search memory, nodes (256 .. 16384, a power of
+        /// two): 16384 as the host firmware, 2048 as the board's.
+        #[arg(long, default_value = "16384", value_parser = canid_firmware::host::parse_planner_nodes)]
+        planner_nodes: canid_firmware::capacity::PlannerCapacity,
     },
     /// The step-length controllers of paper Sec. III-B: Newton-Raphson with
     /// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
@@ -238,6 +242,7 @@ const PAPER_GUARANTEED_WIDTH: [(f64, f64); 3] = [(0.0, 0.04), (0.5, 0.375), (2.8
 struct SweepSummary {
     /// "risk-aware" or "paper".
     planner: &'static str,
+    planner_nodes: usize,
     cases: usize,
     planned: usize,
     open_loop_success: usize,
@@ -260,10 +265,10 @@ fn sweep(
     mesh: PathBuf,
     step: f64,
     limit_cycles: PathBuf,
-    recover: bool,
-    paper_planner: bool,
+    planner: canid_mesh_tables::sweep::SweepPlanner,
     off_grid: Option<(usize, u64)>,
 ) -> Result<(), MeshToolError> {
+    let paper_planner = planner.config == canid_firmware::PlannerConfig::paper();
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
     let table = canid_host_sim::files::load_table(&mesh)?;
@@ -273,14 +278,6 @@ fn sweep(
         None => grid(step),
     };
     let t0 = std::time::Instant::now();
-    let planner = canid_mesh_tables::sweep::SweepPlanner {
-        config: if paper_planner {
-            canid_firmware::PlannerConfig::paper()
-        } else {
-            canid_firmware::PlannerConfig::default()
-        },
-        recover,
-    };
     let results = run_sweep(table, &start, &cases, &planner);
     let wall = t0.elapsed().as_secs_f64();
     let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
@@ -288,6 +285,7 @@ fn sweep(
         |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
     let summary = SweepSummary {
         planner: if paper_planner { "paper" } else { "risk-aware" },
+        planner_nodes: planner.capacity.nodes(),
         cases: results.len(),
         planned: planned.len(),
         open_loop_success: results.iter().filter(|c| ok(&c.open_loop)).count(),
@@ -580,13 +578,21 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             paper_planner,
             off_grid,
             seed,
+            planner_nodes,
         } => sweep(
             out,
             mesh,
             step,
             limit_cycles,
-            !no_recovery,
-            paper_planner,
+            canid_mesh_tables::sweep::SweepPlanner {
+                config: if paper_planner {
+                    canid_firmware::PlannerConfig::paper()
+                } else {
+                    canid_firmware::PlannerConfig::default()
+                },
+                recover: !no_recovery,
+                capacity: planner_nodes,
+            },
             off_grid.map(|n| (n as usize, seed)),
         ),
         Command::Controllers {

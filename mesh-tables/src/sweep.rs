@@ -3,9 +3,11 @@
 //! limit cycle), plan with A* and verify the plan in closed loop, both open
 //! loop (the paper's way: plan once) and replanning at every apex.
 
+use canid_firmware::capacity::PlannerCapacity;
+use canid_firmware::host::{navigator_with, plan_with};
 use canid_firmware::planner::GapTask;
 use canid_firmware::FirmwareConfig;
-use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig};
+use canid_firmware::{PlanMode, PlannerConfig};
 use canid_host_sim::closed_loop::ClosedLoop;
 use canid_host_sim::model::split;
 use canid_host_sim::simulation::ContactEvent;
@@ -82,8 +84,10 @@ pub const MAX_STEPS: usize = 60;
 pub struct SweepPlanner {
     /// The planner.
     pub config: PlannerConfig,
-    /// As [`Navigator::recover`], in the replanning runs.
+    /// As `Navigator::recover`, in the replanning runs.
     pub recover: bool,
+    /// The planner's search capacity (the host's or the board's).
+    pub capacity: PlannerCapacity,
 }
 
 fn verify(
@@ -94,9 +98,13 @@ fn verify(
     mode: PlanMode,
     planner: &SweepPlanner,
 ) -> Verification {
-    let recover = planner.recover;
-    let mut navigator = Box::new(Navigator::new(table, planner.config, mode));
-    navigator.recover = recover;
+    let navigator = navigator_with(
+        table,
+        planner.config,
+        mode,
+        planner.recover,
+        planner.capacity,
+    );
     let mut cl = ClosedLoop::new(
         Model::new(ModelParams::CANID),
         terrain.clone(),
@@ -180,10 +188,9 @@ pub fn run_case(
         near_edge: near as f32,
         far_edge: first_far as f32,
     };
-    let mut search: Box<Planner<16384>> = Box::new(Planner::new());
     let (start_node, _) = table.nearest(&start.to_vector().map(|v| v as f32));
     let t0 = std::time::Instant::now();
-    let plan = search.plan(&table, start_node, &gap, &planner.config);
+    let plan = plan_with(planner.capacity, &table, start_node, &gap, &planner.config);
     let astar_s = t0.elapsed().as_secs_f64();
     let astar_expanded = plan.as_ref().map(|p| p.expanded).unwrap_or(0);
     let (planned, plan_length, predicted, reason) = match &plan {
