@@ -17,6 +17,7 @@ use crate::apex::ApexState;
 use crate::link::{FirmwareLink, InProcess, LinkError, TickKind};
 use crate::model::{split, Actuation, Leg, Model, State};
 use crate::nodes::{Applied, MotorDrivers, SensorNodes};
+pub use crate::planner_state::PlannerSnapshot;
 use crate::sensing::sense;
 use crate::simulation::{Advance, ContactEvent, Failure, SimConfig, Simulator};
 use crate::terrain::Terrain;
@@ -47,6 +48,10 @@ pub struct TickSample {
     pub controller: ControllerId,
     /// Firmware gait phase code.
     pub phase: u8,
+    /// The in-process firmware's planner after this tick (`None` when the
+    /// firmware runs in another process). Not in `trajectory.csv`, which
+    /// must be the same over CAN; the animation prints it.
+    pub planner: Option<PlannerSnapshot>,
 }
 
 /// What one apex-to-apex step did.
@@ -250,6 +255,10 @@ impl ClosedLoop {
         self.held = applied.actuation;
         self.applied = Some(applied);
         if let Some(log) = self.trajectory.as_mut() {
+            let planner = self
+                .link
+                .local_firmware()
+                .map(|node| PlannerSnapshot::of(&mut node.firmware));
             log.push(TickSample {
                 time: self.sim.state.time,
                 x: self.sim.state.x,
@@ -258,6 +267,7 @@ impl ClosedLoop {
                 ground_forces: self.sim.ground_forces(),
                 controller: applied.controller,
                 phase: applied.phase,
+                planner,
             });
         }
         if periodic {

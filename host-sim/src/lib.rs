@@ -7,6 +7,7 @@
 //! * [`simulation`]: the hybrid system: touchdown, liftoff, swing clearance,
 //!   apex, failures.
 //! * [`closed_loop`]: the firmware in the loop at the 1 kHz control rate.
+//! * [`planner_state`]: the in-process planner's state logged at each tick.
 //! * [`nodes`]: the sensor nodes and motor drivers on the bus.
 //! * [`link`]: how the loop reaches the firmware (in-process or over CAN).
 //! * [`can`]: the loop over SocketCAN, lockstep or real time.
@@ -33,6 +34,7 @@ pub mod loopback;
 pub mod model;
 pub mod nodes;
 pub mod output;
+pub mod planner_state;
 pub mod rosenbrock;
 pub mod sensing;
 pub mod simulation;

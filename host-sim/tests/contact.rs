@@ -159,6 +159,7 @@ fn the_toe_invariant_check_sees_a_toe_through_the_floor() {
         ground_forces: [[0.0; 2]; 2],
         controller: ControllerId::PRIMARY,
         phase: 0,
+        planner: None,
     };
     let (violations, lowest) = toe_violations(&model, &[sample]);
     assert_eq!(violations.len(), 1);
