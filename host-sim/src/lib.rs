@@ -19,6 +19,8 @@
 //! * [`cycles`]: the committed limit cycles.
 //! * [`files`]: the mesh table file.
 //! * [`output`]: trajectory CSV and plot.
+//! * [`gif_writer`]: a fixed-palette, changed-area GIF encoder.
+//! * [`lzw`]: the GIF LZW coder it uses.
 
 pub mod apex;
 pub mod can;
@@ -28,9 +30,11 @@ pub mod equations;
 pub mod error;
 pub mod faults;
 pub mod files;
+pub mod gif_writer;
 pub mod integrator;
 pub mod link;
 pub mod loopback;
+pub mod lzw;
 pub mod model;
 pub mod nodes;
 pub mod output;
