@@ -19,9 +19,11 @@
 //! * [`cycles`]: the committed limit cycles.
 //! * [`files`]: the mesh table file.
 //! * [`output`]: trajectory CSV and plot.
-//! * [`gif_writer`]: a fixed-palette, changed-area GIF encoder.
+//! * [`animation`]: the animated side view (`bound.gif`).
+//! * [`gif_writer`]: its fixed-palette, changed-area GIF encoder.
 //! * [`lzw`]: the GIF LZW coder it uses.
 
+pub mod animation;
 pub mod apex;
 pub mod can;
 pub mod closed_loop;

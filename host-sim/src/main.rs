@@ -7,6 +7,7 @@
 use canid_firmware::host::{configured_firmware, navigator, parse_controller, parse_time_scale};
 use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::FirmwareConfig;
+use canid_host_sim::animation::{write_animation, Fall, Run};
 use canid_host_sim::can::{CanLink, Timing};
 use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
@@ -14,6 +15,7 @@ use canid_host_sim::faults::{Direction, Fault, FaultyLink};
 use canid_host_sim::files::load_table;
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::{plot_run, RunFiles};
+use canid_host_sim::simulation::ContactEvent;
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
 use canid_host_sim::{Failure, SimError};
 use canid_shared::protocol::CONTROL_PERIOD_US;
@@ -35,7 +37,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Bound in closed loop from the u1 limit cycle; print a table per step and
-    /// write trajectory.csv and bound.png.
+    /// write trajectory.csv, bus.log, bound.png and the animation bound.gif.
     Bound(BoundArgs),
     /// Print the bus budget: every message's worst-case frame length with
     /// bit stuffing, frames per control cycle, and the utilisation of a
@@ -112,6 +114,20 @@ struct BoundArgs {
     /// Which way the fault acts.
     #[arg(long, value_enum, default_value_t = Direction::ToFirmware, requires = "fault")]
     fault_direction: Direction,
+    /// Do not write the animation bound.gif.
+    #[arg(long)]
+    no_animation: bool,
+    /// Playback speed of bound.gif: 1 is real time (30 frames per
+    /// simulated second), 0.25 four times slower (0.01 to 100). The GIF
+    /// holds at most 60 s of playback.
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_parser = parse_speed,
+        allow_hyphen_values = true,
+        conflicts_with = "no_animation"
+    )]
+    animation_speed: f64,
 }
 
 /// The committed mesh table.
@@ -140,6 +156,20 @@ fn usage_error(message: impl std::fmt::Display) -> ! {
     Cli::command()
         .error(clap::error::ErrorKind::ArgumentConflict, message)
         .exit()
+}
+
+fn parse_speed(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && (0.01..=100.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v}: the animation speed must be between 0.01 and 100"
+        ))
+    }
 }
 
 fn parse_gap(s: &str) -> Result<(f64, f64), String> {
@@ -209,6 +239,8 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         time_scale,
         fault,
         fault_direction,
+        no_animation,
+        animation_speed,
     } = a;
     let fault = match fault.map(|f| Fault::parse(&f, fault_direction)) {
         Some(Err(e)) => usage_error(format!("--fault {e}")),
@@ -291,6 +323,10 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         }
     };
     let mut files = RunFiles::create(&out, can.as_deref().unwrap_or("loopback"))?;
+    if !no_animation {
+        files = files.with_animation()?;
+    }
+    let title = run_title(&gaps, open_loop, can.is_some());
     let mut cl = ClosedLoop::with_link(
         model.clone(),
         terrain.clone(),
@@ -322,7 +358,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let wall = std::time::Instant::now();
     let mut records = Vec::new();
     let mut plotted: Vec<TickSample> = Vec::new();
-    let mut fell = false;
+    let mut fell = None;
     let mut write_error = None;
     for k in 0..steps as usize {
         let step = cl.run_step();
@@ -363,11 +399,13 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
                     k + 1,
                     cl.sim.state.time
                 );
-                fell = true;
+                fell = Some(Fall {
+                    time: cl.sim.state.time,
+                    state: cl.sim.state.x,
+                    reason: failure.to_string(),
+                });
+                break;
             }
-        }
-        if fell {
-            break;
         }
     }
     let wall_s = wall.elapsed().as_secs_f64();
@@ -389,36 +427,96 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
+    // The touchdowns of the step that fell (the completed ones are in the
+    // records).
+    let unfinished: Vec<ContactEvent> = match fell {
+        Some(_) => cl
+            .sim
+            .contact_log
+            .iter()
+            .filter(|e| e.touchdown)
+            .copied()
+            .collect(),
+        None => Vec::new(),
+    };
     let written = match write_error {
         Some(e) => Err(e),
-        None => write_outputs(files, &model, &plotted, &records, &terrain),
+        None => write_outputs(
+            files,
+            &Run {
+                model: &model,
+                samples: &plotted,
+                steps: &records,
+                unfinished_touchdowns: &unfinished,
+                terrain: &terrain,
+                fall: fell.as_ref(),
+                title: &title,
+            },
+            animation_speed,
+        ),
     };
-    match (fell, written) {
+    match (fell.is_some(), written) {
         (true, written) => Ok(Outcome::Fell(written.err())),
         (false, written) => written.map(|_| Outcome::Completed),
     }
 }
 
-/// Finishes the streamed files and draws the plot (of the plotted ticks
-/// and the steps within them).
-fn write_outputs(
-    files: RunFiles,
-    model: &Model,
-    plotted: &[TickSample],
-    records: &[StepRecord],
-    terrain: &Terrain,
-) -> Result<(), SimError> {
+/// The run's name on the animation's frames.
+fn run_title(gaps: &[(f64, f64)], open_loop: bool, can: bool) -> String {
+    let mut title = String::from("canid bound");
+    for (x_near, width) in gaps {
+        title.push_str(&format!(", gap {x_near}:{width}"));
+    }
+    if !gaps.is_empty() && !can {
+        title.push_str(if open_loop {
+            ", open loop"
+        } else {
+            ", replanning"
+        });
+    }
+    title
+}
+
+/// Finishes the streamed files, draws the plot (of the plotted ticks and
+/// the steps within them) and the animation (of the same).
+fn write_outputs(files: RunFiles, run: &Run, speed: f64) -> Result<(), SimError> {
     let png_path = files.png.clone();
+    let gif_path = files.gif.clone();
     let (csv_path, log_path) = files.finish()?;
     canid_host_sim::say!("wrote {} (candump -l format)", log_path.display());
-    let end = plotted.last().map_or(0.0, |t| t.time);
-    let steps: Vec<StepRecord> = records
+    let end = run.samples.last().map_or(0.0, |t| t.time);
+    let steps: Vec<StepRecord> = run
+        .steps
         .iter()
         .filter(|r| r.start_time <= end)
         .cloned()
         .collect();
-    plot_run(&png_path, model, plotted, &steps, terrain)?;
+    plot_run(&png_path, run.model, run.samples, &steps, run.terrain)?;
     canid_host_sim::say!("wrote {} and {}", csv_path.display(), png_path.display());
+    if let Some(gif_path) = gif_path {
+        // A fall past the plotted ticks is not shown.
+        let fall = run.fall.filter(|f| f.time <= end + 0.01);
+        let wall = std::time::Instant::now();
+        let w = write_animation(
+            &gif_path,
+            &Run {
+                steps: &steps,
+                fall,
+                ..*run
+            },
+            speed,
+        )?;
+        let bytes = std::fs::metadata(&gif_path).map_or(0, |m| m.len());
+        canid_host_sim::say!(
+            "wrote {} ({} frames, {:.3} s simulated, {:.2} s of playback, {} KB) in {:.3} s",
+            gif_path.display(),
+            w.frames,
+            w.simulated_s,
+            w.duration_s,
+            bytes / 1000,
+            wall.elapsed().as_secs_f64()
+        );
+    }
     Ok(())
 }
 

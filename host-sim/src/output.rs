@@ -315,6 +315,16 @@ pub fn candump_lines(
     }
 }
 
+/// Creates (or truncates) the file at `path`.
+fn create_empty(path: &Path) -> Result<(), SimError> {
+    std::fs::File::create(path)
+        .map(drop)
+        .map_err(|source| SimError::Write {
+            path: path.into(),
+            source,
+        })
+}
+
 /// One output file, written as the run goes.
 #[derive(Debug)]
 struct Stream {
@@ -354,14 +364,17 @@ impl Stream {
 }
 
 /// The files of one run in a directory: `trajectory.csv` and `bus.log`,
-/// created at once and streamed, and `bound.png`, created at once (so its
-/// path is known to be writable) and drawn at the end.
+/// created at once and streamed, and `bound.png` (and `bound.gif`, with
+/// [`RunFiles::with_animation`]), created at once (so their paths are known
+/// to be writable) and drawn at the end.
 #[derive(Debug)]
 pub struct RunFiles {
     csv: Stream,
     log: Stream,
     /// Where the plot goes.
     pub png: PathBuf,
+    /// Where the animation goes, when there is one.
+    pub gif: Option<PathBuf>,
     interface: String,
     text: String,
 }
@@ -379,17 +392,23 @@ impl RunFiles {
         csv.write("\n")?;
         let log = Stream::create(dir.join("bus.log"))?;
         let png = dir.join("bound.png");
-        std::fs::File::create(&png).map_err(|source| SimError::Write {
-            path: png.clone(),
-            source,
-        })?;
+        create_empty(&png)?;
         Ok(RunFiles {
             csv,
             log,
             png,
+            gif: None,
             interface: interface.into(),
             text: String::new(),
         })
+    }
+
+    /// Also creates `bound.gif` beside the plot, for the animation.
+    pub fn with_animation(mut self) -> Result<RunFiles, SimError> {
+        let gif = self.png.with_file_name("bound.gif");
+        create_empty(&gif)?;
+        self.gif = Some(gif);
+        Ok(self)
     }
 
     /// Appends ticks to the CSV and frames to the log.

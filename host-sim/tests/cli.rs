@@ -21,7 +21,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 #[test]
-fn bound_prints_a_table_and_writes_csv_and_png_deterministically() {
+fn bound_prints_a_table_and_writes_csv_png_and_gif_deterministically() {
     let (a, b) = (scratch("a"), scratch("b"));
     for dir in [&a, &b] {
         let out = bin()
@@ -48,6 +48,10 @@ fn bound_prints_a_table_and_writes_csv_and_png_deterministically() {
     assert_eq!(csv_a, csv_b, "two runs gave different trajectories");
     let png = std::fs::read(a.join("bound.png")).expect("png");
     assert_eq!(&png[1..4], b"PNG");
+    let gif_a = std::fs::read(a.join("bound.gif")).expect("gif");
+    let gif_b = std::fs::read(b.join("bound.gif")).expect("gif");
+    assert_eq!(&gif_a[..6], b"GIF89a");
+    assert!(gif_a == gif_b, "two runs gave different animations");
 }
 
 #[test]
@@ -113,6 +117,20 @@ fn bad_arguments_are_refused_with_a_clear_message() {
             "answer-timeout-ms",
         ),
         (vec!["bound", "--plan", "u1,warp"], "unknown controller"),
+        (vec!["bound", "--animation-speed", "0"], "animation speed"),
+        (vec!["bound", "--animation-speed", "-1"], "animation speed"),
+        (
+            vec!["bound", "--animation-speed", "1000"],
+            "animation speed",
+        ),
+        (vec!["bound", "--animation-speed", "NaN"], "animation speed"),
+        (vec!["bound", "--animation-speed", "inf"], "animation speed"),
+        (vec!["bound", "--animation-speed", "fast"], "not a number"),
+        (vec!["bound", "--animation-speed", ""], "not a number"),
+        (
+            vec!["bound", "--animation-speed", "0.5", "--no-animation"],
+            "--no-animation",
+        ),
         (
             vec![
                 "bound",
@@ -366,4 +384,82 @@ fn a_corrupt_mesh_table_is_refused_with_the_reason() {
         assert_eq!(out.status.code(), Some(1), "{stderr}");
         assert!(stderr.contains(expect), "{stderr}");
     }
+}
+
+/// The last tick's time in a run's trajectory.csv, s.
+fn last_tick_time(dir: &std::path::Path) -> f64 {
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
+    let last = csv.lines().last().expect("rows");
+    last.split(',')
+        .next()
+        .expect("time")
+        .parse()
+        .expect("a number")
+}
+
+/// The GIF at `path` decoded by the `gif` crate: its size and each frame's
+/// delay, cs (every frame decoded, so a broken one fails here).
+fn decode_gif(path: &std::path::Path) -> ((u16, u16), Vec<u16>) {
+    let file = std::fs::File::open(path).expect("a GIF");
+    let mut decoder = gif::DecodeOptions::new()
+        .read_info(std::io::BufReader::new(file))
+        .expect("a GIF header");
+    let size = (decoder.width(), decoder.height());
+    let mut delays = Vec::new();
+    while let Some(frame) = decoder.read_next_frame().expect("a frame that decodes") {
+        assert!(
+            frame.left + frame.width <= size.0 && frame.top + frame.height <= size.1,
+            "a frame outside the image"
+        );
+        delays.push(frame.delay);
+    }
+    (size, delays)
+}
+
+#[test]
+fn bound_writes_an_animation_of_the_expected_frames_and_duration() {
+    use canid_host_sim::animation::{END_HOLD_CS, FPS, HEIGHT, WIDTH};
+    for (speed, name) in [("1", "gif-1"), ("0.25", "gif-quarter")] {
+        let dir = scratch(name);
+        let out = bin()
+            .args(["bound", "--steps", "2", "--animation-speed", speed, "--out"])
+            .arg(&dir)
+            .output()
+            .expect("runs");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{stdout}");
+        assert!(stdout.contains("bound.gif"), "{stdout}");
+        // A frame every speed / 30 s of simulated time from 0 to the last
+        // tick, 30 frames a second, the last one held 1 s.
+        let speed: f64 = speed.parse().expect("a number");
+        let end = last_tick_time(&dir);
+        let frames = (end * FPS as f64 / speed + 1e-9).floor() as usize + 1;
+        let (size, delays) = decode_gif(&dir.join("bound.gif"));
+        assert_eq!(size, (WIDTH as u16, HEIGHT as u16), "{speed}x: size");
+        assert_eq!(delays.len(), frames, "{speed}x: frames");
+        let playback: f64 = delays.iter().map(|&d| d as f64 / 100.0).sum();
+        let expected = (frames - 1) as f64 / FPS as f64 + END_HOLD_CS as f64 / 100.0;
+        assert!(
+            (playback - expected).abs() < 0.006,
+            "{speed}x: plays {playback} s, expected {expected} s"
+        );
+        // And that is the simulated time at the speed, to within a frame.
+        let simulated = (end / speed) + END_HOLD_CS as f64 / 100.0;
+        assert!(
+            (playback - simulated).abs() < 1.0 / FPS as f64,
+            "{speed}x: plays {playback} s for {end} s simulated"
+        );
+    }
+    let dir = scratch("no-gif");
+    let out = bin()
+        .args(["bound", "--steps", "1", "--no-animation", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(out.status.success());
+    assert!(dir.join("bound.png").exists());
+    assert!(
+        !dir.join("bound.gif").exists(),
+        "--no-animation wrote a GIF"
+    );
 }
