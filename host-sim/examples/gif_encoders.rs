@@ -7,13 +7,17 @@
 //! * drawing the frames with plotters into RGB buffers;
 //! * indexing them ([`FrameCoder::index`]: the fixed palette, the changed
 //!   rectangle, unchanged pixels transparent);
-//! * LZW-coding the indexed frames with our coder ([`canid_host_sim::lzw`])
-//!   and with the `gif` crate's (weezl), with the file size of each;
+//! * LZW-coding the indexed frames with the `gif` crate (weezl), and the
+//!   file size (commit 82e5321 also timed an own LZW coder here);
 //! * plotters' own GIF backend (`BitMapBackend::gif`: drawing, NeuQuant
-//!   per frame, the `gif` crate's coder), with its file size.
+//!   per frame, the `gif` crate's coder), with its file size;
+//! * the whole of `write_animation`, on one thread and on the threads
+//!   `bound` uses here.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::animation::{Frames, Run, HEIGHT, PALETTE, WIDTH};
+use canid_host_sim::animation::{
+    write_animation_on, Frames, Run, HEIGHT, MAX_THREADS, PALETTE, WIDTH,
+};
 use canid_host_sim::gif_writer::{CodedFrame, FrameCoder, GifWriter};
 use canid_host_sim::{cycles, ClosedLoop, Model, SimConfig, Terrain};
 use canid_shared::{ControllerId, ModelParams};
@@ -77,7 +81,7 @@ fn run() -> Result<(), String> {
     }
     let draw_s = t.elapsed().as_secs_f64();
 
-    let mut coder = FrameCoder::new(WIDTH, HEIGHT, &PALETTE)?;
+    let coder = FrameCoder::new(WIDTH, HEIGHT, &PALETTE)?;
     let t = Instant::now();
     let mut indexed = Vec::with_capacity(n);
     for k in 0..n {
@@ -87,15 +91,8 @@ fn run() -> Result<(), String> {
     let index_s = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    let ours: Vec<CodedFrame> = indexed.iter().map(|f| coder.lzw(f.clone())).collect();
-    let ours_s = t.elapsed().as_secs_f64();
-
-    let t = Instant::now();
-    let theirs: Vec<CodedFrame> = indexed
-        .iter()
-        .map(|f| CodedFrame::by_gif_crate(f.clone()))
-        .collect();
-    let theirs_s = t.elapsed().as_secs_f64();
+    let coded: Vec<CodedFrame> = indexed.into_iter().map(CodedFrame::from_indexed).collect();
+    let lzw_s = t.elapsed().as_secs_f64();
 
     let write = |name: &str, coded: &[CodedFrame]| -> Result<u64, String> {
         let path = dir.join(name);
@@ -108,8 +105,18 @@ fn run() -> Result<(), String> {
             .map(|m| m.len())
             .map_err(|e| e.to_string())
     };
-    let ours_bytes = write("ours.gif", &ours)?;
-    let theirs_bytes = write("gif-crate.gif", &theirs)?;
+    let bytes = write("indexed.gif", &coded)?;
+
+    // The whole of bound's animation as it runs: on one thread, and on
+    // as many as it takes here.
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.clamp(1, MAX_THREADS);
+    let mut whole = Vec::new();
+    for on in [1, threads] {
+        let t = Instant::now();
+        write_animation_on(&dir.join("bound.gif"), &run, 1.0, on).map_err(|e| e.to_string())?;
+        whole.push((on, t.elapsed().as_secs_f64()));
+    }
 
     let path = dir.join("plotters.gif");
     let t = Instant::now();
@@ -131,19 +138,17 @@ fn run() -> Result<(), String> {
     println!("drawing (plotters, RGB):            {:8.1} ms", ms(draw_s));
     println!("indexing (palette, changed boxes):  {:8.1} ms", ms(index_s));
     println!(
-        "LZW, ours:                          {:8.1} ms  -> {:7} bytes",
-        ms(ours_s),
-        ours_bytes
-    );
-    println!(
         "LZW, gif crate (weezl):             {:8.1} ms  -> {:7} bytes",
-        ms(theirs_s),
-        theirs_bytes
+        ms(lzw_s),
+        bytes
     );
     println!(
         "plotters' gif backend (draw+code):  {:8.1} ms  -> {:7} bytes",
         ms(plotters_s),
         plotters_bytes
     );
+    for (on, s) in whole {
+        println!("write_animation on {on} thread(s):     {:8.1} ms", ms(s));
+    }
     Ok(())
 }

@@ -3,20 +3,28 @@
 //! them for anti-aliased text) looked up from a 15-bit colour table instead
 //! of a colour quantizer per frame, and after the first frame only the
 //! rectangle that changed, with the unchanged pixels in it transparent (so
-//! the LZW coder sees long runs of one index), LZW-coded by [`Lzw`].
+//! the LZW coder sees long runs of one index); the indexed pixels are
+//! LZW-coded and written by the `gif` crate (the encoder under plotters'
+//! `bitmap_gif` backend).
 //!
 //! A frame's code depends only on it and the frame before, so
 //! [`FrameCoder`]s can code parts of an animation in parallel and
 //! [`GifWriter`] writes the coded frames in order: the bytes are the same
 //! for any number of parts.
 //!
-//! plotters' own GIF backend (`BitMapBackend::gif`) quantizes every whole
-//! frame with NeuQuant and gives every frame the same delay: for the 151
-//! frames of a 20-step run it took 4.1 s and wrote 1.46 MB where this takes
-//! a twentieth of that, and the delays here add up to exactly 30 frames per
-//! second (3, 4 and 3 centiseconds). Both use the `gif` crate.
+//! What it costs, from `examples/gif_encoders.rs` (the main job's 151
+//! frames, one thread, all figures from one run on this 2-core machine
+//! under a load of ~7): drawing them with plotters 157.6 ms; indexing
+//! 100.2 ms; LZW by the gif crate (weezl) 245.6 ms, 492052 bytes.
+//! plotters' own GIF backend (`BitMapBackend::gif`: NeuQuant on every
+//! whole frame, one delay for all) took 3879.5 ms for drawing and coding
+//! and wrote 1379941 bytes; its delays cannot add up to 30 frames a second
+//! (ours are 3, 4 and 3 cs). An own flat-table LZW coder (commit 82e5321,
+//! the same example) took 124.0 ms for 492038 bytes in that run: twice as
+//! fast as weezl, but it saved only 122 ms of the whole 503 ms (24%, about
+//! 60 ms of wall time on two threads), not worth a second LZW
+//! implementation to keep correct.
 
-use crate::lzw::Lzw;
 use crate::SimError;
 use std::borrow::Cow;
 use std::io::Write;
@@ -24,7 +32,8 @@ use std::path::{Path, PathBuf};
 
 /// Colours in the GIF's table: 31 for the palette and the last index for
 /// "unchanged since the last frame". A small table keeps the LZW codes
-/// short (5 bits at first instead of 8).
+/// short (at most 5 bits at first instead of 8: the gif crate sizes them
+/// by the largest index in the frame).
 const TABLE: usize = 32;
 /// The transparent index.
 const TRANSPARENT: u8 = TABLE as u8 - 1;
@@ -35,8 +44,8 @@ pub struct CodedFrame(gif::Frame<'static>);
 
 impl CodedFrame {
     /// An indexed frame ([`FrameCoder::index`]) LZW-coded by the `gif`
-    /// crate's own coder.
-    pub fn by_gif_crate(mut frame: gif::Frame<'static>) -> CodedFrame {
+    /// crate.
+    pub fn from_indexed(mut frame: gif::Frame<'static>) -> CodedFrame {
         frame.make_lzw_pre_encoded();
         CodedFrame(frame)
     }
@@ -58,7 +67,6 @@ pub struct FrameCoder {
     size: (u16, u16),
     /// RGB (5 bits each) to palette index.
     lookup: Vec<u8>,
-    lzw: Lzw,
 }
 
 /// The frame size, if a GIF can have it and `palette` fits the table.
@@ -82,29 +90,22 @@ impl FrameCoder {
         Ok(FrameCoder {
             size: checked_size(width, height, palette)?,
             lookup: lookup_table(palette),
-            lzw: Lzw::new(TABLE.trailing_zeros() as u8),
         })
     }
 
     /// Codes `rgb` (width x height x 3 bytes, row by row), shown for
     /// `delay_cs` hundredths of a second after `previous` (the frame before
-    /// it, `None` for the first): [`FrameCoder::index`], then LZW by [`Lzw`].
+    /// it, `None` for the first): [`FrameCoder::index`], then
+    /// [`CodedFrame::from_indexed`].
     pub fn code(
-        &mut self,
+        &self,
         previous: Option<&[u8]>,
         rgb: &[u8],
         delay_cs: u16,
     ) -> Result<CodedFrame, String> {
-        let frame = self.index(previous, rgb, delay_cs)?;
-        Ok(self.lzw(frame))
-    }
-
-    /// An indexed frame ([`FrameCoder::index`]) LZW-coded by [`Lzw`].
-    pub fn lzw(&mut self, mut frame: gif::Frame<'static>) -> CodedFrame {
-        let mut coded = Vec::with_capacity(frame.buffer.len() / 8);
-        self.lzw.encode(&frame.buffer, &mut coded);
-        frame.buffer = Cow::Owned(coded);
-        CodedFrame(frame)
+        Ok(CodedFrame::from_indexed(
+            self.index(previous, rgb, delay_cs)?,
+        ))
     }
 
     /// The frame `rgb` as palette indices, not yet LZW-coded: the whole
@@ -112,7 +113,7 @@ impl FrameCoder {
     /// since `previous` (1 x 1 when nothing did), its unchanged pixels
     /// transparent.
     pub fn index(
-        &mut self,
+        &self,
         previous: Option<&[u8]>,
         rgb: &[u8],
         delay_cs: u16,
@@ -392,7 +393,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("canid-gif-writer-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let path = dir.join("round-trip.gif");
-        let mut coder = FrameCoder::new(w as u32, h as u32, &palette).expect("coder");
+        let coder = FrameCoder::new(w as u32, h as u32, &palette).expect("coder");
         let mut writer = GifWriter::create(&path, w as u32, h as u32, &palette).expect("created");
         for (k, rgb) in drawn.iter().enumerate() {
             let previous = k.checked_sub(1).map(|p| drawn[p].as_slice());
@@ -417,7 +418,7 @@ mod tests {
     #[test]
     fn a_frame_of_the_wrong_size_or_an_unfit_palette_is_an_error() {
         let palette = [[0, 0, 0], [255, 255, 255]];
-        let mut coder = FrameCoder::new(4, 2, &palette).expect("coder");
+        let coder = FrameCoder::new(4, 2, &palette).expect("coder");
         assert!(coder.code(None, &[0; 5], 3).is_err());
         assert!(coder.code(Some(&[0; 3]), &[0; 24], 3).is_err());
         assert!(FrameCoder::new(0, 2, &palette).is_err());

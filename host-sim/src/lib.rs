@@ -21,7 +21,6 @@
 //! * [`output`]: trajectory CSV and plot.
 //! * [`animation`]: the animated side view (`bound.gif`).
 //! * [`gif_writer`]: its fixed-palette, changed-area GIF encoder.
-//! * [`lzw`]: the GIF LZW coder it uses.
 
 pub mod animation;
 pub mod apex;
@@ -36,7 +35,6 @@ pub mod gif_writer;
 pub mod integrator;
 pub mod link;
 pub mod loopback;
-pub mod lzw;
 pub mod model;
 pub mod nodes;
 pub mod output;

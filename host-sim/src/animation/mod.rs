@@ -248,7 +248,7 @@ pub fn write_animation_on(
 /// Draws and codes the frames `range` (after drawing the one before it,
 /// which its first frame is coded against).
 fn code_part(frames: &Frames, range: std::ops::Range<usize>) -> Result<Vec<CodedFrame>, String> {
-    let mut coder = FrameCoder::new(WIDTH, HEIGHT, &PALETTE)?;
+    let coder = FrameCoder::new(WIDTH, HEIGHT, &PALETTE)?;
     let mut current = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
     let mut previous = None;
     if let Some(k) = range.start.checked_sub(1) {
