@@ -7,7 +7,7 @@
 use canid_firmware::host::{configured_firmware, navigator, parse_controller, parse_time_scale};
 use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::animation::{write_animation, Fall, Run};
+use canid_host_sim::animation::{parse_speed, unfinished_touchdowns, write_animation, Fall, Run};
 use canid_host_sim::can::{CanLink, Timing};
 use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
@@ -15,7 +15,7 @@ use canid_host_sim::faults::{Direction, Fault, FaultyLink};
 use canid_host_sim::files::load_table;
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::{plot_run, RunFiles};
-use canid_host_sim::simulation::ContactEvent;
+use canid_host_sim::terrain::parse_gap;
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
 use canid_host_sim::{Failure, SimError};
 use canid_shared::protocol::CONTROL_PERIOD_US;
@@ -156,41 +156,6 @@ fn usage_error(message: impl std::fmt::Display) -> ! {
     Cli::command()
         .error(clap::error::ErrorKind::ArgumentConflict, message)
         .exit()
-}
-
-fn parse_speed(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{s}': not a number"))?;
-    if v.is_finite() && (0.01..=100.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!(
-            "{v}: the animation speed must be between 0.01 and 100"
-        ))
-    }
-}
-
-fn parse_gap(s: &str) -> Result<(f64, f64), String> {
-    let (a, b) = s
-        .split_once(':')
-        .ok_or_else(|| format!("'{s}': expected X_NEAR:WIDTH, e.g. 1.0:0.3"))?;
-    let x_near: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{a}': X_NEAR is not a number"))?;
-    let width: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{b}': WIDTH is not a number"))?;
-    if !(x_near.is_finite() && (0.0..=100.0).contains(&x_near)) {
-        return Err(format!("X_NEAR {x_near}: must be between 0 and 100 m"));
-    }
-    if !(width.is_finite() && width > 0.0 && width <= 10.0) {
-        return Err(format!("WIDTH {width}: must be above 0 and at most 10 m"));
-    }
-    Ok((x_near, width))
 }
 
 fn print_row(model: &Model, index: usize, s: &StepRecord) {
@@ -399,11 +364,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
                     k + 1,
                     cl.sim.state.time
                 );
-                fell = Some(Fall {
-                    time: cl.sim.state.time,
-                    state: cl.sim.state.x,
-                    reason: failure.to_string(),
-                });
+                fell = Some(Fall::of(&cl, &failure));
                 break;
             }
         }
@@ -427,16 +388,8 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
-    // The touchdowns of the step that fell (the completed ones are in the
-    // records).
-    let unfinished: Vec<ContactEvent> = match fell {
-        Some(_) => cl
-            .sim
-            .contact_log
-            .iter()
-            .filter(|e| e.touchdown)
-            .copied()
-            .collect(),
+    let unfinished = match fell {
+        Some(_) => unfinished_touchdowns(&cl),
         None => Vec::new(),
     };
     let written = match write_error {

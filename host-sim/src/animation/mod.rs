@@ -19,7 +19,7 @@ mod scene;
 
 pub use scene::PALETTE;
 
-use crate::closed_loop::{StepRecord, TickSample};
+use crate::closed_loop::{ClosedLoop, StepRecord, TickSample};
 use crate::gif_writer::{CodedFrame, FrameCoder, GifWriter};
 use crate::model::{Model, State};
 use crate::simulation::ContactEvent;
@@ -52,6 +52,45 @@ pub struct Fall {
     /// Why (the failure, printed on the last frame).
     pub reason: String,
 }
+
+impl Fall {
+    /// The fall `reason` that has just ended the step `cl` was running.
+    pub fn of(cl: &ClosedLoop, reason: &impl std::fmt::Display) -> Fall {
+        Fall {
+            time: cl.sim.state.time,
+            state: cl.sim.state.x,
+            reason: reason.to_string(),
+        }
+    }
+}
+
+/// The touchdowns of the step `cl` fell in (a completed step's are in its
+/// [`StepRecord`]).
+pub fn unfinished_touchdowns(cl: &ClosedLoop) -> Vec<ContactEvent> {
+    let log = cl.sim.contact_log.iter();
+    log.filter(|e| e.touchdown).copied().collect()
+}
+
+/// Parses a playback speed, as `--animation-speed` takes it: 1 is real
+/// time, 0.25 four times slower; 0.01 to 100.
+pub fn parse_speed(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && (MIN_SPEED..=MAX_SPEED).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v}: the animation speed must be between {MIN_SPEED} and {MAX_SPEED}"
+        ))
+    }
+}
+
+/// The slowest playback speed.
+pub const MIN_SPEED: f64 = 0.01;
+/// The fastest playback speed.
+pub const MAX_SPEED: f64 = 100.0;
 
 /// What the animation is drawn from.
 #[derive(Debug, Clone, Copy)]
