@@ -5,6 +5,7 @@
 //! * [`mesh`]: the reachable apex states (paper Alg. 1).
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
 //! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
+//! * [`watch`]: a sweep case's runs as animations (`sweep --animate`).
 //! * [`error`]: the tools' error type.
 //! * [`four_dof`]: the 4-DOF model of Sec. III and its controller search.
 
@@ -14,6 +15,7 @@ pub mod four_dof;
 pub mod limit_cycle;
 pub mod mesh;
 pub mod sweep;
+pub mod watch;
 
 pub use error::MeshToolError;
 pub use limit_cycle::{find_limit_cycle, LimitCycle, NewtonSettings};

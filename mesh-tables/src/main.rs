@@ -70,6 +70,24 @@ enum Command {
         /// back to the limit cycle through the mesh).
         #[arg(long)]
         no_recovery: bool,
+        /// Instead of the grid, run only this case (repeatable) and write
+        /// the animation of each of its runs, as bound's bound.gif, to
+        /// --animation-dir: gap-X_NEAR-WIDTH-open-loop.gif (when A*
+        /// planned) and gap-X_NEAR-WIDTH-replan.gif.
+        #[arg(long, value_name = "X_NEAR:WIDTH", value_parser = canid_host_sim::terrain::parse_gap)]
+        animate: Vec<(f64, f64)>,
+        /// Where --animate writes.
+        #[arg(long, default_value = "runs/sweep", requires = "animate")]
+        animation_dir: PathBuf,
+        /// Playback speed of --animate's GIFs: 1 is real time (0.01 to 100).
+        #[arg(
+            long,
+            default_value_t = 1.0,
+            value_parser = canid_host_sim::animation::parse_speed,
+            allow_hyphen_values = true,
+            requires = "animate"
+        )]
+        animation_speed: f64,
     },
     /// The step-length controllers of paper Sec. III-B: Newton-Raphson with
     /// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
@@ -414,11 +432,28 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             max_nodes,
         } => mesh(dthr, out, limit_cycles, max_nodes),
         Command::Sweep {
+            mesh,
+            limit_cycles,
+            no_recovery,
+            animate,
+            animation_dir,
+            animation_speed,
+            ..
+        } if !animate.is_empty() => canid_mesh_tables::watch::animate_cases(
+            &animate,
+            &mesh,
+            &limit_cycles,
+            !no_recovery,
+            &animation_dir,
+            animation_speed,
+        ),
+        Command::Sweep {
             out,
             mesh,
             step,
             limit_cycles,
             no_recovery,
+            ..
         } => sweep(out, mesh, step, limit_cycles, !no_recovery),
         Command::Controllers {
             model,

@@ -6,7 +6,7 @@
 use canid_firmware::planner::GapTask;
 use canid_firmware::FirmwareConfig;
 use canid_firmware::{Navigator, PlanMode, Planner, PlannerConfig};
-use canid_host_sim::closed_loop::ClosedLoop;
+use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
 use canid_host_sim::model::split;
 use canid_host_sim::simulation::ContactEvent;
 use canid_host_sim::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
@@ -78,6 +78,30 @@ fn verify(
     mode: PlanMode,
     recover: bool,
 ) -> Verification {
+    verify_logged(table, start, terrain, far, mode, recover, false).0
+}
+
+/// A verification run kept to be watched (`sweep --animate`).
+pub struct VerifiedRun {
+    /// The closed loop as the run left it, its ticks logged.
+    pub closed_loop: ClosedLoop,
+    /// The steps it completed.
+    pub steps: Vec<StepRecord>,
+    /// Why it fell, if it did.
+    pub fell: Option<String>,
+}
+
+/// The closed-loop verification of a plan through `terrain` (`far`: the
+/// gap's far edge); with `log`, also the run itself, every tick logged.
+pub fn verify_logged(
+    table: MeshTable<'static>,
+    start: &ApexState,
+    terrain: &Terrain,
+    far: f64,
+    mode: PlanMode,
+    recover: bool,
+    log: bool,
+) -> (Verification, Option<VerifiedRun>) {
     let mut navigator = Box::new(Navigator::new(table, PlannerConfig::default(), mode));
     navigator.recover = recover;
     let mut cl = ClosedLoop::new(
@@ -89,6 +113,10 @@ fn verify(
         ControllerId::PRIMARY,
     )
     .with_navigator(navigator);
+    if log {
+        cl = cl.with_trajectory();
+    }
+    let mut records = Vec::new();
     let gaps = terrain.gaps().to_vec();
     let mut clearance = f64::INFINITY;
     let mut after = 0;
@@ -99,7 +127,11 @@ fn verify(
             Ok(step) => {
                 steps += 1;
                 clearance = clearance.min(edge_distance(step.footholds.iter(), &gaps));
-                if step.end[canid_shared::Coordinate::X1.index()] > far {
+                let past = step.end[canid_shared::Coordinate::X1.index()] > far;
+                if log {
+                    records.push(step);
+                }
+                if past {
                     after += 1;
                     if after >= STEPS_AFTER_GAP {
                         break;
@@ -115,14 +147,39 @@ fn verify(
             }
         }
     }
-    Verification {
+    let run = log.then(|| VerifiedRun {
+        closed_loop: cl,
+        steps: records,
+        fell: failure.clone(),
+    });
+    let verification = Verification {
         success: failure.is_none() && after >= STEPS_AFTER_GAP,
         failure: failure.or_else(|| {
             (after < STEPS_AFTER_GAP).then(|| "did not pass the gap in 40 steps".into())
         }),
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
-    }
+    };
+    (verification, run)
+}
+
+/// A case's gap: its near and far edges and the ground with it (flat for a
+/// width of 0).
+pub fn case_ground(start: &ApexState, x_near: f64, w_gap: f64) -> (f64, f64, Terrain) {
+    let model = Model::new(ModelParams::CANID);
+    let x = start.to_state(0.0);
+    let front_toe = model.toe_position(Leg::Front, &split(&x).0)[0];
+    let near = front_toe + x_near;
+    let far = near + w_gap;
+    let terrain = if w_gap > 0.0 {
+        Terrain::with_gaps(vec![Gap {
+            start: near,
+            width: w_gap,
+        }])
+    } else {
+        Terrain::flat()
+    };
+    (near, far, terrain)
 }
 
 /// Runs one case; `recover` as [`Navigator::recover`] in the replanning runs.
@@ -133,11 +190,7 @@ pub fn run_case(
     w_gap: f64,
     recover: bool,
 ) -> SweepCase {
-    let model = Model::new(ModelParams::CANID);
-    let x = start.to_state(0.0);
-    let front_toe = model.toe_position(Leg::Front, &split(&x).0)[0];
-    let near = front_toe + x_near;
-    let far = near + w_gap;
+    let (near, far, terrain) = case_ground(start, x_near, w_gap);
     let gap = GapTask {
         near_edge: near as f32,
         far_edge: far as f32,
@@ -147,14 +200,6 @@ pub fn run_case(
     let t0 = std::time::Instant::now();
     let plan = planner.plan(&table, start_node, &gap, &PlannerConfig::default());
     let astar_s = t0.elapsed().as_secs_f64();
-    let terrain = if w_gap > 0.0 {
-        Terrain::with_gaps(vec![Gap {
-            start: near,
-            width: w_gap,
-        }])
-    } else {
-        Terrain::flat()
-    };
     let astar_expanded = plan.as_ref().map(|p| p.expanded).unwrap_or(0);
     let (planned, plan_length, predicted, reason) = match &plan {
         Ok(p) => (
