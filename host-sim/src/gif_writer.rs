@@ -12,18 +12,21 @@
 //! [`GifWriter`] writes the coded frames in order: the bytes are the same
 //! for any number of parts.
 //!
-//! What it costs, from `examples/gif_encoders.rs` (the main job's 151
-//! frames, one thread, all figures from one run on this 2-core machine
-//! under a load of ~7): drawing them with plotters 157.6 ms; indexing
-//! 100.2 ms; LZW by the gif crate (weezl) 245.6 ms, 492052 bytes.
-//! plotters' own GIF backend (`BitMapBackend::gif`: NeuQuant on every
-//! whole frame, one delay for all) took 3879.5 ms for drawing and coding
-//! and wrote 1379941 bytes; its delays cannot add up to 30 frames a second
-//! (ours are 3, 4 and 3 cs). An own flat-table LZW coder (commit 82e5321,
-//! the same example) took 124.0 ms for 492038 bytes in that run: twice as
-//! fast as weezl, but it saved only 122 ms of the whole 503 ms (24%, about
-//! 60 ms of wall time on two threads), not worth a second LZW
-//! implementation to keep correct.
+//! What it costs, from one run of `examples/gif_encoders.rs` (the main
+//! job's 151 frames, one thread, this 2-core machine under a load of ~2):
+//! drawing them with plotters 108.8 ms, indexing 61.6 ms, LZW by the gif
+//! crate (weezl) 164.2 ms for 492052 bytes; all of `write_animation` 278.6
+//! ms on one thread, 149.3 ms on two. plotters' own GIF backend
+//! (`BitMapBackend::gif`: NeuQuant on every whole frame, one delay for
+//! all) took 2691.6 ms for drawing and coding and wrote 1379941 bytes; its
+//! delays cannot add up to 30 frames a second (ours are 3, 4 and 3 cs).
+//!
+//! An own flat-table LZW coder (commit 82e5321, the same example, one run
+//! under a load of ~7) took 124.0 ms for 492038 bytes where weezl took
+//! 245.6 ms: twice as fast, but it saved only 122 ms of the 503 ms that
+//! drawing, indexing and coding took in that run (24%, about 60 ms of
+//! wall time on two threads), not worth a second LZW implementation to
+//! keep correct.
 
 use crate::SimError;
 use std::borrow::Cow;
@@ -147,8 +150,20 @@ impl FrameCoder {
                 pixels.reserve((x1 - x0 + 1) * (y1 - y0 + 1));
                 for y in y0..=y1 {
                     let (a, b) = (3 * (y * w + x0), 3 * (y * w + x1 + 1));
-                    let pairs = last[a..b].chunks_exact(3).zip(rgb[a..b].chunks_exact(3));
-                    pixels.extend(pairs.map(|(o, n)| if o == n { TRANSPARENT } else { index(n) }));
+                    let (old, new) = (&last[a..b], &rgb[a..b]);
+                    if old == new {
+                        // Most rows of the box: one comparison of the row.
+                        pixels.resize(pixels.len() + (x1 - x0 + 1), TRANSPARENT);
+                        continue;
+                    }
+                    let pairs = old.chunks_exact(3).zip(new.chunks_exact(3));
+                    pixels.extend(pairs.map(|(o, n)| {
+                        if o[0] == n[0] && o[1] == n[1] && o[2] == n[2] {
+                            TRANSPARENT
+                        } else {
+                            index(n)
+                        }
+                    }));
                 }
                 // The box lies within the frame, whose sides fit in u16.
                 frame.left = x0 as u16;
