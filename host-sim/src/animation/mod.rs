@@ -82,7 +82,7 @@ pub fn parse_speed(s: &str) -> Result<f64, String> {
         Ok(v)
     } else {
         Err(format!(
-            "{v}: the animation speed must be between {MIN_SPEED} and {MAX_SPEED}"
+            "'{s}': the animation speed must be between {MIN_SPEED} and {MAX_SPEED}"
         ))
     }
 }
