@@ -7,6 +7,7 @@
 //! * [`simulation`]: the hybrid system: touchdown, liftoff, swing clearance,
 //!   apex, failures.
 //! * [`closed_loop`]: the firmware in the loop at the 1 kHz control rate.
+//! * [`planner_state`]: the in-process planner's state logged at each tick.
 //! * [`nodes`]: the sensor nodes and motor drivers on the bus.
 //! * [`link`]: how the loop reaches the firmware (in-process or over CAN).
 //! * [`can`]: the loop over SocketCAN, lockstep or real time.
@@ -19,7 +20,10 @@
 //! * [`files`]: the mesh table file.
 //! * [`output`]: trajectory CSV and plot.
 //! * [`replay`]: a recorded bus log through the firmware, diffed against its commands.
+//! * [`animation`]: the animated side view (`bound.gif`).
+//! * [`gif_writer`]: its fixed-palette, changed-area GIF encoder.
 
+pub mod animation;
 pub mod apex;
 pub mod can;
 pub mod closed_loop;
@@ -28,12 +32,14 @@ pub mod equations;
 pub mod error;
 pub mod faults;
 pub mod files;
+pub mod gif_writer;
 pub mod integrator;
 pub mod link;
 pub mod loopback;
 pub mod model;
 pub mod nodes;
 pub mod output;
+pub mod planner_state;
 pub mod replay;
 pub mod rosenbrock;
 pub mod sensing;

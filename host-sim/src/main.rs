@@ -11,6 +11,7 @@ use canid_firmware::host::{
 };
 use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::FirmwareConfig;
+use canid_host_sim::animation::{parse_speed, unfinished_touchdowns, write_animation, Fall, Run};
 use canid_host_sim::can::{CanLink, Timing};
 use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
@@ -18,6 +19,7 @@ use canid_host_sim::faults::{Direction, Fault, FaultyLink};
 use canid_host_sim::files::load_table;
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::{plot_run, RunFiles};
+use canid_host_sim::terrain::parse_gap;
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
 use canid_host_sim::{Failure, SimError};
 use canid_shared::protocol::CONTROL_PERIOD_US;
@@ -39,7 +41,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Bound in closed loop from the u1 limit cycle; print a table per step and
-    /// write trajectory.csv and bound.png.
+    /// write trajectory.csv, bus.log, bound.png and the animation bound.gif.
     Bound(BoundArgs),
     /// Print the bus budget: every message's worst-case frame length with
     /// bit stuffing, frames per control cycle, and the utilisation of a
@@ -208,6 +210,20 @@ struct BoundArgs {
     /// Which way the fault acts.
     #[arg(long, value_enum, default_value_t = Direction::ToFirmware, requires = "fault")]
     fault_direction: Direction,
+    /// Do not write the animation bound.gif.
+    #[arg(long)]
+    no_animation: bool,
+    /// Playback speed of bound.gif: 1 is real time (30 frames per
+    /// simulated second), 0.25 four times slower (0.01 to 100). The GIF
+    /// holds at most 60 s of playback.
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_parser = parse_speed,
+        allow_hyphen_values = true,
+        conflicts_with = "no_animation"
+    )]
+    animation_speed: f64,
 }
 
 /// The committed mesh table.
@@ -236,27 +252,6 @@ fn usage_error(message: impl std::fmt::Display) -> ! {
     Cli::command()
         .error(clap::error::ErrorKind::ArgumentConflict, message)
         .exit()
-}
-
-fn parse_gap(s: &str) -> Result<(f64, f64), String> {
-    let (a, b) = s
-        .split_once(':')
-        .ok_or_else(|| format!("'{s}': expected X_NEAR:WIDTH, e.g. 1.0:0.3"))?;
-    let x_near: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{a}': X_NEAR is not a number"))?;
-    let width: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{b}': WIDTH is not a number"))?;
-    if !(x_near.is_finite() && (0.0..=100.0).contains(&x_near)) {
-        return Err(format!("X_NEAR {x_near}: must be between 0 and 100 m"));
-    }
-    if !(width.is_finite() && width > 0.0 && width <= 10.0) {
-        return Err(format!("WIDTH {width}: must be above 0 and at most 10 m"));
-    }
-    Ok((x_near, width))
 }
 
 fn print_row(model: &Model, index: usize, s: &StepRecord) {
@@ -308,6 +303,8 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         time_scale,
         fault,
         fault_direction,
+        no_animation,
+        animation_speed,
     } = a;
     let fault = match fault.map(|f| Fault::parse(&f, fault_direction)) {
         Some(Err(e)) => usage_error(format!("--fault {e}")),
@@ -396,6 +393,10 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         }
     };
     let mut files = RunFiles::create(&out, can.as_deref().unwrap_or("loopback"))?;
+    if !no_animation {
+        files = files.with_animation()?;
+    }
+    let title = run_title(&gaps, open_loop, can.is_some());
     let mut cl = ClosedLoop::with_link(
         model.clone(),
         terrain.clone(),
@@ -427,7 +428,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let wall = std::time::Instant::now();
     let mut records = Vec::new();
     let mut plotted: Vec<TickSample> = Vec::new();
-    let mut fell = false;
+    let mut fell = None;
     let mut write_error = None;
     for k in 0..steps as usize {
         let step = cl.run_step();
@@ -468,11 +469,9 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
                     k + 1,
                     cl.sim.state.time
                 );
-                fell = true;
+                fell = Some(Fall::of(&cl, &failure));
+                break;
             }
-        }
-        if fell {
-            break;
         }
     }
     let wall_s = wall.elapsed().as_secs_f64();
@@ -494,36 +493,88 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
     );
+    let unfinished = match fell {
+        Some(_) => unfinished_touchdowns(&cl),
+        None => Vec::new(),
+    };
     let written = match write_error {
         Some(e) => Err(e),
-        None => write_outputs(files, &model, &plotted, &records, &terrain),
+        None => write_outputs(
+            files,
+            &Run {
+                model: &model,
+                samples: &plotted,
+                steps: &records,
+                unfinished_touchdowns: &unfinished,
+                terrain: &terrain,
+                fall: fell.as_ref(),
+                title: &title,
+            },
+            animation_speed,
+        ),
     };
-    match (fell, written) {
+    match (fell.is_some(), written) {
         (true, written) => Ok(Outcome::Fell(written.err())),
         (false, written) => written.map(|_| Outcome::Completed),
     }
 }
 
-/// Finishes the streamed files and draws the plot (of the plotted ticks
-/// and the steps within them).
-fn write_outputs(
-    files: RunFiles,
-    model: &Model,
-    plotted: &[TickSample],
-    records: &[StepRecord],
-    terrain: &Terrain,
-) -> Result<(), SimError> {
+/// The run's name on the animation's frames.
+fn run_title(gaps: &[(f64, f64)], open_loop: bool, can: bool) -> String {
+    let mut title = String::from("canid bound");
+    for (x_near, width) in gaps {
+        title.push_str(&format!(", gap {x_near}:{width}"));
+    }
+    if !gaps.is_empty() && !can {
+        title.push_str(if open_loop {
+            ", open loop"
+        } else {
+            ", replanning"
+        });
+    }
+    title
+}
+
+/// Finishes the streamed files, draws the plot (of the plotted ticks and
+/// the steps within them) and the animation (of the same).
+fn write_outputs(files: RunFiles, run: &Run, speed: f64) -> Result<(), SimError> {
     let png_path = files.png.clone();
+    let gif_path = files.gif.clone();
     let (csv_path, log_path) = files.finish()?;
     canid_host_sim::say!("wrote {} (candump -l format)", log_path.display());
-    let end = plotted.last().map_or(0.0, |t| t.time);
-    let steps: Vec<StepRecord> = records
+    let end = run.samples.last().map_or(0.0, |t| t.time);
+    let steps: Vec<StepRecord> = run
+        .steps
         .iter()
         .filter(|r| r.start_time <= end)
         .cloned()
         .collect();
-    plot_run(&png_path, model, plotted, &steps, terrain)?;
+    plot_run(&png_path, run.model, run.samples, &steps, run.terrain)?;
     canid_host_sim::say!("wrote {} and {}", csv_path.display(), png_path.display());
+    if let Some(gif_path) = gif_path {
+        // A fall past the plotted ticks is not shown.
+        let fall = run.fall.filter(|f| f.time <= end + 0.01);
+        let wall = std::time::Instant::now();
+        let w = write_animation(
+            &gif_path,
+            &Run {
+                steps: &steps,
+                fall,
+                ..*run
+            },
+            speed,
+        )?;
+        let bytes = std::fs::metadata(&gif_path).map_or(0, |m| m.len());
+        canid_host_sim::say!(
+            "wrote {} ({} frames, {:.3} s simulated, {:.2} s of playback, {} KB) in {:.3} s",
+            gif_path.display(),
+            w.frames,
+            w.simulated_s,
+            w.duration_s,
+            bytes / 1000,
+            wall.elapsed().as_secs_f64()
+        );
+    }
     Ok(())
 }
 

@@ -90,6 +90,24 @@ enum Command {
         /// two): 16384 as the host firmware, 2048 as the board's.
         #[arg(long, default_value = "16384", value_parser = canid_firmware::host::parse_planner_nodes)]
         planner_nodes: canid_firmware::capacity::PlannerCapacity,
+        /// Instead of the grid, run only this case (repeatable) and write
+        /// the animation of each of its runs, as bound's bound.gif, to
+        /// --animation-dir: gap-X_NEAR-WIDTH-open-loop.gif (when A*
+        /// planned) and gap-X_NEAR-WIDTH-replan.gif.
+        #[arg(long, value_name = "X_NEAR:WIDTH", value_parser = canid_host_sim::terrain::parse_gap)]
+        animate: Vec<(f64, f64)>,
+        /// Where --animate writes.
+        #[arg(long, default_value = "runs/sweep", requires = "animate")]
+        animation_dir: PathBuf,
+        /// Playback speed of --animate's GIFs: 1 is real time (0.01 to 100).
+        #[arg(
+            long,
+            default_value_t = 1.0,
+            value_parser = canid_host_sim::animation::parse_speed,
+            allow_hyphen_values = true,
+            requires = "animate"
+        )]
+        animation_speed: f64,
     },
     /// The step-length controllers of paper Sec. III-B: Newton-Raphson with
     /// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
@@ -570,6 +588,32 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             samples,
         } => mesh(dthr, out, limit_cycles, max_nodes, samples),
         Command::Sweep {
+            mesh,
+            limit_cycles,
+            no_recovery,
+            paper_planner,
+            planner_nodes,
+            animate,
+            animation_dir,
+            animation_speed,
+            ..
+        } if !animate.is_empty() => canid_mesh_tables::watch::animate_cases(
+            &animate,
+            &mesh,
+            &limit_cycles,
+            &canid_mesh_tables::sweep::SweepPlanner {
+                config: if paper_planner {
+                    canid_firmware::PlannerConfig::paper()
+                } else {
+                    canid_firmware::PlannerConfig::default()
+                },
+                recover: !no_recovery,
+                capacity: planner_nodes,
+            },
+            &animation_dir,
+            animation_speed,
+        ),
+        Command::Sweep {
             out,
             mesh,
             step,
@@ -579,6 +623,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             off_grid,
             seed,
             planner_nodes,
+            ..
         } => sweep(
             out,
             mesh,

@@ -8,7 +8,7 @@ use canid_firmware::host::{navigator_with, plan_with};
 use canid_firmware::planner::GapTask;
 use canid_firmware::FirmwareConfig;
 use canid_firmware::{PlanMode, PlannerConfig};
-use canid_host_sim::closed_loop::ClosedLoop;
+use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
 use canid_host_sim::model::split;
 use canid_host_sim::simulation::ContactEvent;
 use canid_host_sim::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
@@ -98,6 +98,30 @@ fn verify(
     mode: PlanMode,
     planner: &SweepPlanner,
 ) -> Verification {
+    verify_logged(table, start, terrain, far, mode, planner, false).0
+}
+
+/// A verification run kept to be watched (`sweep --animate`).
+pub struct VerifiedRun {
+    /// The closed loop as the run left it, its ticks logged.
+    pub closed_loop: ClosedLoop,
+    /// The steps it completed.
+    pub steps: Vec<StepRecord>,
+    /// Why it fell, if it did.
+    pub fell: Option<String>,
+}
+
+/// The closed-loop verification of a plan through `terrain` (`far`: the
+/// last gap's far edge); with `log`, also the run itself, every tick logged.
+pub fn verify_logged(
+    table: MeshTable<'static>,
+    start: &ApexState,
+    terrain: &Terrain,
+    far: f64,
+    mode: PlanMode,
+    planner: &SweepPlanner,
+    log: bool,
+) -> (Verification, Option<VerifiedRun>) {
     let navigator = navigator_with(
         table,
         planner.config,
@@ -114,6 +138,10 @@ fn verify(
         ControllerId::PRIMARY,
     )
     .with_navigator(navigator);
+    if log {
+        cl = cl.with_trajectory();
+    }
+    let mut records = Vec::new();
     let gaps = terrain.gaps().to_vec();
     let mut clearance = f64::INFINITY;
     let mut after = 0;
@@ -124,7 +152,11 @@ fn verify(
             Ok(step) => {
                 steps += 1;
                 clearance = clearance.min(edge_distance(step.footholds.iter(), &gaps));
-                if step.end[canid_shared::Coordinate::X1.index()] > far {
+                let past = step.end[canid_shared::Coordinate::X1.index()] > far;
+                if log {
+                    records.push(step);
+                }
+                if past {
                     after += 1;
                     if after >= STEPS_AFTER_GAP {
                         break;
@@ -140,7 +172,12 @@ fn verify(
             }
         }
     }
-    Verification {
+    let run = log.then(|| VerifiedRun {
+        closed_loop: cl,
+        steps: records,
+        fell: failure.clone(),
+    });
+    let verification = Verification {
         success: failure.is_none() && after >= STEPS_AFTER_GAP,
         failure: failure.or_else(|| {
             (after < STEPS_AFTER_GAP).then(|| {
@@ -149,7 +186,33 @@ fn verify(
         }),
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
-    }
+    };
+    (verification, run)
+}
+
+/// A case's ground: the first gap's near and far edges (merged with any
+/// gap it touches), the last gap's far edge, and the terrain (flat without
+/// gaps), m.
+pub fn case_ground(start: &ApexState, gaps: &[(f64, f64)]) -> (f64, f64, f64, Terrain) {
+    let model = Model::new(ModelParams::CANID);
+    let x = start.to_state(0.0);
+    let front_toe = model.toe_position(Leg::Front, &split(&x).0)[0];
+    let near = front_toe + gaps.first().map_or(0.0, |g| g.0);
+    let terrain = Terrain::with_gaps(
+        gaps.iter()
+            .filter(|g| g.1 > 0.0)
+            .map(|&(x_near, width)| Gap {
+                start: front_toe + x_near,
+                width,
+            })
+            .collect(),
+    );
+    let (near, first_far) = terrain
+        .gaps()
+        .first()
+        .map_or((near, near), |g| (g.start, g.end()));
+    let far = terrain.gaps().last().map_or(near, |g| g.end());
+    (near, first_far, far, terrain)
 }
 
 /// The gaps of one case: (x_near, width) each, x_near ahead of the front toe
@@ -164,26 +227,8 @@ pub fn run_case(
     gaps: &[(f64, f64)],
     planner: &SweepPlanner,
 ) -> SweepCase {
-    let model = Model::new(ModelParams::CANID);
-    let x = start.to_state(0.0);
-    let front_toe = model.toe_position(Leg::Front, &split(&x).0)[0];
     let (x_near, w_gap) = gaps.first().copied().unwrap_or((0.0, 0.0));
-    let near = front_toe + x_near;
-    let terrain = Terrain::with_gaps(
-        gaps.iter()
-            .filter(|g| g.1 > 0.0)
-            .map(|&(x_near, width)| Gap {
-                start: front_toe + x_near,
-                width,
-            })
-            .collect(),
-    );
-    // The first gap as the terrain has it (merged with any it touches).
-    let (near, first_far) = terrain
-        .gaps()
-        .first()
-        .map_or((near, near), |g| (g.start, g.end()));
-    let far = terrain.gaps().last().map_or(near, |g| g.end());
+    let (near, first_far, far, terrain) = case_ground(start, gaps);
     let gap = GapTask {
         near_edge: near as f32,
         far_edge: first_far as f32,
