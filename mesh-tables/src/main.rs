@@ -9,6 +9,8 @@ use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod four_dof_cli;
+
 #[derive(Parser)]
 #[command(
     name = "canid-mesh-tables",
@@ -37,20 +39,32 @@ enum Command {
     /// Mesh the reachable apex states (paper Alg. 1) and write the compact
     /// table the planner and the firmware read.
     Mesh {
-        /// Distance threshold d_thr of eq. (1), in units of sigma (the paper's
-        /// 0.5 makes a mesh too large for us: see the README).
-        #[arg(long, default_value_t = 2.0, value_parser = parse_dthr)]
-        dthr: f64,
-        /// Stop with an error when the mesh grows past this many nodes.
-        #[arg(long, default_value_t = 65_000)]
-        max_nodes: usize,
+        /// The model: the 8-DOF table (Sec. IV) or the 4-DOF mesh of
+        /// Sec. III-C (writes results/4dof/mesh.json).
+        #[arg(long, value_enum, default_value_t = ModelKind::EightDof)]
+        model: ModelKind,
+        /// Distance threshold d_thr of eq. (1), in units of sigma (8-DOF
+        /// default 2: the paper's 0.5 makes a mesh too large for us, see the
+        /// README; 4-DOF default 0.2: the paper's 5e-3 does not close, see the
+        /// README).
+        #[arg(long, value_parser = parse_dthr)]
+        dthr: Option<f64>,
+        /// Stop with an error when the mesh grows past this many nodes (4-DOF
+        /// default 30000).
+        #[arg(long)]
+        max_nodes: Option<usize>,
+        /// The 4-DOF controllers (their fixed points seed the mesh).
+        #[arg(long, default_value = "results/4dof/controllers.json")]
+        controllers: PathBuf,
         /// Starts each transition is simulated from (the node's own state
         /// and states in its cell), for the table's risk and spreads.
         #[arg(long, default_value_t = canid_mesh_tables::mesh::samples::SAMPLES, value_parser = parse_samples)]
         samples: usize,
-        /// Where to write the table.
-        #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
-        out: PathBuf,
+        /// Where to write the table (8-DOF; default
+        /// mesh-tables/tables/canid8.mesh) or the summary (4-DOF; default
+        /// results/4dof/mesh.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// The limit-cycle file whose u1 fixed point seeds the mesh.
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
@@ -138,7 +152,7 @@ fn nominal_sample(
 ) -> Result<(), MeshToolError> {
     use canid_mesh_tables::four_dof::sample::{sample_nominal, SampleBox};
     use canid_mesh_tables::four_dof::section::StepMap;
-    let ModelKind::FourDof = model;
+    four_dof_only("nominal-sample", model)?;
     let start = std::time::Instant::now();
     let sample = sample_nominal(&StepMap::paper(), &SampleBox::default(), samples, seed, 40);
     canid_host_sim::say!(
@@ -187,7 +201,7 @@ fn controllers(
     use canid_mesh_tables::four_dof::search::{SearchSettings, StateUpdate};
     use canid_mesh_tables::four_dof::section::StepMap;
     use canid_mesh_tables::four_dof::study::{run_study, StudySettings, WarmStart};
-    let ModelKind::FourDof = model;
+    four_dof_only("controllers", model)?;
     let settings = StudySettings {
         warm_start: if from_nominal {
             WarmStart::Nominal
@@ -227,6 +241,19 @@ enum ModelKind {
     /// The 4-DOF model of paper Sec. III.
     #[value(name = "4dof")]
     FourDof,
+    /// The 8-DOF model of paper Sec. IV.
+    #[value(name = "8dof")]
+    EightDof,
+}
+
+/// The error for a command that has no 8-DOF form.
+fn four_dof_only(command: &str, model: ModelKind) -> Result<(), MeshToolError> {
+    match model {
+        ModelKind::FourDof => Ok(()),
+        ModelKind::EightDof => Err(MeshToolError::Argument(format!(
+            "{command} --model 8dof: only the 4-DOF model has this command"
+        ))),
+    }
 }
 
 /// The paper's guaranteed width for the 8-DOF maneuvers (Fig. 10's black
@@ -565,12 +592,33 @@ fn mesh(
 fn run(cli: Cli) -> Result<(), MeshToolError> {
     match cli.command {
         Command::Mesh {
+            model: ModelKind::EightDof,
             dthr,
             out,
             limit_cycles,
             max_nodes,
             samples,
-        } => mesh(dthr, out, limit_cycles, max_nodes, samples),
+            controllers: _,
+        } => mesh(
+            dthr.unwrap_or(2.0),
+            out.unwrap_or_else(|| "mesh-tables/tables/canid8.mesh".into()),
+            limit_cycles,
+            max_nodes.unwrap_or(65_000),
+            samples,
+        ),
+        Command::Mesh {
+            model: ModelKind::FourDof,
+            dthr,
+            out,
+            max_nodes,
+            controllers,
+            ..
+        } => four_dof_cli::mesh(
+            dthr.unwrap_or(canid_mesh_tables::four_dof::mesh::DISTANCE_THRESHOLD),
+            max_nodes.unwrap_or(four_dof_cli::MAX_NODES),
+            &controllers,
+            &out.unwrap_or_else(|| "results/4dof/mesh.json".into()),
+        ),
         Command::Sweep {
             out,
             mesh,
@@ -763,6 +811,10 @@ fn parse_positive(s: &str) -> Result<f64, String> {
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e @ MeshToolError::Argument(_)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

@@ -13,10 +13,12 @@
 //! * [`search`]: Alg. 3 (Newton-Raphson, Armijo) and Fig. 4's process.
 //! * [`study`]: the nine controllers, as in `results/4dof/controllers.json`.
 //! * [`report`]: the study as a table.
+//! * [`mesh`]: the mesh of Sec. III-C (Alg. 1 over the nine controllers).
 
 pub mod control;
 pub mod cost;
 pub mod fixed_point;
+pub mod mesh;
 pub mod model;
 pub mod nominal;
 pub mod report;

@@ -20,6 +20,7 @@
 
 pub mod canid8;
 pub mod samples;
+pub mod walks;
 
 use crate::MeshToolError;
 use canid_shared::mesh_table::{FailureCode, Successor, Transition, MAX_SCALED};
@@ -160,14 +161,52 @@ pub fn generate<const N: usize, M: SectionMap<N>>(
     keep_mapped: usize,
     progress: &dyn Progress,
 ) -> Result<Mesh<N>, MeshToolError> {
+    generate_from_seeds(
+        map,
+        core::slice::from_ref(seed),
+        distance_threshold,
+        mean,
+        sigma,
+        max_nodes,
+        keep_mapped,
+        progress,
+    )
+}
+
+/// Alg. 1 from several seeds (paper Sec. III-C: the nine controllers'
+/// fixed points; the failure state is always there, as
+/// [`Successor::Failed`]). The seeds are the first layer, in order (node 0
+/// is `seeds[0]`); a seed within `distance_threshold` of an earlier one is
+/// that node, not a new one. With one seed this is [`generate`].
+#[allow(clippy::too_many_arguments)]
+pub fn generate_from_seeds<const N: usize, M: SectionMap<N>>(
+    map: &M,
+    seeds: &[[f64; N]],
+    distance_threshold: f64,
+    mean: [f64; N],
+    sigma: [f64; N],
+    max_nodes: usize,
+    keep_mapped: usize,
+    progress: &dyn Progress,
+) -> Result<Mesh<N>, MeshToolError> {
     let max_nodes = max_nodes.min(MAX_NODES);
     let c = map.controller_count();
     let thr2 = distance_threshold * distance_threshold;
-    let mut nodes = vec![*seed];
-    let mut mapped: Vec<Vec<[f64; N]>> = vec![Vec::new()];
-    let mut zs = vec![scaled(seed, &mean, &sigma)];
-    let mut transitions: Vec<Option<Transition>> = vec![None; c];
-    let mut layer: Vec<usize> = vec![0];
+    let mut nodes: Vec<[f64; N]> = Vec::new();
+    let mut zs: Vec<[f64; N]> = Vec::new();
+    for seed in seeds {
+        let z = scaled(seed, &mean, &sigma);
+        if nearest_in(&zs, 0..zs.len(), &z).1 > thr2 {
+            nodes.push(*seed);
+            zs.push(z);
+        }
+    }
+    if nodes.is_empty() {
+        return Err(MeshToolError::Internal("Alg. 1 needs a seed"));
+    }
+    let mut mapped: Vec<Vec<[f64; N]>> = vec![Vec::new(); nodes.len()];
+    let mut transitions: Vec<Option<Transition>> = vec![None; c * nodes.len()];
+    let mut layer: Vec<usize> = (0..nodes.len()).collect();
     let mut done = 0u64;
     while !layer.is_empty() {
         let frozen = nodes.len();
@@ -323,6 +362,29 @@ mod tests {
                 })
             })
         }
+    }
+
+    #[test]
+    fn several_seeds_are_the_first_layer_and_near_ones_merge() {
+        // Seeds 0, 0.2 (within d_thr 0.5 of 0: merged) and 10.5.
+        let mesh = generate_from_seeds(
+            &Walk,
+            &[[0.0], [0.2], [10.5]],
+            0.5,
+            [0.0],
+            [1.0],
+            1000,
+            0,
+            &(),
+        )
+        .expect("mesh");
+        assert_eq!(mesh.nodes[..2], [[0.0], [10.5]]);
+        // The first layer's successors follow both seeds, in seed order.
+        assert_eq!(mesh.nodes[2..6], [[1.0], [2.0], [11.5], [12.5]]);
+        let one = generate(&Walk, &[0.0], 0.5, [0.0], [1.0], 1000, 4, &()).expect("mesh");
+        let same =
+            generate_from_seeds(&Walk, &[[0.0]], 0.5, [0.0], [1.0], 1000, 4, &()).expect("mesh");
+        assert_eq!(one, same);
     }
 
     #[test]
