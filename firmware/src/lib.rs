@@ -11,7 +11,8 @@
 //! * [`leg`]: swing-leg PD to the touchdown angle (eq. 26).
 //! * [`stance`]: rear-stance ground-force direction control (eq. 27).
 //! * [`phase`]: the gait phase machine and the apex (Poincare section) detector.
-//! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30), bounded memory.
+//! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30; or the 4-DOF eqs. 10-13), bounded memory.
+//! * [`plan_graph`]: what A* needs of a mesh (the table implements it).
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
 //! * [`feedback`]: the step-to-step apex feedback of the stabilized controller set.
@@ -29,6 +30,7 @@ pub mod leg;
 pub mod link;
 pub mod navigator;
 pub mod phase;
+pub mod plan_graph;
 pub mod planner;
 pub mod schedule;
 pub mod spine;
@@ -42,5 +44,6 @@ pub use link::RobotLink;
 pub use navigator::NavigatorStats;
 pub use navigator::{ApexObservation, ApexPlanner, Navigator, NoPlanner, PlanMode};
 pub use phase::{GaitPhase, PhaseMachine};
-pub use planner::{GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};
+pub use plan_graph::PlanGraph;
+pub use planner::{CostTerms, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};
 pub use schedule::ControllerSchedule;

@@ -24,8 +24,14 @@
 //!
 //! CLOSED holds (node, hip position in 1 cm bins): two sequences that reach
 //! the same node at the same place are one.
+//!
+//! The search runs over any [`PlanGraph`]: the firmware's mesh table and
+//! the offline 4-DOF mesh. [`CostTerms`] picks the cost: eqs. (29-30) of
+//! the 8-DOF study (with the risk terms above), or the 4-DOF study's eqs.
+//! (10-13) with its goal [`Goal::Crossed`] ([`PlannerConfig::four_dof`]).
 
-use canid_shared::mesh_table::{scaled_distance, MeshTable, Successor, Transition, STATE_DIM};
+use crate::plan_graph::PlanGraph;
+use canid_shared::mesh_table::{Successor, Transition};
 use canid_shared::ControllerId;
 use core::fmt;
 use heapless::binary_heap::{BinaryHeap, Min};
@@ -44,13 +50,29 @@ pub struct GapTask {
     pub far_edge: f32,
 }
 
-/// Where a plan may end.
+/// Where a plan may end (always with the rear hip past the far edge).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Goal {
     /// The paper's: within the goal radius of the limit-cycle node.
     NearLimitCycle,
     /// A node verified to keep bounding under u1 (the table's goal flag).
     Verified,
+    /// The 4-DOF study's (Sec. III-C, "leaping over a gap"): the last
+    /// step's rear foothold is past the far edge, so both toes are across.
+    Crossed,
+}
+
+/// Which cost terms A* adds up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CostTerms {
+    /// The 8-DOF study's eqs. (29-30): `g += 1 + alpha / dx_gap (+ risk)`,
+    /// `h = beta * distance to the limit cycle + (x_far - x1) / mu_dx`.
+    Eq29And30,
+    /// The 4-DOF study's eqs. (10-13): `g += 1 / min(d_rg, d_fg)` (eq. 13,
+    /// the least distance of the step's footholds to a gap edge: eqs. 10-11
+    /// with d_g the nearer edge), `h = 1 / d_f` (eq. 12, d_f the front
+    /// foothold's distance from the start; 0 before the first step).
+    Eq10To13,
 }
 
 /// Planner weights and limits.
@@ -78,6 +100,8 @@ pub struct PlannerConfig {
     pub use_spread: bool,
     /// Extra clearance around every foothold, m.
     pub margin: f32,
+    /// The cost terms.
+    pub costs: CostTerms,
 }
 
 impl Default for PlannerConfig {
@@ -109,6 +133,18 @@ impl PlannerConfig {
             max_risk: 1.0,
             use_spread: false,
             margin: 0.0,
+            costs: CostTerms::Eq29And30,
+        }
+    }
+
+    /// The 4-DOF study's planner (Sec. III-C): eqs. (10-13) on the nominal
+    /// transitions, the goal both toes across the gap.
+    pub const fn four_dof() -> PlannerConfig {
+        PlannerConfig {
+            max_steps: 24,
+            goal: Goal::Crossed,
+            costs: CostTerms::Eq10To13,
+            ..PlannerConfig::paper()
         }
     }
 }
@@ -134,11 +170,11 @@ impl fmt::Display for NoPlan {
     }
 }
 
-/// One planned step.
+/// One planned step (`C`: how the mesh names a controller).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlannedStep {
+pub struct PlannedStep<C = ControllerId> {
     /// The controller.
-    pub controller: ControllerId,
+    pub controller: C,
     /// Predicted footholds [rear, front], relative to the start rear hip, m.
     pub footholds: [Option<f32>; 2],
     /// Predicted rear hip position at the step's end apex, m.
@@ -147,9 +183,9 @@ pub struct PlannedStep {
 
 /// A plan.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Plan {
+pub struct Plan<C = ControllerId> {
     /// The steps, in order.
-    pub steps: Vec<PlannedStep, MAX_PLAN_STEPS>,
+    pub steps: Vec<PlannedStep<C>, MAX_PLAN_STEPS>,
     /// Least predicted foothold distance to a gap edge, m: in the worst
     /// case of the stored spreads and the margin when the planner uses them.
     pub min_clearance: f32,
@@ -252,44 +288,61 @@ impl<const N: usize> Planner<N> {
         }
     }
 
-    fn heuristic(
-        &self,
-        z: &[f32; STATE_DIM],
-        goal: &[f32; STATE_DIM],
+    /// Eq. (30) (`Eq29And30`) or eq. (12) (`Eq10To13`) at a search node.
+    #[allow(clippy::too_many_arguments)]
+    fn heuristic<G: PlanGraph>(
+        table: &G,
+        node: usize,
+        front_foothold: Option<f32>,
         hip: f32,
         gap: &GapTask,
-        beta: f32,
+        config: &PlannerConfig,
         mu: f32,
     ) -> f32 {
-        let mut h = beta * libm::sqrtf(scaled_distance(z, goal));
-        if hip < gap.far_edge {
-            h += (gap.far_edge - hip) / mu;
+        match config.costs {
+            CostTerms::Eq29And30 => {
+                let goal = table.limit_cycle_node();
+                let mut h = config.beta * libm::sqrtf(table.distance2(node, goal));
+                if hip < gap.far_edge {
+                    h += (gap.far_edge - hip) / mu;
+                }
+                h
+            }
+            CostTerms::Eq10To13 => front_foothold.map_or(0.0, |d_f| 1.0 / d_f.max(1e-3)),
         }
-        h
+    }
+
+    /// The path cost after a step from a node of cost `g`: eq. (29) (plus
+    /// the risk term) or eq. (13).
+    fn step_cost(config: &PlannerConfig, g: f32, clearance: f32, risk: f32) -> f32 {
+        match config.costs {
+            CostTerms::Eq29And30 => {
+                g + 1.0 + config.alpha / clearance.max(1e-3) + config.risk_weight * risk
+            }
+            CostTerms::Eq10To13 => g + 1.0 / clearance.max(1e-3),
+        }
     }
 
     /// Plans from mesh node `start` across `gap`.
-    pub fn plan(
+    pub fn plan<G: PlanGraph>(
         &mut self,
-        table: &MeshTable<'_>,
+        table: &G,
         start: usize,
         gap: &GapTask,
         config: &PlannerConfig,
-    ) -> Result<Plan, NoPlan> {
+    ) -> Result<Plan<G::Controller>, NoPlan> {
         if start >= table.node_count() {
             return Err(NoPlan::BadStart);
         }
         self.pool.clear();
         self.open.clear();
         self.closed.clear();
-        let header = table.header();
-        let goal_node = header.limit_cycle_node as usize;
-        let goal_z = table.scaled_state(goal_node);
-        let radius = config.goal_radius.unwrap_or(header.distance_threshold);
+        let goal_node = table.limit_cycle_node();
+        let radius = config.goal_radius.unwrap_or(table.distance_threshold());
         let radius2 = radius * radius;
         let mu = config
             .mean_advance
-            .unwrap_or(header.mean_hip_advance)
+            .unwrap_or(table.mean_hip_advance())
             .max(1e-3);
         let controllers = table.controller_count();
         let root = SearchNode {
@@ -302,14 +355,7 @@ impl<const N: usize> Planner<N> {
             footholds: [None, None],
             clearance: f32::INFINITY,
         };
-        let h0 = self.heuristic(
-            &table.scaled_state(start),
-            &goal_z,
-            0.0,
-            gap,
-            config.beta,
-            mu,
-        );
+        let h0 = Self::heuristic(table, start, None, 0.0, gap, config, mu);
         self.pool
             .push(root)
             .map_err(|_| NoPlan::SearchMemoryExhausted)?;
@@ -329,13 +375,15 @@ impl<const N: usize> Planner<N> {
             self.closed
                 .insert(key)
                 .map_err(|_| NoPlan::SearchMemoryExhausted)?;
-            let z = table.scaled_state(current.node as usize);
             let at_goal = match config.goal {
-                Goal::NearLimitCycle => scaled_distance(&z, &goal_z) <= radius2,
+                Goal::NearLimitCycle => {
+                    table.distance2(current.node as usize, goal_node) <= radius2
+                }
                 Goal::Verified => table.is_goal(current.node as usize),
+                Goal::Crossed => current.footholds[0].is_some_and(|r| r >= gap.far_edge),
             };
             if current.hip >= gap.far_edge && at_goal {
-                return Ok(self.unwind(entry.index, expanded, current.g));
+                return Ok(self.unwind(table, entry.index, expanded, current.g));
             }
             expanded += 1;
             if current.steps as usize >= config.max_steps.min(MAX_PLAN_STEPS) {
@@ -362,16 +410,9 @@ impl<const N: usize> Planner<N> {
                     continue;
                 }
                 let worst = clearance(&intervals, gap);
-                let g =
-                    current.g + 1.0 + config.alpha / worst.max(1e-3) + config.risk_weight * risk;
-                let h = self.heuristic(
-                    &table.scaled_state(next as usize),
-                    &goal_z,
-                    hip,
-                    gap,
-                    config.beta,
-                    mu,
-                );
+                let g = Self::step_cost(config, current.g, worst, risk);
+                let front = t.front_foothold.map(|x| x + current.hip);
+                let h = Self::heuristic(table, next as usize, front, hip, gap, config, mu);
                 let index = self.pool.len() as u16;
                 self.pool
                     .push(SearchNode {
@@ -399,8 +440,14 @@ impl<const N: usize> Planner<N> {
         Err(NoPlan::Infeasible)
     }
 
-    fn unwind(&self, mut index: u16, expanded: u32, cost: f32) -> Plan {
-        let mut reversed: Vec<PlannedStep, MAX_PLAN_STEPS> = Vec::new();
+    fn unwind<G: PlanGraph>(
+        &self,
+        table: &G,
+        mut index: u16,
+        expanded: u32,
+        cost: f32,
+    ) -> Plan<G::Controller> {
+        let mut reversed: Vec<PlannedStep<G::Controller>, MAX_PLAN_STEPS> = Vec::new();
         let mut min_clearance = f32::INFINITY;
         while index != ROOT {
             let n = self.pool[index as usize];
@@ -410,7 +457,7 @@ impl<const N: usize> Planner<N> {
             min_clearance = min_clearance.min(n.clearance);
             // Plans are at most MAX_PLAN_STEPS long by construction.
             let _ = reversed.push(PlannedStep {
-                controller: ControllerId::new(n.controller).unwrap_or(ControllerId::PRIMARY),
+                controller: table.controller(n.controller as usize),
                 footholds: n.footholds,
                 hip_after: n.hip,
             });

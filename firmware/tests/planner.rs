@@ -104,6 +104,7 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> O
         let at_goal = match config.goal {
             Goal::NearLimitCycle => d2 <= 0.25,
             Goal::Verified => t.is_goal(node as usize),
+            Goal::Crossed => panic!("the reference search has no foothold goal"),
         };
         hip8 as f32 * EIGHTH >= gap.far_edge && at_goal
     };

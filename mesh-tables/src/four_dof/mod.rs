@@ -14,6 +14,7 @@
 //! * [`study`]: the nine controllers, as in `results/4dof/controllers.json`.
 //! * [`report`]: the study as a table.
 //! * [`mesh`]: the mesh of Sec. III-C (Alg. 1 over the nine controllers).
+//! * [`sweep`]: the A* of eqs. (10-13) over it and Fig. 5's sweep.
 
 pub mod control;
 pub mod cost;
@@ -27,3 +28,4 @@ pub mod search;
 pub mod section;
 pub mod simulation;
 pub mod study;
+pub mod sweep;
