@@ -135,9 +135,8 @@ impl<const N: usize> Navigator<'_, N> {
                 canid_shared::mesh_table::scaled_distance(&z, &self.table.scaled_state(lc))
                     <= radius * radius
             }
-            // The 4-DOF rule asks only that the toes are across: once past
-            // the gap, any node will do.
-            Goal::Crossed => true,
+            // The 4-DOF rule's node part (its foothold part is the planner's).
+            Goal::Crossed => self.table.is_goal(node),
         }
     }
 }

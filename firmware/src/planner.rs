@@ -58,7 +58,9 @@ pub enum Goal {
     /// A node verified to keep bounding under u1 (the table's goal flag).
     Verified,
     /// The 4-DOF study's (Sec. III-C, "leaping over a gap"): the last
-    /// step's rear foothold is past the far edge, so both toes are across.
+    /// step's rear foothold is past the far edge, so both toes are across,
+    /// at a goal node of the graph ([`PlanGraph::is_goal`]: for the 4-DOF
+    /// mesh, one the nominal controller keeps bounding from).
     Crossed,
 }
 
@@ -380,7 +382,10 @@ impl<const N: usize> Planner<N> {
                     table.distance2(current.node as usize, goal_node) <= radius2
                 }
                 Goal::Verified => table.is_goal(current.node as usize),
-                Goal::Crossed => current.footholds[0].is_some_and(|r| r >= gap.far_edge),
+                Goal::Crossed => {
+                    current.footholds[0].is_some_and(|r| r >= gap.far_edge)
+                        && table.is_goal(current.node as usize)
+                }
             };
             if current.hip >= gap.far_edge && at_goal {
                 return Ok(self.unwind(table, entry.index, expanded, current.g));

@@ -56,7 +56,7 @@ impl PlanGraph for Line {
         0.5
     }
     fn is_goal(&self, _: usize) -> bool {
-        false
+        true
     }
     fn controller(&self, index: usize) -> u8 {
         index as u8

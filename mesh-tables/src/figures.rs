@@ -126,3 +126,69 @@ pub fn guaranteed_width_plot(path: &Path, lines: &[WidthLine]) -> Result<(), Mes
         .map_err(|e| err(path, e))?;
     root.present().map_err(|e| err(path, e))
 }
+
+/// A Fig. 10 line with its style: dashed or solid.
+pub type StyledLine<'a> = (&'a str, &'a [(f64, f64)], RGBColor, bool);
+
+/// Fig. 10 as the paper draws it: the feasible cases of the 4-DOF sweep
+/// (green dots) and the guaranteed-width lines, each a staircase (the
+/// guarantee holds from each lookahead on), dashed where asked.
+pub fn feasible_set_plot(
+    path: &Path,
+    feasible: &[(f64, f64)],
+    lines: &[StyledLine],
+) -> Result<(), MeshToolError> {
+    canid_host_sim::output::register_font(path)?;
+    let root = BitMapBackend::new(path, (900, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Feasible cases (4-DOF) and the guaranteed gap width",
+            ("sans-serif", 22),
+        )
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..2.85, 0.0..0.75)
+        .map_err(|e| err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("lookahead x_near (m)")
+        .y_desc("w_gap (m)")
+        .draw()
+        .map_err(|e| err(path, e))?;
+    let green = RGBColor(40, 160, 60);
+    chart
+        .draw_series(feasible.iter().map(|&p| Circle::new(p, 3, green.filled())))
+        .map_err(|e| err(path, e))?
+        .label("4-DOF: crossed in simulation")
+        .legend(move |(x, y)| Circle::new((x + 10, y), 3, green.filled()));
+    for (name, line, colour, dashed) in lines {
+        let c = *colour;
+        let mut pts = Vec::new();
+        for w in line.windows(2) {
+            pts.push(w[0]);
+            pts.push((w[1].0, w[0].1));
+        }
+        if let Some(last) = line.last() {
+            pts.push(*last);
+        }
+        let style = c.stroke_width(3);
+        let drawn = if *dashed {
+            chart.draw_series(DashedLineSeries::new(pts, 10, 6, style))
+        } else {
+            chart.draw_series(LineSeries::new(pts, style))
+        };
+        drawn
+            .map_err(|e| err(path, e))?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(path, e))?;
+    root.present().map_err(|e| err(path, e))
+}

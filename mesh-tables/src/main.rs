@@ -72,9 +72,26 @@ enum Command {
     /// The gap feasibility sweep (paper Fig. 9): plan, then verify in closed
     /// loop open loop and replanning; writes sweep.json and the figures.
     Sweep {
-        /// Output directory.
-        #[arg(long, default_value = "results/sweep")]
-        out: PathBuf,
+        /// The model: the 8-DOF table (Fig. 9) or the 4-DOF mesh (Fig. 5,
+        /// remeshed from the controllers; writes results/4dof/sweep.json,
+        /// fig5-feasibility.png and fig10-feasible-set.png).
+        #[arg(long, value_enum, default_value_t = ModelKind::EightDof)]
+        model: ModelKind,
+        /// Output directory (default results/sweep, 4-DOF results/4dof).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// 4-DOF: the controllers.
+        #[arg(long, default_value = "results/4dof/controllers.json")]
+        controllers: PathBuf,
+        /// 4-DOF: the mesh's d_thr.
+        #[arg(long, value_parser = parse_dthr)]
+        dthr: Option<f64>,
+        /// 4-DOF: the w_gap step of the grid, m (0.01 to 0.1; widths up to 0.5 m).
+        #[arg(long, default_value_t = 0.02, value_parser = parse_width_step)]
+        width_step: f64,
+        /// 4-DOF: the 8-DOF sweep whose guaranteed width (replanning) Fig. 10 shows.
+        #[arg(long, default_value = "results/sweep/sweep.json")]
+        eight_dof_sweep: PathBuf,
         /// The mesh table.
         #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
         mesh: PathBuf,
@@ -447,7 +464,7 @@ impl canid_mesh_tables::mesh::Progress for Bar {
 }
 
 /// Creates `dir` and its parents.
-fn create_dir_all(dir: &Path) -> Result<(), MeshToolError> {
+pub(crate) fn create_dir_all(dir: &Path) -> Result<(), MeshToolError> {
     std::fs::create_dir_all(dir).map_err(|source| MeshToolError::Write {
         path: dir.into(),
         source,
@@ -455,7 +472,7 @@ fn create_dir_all(dir: &Path) -> Result<(), MeshToolError> {
 }
 
 /// Writes `bytes` to `path`.
-fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), MeshToolError> {
+pub(crate) fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), MeshToolError> {
     std::fs::write(path, bytes).map_err(|source| MeshToolError::Write {
         path: path.into(),
         source,
@@ -620,6 +637,24 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             &out.unwrap_or_else(|| "results/4dof/mesh.json".into()),
         ),
         Command::Sweep {
+            model: ModelKind::FourDof,
+            out,
+            step,
+            controllers,
+            dthr,
+            width_step,
+            eight_dof_sweep,
+            ..
+        } => four_dof_cli::sweep(&four_dof_cli::SweepArgs {
+            out: out.unwrap_or_else(|| "results/4dof".into()),
+            controllers,
+            dthr: dthr.unwrap_or(canid_mesh_tables::four_dof::mesh::DISTANCE_THRESHOLD),
+            x_step: step,
+            width_step,
+            eight_dof_sweep,
+        }),
+        Command::Sweep {
+            model: ModelKind::EightDof,
             out,
             mesh,
             step,
@@ -628,8 +663,9 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             paper_planner,
             off_grid,
             seed,
+            ..
         } => sweep(
-            out,
+            out.unwrap_or_else(|| "results/sweep".into()),
             mesh,
             step,
             limit_cycles,
@@ -764,6 +800,17 @@ fn parse_samples(s: &str) -> Result<usize, String> {
     match s.parse::<usize>() {
         Ok(v) if (1..=64).contains(&v) => Ok(v),
         _ => Err(format!("'{s}': the samples per transition must be 1 to 64")),
+    }
+}
+
+fn parse_width_step(s: &str) -> Result<f64, String> {
+    let v = parse_number(s)?;
+    if v.is_finite() && (0.01..=0.1).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v}: the width step must be between 0.01 and 0.1 m"
+        ))
     }
 }
 

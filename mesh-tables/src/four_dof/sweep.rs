@@ -15,8 +15,11 @@ use crate::sweep::{SweepCase, Verification};
 use canid_firmware::planner::GapTask;
 use canid_firmware::{PlanGraph, Planner, PlannerConfig};
 use canid_host_sim::{Gap, Terrain};
-use canid_shared::mesh_table::Transition;
+use canid_shared::mesh_table::{Successor, Transition};
 use rayon::prelude::*;
+
+/// Search nodes the planner has room for (the most its u16 indices allow).
+pub const SEARCH_NODES: usize = 32_768;
 
 /// Nominal steps run after a plan: a case counts as crossed only when the
 /// robot keeps bounding this long.
@@ -24,25 +27,61 @@ pub const STEPS_AFTER_PLAN: usize = 5;
 
 /// The 4-DOF mesh as the planner's graph: node 0 is the nominal fixed
 /// point, controllers are named by their index in `controllers.json`.
+///
+/// Its goal nodes ([`PlanGraph::is_goal`], which [`Goal::Crossed`] asks
+/// for besides the toes being across) are those from which the mesh
+/// predicts [`STEPS_AFTER_PLAN`] steps of the nominal controller without a
+/// failure: a plan must end where the robot can go on bounding (the paper
+/// builds "only the reachable nodes ... where no failure of the system
+/// [was] observed", Sec. III-C). Without this rule most plans ended on
+/// nodes whose every transition fails.
+///
+/// [`Goal::Crossed`]: canid_firmware::Goal::Crossed
 #[derive(Debug, Clone)]
 pub struct FourDofGraph {
     mesh: Mesh<SECTION_DIM>,
     scaled: Vec<[f32; SECTION_DIM]>,
     mean_hip_advance: f32,
+    goal: Vec<bool>,
 }
 
 impl FourDofGraph {
-    /// The graph of `mesh`.
-    pub fn new(mesh: Mesh<SECTION_DIM>) -> FourDofGraph {
+    /// The graph of `mesh`, `nominal` the nominal controller's index.
+    pub fn new(mesh: Mesh<SECTION_DIM>, nominal: usize) -> FourDofGraph {
         let scaled = (0..mesh.nodes.len())
             .map(|i| scaled(&mesh.nodes[i], &mesh.mean, &mesh.sigma).map(|v| v as f32))
             .collect();
         let mean_hip_advance = mesh.mean_hip_advance() as f32;
+        let c = mesh.controller_count;
+        let goal = (0..mesh.nodes.len())
+            .map(|i| {
+                let mut node = i;
+                (0..STEPS_AFTER_PLAN).all(|_| {
+                    match mesh
+                        .transitions
+                        .get(node * c + nominal)
+                        .map(|t| t.successor)
+                    {
+                        Some(Successor::Node(next)) => {
+                            node = next as usize;
+                            true
+                        }
+                        _ => false,
+                    }
+                })
+            })
+            .collect();
         FourDofGraph {
             mesh,
             scaled,
             mean_hip_advance,
+            goal,
         }
+    }
+
+    /// Goal nodes.
+    pub fn goal_count(&self) -> usize {
+        self.goal.iter().filter(|&&g| g).count()
     }
 
     /// The mesh.
@@ -84,7 +123,7 @@ impl PlanGraph for FourDofGraph {
         self.mean_hip_advance
     }
     fn is_goal(&self, node: usize) -> bool {
-        self.mesh.goal.get(node).copied().unwrap_or(false)
+        self.goal.get(node).copied().unwrap_or(false)
     }
     fn controller(&self, index: usize) -> u8 {
         index as u8
@@ -184,7 +223,7 @@ pub fn run_case(
         near_edge: near as f32,
         far_edge: (near + w_gap) as f32,
     };
-    let mut search: Box<Planner<16384>> = Box::new(Planner::new());
+    let mut search: Box<Planner<SEARCH_NODES>> = Box::new(Planner::new());
     let t0 = std::time::Instant::now();
     let plan = search.plan(graph, 0, &gap, config);
     let astar_s = t0.elapsed().as_secs_f64();
