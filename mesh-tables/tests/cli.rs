@@ -13,6 +13,12 @@ fn bad_arguments_exit_with_status_2() {
         ["sweep", "--step", "0"],
         ["sweep", "--step", "nan"],
         ["limit-cycle", "--tolerance", "2"],
+        ["mesh", "--model", "5dof"],
+        ["sweep", "--width-step", "0"],
+        ["sweep", "--dthr", "-1"],
+        // Commands only the 4-DOF model has refuse the 8-DOF one.
+        ["controllers", "--model", "8dof"],
+        ["nominal-sample", "--model", "8dof"],
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
             .args(args)
