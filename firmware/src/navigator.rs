@@ -139,6 +139,8 @@ impl<const N: usize> Navigator<'_, N> {
                 canid_shared::mesh_table::scaled_distance(&z, &self.table.scaled_state(lc))
                     <= radius * radius
             }
+            // The 4-DOF rule's node part (its foothold part is the planner's).
+            Goal::Crossed => self.table.is_goal(node),
         }
     }
 }

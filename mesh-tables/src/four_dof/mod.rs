@@ -13,10 +13,13 @@
 //! * [`search`]: Alg. 3 (Newton-Raphson, Armijo) and Fig. 4's process.
 //! * [`study`]: the nine controllers, as in `results/4dof/controllers.json`.
 //! * [`report`]: the study as a table.
+//! * [`mesh`]: the mesh of Sec. III-C (Alg. 1 over the nine controllers).
+//! * [`sweep`]: the A* of eqs. (10-13) over it and Fig. 5's sweep.
 
 pub mod control;
 pub mod cost;
 pub mod fixed_point;
+pub mod mesh;
 pub mod model;
 pub mod nominal;
 pub mod report;
@@ -25,3 +28,4 @@ pub mod search;
 pub mod section;
 pub mod simulation;
 pub mod study;
+pub mod sweep;
