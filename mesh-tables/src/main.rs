@@ -684,15 +684,11 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             &animate,
             &mesh,
             &limit_cycles,
-            &canid_mesh_tables::sweep::SweepPlanner {
-                config: if paper_planner {
-                    canid_firmware::PlannerConfig::paper()
-                } else {
-                    canid_firmware::PlannerConfig::default()
-                },
-                recover: !no_recovery,
-                capacity: planner_nodes,
-            },
+            &canid_mesh_tables::sweep::SweepPlanner::new(
+                paper_planner,
+                !no_recovery,
+                planner_nodes,
+            ),
             &animation_dir,
             animation_speed,
         ),
@@ -713,15 +709,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             mesh,
             step,
             limit_cycles,
-            canid_mesh_tables::sweep::SweepPlanner {
-                config: if paper_planner {
-                    canid_firmware::PlannerConfig::paper()
-                } else {
-                    canid_firmware::PlannerConfig::default()
-                },
-                recover: !no_recovery,
-                capacity: planner_nodes,
-            },
+            canid_mesh_tables::sweep::SweepPlanner::new(paper_planner, !no_recovery, planner_nodes),
             off_grid.map(|n| (n as usize, seed)),
         ),
         Command::Controllers {

@@ -90,6 +90,22 @@ pub struct SweepPlanner {
     pub capacity: PlannerCapacity,
 }
 
+impl SweepPlanner {
+    /// The paper's planner (`paper`) or the risk-aware default, steering
+    /// back to a goal after the gap when `recover`, with `capacity`.
+    pub fn new(paper: bool, recover: bool, capacity: PlannerCapacity) -> SweepPlanner {
+        SweepPlanner {
+            config: if paper {
+                PlannerConfig::paper()
+            } else {
+                PlannerConfig::default()
+            },
+            recover,
+            capacity,
+        }
+    }
+}
+
 fn verify(
     table: MeshTable<'static>,
     start: &ApexState,
