@@ -6,7 +6,7 @@ use crate::planning::{self, DeferredPlanner};
 use bxcan::filter::Mask32;
 use bxcan::{Fifo, Interrupt as CanInterrupt};
 use canid_firmware::{
-    BoardNavigator, Firmware, FirmwareConfig, FirmwareNode, GaitPhase, PlanMode, PlannerConfig,
+    BoardNavigator, Firmware, FirmwareConfig, FirmwareNode, GaitPhase, NavigatorPolicy, PlanMode,
     Trigger,
 };
 use canid_shared::mesh_table::MeshTable;
@@ -114,7 +114,7 @@ fn main() -> ! {
     // Without a valid table the firmware bounds on u1 and never plans.
     if let Ok(table) = MeshTable::parse(TABLE) {
         let navigator = NAVIGATOR
-            .init_with(|| BoardNavigator::new(table, PlannerConfig::default(), PlanMode::Replan));
+            .init_with(|| BoardNavigator::new(table, NavigatorPolicy::default(), PlanMode::Replan));
         critical_section::with(|cs| *FOR_PLANNING.borrow_ref_mut(cs) = Some(navigator));
     }
     let mut firmware =

@@ -7,7 +7,7 @@ use crate::semihosting::HostFile;
 use crate::stack;
 use canid_firmware::replay::{Produced, Replay, ReplayClock};
 use canid_firmware::{
-    BoardNavigator, BoardPlanner, Firmware, FirmwareConfig, FirmwareNode, PlanMode, PlannerConfig,
+    BoardNavigator, BoardPlanner, Firmware, FirmwareConfig, FirmwareNode, NavigatorPolicy, PlanMode,
 };
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::protocol::candump::{parse_line, write_line};
@@ -88,7 +88,7 @@ fn replay(out: &mut Out) -> bool {
     };
     let config = FirmwareConfig::default();
     let navigator = NAVIGATOR
-        .init_with(|| BoardNavigator::new(table, PlannerConfig::default(), PlanMode::Replan));
+        .init_with(|| BoardNavigator::new(table, NavigatorPolicy::default(), PlanMode::Replan));
     let replay = REPLAY.init_with(|| {
         Replay::new(
             FirmwareNode::new(Firmware::with_planner(&config, BoardPlanner(navigator))),

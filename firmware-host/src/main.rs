@@ -100,9 +100,8 @@ fn run(cli: Cli) -> Result<(), String> {
         let table = keep_table(bytes).map_err(|e| format!("{}: {e}", cli.mesh.display()))?;
         Some(navigator_with(
             table,
-            canid_firmware::PlannerConfig::default(),
+            canid_firmware::NavigatorPolicy::default(),
             plan_mode(cli.open_loop),
-            true,
             cli.planner_nodes,
         ))
     };

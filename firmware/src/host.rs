@@ -2,7 +2,9 @@
 //! simulator and the firmware host process both put into the firmware.
 
 use crate::capacity::{PlannerCapacity, HOST_PLANNER_NODES};
-use crate::navigator::{ApexObservation, ApexPlanner, Navigator, NavigatorStats, PlanMode};
+use crate::navigator::{
+    ApexObservation, ApexPlanner, Navigator, NavigatorPolicy, NavigatorStats, PlanMode,
+};
 use crate::planner::{GapTask, NoPlan, Plan, Planner, PlannerConfig};
 use crate::schedule::ControllerSchedule;
 use crate::{Firmware, FirmwareConfig, FirmwareError};
@@ -109,7 +111,7 @@ pub fn keep_table(bytes: Vec<u8>) -> Result<MeshTable<'static>, SharedError> {
 pub fn navigator(table: MeshTable<'static>, open_loop: bool) -> Box<HostNavigator> {
     Box::new(Navigator::<HOST_PLANNER_NODES>::new(
         table,
-        PlannerConfig::default(),
+        NavigatorPolicy::default(),
         plan_mode(open_loop),
     ))
 }
@@ -140,25 +142,21 @@ macro_rules! with_capacity {
 
 fn boxed_navigator<const N: usize>(
     table: MeshTable<'static>,
-    config: PlannerConfig,
+    policy: NavigatorPolicy,
     mode: PlanMode,
-    recover: bool,
 ) -> Box<HostNavigator> {
-    let mut n = Box::new(Navigator::<N>::new(table, config, mode));
-    n.recover = recover;
-    n
+    Box::new(Navigator::<N>::new(table, policy, mode))
 }
 
-/// A navigator whose planner has `capacity`: the board's planner can be
-/// run on a host ([`Navigator::recover`] as given).
+/// A navigator with `policy` whose planner has `capacity`: the board's
+/// planner can be run on a host.
 pub fn navigator_with(
     table: MeshTable<'static>,
-    config: PlannerConfig,
+    policy: NavigatorPolicy,
     mode: PlanMode,
-    recover: bool,
     capacity: PlannerCapacity,
 ) -> Box<HostNavigator> {
-    with_capacity!(capacity, boxed_navigator(table, config, mode, recover))
+    with_capacity!(capacity, boxed_navigator(table, policy, mode))
 }
 
 fn plan_once<const N: usize>(

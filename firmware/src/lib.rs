@@ -47,7 +47,9 @@ pub use error::FirmwareError;
 pub use feedback::ApexFeedback;
 pub use link::RobotLink;
 pub use navigator::NavigatorStats;
-pub use navigator::{ApexObservation, ApexPlanner, Navigator, NoPlanner, PlanMode};
+pub use navigator::{
+    ApexObservation, ApexPlanner, Navigator, NavigatorPolicy, NoPlanner, PlanMode,
+};
 pub use phase::{GaitPhase, PhaseMachine};
 pub use plan_graph::PlanGraph;
 pub use planner::{CostTerms, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};

@@ -5,8 +5,13 @@
 //! plans again at every apex from the measured state. With no plan, u1.
 //! Open loop plans once per gap: a gap whose near edge jumps forward
 //! between two apexes is a new one and gets its own plan.
+//!
+//! Beyond the paper, when the risk-aware search finds nothing, a second
+//! search with [`NavigatorPolicy::fallback`]'s rules (by default the
+//! paper's planner) may find a riskier plan: that beats walking into the
+//! gap under u1.
 
-use crate::planner::{GapTask, Goal, NoPlan, Planner, PlannerConfig};
+use crate::planner::{GapTask, Goal, NoPlan, Planner, PlannerConfig, MAX_PLAN_STEPS};
 use crate::schedule::ControllerSchedule;
 use canid_shared::mesh_table::{MeshTable, STATE_DIM};
 
@@ -76,20 +81,55 @@ pub struct NavigatorStats {
     /// whether the robot is back at a goal (a table scan, as costly as a
     /// short search on a board).
     pub goal_checks: u32,
+    /// Plans found by the fallback search.
+    pub fallback_plans: u32,
+}
+
+/// How a navigator plans: the planner's rules and what it does with plans.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavigatorPolicy {
+    /// Planner weights and rules.
+    pub config: PlannerConfig,
+    /// In replanning mode, after the gap, keep planning back to a goal (a
+    /// verified node, or the limit cycle's neighbourhood: the planner's
+    /// [`crate::planner::Goal`]) until the measured state's node is one.
+    pub recover: bool,
+    /// A second search's rules when the first finds no plan (`None`: u1).
+    pub fallback: Option<PlannerConfig>,
+}
+
+impl NavigatorPolicy {
+    /// The paper's planner (eqs. 29-30 on nominal transitions), searching
+    /// again at every apex when replanning, steering back to the limit
+    /// cycle after the gap.
+    pub const fn paper() -> NavigatorPolicy {
+        NavigatorPolicy {
+            config: PlannerConfig::paper(),
+            recover: true,
+            fallback: None,
+        }
+    }
+}
+
+impl Default for NavigatorPolicy {
+    /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`].
+    fn default() -> Self {
+        NavigatorPolicy {
+            config: PlannerConfig::default(),
+            fallback: Some(PlannerConfig::paper()),
+            ..NavigatorPolicy::paper()
+        }
+    }
 }
 
 /// The mesh, the planner and the policy.
 pub struct Navigator<'t, const N: usize> {
     table: MeshTable<'t>,
     planner: Planner<N>,
-    /// Planner weights.
-    pub config: PlannerConfig,
+    /// How it plans.
+    pub policy: NavigatorPolicy,
     /// Open loop or replanning.
     pub mode: PlanMode,
-    /// In replanning mode, after the gap, keep planning back to a goal (a
-    /// verified node, or the limit cycle's neighbourhood: the planner's
-    /// [`crate::planner::Goal`]) until the measured state's node is one.
-    pub recover: bool,
     planned: bool,
     /// The near edge (relative to the rear hip) of the gap at the last
     /// apex: a new gap shows as a jump forward of the near edge, since the
@@ -101,13 +141,12 @@ pub struct Navigator<'t, const N: usize> {
 
 impl<'t, const N: usize> Navigator<'t, N> {
     /// A navigator over `table`.
-    pub fn new(table: MeshTable<'t>, config: PlannerConfig, mode: PlanMode) -> Self {
+    pub fn new(table: MeshTable<'t>, policy: NavigatorPolicy, mode: PlanMode) -> Self {
         Navigator {
             table,
             planner: Planner::new(),
-            config,
+            policy,
             mode,
-            recover: true,
             planned: false,
             last_near_edge: None,
             stats: NavigatorStats::default(),
@@ -127,11 +166,12 @@ const NEW_GAP_JUMP: f32 = 0.05;
 impl<const N: usize> Navigator<'_, N> {
     /// True when `node` is where the planner's goal rule lets a plan end.
     fn at_goal(&self, node: usize) -> bool {
-        match self.config.goal {
+        match self.policy.config.goal {
             Goal::Verified => self.table.is_goal(node),
             Goal::NearLimitCycle => {
                 let lc = self.table.header().limit_cycle_node as usize;
                 let radius = self
+                    .policy
                     .config
                     .goal_radius
                     .unwrap_or(self.table.header().distance_threshold);
@@ -162,7 +202,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         self.last_near_edge = observed.map(|g| g.near_edge);
         let gap = match observed {
             Some(gap) => gap,
-            None if self.mode == PlanMode::Replan && self.recover && self.planned => {
+            None if self.mode == PlanMode::Replan && self.policy.recover && self.planned => {
                 // Beyond the paper: after a gap, steer back to a goal
                 // through the mesh until the measured state is at one.
                 let (node, _) = self.table.nearest(&observation.state);
@@ -189,20 +229,30 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         }
         let (start, distance) = self.table.nearest(&observation.state);
         self.stats.last_node_distance = distance;
-        let steps: heapless::Vec<_, { crate::planner::MAX_PLAN_STEPS }> =
-            match self.planner.plan(&self.table, start, &gap, &self.config) {
-                Ok(plan) => {
-                    self.stats.plans = self.stats.plans.saturating_add(1);
-                    self.stats.last_failure = None;
-                    self.stats.last_plan_steps = plan.steps.len() as u8;
-                    plan.steps.iter().map(|s| s.controller).collect()
+        let mut found = self
+            .planner
+            .plan(&self.table, start, &gap, &self.policy.config);
+        if found.is_err() {
+            if let Some(fallback) = self.policy.fallback {
+                found = self.planner.plan(&self.table, start, &gap, &fallback);
+                if found.is_ok() {
+                    self.stats.fallback_plans = self.stats.fallback_plans.saturating_add(1);
                 }
-                Err(e) => {
-                    self.stats.no_plans = self.stats.no_plans.saturating_add(1);
-                    self.stats.last_failure = Some(e);
-                    heapless::Vec::new()
-                }
-            };
+            }
+        }
+        let steps: heapless::Vec<_, MAX_PLAN_STEPS> = match found {
+            Ok(plan) => {
+                self.stats.plans = self.stats.plans.saturating_add(1);
+                self.stats.last_failure = None;
+                self.stats.last_plan_steps = plan.steps.len() as u8;
+                plan.steps.iter().map(|s| s.controller).collect()
+            }
+            Err(e) => {
+                self.stats.no_plans = self.stats.no_plans.saturating_add(1);
+                self.stats.last_failure = Some(e);
+                heapless::Vec::new()
+            }
+        };
         self.planned = true;
         // A plan cannot be longer than the schedule: both hold MAX_PLAN_STEPS.
         let _ = schedule.set(&steps);

@@ -19,6 +19,11 @@
 //! * footholds count in their worst case: each is an interval, the nominal
 //!   plus and minus its stored spread and a `margin`, which must clear the
 //!   gap, and `dx_gap` is that interval's distance to the nearest edge;
+//! * the step cost adds `hip_spread_weight` times the transition's
+//!   hip-advance spread: a step whose end apex moves over its cell moves
+//!   every later foothold with it, which no single step's foothold
+//!   interval shows (measured: plans through steps with 0.2 m hip spreads
+//!   were the far gaps' falls);
 //! * the goal is a node verified offline to keep bounding under u1 from
 //!   every start of its cell ([`canid_shared::mesh_table::NODE_GOAL`]).
 //!
@@ -102,6 +107,10 @@ pub struct PlannerConfig {
     pub use_spread: bool,
     /// Extra clearance around every foothold, m.
     pub margin: f32,
+    /// Step cost per metre of a transition's hip-advance spread: a step
+    /// whose end apex moves a lot over its cell moves every later foothold
+    /// with it (0: ignore).
+    pub hip_spread_weight: f32,
     /// The cost terms.
     pub costs: CostTerms,
 }
@@ -114,6 +123,7 @@ impl Default for PlannerConfig {
             max_risk: 0.25,
             use_spread: true,
             margin: 0.01,
+            hip_spread_weight: 50.0,
             goal: Goal::Verified,
             ..PlannerConfig::paper()
         }
@@ -135,6 +145,7 @@ impl PlannerConfig {
             max_risk: 1.0,
             use_spread: false,
             margin: 0.0,
+            hip_spread_weight: 0.0,
             costs: CostTerms::Eq29And30,
         }
     }
@@ -313,10 +324,13 @@ impl<const N: usize> Planner<N> {
 
     /// The path cost after a step from a node of cost `g`: eq. (29) (plus
     /// the risk term) or eq. (13).
-    fn step_cost(config: &PlannerConfig, g: f32, clearance: f32, risk: f32) -> f32 {
+    fn step_cost(config: &PlannerConfig, g: f32, clearance: f32, t: &Transition, risk: f32) -> f32 {
         match config.costs {
             CostTerms::Eq29And30 => {
-                g + 1.0 + config.alpha / clearance.max(1e-3) + config.risk_weight * risk
+                g + 1.0
+                    + config.alpha / clearance.max(1e-3)
+                    + config.risk_weight * risk
+                    + config.hip_spread_weight * t.hip_spread
             }
             CostTerms::Eq10To13 => g + 1.0 / clearance.max(1e-3),
         }
@@ -411,7 +425,7 @@ impl<const N: usize> Planner<N> {
                     continue;
                 }
                 let worst = clearance(&intervals, gap);
-                let g = Self::step_cost(config, current.g, worst, risk);
+                let g = Self::step_cost(config, current.g, worst, &t, risk);
                 let front = t.front_foothold.map(|x| x + current.hip);
                 let h = Self::heuristic(table, next as usize, front, hip, gap, config, mu);
                 let index = self.pool.len() as u16;
@@ -470,8 +484,8 @@ impl<const N: usize> Planner<N> {
             }
             let parent = self.pool[n.parent as usize];
             let t = table.transition(parent.node as usize, n.controller as usize);
-            min_clearance =
-                min_clearance.min(clearance(&foothold_intervals(&t, parent.hip, config), gap));
+            let intervals = foothold_intervals(&t, parent.hip, config);
+            min_clearance = min_clearance.min(clearance(&intervals, gap));
             // Plans are at most MAX_PLAN_STEPS long by construction.
             let _ = reversed.push(PlannedStep {
                 controller: table.controller(n.controller as usize),

@@ -6,7 +6,7 @@
 
 use canid_firmware::planner::GapTask;
 use canid_firmware::{
-    ApexObservation, ApexPlanner, ControllerSchedule, Navigator, PlanMode, PlannerConfig,
+    ApexObservation, ApexPlanner, ControllerSchedule, Navigator, NavigatorPolicy, PlanMode,
 };
 use canid_shared::mesh_table::{
     encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM,
@@ -33,11 +33,21 @@ fn tr(successor: Successor, adv: f32, rear: f32, front: f32) -> Transition {
 /// other five controllers fail everywhere. Node 0 is a verified goal,
 /// node 1 is not.
 fn table_bytes() -> Vec<u8> {
+    table_bytes_with_long_step_failures(0)
+}
+
+/// As [`table_bytes`], with `failed` of the long step's 4 sampled starts
+/// failed.
+fn table_bytes_with_long_step_failures(failed: u8) -> Vec<u8> {
     let n = |i| Successor::Node(i);
     let fail = tr(Successor::Failed(FailureCode::PitchLimit), 0.0, 0.0, 0.0);
     let mut far = [0.0; STATE_DIM];
     far[0] = 3.0;
-    let mut transitions = vec![tr(n(0), 0.5, 0.25, 0.625), tr(n(1), 0.875, 0.125, 0.75)];
+    let long = Transition {
+        failed_samples: failed,
+        ..tr(n(1), 0.875, 0.125, 0.75)
+    };
+    let mut transitions = vec![tr(n(0), 0.5, 0.25, 0.625), long];
     transitions.extend([fail; 5]);
     transitions.extend([tr(n(0), 0.5, 0.25, 0.625), fail]);
     transitions.extend([fail; 5]);
@@ -68,7 +78,7 @@ fn plans_across_a_gap_and_queues_the_plan() {
     let bytes = table_bytes();
     let table = MeshTable::parse(&bytes).expect("parses");
     let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, PlannerConfig::default(), PlanMode::OpenLoop);
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
     let mut schedule = ControllerSchedule::new();
     // No gap: nothing planned, the schedule untouched.
     schedule.push(ControllerId::PRIMARY).expect("room");
@@ -105,7 +115,7 @@ fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
     let bytes = table_bytes();
     let table = MeshTable::parse(&bytes).expect("parses");
     let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, PlannerConfig::default(), PlanMode::Replan);
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::Replan);
     let mut schedule = ControllerSchedule::new();
     let gap = GapTask {
         near_edge: 0.56,
@@ -130,4 +140,39 @@ fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
     assert!(schedule.is_empty());
     assert_eq!(nav.stats.no_plans, 1);
     assert!(nav.stats.last_failure.is_some());
+}
+
+#[test]
+fn the_fallback_planner_takes_the_risk_the_risk_aware_one_refuses() {
+    // The only way across fails from half its sampled starts: above the
+    // risk-aware planner's 25%.
+    let bytes = table_bytes_with_long_step_failures(2);
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let gap = GapTask {
+        near_edge: 0.56,
+        far_edge: 0.69,
+    };
+    let mut schedule = ControllerSchedule::new();
+    let no_fallback = NavigatorPolicy {
+        fallback: None,
+        ..NavigatorPolicy::default()
+    };
+    let mut nav: Navigator<'_, 256> = Navigator::new(table, no_fallback, PlanMode::Replan);
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert!(schedule.is_empty(), "no plan: u1");
+    assert_eq!((nav.stats.plans, nav.stats.no_plans), (0, 1));
+    // The default policy falls back to the paper's planner, which does not
+    // weigh risk: a risky plan rather than u1 into the gap.
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::Replan);
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert_eq!(schedule.next_step(), ControllerId::new(1).expect("id"));
+    assert_eq!(
+        (
+            nav.stats.plans,
+            nav.stats.fallback_plans,
+            nav.stats.no_plans
+        ),
+        (1, 1, 0)
+    );
 }

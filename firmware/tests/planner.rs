@@ -2,7 +2,8 @@
 //! Dijkstra) on small hand-made meshes: with an admissible, consistent
 //! heuristic (beta = 0, mu_dx = the largest advance) both find the same
 //! optimal cost, for the paper's planner and for the risk-aware one (worst-
-//! case foothold intervals, risk cost and pruning, verified goals).
+//! case foothold intervals, risk cost and pruning, the hip-spread cost,
+//! verified goals).
 //! Advances and footholds are multiples of 1/8 m, exact in the table's
 //! millimetres and in f32, so both searches see the same states.
 
@@ -58,7 +59,8 @@ fn random_mesh(seed: u64, nodes: usize) -> TableContents {
                 failed_samples: r.pick(3) as u8,
                 rear_spread: 0.001 * (10 * r.pick(4)) as f32,
                 front_spread: 0.001 * (10 * r.pick(4)) as f32,
-                hip_spread: 0.0,
+                // Not drawn from `r`: the meshes' other draws stay as they were.
+                hip_spread: 0.02 * ((transitions.len() * 7) % 5) as f32,
             });
         }
         for _ in CONTROLLERS..7 {
@@ -95,7 +97,7 @@ fn random_mesh(seed: u64, nodes: usize) -> TableContents {
 /// eighths), costs in integer micro-units, with the planner's rules written
 /// out again: each foothold the interval `x +- (spread + margin)`, pruned if
 /// it meets the gap, `dx` that interval's distance to the nearer edge, the
-/// risk share priced and capped.
+/// risk share priced and capped, the hip-advance spread priced.
 fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> Option<f64> {
     let goal_z = t.scaled_state(0);
     let is_goal = |&(node, hip8, _): &(u16, i32, u8)| {
@@ -149,7 +151,10 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> O
                 })
                 .fold(f64::INFINITY, f64::min)
                 .max(1e-3);
-            let cost = 1.0 + config.alpha as f64 / dx + config.risk_weight as f64 * risk;
+            let cost = 1.0
+                + config.alpha as f64 / dx
+                + config.risk_weight as f64 * risk
+                + config.hip_spread_weight as f64 * tr.hip_spread as f64;
             let adv8 = (tr.hip_advance as f64 * 8.0).round() as i32;
             out.push(((next, hip8 + adv8, steps + 1), (cost * 1e6).round() as u64));
         }

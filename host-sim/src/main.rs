@@ -113,9 +113,8 @@ fn replay(a: ReplayArgs) -> Result<Outcome, SimError> {
     } else {
         Some(navigator_with(
             load_table(&a.mesh)?,
-            canid_firmware::PlannerConfig::default(),
+            canid_firmware::NavigatorPolicy::default(),
             plan_mode(a.open_loop),
-            true,
             a.planner_nodes,
         ))
     };
@@ -373,9 +372,8 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
                 );
                 Some(navigator_with(
                     table,
-                    canid_firmware::PlannerConfig::default(),
+                    canid_firmware::NavigatorPolicy::default(),
                     plan_mode(open_loop),
-                    true,
                     planner_nodes,
                 ))
             };
@@ -479,8 +477,9 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     if let Some(nav) = cl.firmware().and_then(|f| f.planner().0.as_deref()) {
         let st = nav.stats();
         canid_host_sim::say!(
-            "navigator: {} plans, {} searches without a plan{}",
+            "navigator: {} plans ({} by the fallback planner), {} searches without a plan{}",
             st.plans,
+            st.fallback_plans,
             st.no_plans,
             st.last_failure
                 .map(|f| format!(" (last: {f})"))

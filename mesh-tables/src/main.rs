@@ -330,7 +330,7 @@ fn sweep(
     planner: canid_mesh_tables::sweep::SweepPlanner,
     off_grid: Option<(usize, u64)>,
 ) -> Result<(), MeshToolError> {
-    let paper_planner = planner.config == canid_firmware::PlannerConfig::paper();
+    let paper_planner = planner.policy.config == canid_firmware::PlannerConfig::paper();
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
     let table = canid_host_sim::files::load_table(&mesh)?;

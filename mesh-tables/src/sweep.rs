@@ -7,7 +7,7 @@ use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::host::{navigator_with, plan_with};
 use canid_firmware::planner::GapTask;
 use canid_firmware::FirmwareConfig;
-use canid_firmware::{PlanMode, PlannerConfig};
+use canid_firmware::{NavigatorPolicy, PlanMode};
 use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
 use canid_host_sim::model::split;
 use canid_host_sim::simulation::ContactEvent;
@@ -40,8 +40,12 @@ pub struct SweepCase {
     /// A second gap, [x_near, width] as the first (off-grid two-gap cases).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub second_gap: Option<[f64; 2]>,
-    /// A* found a plan.
+    /// A* found a plan (the first search, or the policy's fallback).
     pub planned: bool,
+    /// The first plan came from the policy's fallback planner (written
+    /// only when true).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub planned_by_fallback: bool,
     /// Plan length, steps.
     pub plan_length: usize,
     /// The plan's predicted least foothold clearance, m.
@@ -78,14 +82,12 @@ pub const STEPS_AFTER_GAP: usize = 20;
 /// The most steps a verification runs.
 pub const MAX_STEPS: usize = 60;
 
-/// How a sweep plans: the planner's weights and rules, and whether
-/// replanning runs steer back to a goal after the gap.
+/// How a sweep plans: the navigator's policy (the first plan uses its
+/// planner rules) and the planner's capacity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepPlanner {
-    /// The planner.
-    pub config: PlannerConfig,
-    /// As `Navigator::recover`, in the replanning runs.
-    pub recover: bool,
+    /// The navigators' policy.
+    pub policy: NavigatorPolicy,
     /// The planner's search capacity (the host's or the board's).
     pub capacity: PlannerCapacity,
 }
@@ -94,13 +96,13 @@ impl SweepPlanner {
     /// The paper's planner (`paper`) or the risk-aware default, steering
     /// back to a goal after the gap when `recover`, with `capacity`.
     pub fn new(paper: bool, recover: bool, capacity: PlannerCapacity) -> SweepPlanner {
+        let policy = if paper {
+            NavigatorPolicy::paper()
+        } else {
+            NavigatorPolicy::default()
+        };
         SweepPlanner {
-            config: if paper {
-                PlannerConfig::paper()
-            } else {
-                PlannerConfig::default()
-            },
-            recover,
+            policy: NavigatorPolicy { recover, ..policy },
             capacity,
         }
     }
@@ -138,13 +140,7 @@ pub fn verify_logged(
     planner: &SweepPlanner,
     log: bool,
 ) -> (Verification, Option<VerifiedRun>) {
-    let navigator = navigator_with(
-        table,
-        planner.config,
-        mode,
-        planner.recover,
-        planner.capacity,
-    );
+    let navigator = navigator_with(table, planner.policy, mode, planner.capacity);
     let mut cl = ClosedLoop::new(
         Model::new(ModelParams::CANID),
         terrain.clone(),
@@ -251,7 +247,13 @@ pub fn run_case(
     };
     let (start_node, _) = table.nearest(&start.to_vector().map(|v| v as f32));
     let t0 = std::time::Instant::now();
-    let plan = plan_with(planner.capacity, &table, start_node, &gap, &planner.config);
+    let search = |config| plan_with(planner.capacity, &table, start_node, &gap, config);
+    let mut plan = search(&planner.policy.config);
+    let mut planned_by_fallback = false;
+    if let (Err(_), Some(fallback)) = (&plan, &planner.policy.fallback) {
+        plan = search(fallback);
+        planned_by_fallback = plan.is_ok();
+    }
     let astar_s = t0.elapsed().as_secs_f64();
     let astar_expanded = plan.as_ref().map(|p| p.expanded).unwrap_or(0);
     let (planned, plan_length, predicted, reason) = match &plan {
@@ -282,6 +284,7 @@ pub fn run_case(
         w_gap,
         second_gap: gaps.get(1).map(|g| [g.0, g.1]),
         planned,
+        planned_by_fallback,
         plan_length,
         predicted_min_clearance_m: predicted,
         no_plan_reason: reason,

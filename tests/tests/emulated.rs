@@ -19,7 +19,7 @@
 use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::host::navigator_with;
 use canid_firmware::replay::{sent_by_firmware, ReplayClock};
-use canid_firmware::{PlanMode, PlannerConfig};
+use canid_firmware::PlanMode;
 use canid_host_sim::output::candump_lines;
 use canid_host_sim::replay::{replay_log, replay_node, ReplayFirmware};
 use canid_shared::protocol::candump::parse_line;
@@ -92,9 +92,8 @@ fn firmware_elf() -> PathBuf {
 fn recorded_log() -> String {
     let navigator = navigator_with(
         committed_table().expect("table"),
-        PlannerConfig::default(),
+        canid_firmware::NavigatorPolicy::default(),
         PlanMode::Replan,
-        true,
         PlannerCapacity::BOARD,
     );
     let mut cl = gap_closed_loop(0.8, 0.2)
@@ -113,9 +112,8 @@ fn recorded_log() -> String {
 fn host_replay(log: &str) -> canid_firmware::replay::ReplaySummary {
     let navigator = navigator_with(
         committed_table().expect("table"),
-        PlannerConfig::default(),
+        canid_firmware::NavigatorPolicy::default(),
         PlanMode::Replan,
-        true,
         PlannerCapacity::BOARD,
     );
     let (node, clock) = replay_node(ReplayFirmware {

@@ -4,7 +4,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic)]
 
-use canid_firmware::{Navigator, PlanMode, PlannerConfig, HOST_PLANNER_NODES};
+use canid_firmware::{Navigator, NavigatorPolicy, PlanMode, HOST_PLANNER_NODES};
 use canid_host_sim::files::load_table;
 use canid_host_sim::model::split;
 use canid_host_sim::{Gap, Leg, Terrain};
@@ -42,7 +42,7 @@ fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64) {
     let gap = *cl.sim.terrain.gaps().last().expect("a gap");
     let mut cl = cl.with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
         table,
-        PlannerConfig::default(),
+        NavigatorPolicy::default(),
         mode,
     )));
     let mut feet = Vec::new();

@@ -231,6 +231,7 @@ pub fn run_case(
         Ok(p) => {
             let controllers: Vec<u8> = p.steps.iter().map(|s| s.controller).collect();
             SweepCase {
+                planned_by_fallback: false,
                 x_near,
                 w_gap,
                 second_gap: None,
@@ -248,6 +249,7 @@ pub fn run_case(
             }
         }
         Err(e) => SweepCase {
+            planned_by_fallback: false,
             x_near,
             w_gap,
             second_gap: None,
