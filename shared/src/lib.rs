@@ -5,6 +5,8 @@
 //! * [`kinematics`]: the one description of where the point masses are, generic
 //!   over the float type, so the simulator (f64) and the firmware (f32) use the
 //!   same geometry.
+//! * [`apex`]: the Poincare section: the 15-component apex state
+//!   [`ApexState`], generic over the float type, its order and names.
 //! * [`controller`]: the controller vector u = [th_rl_TD, th_fl_TD, th_f] (eq. 28)
 //!   and the seven controllers of paper Sec. IV-D.
 //! * [`e2e`]: CRC-8 (SAE J1850) and rolling-counter protection for CAN frames.
@@ -14,6 +16,7 @@
 //!   [`SensorFrame`] and the [`CommandFrame`].
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
 
+pub mod apex;
 pub mod controller;
 pub mod e2e;
 pub mod error;
@@ -23,6 +26,7 @@ pub mod mesh_table;
 pub mod params;
 pub mod protocol;
 
+pub use apex::{ApexState, APEX_DIM, APEX_NAMES};
 pub use controller::{Controller, ControllerId, CONTROLLERS};
 pub use error::SharedError;
 pub use frames::{CommandFrame, Contact, SensorFrame, TerrainAhead};

@@ -44,8 +44,9 @@ mod tests;
 pub const FORMAT_VERSION: u16 = 2;
 /// Magic bytes at the start of every table.
 pub const MAGIC: [u8; 8] = *b"CANIDMSH";
-/// Apex-state components per node (the state without x1).
-pub const STATE_DIM: usize = 15;
+/// Apex-state components per node: the apex state of [`crate::apex`] (the
+/// state without x1), in its order.
+pub const STATE_DIM: usize = crate::apex::APEX_DIM;
 /// Bytes per node record: the scaled state and a flags byte.
 pub const NODE_RECORD_LEN: usize = 2 * STATE_DIM + 1;
 /// Bytes per transition record.
