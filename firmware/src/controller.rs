@@ -3,7 +3,6 @@
 use crate::feedback::ApexFeedback;
 use crate::leg::SwingControl;
 use crate::navigator::{ApexObservation, ApexPlanner, NoPlanner};
-use crate::phase::{GaitPhase, PhaseMachine};
 use crate::planner::GapTask;
 use crate::schedule::ControllerSchedule;
 use crate::spine::SpineControl;
@@ -11,6 +10,7 @@ use crate::stance::force_direction_torque;
 use crate::{FirmwareError, RobotLink};
 use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::params::within_clearance_window;
+use canid_shared::phase::{GaitPhase, PhaseMachine};
 use canid_shared::protocol::MAX_TORQUE;
 use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
 

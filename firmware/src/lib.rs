@@ -10,7 +10,8 @@
 //! * [`spine`]: feedback linearization + PD of the spine (eq. 24).
 //! * [`leg`]: swing-leg PD to the touchdown angle (eq. 26).
 //! * [`stance`]: rear-stance ground-force direction control (eq. 27).
-//! * [`phase`]: the gait phase machine and the apex (Poincare section) detector.
+//! * [`phase`]: the gait phase machine and the apex (Poincare section)
+//!   detector, [`canid_shared::phase`] re-exported (the simulator drives it too).
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30; or the 4-DOF eqs. 10-13), bounded memory.
 //! * [`plan_graph`]: what A* needs of a mesh (the table implements it).
 //! * [`capacity`]: the planner's search memory on a host and on the board.
@@ -32,7 +33,6 @@ pub mod host;
 pub mod leg;
 pub mod link;
 pub mod navigator;
-pub mod phase;
 pub mod plan_graph;
 pub mod planner;
 pub mod replay;
@@ -41,6 +41,8 @@ pub mod spine;
 pub mod stance;
 
 pub use bus::{FirmwareNode, NodeStats, Trigger};
+pub use canid_shared::phase;
+pub use canid_shared::phase::{GaitPhase, PhaseMachine};
 pub use capacity::{BoardNavigator, BoardPlanner, BOARD_PLANNER_NODES, HOST_PLANNER_NODES};
 pub use controller::{Firmware, FirmwareConfig, FirmwareStatus};
 pub use error::FirmwareError;
@@ -48,7 +50,6 @@ pub use feedback::ApexFeedback;
 pub use link::RobotLink;
 pub use navigator::NavigatorStats;
 pub use navigator::{ApexObservation, ApexPlanner, Navigator, NoPlanner, PlanMode};
-pub use phase::{GaitPhase, PhaseMachine};
 pub use plan_graph::PlanGraph;
 pub use planner::{CostTerms, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};
 pub use schedule::ControllerSchedule;

@@ -12,6 +12,8 @@
 //! * [`e2e`]: CRC-8 (SAE J1850) and rolling-counter protection for CAN frames.
 //! * [`protocol`]: the CAN wire protocol: messages, codec, checked receiving.
 //! * [`mesh_table`]: the compact mesh table the planner reads in place.
+//! * [`phase`]: the gait phase machine and the apex detector, which the
+//!   firmware and the simulators both drive.
 //! * [`frames`]: what crosses between the robot and the firmware: the
 //!   [`SensorFrame`] and the [`CommandFrame`].
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
@@ -24,6 +26,7 @@ pub mod frames;
 pub mod kinematics;
 pub mod mesh_table;
 pub mod params;
+pub mod phase;
 pub mod protocol;
 
 pub use apex::{ApexState, APEX_DIM, APEX_NAMES};
@@ -32,3 +35,4 @@ pub use error::SharedError;
 pub use frames::{CommandFrame, Contact, SensorFrame, TerrainAhead};
 pub use kinematics::{Coordinate, Kinematics, DOF};
 pub use params::{ControlGains, ModelParams};
+pub use phase::{GaitPhase, PhaseMachine};

@@ -1,10 +1,14 @@
 //! The gait phase machine and the apex detector, driven only by sensor values.
 //!
 //! A step runs from one flight apex to the next (the Poincare section of SPEC
-//! section 3). The apex is the first downward zero crossing of the COM
-//! vertical velocity while both toes are off the ground *after a rear stance
-//! has ended*: the short flight a bound may have between front liftoff and
-//! rear touchdown is not a section crossing.
+//! section 3, [`crate::apex`]). The apex is the first downward zero crossing
+//! of the COM vertical velocity while both toes are off the ground *after a
+//! rear stance has ended*: the short flight a bound may have between front
+//! liftoff and rear touchdown is not a section crossing.
+//!
+//! One machine for both sides of the loop: the firmware drives it from its
+//! sensor samples, the simulators from their exact contact events, so both
+//! agree on where a step ends.
 
 /// Where in the stride the robot is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
