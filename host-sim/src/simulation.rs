@@ -31,9 +31,9 @@ use crate::model::Mechanics;
 use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, State};
 use crate::rosenbrock::Ros34pw2;
 use crate::terrain::Terrain;
-use canid_firmware::PhaseMachine;
 use canid_shared::kinematics::{Pose, BODY_POINT_NAMES};
 use canid_shared::params::within_clearance_window;
+use canid_shared::phase::{GaitPhase, PhaseMachine};
 use canid_shared::{Coordinate, DOF};
 use core::fmt;
 
@@ -288,8 +288,9 @@ pub struct HybridState {
     pub x: State,
     /// Leg modes [rear, front].
     pub legs: [LegMode; 2],
-    /// The step phase (which flight ends in an apex): the firmware's machine,
-    /// here driven by exact events.
+    /// The step phase (which flight ends in an apex): the machine the
+    /// firmware runs on its sensor samples ([`canid_shared::phase`]), here
+    /// driven by exact events.
     pub phase: PhaseMachine,
     /// Energy the ground springs held at liftoffs, less what relaxing ground
     /// gave back at renewed contacts, J (left the model's energy).
@@ -522,7 +523,7 @@ impl Simulator {
                     .abs()
                     .max(q[Coordinate::Th3.index()].abs());
         }
-        if self.state.phase.phase() == canid_firmware::GaitPhase::Ascending
+        if self.state.phase.phase() == GaitPhase::Ascending
             && self.state.legs.iter().all(|m| !m.in_contact())
         {
             g[GUARD_APEX] = kin.com_velocity(&q, &qd)[1];

@@ -25,9 +25,9 @@
 
 use super::control::{body_angle, Controller, PitchServo};
 use super::model::{split, Anchors, BodyPoint, Leg, Model, State, DOF, STATE_DIM, TH2, TH3};
-use canid_firmware::{GaitPhase, PhaseMachine};
 use canid_host_sim::integrator::{Dopri5, Stop, Tolerances};
 use canid_host_sim::Terrain;
+use canid_shared::phase::{GaitPhase, PhaseMachine};
 use core::fmt;
 
 /// Why a step failed: the mesh's absorbing state.
