@@ -12,7 +12,9 @@ use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::params::within_clearance_window;
 use canid_shared::phase::{GaitPhase, PhaseMachine};
 use canid_shared::protocol::MAX_TORQUE;
-use canid_shared::{CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, DOF};
+use canid_shared::{
+    ApexState, CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, APEX_DIM, DOF,
+};
 
 /// What the firmware is built from: the model it controls, its gains, and
 /// the apex feedback of the controller set in use (none for the paper's).
@@ -250,14 +252,8 @@ impl<P: ApexPlanner> Firmware<P> {
             }
         });
         ApexObservation {
-            state: {
-                // The apex coordinates: q without x1, then all eight rates.
-                let qd = rates(s);
-                [
-                    q[0], q[1], q[2], q[3], q[4], q[5], q[7], qd[0], qd[1], qd[2], qd[3], qd[4],
-                    qd[5], qd[6], qd[7],
-                ]
-            },
+            // The apex coordinates: q without x1, then all eight rates.
+            state: ApexState::from_coordinates(&q, &rates(s)).to_vector(),
             gap,
         }
     }
@@ -294,7 +290,7 @@ impl<P: ApexPlanner> Firmware<P> {
         self.correction
     }
 
-    fn correct(&mut self, state: &[f32; canid_shared::mesh_table::STATE_DIM]) {
+    fn correct(&mut self, state: &[f32; APEX_DIM]) {
         self.correction = self.feedback.map_or([0.0; 3], |f| f.correction(state));
     }
 

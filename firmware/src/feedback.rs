@@ -12,17 +12,17 @@
 //! `canid-mesh-tables limit-cycle` and stored with the table); the
 //! maneuvers become offsets of u1 run under the same feedback.
 
-use canid_shared::mesh_table::STATE_DIM;
+use canid_shared::apex::APEX_DIM;
 use nalgebra::{SMatrix, SVector};
 
 /// The apex feedback law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ApexFeedback {
     /// The fixed point x* the gain was designed at (apex coordinates, SI).
-    pub reference: [f32; STATE_DIM],
+    pub reference: [f32; APEX_DIM],
     /// K: rows for the rear touchdown angle, the front touchdown angle and
     /// the force angle (deg), columns per apex component (deg per SI unit).
-    pub gain: [[f32; STATE_DIM]; 3],
+    pub gain: [[f32; APEX_DIM]; 3],
     /// Each correction is clamped to `+-limit`, deg.
     pub limit: [f32; 3],
 }
@@ -30,12 +30,12 @@ pub struct ApexFeedback {
 impl ApexFeedback {
     /// The correction of u for the measured apex state `state`, deg; zero
     /// for a state with a non-finite component.
-    pub fn correction(&self, state: &[f32; STATE_DIM]) -> [f32; 3] {
+    pub fn correction(&self, state: &[f32; APEX_DIM]) -> [f32; 3] {
         if !state.iter().all(|v| v.is_finite()) {
             return [0.0; 3];
         }
-        let k = SMatrix::<f32, 3, STATE_DIM>::from_fn(|r, c| self.gain[r][c]);
-        let dx = SVector::<f32, STATE_DIM>::from_fn(|i, _| state[i] - self.reference[i]);
+        let k = SMatrix::<f32, 3, APEX_DIM>::from_fn(|r, c| self.gain[r][c]);
+        let dx = SVector::<f32, APEX_DIM>::from_fn(|i, _| state[i] - self.reference[i]);
         let du = k * dx;
         core::array::from_fn(|i| {
             let limit = self.limit[i];
@@ -53,11 +53,11 @@ mod tests {
     use super::*;
 
     fn law() -> ApexFeedback {
-        let mut gain = [[0.0; STATE_DIM]; 3];
+        let mut gain = [[0.0; APEX_DIM]; 3];
         gain[0][13] = 10.0; // rear touchdown angle with the forward speed
         gain[2][6] = -20.0; // force angle with the hip height
         ApexFeedback {
-            reference: [1.0; STATE_DIM],
+            reference: [1.0; APEX_DIM],
             gain,
             limit: [5.0, 5.0, 2.0],
         }
@@ -66,8 +66,8 @@ mod tests {
     #[test]
     fn corrects_in_proportion_and_clamps() {
         let f = law();
-        assert_eq!(f.correction(&[1.0; STATE_DIM]), [0.0; 3]);
-        let mut x = [1.0; STATE_DIM];
+        assert_eq!(f.correction(&[1.0; APEX_DIM]), [0.0; 3]);
+        let mut x = [1.0; APEX_DIM];
         x[13] = 1.2;
         x[6] = 1.05;
         let du = f.correction(&x);
@@ -80,7 +80,7 @@ mod tests {
 
     #[test]
     fn a_non_finite_state_gets_no_correction() {
-        let mut x = [1.0; STATE_DIM];
+        let mut x = [1.0; APEX_DIM];
         x[3] = f32::NAN;
         assert_eq!(law().correction(&x), [0.0; 3]);
     }

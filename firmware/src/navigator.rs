@@ -8,13 +8,15 @@
 
 use crate::planner::{GapTask, Goal, NoPlan, Planner, PlannerConfig};
 use crate::schedule::ControllerSchedule;
-use canid_shared::mesh_table::{MeshTable, STATE_DIM};
+use canid_shared::apex::APEX_DIM;
+use canid_shared::mesh_table::MeshTable;
 
 /// What the firmware knows at an apex.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ApexObservation {
-    /// The measured apex state (th1..th4, r1, r4, y1 and the eight rates).
-    pub state: [f32; STATE_DIM],
+    /// The measured apex state (th1..th4, r1, r4, y1 and the eight rates),
+    /// in the order of [`canid_shared::ApexState::to_vector`].
+    pub state: [f32; APEX_DIM],
     /// The gap ahead relative to the rear hip, if the terrain sensor sees one.
     pub gap: Option<GapTask>,
 }
