@@ -4,7 +4,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic)]
 
-use canid_firmware::{Navigator, NavigatorPolicy, PlanMode, HOST_PLANNER_NODES};
+use canid_firmware::{Navigator, NavigatorPolicy, NavigatorStats, PlanMode, HOST_PLANNER_NODES};
 use canid_host_sim::files::load_table;
 use canid_host_sim::model::split;
 use canid_host_sim::{Gap, Leg, Terrain};
@@ -12,11 +12,14 @@ use canid_shared::Coordinate;
 use canid_tests::u1_closed_loop;
 
 fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
-    cross_gaps(mode, &[(x_near, width)])
+    let (feet, dvx, _) = cross_gaps(mode, &[(x_near, width)]);
+    (feet, dvx)
 }
 
-/// Crosses gaps given as (distance ahead of the front toe, width), m.
-fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64) {
+/// Crosses gaps given as (distance ahead of the front toe, width), m:
+/// the footholds, the hip speed's distance from the limit cycle's at the
+/// end, and the navigator's counters.
+fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64, NavigatorStats) {
     let table = load_table(
         concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -71,7 +74,11 @@ fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64) {
         .expect("navigator")
         .stats();
     assert!(stats.plans >= 1, "{stats:?}");
-    (feet, end[8 + Coordinate::X1.index()] - limit_cycle_speed)
+    (
+        feet,
+        end[8 + Coordinate::X1.index()] - limit_cycle_speed,
+        stats,
+    )
 }
 
 /// Steps each crossing runs. After the maneuvers u1 keeps bounding but
@@ -96,6 +103,28 @@ fn two_touching_gaps_are_crossed_as_the_one_hole_they_make() {
     // Given as two gaps, the hole used to be reported one half at a time:
     // the planner aimed at the ground the second half takes away.
     let (one, _) = cross(PlanMode::Replan, 1.2, 0.4);
-    let (two, _) = cross_gaps(PlanMode::Replan, &[(1.2, 0.2), (1.4, 0.2)]);
+    let (two, _, _) = cross_gaps(PlanMode::Replan, &[(1.2, 0.2), (1.4, 0.2)]);
     assert_eq!(one, two);
+}
+
+#[test]
+fn far_gaps_are_crossed_without_steps_whose_end_apex_wanders() {
+    // Before the planner priced the hip-advance spread, these plans went
+    // through steps whose end apex moves up to 0.2 m over their cell, and
+    // both modes fell with the body on the ground after the gap.
+    for (x_near, width) in [(2.25, 0.2), (2.3, 0.25)] {
+        for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
+            cross(mode, x_near, width);
+        }
+    }
+}
+
+#[test]
+fn the_fallback_planner_crosses_where_the_risk_aware_one_finds_no_way() {
+    // 0.3 m seen 0.5 m ahead: no risk-aware plan from the start (u1 used to
+    // run into the gap); the paper's planner, the fallback, finds one.
+    for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
+        let (_, _, stats) = cross_gaps(mode, &[(0.5, 0.3)]);
+        assert!(stats.fallback_plans >= 1, "{mode:?}: {stats:?}");
+    }
 }
