@@ -146,15 +146,19 @@ pub fn toe_motion(
     [rear, front]
 }
 
-/// The mass matrix (full, symmetric, in q's order) and the generalized
-/// forces from gravity and the velocity products, `-sum m J^T (Jdot qd + g)`.
+/// The mass matrix (full, symmetric, in q's order), written into `m`, and
+/// the generalized forces from gravity and the velocity products, `-sum m
+/// J^T (Jdot qd + g)`. `m` must come in all zeros: the entries M has no term
+/// in stay as they are. It is the caller's so that the integrator's hot path
+/// builds M where it keeps it instead of copying it out of a return value.
 /// External forces on the toes are added by [`add_toe_forces`].
 pub fn assemble(
     k: &ChainConstants,
     q: &[f64; DOF],
     qd: &[f64; DOF],
     t: &Trig,
-) -> ([[f64; DOF]; DOF], [f64; DOF]) {
+    m: &mut [[f64; DOF]; DOF],
+) -> [f64; DOF] {
     use Coordinate::*;
     let (th1, th2, th3, th4) = (0, 1, 2, 3);
     let (r1i, r4i, xi, yi) = (R1.index(), R4.index(), X1.index(), Y1.index());
@@ -172,7 +176,6 @@ pub fn assemble(
     // sin(th4 - th2), sin(th4 - th3), sin(th3 - th2).
     let (s42, s43, s32) = (t.sin_diff(3, 1), t.sin_diff(3, 2), t.sin_diff(2, 1));
 
-    let mut m = [[0.0; DOF]; DOF];
     m[th1][th1] = t11;
     m[th2][th2] = k.t22;
     m[th3][th3] = k.t33;
@@ -222,7 +225,7 @@ pub fn assemble(
     h[th4] = -s4 * (k.r2 * w2[1] * s42 + k.r3 * w2[2] * s43) - r4 * coriolis4 - g * s4 * t.c[3];
     h[r1i] = k.m0 * (r1 * w2[0] - g * t.s[0]);
     h[r4i] = k.m5 * (k.r2 * w2[1] * c24 + k.r3 * w2[2] * c34 + r4 * w2[3] - g * t.s[3]);
-    (m, h)
+    h
 }
 
 /// Adds external forces on the rear and front toes (`J^T f`) to `h`.

@@ -204,19 +204,36 @@ impl Model {
         actuation: &Actuation,
         discrete: &DiscreteState,
     ) -> (Matrix8, [f64; DOF], [[f64; 2]; 2]) {
+        let mut m = [[0.0; DOF]; DOF];
+        let (h, ground_forces) =
+            self.forces_into(q, qd, &Trig::new(q), actuation, discrete, &mut m);
+        (m, h, ground_forces)
+    }
+
+    /// [`Model::forces`] with the trigonometry of `q` given and the mass
+    /// matrix written into `m` (all zeros on entry): the integrator's hot
+    /// path reuses both instead of recomputing and copying them.
+    fn forces_into(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        trig: &Trig,
+        actuation: &Actuation,
+        discrete: &DiscreteState,
+        m: &mut Matrix8,
+    ) -> ([f64; DOF], [[f64; 2]; 2]) {
         let p = &self.params;
-        let trig = Trig::new(q);
-        let (m, mut h) = equations::assemble(&self.chain, q, qd, &trig);
+        let mut h = equations::assemble(&self.chain, q, qd, trig, m);
         let mut ground_forces = [[0.0; 2]; 2];
         if discrete.anchors.iter().any(Option::is_some) {
-            let toes = equations::toe_motion(&self.chain, q, qd, &trig);
+            let toes = equations::toe_motion(&self.chain, q, qd, trig);
             for leg in Leg::BOTH {
                 let i = leg.index();
                 if let Some(anchor) = discrete.anchors[i] {
                     ground_forces[i] = self.ground_force(toes[i].0, toes[i].1, anchor);
                 }
             }
-            equations::add_toe_forces(&self.chain, q, &trig, &ground_forces, &mut h);
+            equations::add_toe_forces(&self.chain, q, trig, &ground_forces, &mut h);
         }
         use Coordinate::*;
         h[R1.index()] += self.leg_force(Leg::Rear, q, qd, discrete.rest_lengths[0]);
@@ -230,7 +247,7 @@ impl Model {
         h[Th2.index()] -= actuation.rear_hip;
         h[Th4.index()] += actuation.front_hip;
         h[Th3.index()] -= actuation.front_hip;
-        (m, h, ground_forces)
+        (h, ground_forces)
     }
 
     /// Solves the equations of motion. A mass matrix that is not positive
@@ -346,13 +363,21 @@ impl StiffMechanics for Mechanics<'_> {
     type Stage = ArrowFactor;
 
     fn acceleration(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
-        let (m, h, _) = self.model.forces(q, qd, self.actuation, self.discrete);
+        let mut m = [[0.0; DOF]; DOF];
+        let (h, _) =
+            self.model
+                .forces_into(q, qd, &Trig::new(q), self.actuation, self.discrete, &mut m);
         ArrowFactor::new(&m).map(|f| f.solve(&h))
     }
 
     fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<(Linearization, [f64; DOF])> {
         use Coordinate::*;
-        let (m, h, _) = self.model.forces(q, qd, self.actuation, self.discrete);
+        // One trigonometry for M and the toe Jacobians.
+        let trig = Trig::new(q);
+        let mut m = [[0.0; DOF]; DOF];
+        let (h, _) = self
+            .model
+            .forces_into(q, qd, &trig, self.actuation, self.discrete, &mut m);
         let acceleration = ArrowFactor::new(&m)?.solve(&h);
         let p = &self.model.params;
         let mut k = [[0.0; DOF]; DOF];
@@ -361,7 +386,6 @@ impl StiffMechanics for Mechanics<'_> {
         k[R4.index()][R4.index()] = p.k4;
         c[R1.index()][R1.index()] = p.c1;
         c[R4.index()][R4.index()] = p.c4;
-        let trig = Trig::new(q);
         for (leg, j) in Leg::BOTH.iter().zip(self.stance_jacobians(q, &trig)) {
             let Some(j) = j else { continue };
             // The toe's Jacobian is zero outside these columns.
