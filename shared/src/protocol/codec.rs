@@ -3,6 +3,7 @@
 
 use super::frame::CanFrame;
 use super::messages::MessageKind;
+use super::signal::load_word;
 use crate::e2e;
 use crate::frames::{Contact, TerrainAhead};
 use crate::SharedError;
@@ -154,19 +155,22 @@ impl Message {
         }
     }
 
-    /// The signal values in the order of the spec's signal list.
+    /// The signal values in the order of the spec's signal list, zero past
+    /// its end. Each message fills the whole array itself: copying a list
+    /// of its own length in was a `memcpy` call per frame.
     fn values(&self) -> [f32; MAX_SIGNALS] {
-        let mut v = [0.0; MAX_SIGNALS];
-        let list: &[f32] = match self {
-            Message::MotorCommand(m) => &[
+        match self {
+            Message::MotorCommand(m) => [
                 f32::from(m.controller & 0x07),
                 f32::from(m.phase & 0x03),
                 m.rear_hip_torque,
                 m.front_hip_torque,
                 m.spine_torque,
+                0.0,
+                0.0,
             ],
-            Message::LegTargets(m) => &[m.rear, m.front],
-            Message::LegSensors(m) => &[
+            Message::LegTargets(m) => [m.rear, m.front, 0.0, 0.0, 0.0, 0.0, 0.0],
+            Message::LegSensors(m) => [
                 flag(m.contact.rear),
                 flag(m.contact.front),
                 flag(m.contact_event),
@@ -175,16 +179,32 @@ impl Message {
                 m.rear_rate,
                 m.front_rate,
             ],
-            Message::Imu(m) => &[m.rear_angle, m.front_angle, m.rear_rate, m.front_rate],
-            Message::RearHipEncoder(m) | Message::FrontHipEncoder(m) => &[m.angle, m.rate],
-            Message::StateEstimate(m) => &[m.hip_height, m.hip_velocity_x, m.hip_velocity_y],
+            Message::Imu(m) => [
+                m.rear_angle,
+                m.front_angle,
+                m.rear_rate,
+                m.front_rate,
+                0.0,
+                0.0,
+                0.0,
+            ],
+            Message::RearHipEncoder(m) | Message::FrontHipEncoder(m) => {
+                [m.angle, m.rate, 0.0, 0.0, 0.0, 0.0, 0.0]
+            }
+            Message::StateEstimate(m) => [
+                m.hip_height,
+                m.hip_velocity_x,
+                m.hip_velocity_y,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
             Message::TerrainAhead(t) => match t {
-                Some(t) => &[1.0, t.distance_to_near_edge, t.width],
-                None => &[0.0, 0.0, 0.0],
+                Some(t) => [1.0, t.distance_to_near_edge, t.width, 0.0, 0.0, 0.0, 0.0],
+                None => [0.0; MAX_SIGNALS],
             },
-        };
-        v[..list.len()].copy_from_slice(list);
-        v
+        }
     }
 
     fn from_values(kind: MessageKind, v: &[f32; MAX_SIGNALS]) -> Message {
@@ -243,11 +263,12 @@ impl Message {
     /// (mod 16): signals quantized and packed, counter and CRC-8 written.
     pub fn encode(&self, counter: u8) -> CanFrame {
         let spec = self.kind().spec();
-        let mut data = [0u8; 8];
         let values = self.values();
+        let mut word = 0;
         for (signal, value) in spec.signals.iter().zip(values) {
-            signal.write(&mut data, value);
+            word = signal.insert_raw(word, signal.quantize(value));
         }
+        let mut data = word.to_le_bytes();
         // Lengths in the table are 2..=8 and ids 11-bit (tested), so
         // neither protection nor the frame can fail.
         let _ = e2e::protect(spec.data_id, counter, &mut data[..spec.len as usize]);
@@ -271,9 +292,10 @@ impl Message {
             });
         }
         let counter = e2e::check(spec.data_id, data)?;
+        let word = load_word(data);
         let mut values = [0.0; MAX_SIGNALS];
         for (signal, value) in spec.signals.iter().zip(values.iter_mut()) {
-            let raw = signal.read_raw(data);
+            let raw = signal.extract_raw(word);
             if !signal.defines(raw) {
                 return Err(SharedError::UndefinedValue {
                     id,

@@ -114,15 +114,27 @@ impl SignalSpec {
     /// Writes a raw value's low `bits` bits into `data` (a frame of at most
     /// 8 bytes, read as one little-endian word).
     pub fn write_raw(&self, data: &mut [u8], raw: i32) {
-        let mask = self.width_mask() << self.start;
-        let word = load_word(data);
-        let bits = (u64::from(raw as u32) << self.start) & mask;
-        store_word(data, (word & !mask) | bits);
+        store_word(data, self.insert_raw(load_word(data), raw));
     }
 
     /// Reads the raw value (sign-extended when signed).
     pub fn read_raw(&self, data: &[u8]) -> i32 {
-        let value = ((load_word(data) >> self.start) & self.width_mask()) as u32;
+        self.extract_raw(load_word(data))
+    }
+
+    /// [`SignalSpec::write_raw`] on a frame already loaded as its
+    /// little-endian word: the codec packs all of a message's signals into
+    /// one word and stores the bytes once.
+    pub fn insert_raw(&self, word: u64, raw: i32) -> u64 {
+        let mask = self.width_mask() << self.start;
+        let bits = (u64::from(raw as u32) << self.start) & mask;
+        (word & !mask) | bits
+    }
+
+    /// [`SignalSpec::read_raw`] from a frame loaded as its little-endian
+    /// word.
+    pub fn extract_raw(&self, word: u64) -> i32 {
+        let value = ((word >> self.start) & self.width_mask()) as u32;
         if self.signed && self.bits < 32 && value & (1 << (self.bits - 1)) != 0 {
             (value | !((1u32 << self.bits) - 1)) as i32
         } else {
@@ -152,7 +164,7 @@ impl SignalSpec {
 }
 
 /// A frame's bytes as a little-endian word (missing bytes zero).
-fn load_word(data: &[u8]) -> u64 {
+pub(crate) fn load_word(data: &[u8]) -> u64 {
     let mut bytes = [0u8; 8];
     let n = data.len().min(8);
     bytes[..n].copy_from_slice(&data[..n]);
