@@ -367,7 +367,7 @@ impl StiffMechanics for Mechanics<'_> {
         let (h, _) =
             self.model
                 .forces_into(q, qd, &Trig::new(q), self.actuation, self.discrete, &mut m);
-        ArrowFactor::new(&m).map(|f| f.solve(&h))
+        equations::solve(&m, &h)
     }
 
     fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<(Linearization, [f64; DOF])> {
@@ -378,7 +378,7 @@ impl StiffMechanics for Mechanics<'_> {
         let (h, _) = self
             .model
             .forces_into(q, qd, &trig, self.actuation, self.discrete, &mut m);
-        let acceleration = ArrowFactor::new(&m)?.solve(&h);
+        let acceleration = equations::solve(&m, &h)?;
         let p = &self.model.params;
         let mut k = [[0.0; DOF]; DOF];
         let mut c = [[0.0; DOF]; DOF];
