@@ -113,6 +113,32 @@ impl Trig {
     }
 }
 
+/// The trigonometry of the configuration last asked for, kept: the guards
+/// after a step and the linearization at the start of the next one (and the
+/// guards at the start of the next control period) are at the same angles.
+/// Keyed by the angles' bits, so a hit returns exactly what
+/// [`Trig::new`] would compute.
+#[derive(Debug, Clone, Default)]
+pub struct TrigMemo {
+    last: core::cell::Cell<Option<([u64; 4], Trig)>>,
+}
+
+impl TrigMemo {
+    /// `Trig::new(q)`, computed only when the angles changed since the last
+    /// call.
+    pub fn trig(&self, q: &[f64; DOF]) -> Trig {
+        let key = core::array::from_fn(|i| q[i].to_bits());
+        if let Some((last, trig)) = self.last.get() {
+            if last == key {
+                return trig;
+            }
+        }
+        let trig = Trig::new(q);
+        self.last.set(Some((key, trig)));
+        trig
+    }
+}
+
 /// The rear and front toe positions and velocities, from the trigonometry.
 pub fn toe_motion(
     k: &ChainConstants,

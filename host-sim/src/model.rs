@@ -7,7 +7,7 @@
 //! Passive leg and spine forces, actuator torques and the Kelvin-Voigt ground
 //! (eqs. 15-17) enter Q.
 
-use crate::equations::{self, ArrowFactor, ChainConstants, Trig};
+use crate::equations::{self, ArrowFactor, ChainConstants, Trig, TrigMemo};
 use crate::rosenbrock::StiffMechanics;
 use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::{Coordinate, ModelParams, DOF};
@@ -313,6 +313,8 @@ pub struct Mechanics<'a> {
     pub actuation: &'a Actuation,
     /// Anchors and rest lengths.
     pub discrete: &'a DiscreteState,
+    /// The trigonometry the guards computed at the step's start.
+    pub trig: &'a TrigMemo,
 }
 
 /// M, K and C at a step's start.
@@ -372,8 +374,9 @@ impl StiffMechanics for Mechanics<'_> {
 
     fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<(Linearization, [f64; DOF])> {
         use Coordinate::*;
-        // One trigonometry for M and the toe Jacobians.
-        let trig = Trig::new(q);
+        // One trigonometry for M and the toe Jacobians, the guards' at the
+        // end of the last step.
+        let trig = self.trig.trig(q);
         let mut m = [[0.0; DOF]; DOF];
         let (h, _) = self
             .model

@@ -26,6 +26,7 @@
 //! [`EVENT_BURST_LIMIT`] contact or clearance events within
 //! [`EVENT_BURST_WINDOW`] is an [`Failure::EventStorm`].
 
+use crate::equations::TrigMemo;
 use crate::integrator::{Dopri5, Stop, Tolerances};
 use crate::model::Mechanics;
 use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, State};
@@ -374,6 +375,8 @@ pub struct Simulator {
     burst: (f64, u32),
     /// When the current adhesion began, s.
     adhesion_started: f64,
+    /// The guards' trigonometry, shared with the integrator's linearization.
+    trig: TrigMemo,
 }
 
 impl Simulator {
@@ -427,6 +430,7 @@ impl Simulator {
             contact_log: Vec::new(),
             burst: (f64::NEG_INFINITY, 0),
             adhesion_started: 0.0,
+            trig: TrigMemo::default(),
         }
     }
 
@@ -482,8 +486,10 @@ impl Simulator {
 
     fn guards(&self, t: f64, x: &State, actuation: &Actuation) -> [f64; GUARDS] {
         let (q, qd) = split(x);
-        // One pose for every point evaluated here.
-        let pose = Pose::new(&q);
+        // One pose for every point evaluated here, its trigonometry kept for
+        // the linearization at the next step's start.
+        let trig = self.trig.trig(&q);
+        let pose = Pose::from_trigonometry(&q, trig.c, trig.s);
         let kin = &self.model.kinematics;
         let mut g = [f64::INFINITY; GUARDS];
         for leg in Leg::BOTH {
@@ -526,7 +532,7 @@ impl Simulator {
         if self.state.phase.phase() == GaitPhase::Ascending
             && self.state.legs.iter().all(|m| !m.in_contact())
         {
-            g[GUARD_APEX] = kin.com_velocity(&q, &qd)[1];
+            g[GUARD_APEX] = kin.com_velocity_at(&pose, &qd)[1];
         }
         g
     }
@@ -812,6 +818,7 @@ impl Simulator {
                         model,
                         actuation,
                         discrete: &discrete,
+                        trig: &self.trig,
                     };
                     i.integrate(&mechanics, &guards, &mut t, &mut x, t_end)
                 }

@@ -86,6 +86,14 @@ impl<T: Float> Pose<T> {
             sin: core::array::from_fn(|i| q[i].sin()),
         }
     }
+
+    /// The pose of configuration `q` whose angles' cosines and sines the
+    /// caller has already (the simulator shares them with its equations of
+    /// motion); they must be `q[i].cos()` and `q[i].sin()`, as
+    /// [`Pose::new`] computes them.
+    pub fn from_trigonometry(q: &[T; DOF], cos: [T; 4], sin: [T; 4]) -> Pose<T> {
+        Pose { q: *q, cos, sin }
+    }
 }
 
 /// One arm evaluated at a pose: all the Lagrangian needs of it. The arm
@@ -346,10 +354,14 @@ impl<T: Float> Kinematics<T> {
 
     /// Centre of mass velocity.
     pub fn com_velocity(&self, q: &[T; DOF], qd: &[T; DOF]) -> [T; 2] {
-        let pose = Pose::new(q);
+        self.com_velocity_at(&Pose::new(q), qd)
+    }
+
+    /// [`Kinematics::com_velocity`] at a pose already evaluated.
+    pub fn com_velocity_at(&self, pose: &Pose<T>, qd: &[T; DOF]) -> [T; 2] {
         let mut c = [T::zero(); 2];
         for m in &self.masses {
-            let v = m.point.velocity(&pose, qd);
+            let v = m.point.velocity(pose, qd);
             let w = m.mass;
             c[0] = c[0] + w * v[0];
             c[1] = c[1] + w * v[1];
