@@ -24,8 +24,70 @@ pub fn crc8_j1850(chunks: &[&[u8]]) -> u8 {
     digest.finalize()
 }
 
+/// `SHIFTS[k][x]`: the CRC register (without the initial value and the
+/// final XOR) after the byte `x` and then `k` zero bytes. The register
+/// update `r -> TABLE[r ^ b]` is linear over GF(2), so `n` bytes fold in at
+/// once: `r' = SHIFTS[n - 1][r ^ b0] ^ SHIFTS[n - 2][b1] ^ .. ^ SHIFTS[0][b(n-1)]`,
+/// the same register as `n` single-byte steps. `SHIFTS[0]` is the `crc`
+/// crate's byte table. Four at a time cut the chain of dependent lookups per
+/// frame from nine to four (1 KB of tables).
+const SHIFTS: [[u8; 256]; 4] = shift_tables();
+
+const fn shift_tables() -> [[u8; 256]; 4] {
+    let mut tables = [[0u8; 256]; 4];
+    let mut x = 0;
+    while x < 256 {
+        let mut r = x as u8;
+        let mut bit = 0;
+        while bit < 8 {
+            r = if r & 0x80 != 0 {
+                (r << 1) ^ 0x1D
+            } else {
+                r << 1
+            };
+            bit += 1;
+        }
+        tables[0][x] = r;
+        x += 1;
+    }
+    let mut k = 1;
+    while k < 4 {
+        let mut x = 0;
+        while x < 256 {
+            tables[k][x] = tables[0][tables[k - 1][x] as usize];
+            x += 1;
+        }
+        k += 1;
+    }
+    tables
+}
+
+/// The CRC register after `bytes`, four, then two, then one at a time.
+fn update(mut r: u8, bytes: &[u8]) -> u8 {
+    let t = &SHIFTS;
+    let mut fours = bytes.chunks_exact(4);
+    for b in &mut fours {
+        r = t[3][usize::from(r ^ b[0])]
+            ^ t[2][usize::from(b[1])]
+            ^ t[1][usize::from(b[2])]
+            ^ t[0][usize::from(b[3])];
+    }
+    let mut twos = fours.remainder().chunks_exact(2);
+    for b in &mut twos {
+        r = t[1][usize::from(r ^ b[0])] ^ t[0][usize::from(b[1])];
+    }
+    for &b in twos.remainder() {
+        r = t[0][usize::from(r ^ b)];
+    }
+    r
+}
+
+/// [`crc8_j1850`] of the data id and the frame's bytes 1.., by [`SHIFTS`].
 fn frame_crc(data_id: u16, frame: &[u8]) -> u8 {
-    crc8_j1850(&[&data_id.to_le_bytes(), &frame[1..]])
+    let [low, high] = data_id.to_le_bytes();
+    let t = &SHIFTS;
+    let r = t[1][usize::from(0xFF ^ low)] ^ t[0][usize::from(high)];
+    update(r, &frame[1..]) ^ 0xFF
 }
 
 /// Writes `counter` (mod 16) and the CRC into a frame of 2..=8 bytes whose
@@ -62,6 +124,27 @@ mod tests {
     fn crc8_j1850_matches_its_check_value() {
         assert_eq!(crc8_j1850(&[b"123456789"]), 0x4B);
         assert_eq!(crc8_j1850(&[b"1234", b"56789"]), 0x4B);
+    }
+
+    #[test]
+    fn the_frame_crc_is_the_catalogue_crc() {
+        // Every data id byte pair's low byte and every frame length, over
+        // pseudo-random contents (a xorshift: no dependency for a test).
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        for round in 0..20_000u32 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let bytes = state.to_le_bytes();
+            let data_id = (round as u16).wrapping_mul(0x9E37) ^ u16::from(bytes[7]);
+            let len = 2 + (round as usize % 7);
+            let frame = &bytes[..len];
+            assert_eq!(
+                frame_crc(data_id, frame),
+                crc8_j1850(&[&data_id.to_le_bytes(), &frame[1..]]),
+                "{data_id:#x} {frame:?}"
+            );
+        }
     }
 
     #[test]
