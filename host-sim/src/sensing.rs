@@ -3,7 +3,6 @@
 
 use crate::model::{split, Leg};
 use crate::simulation::Simulator;
-use canid_shared::kinematics::Pose;
 use canid_shared::{Contact, Coordinate, SensorFrame, TerrainAhead};
 
 /// The sensor sample for the simulator's current state.
@@ -15,7 +14,7 @@ pub fn sense(sim: &Simulator) -> SensorFrame {
     let stance = |leg: Leg| sim.state.legs[leg.index()].in_contact();
     // The next gap the rear hip has not yet passed, measured from the front hip
     // (so the distance goes negative while the body is over it).
-    let front_hip_x = sim.model.kinematics.hips[1].position(&Pose::new(&q))[0];
+    let front_hip_x = sim.model.kinematics.hips[1].position(&sim.pose())[0];
     let terrain = sim.terrain.next_gap(q[X1.index()]).map(|gap| TerrainAhead {
         distance_to_near_edge: (gap.start - front_hip_x) as f32,
         width: gap.width as f32,

@@ -861,14 +861,26 @@ impl Simulator {
         }
     }
 
+    /// The pose of the current state. Its trigonometry is usually the one the
+    /// guards computed at the end of the last step (the same numbers as
+    /// [`Pose::new`]: in the simulator num-traits' cos and sin are std's).
+    pub fn pose(&self) -> Pose<f64> {
+        let (q, _) = split(&self.state.x);
+        let trig = self.trig.trig(&q);
+        Pose::from_trigonometry(&q, trig.c, trig.s)
+    }
+
     /// The ground force on each toe now (eqs. 16-17), N.
     pub fn ground_forces(&self) -> [[f64; 2]; 2] {
-        let (q, qd) = split(&self.state.x);
+        let (_, qd) = split(&self.state.x);
+        let pose = self.pose();
+        let anchors = self.anchors();
         let mut forces = [[0.0; 2]; 2];
         for leg in Leg::BOTH {
-            if let Some(anchor) = self.anchors()[leg.index()] {
-                let p = self.model.toe_position(leg, &q);
-                let v = self.model.toe_velocity(leg, &q, &qd);
+            if let Some(anchor) = anchors[leg.index()] {
+                let toe = &self.model.kinematics.toes[leg.index()];
+                let p = toe.position(&pose);
+                let v = toe.velocity(&pose, &qd);
                 forces[leg.index()] = self.model.ground_force(p, v, anchor);
             }
         }
