@@ -256,6 +256,9 @@ impl Ros34pw2 {
         }
         let tol = self.tolerances;
         let mut start: Option<(S::Linearization, [f64; DOF])> = None;
+        // The stages of the last attempt, kept here rather than returned
+        // (a 512-byte copy per step).
+        let mut u = [[0.0; 2 * DOF]; STAGES];
         while *t < t_end {
             let (q0, v0) = split(y);
             if start.is_none() {
@@ -270,8 +273,8 @@ impl Ros34pw2 {
             if h >= remaining || remaining - h < 1e-3 * h {
                 h = remaining;
             }
-            let attempt = self.attempt(system, linearization, a0, y, h);
-            let Some((y1, u, err)) = attempt.filter(|a| a.2.is_finite()) else {
+            let attempt = self.attempt(system, linearization, a0, y, h, &mut u);
+            let Some((y1, err)) = attempt.filter(|a| a.1.is_finite()) else {
                 if h <= tol.min_step {
                     return Stop::Failed;
                 }
@@ -334,8 +337,8 @@ impl Ros34pw2 {
         Stop::Reached
     }
 
-    /// One trial step of size `h`: the new state, the stages and the scaled
-    /// error norm; `None` when a stage cannot be solved.
+    /// One trial step of size `h`: the new state and the scaled error norm,
+    /// the stages written to `u`; `None` when a stage cannot be solved.
     fn attempt<S: StiffMechanics>(
         &mut self,
         system: &S,
@@ -343,11 +346,11 @@ impl Ros34pw2 {
         a0: &[f64; DOF],
         y: &Vector,
         h: f64,
-    ) -> Option<(Vector, [Vector; STAGES], f64)> {
+        u: &mut [Vector; STAGES],
+    ) -> Option<(Vector, f64)> {
         let s = h * GAMMA;
         let stage = system.stage(linearization, s)?;
         let tab = &TABLEAU;
-        let mut u = [[0.0; 2 * DOF]; STAGES];
         for i in 0..STAGES {
             let mut yi = *y;
             for j in 0..i {
@@ -399,9 +402,9 @@ impl Ros34pw2 {
         }
         let norm = (sum / (2 * DOF) as f64).sqrt();
         if y1.iter().all(|v| v.is_finite()) {
-            Some((y1, u, norm))
+            Some((y1, norm))
         } else {
-            Some((y1, u, f64::NAN))
+            Some((y1, f64::NAN))
         }
     }
 }
