@@ -113,6 +113,32 @@ impl Trig {
     }
 }
 
+/// The trigonometry of the configuration last asked for, kept: the guards
+/// after a step and the linearization at the start of the next one (and the
+/// guards at the start of the next control period) are at the same angles.
+/// Keyed by the angles' bits, so a hit returns exactly what
+/// [`Trig::new`] would compute.
+#[derive(Debug, Clone, Default)]
+pub struct TrigMemo {
+    last: core::cell::Cell<Option<([u64; 4], Trig)>>,
+}
+
+impl TrigMemo {
+    /// `Trig::new(q)`, computed only when the angles changed since the last
+    /// call.
+    pub fn trig(&self, q: &[f64; DOF]) -> Trig {
+        let key = core::array::from_fn(|i| q[i].to_bits());
+        if let Some((last, trig)) = self.last.get() {
+            if last == key {
+                return trig;
+            }
+        }
+        let trig = Trig::new(q);
+        self.last.set(Some((key, trig)));
+        trig
+    }
+}
+
 /// The rear and front toe positions and velocities, from the trigonometry.
 pub fn toe_motion(
     k: &ChainConstants,
@@ -146,15 +172,19 @@ pub fn toe_motion(
     [rear, front]
 }
 
-/// The mass matrix (full, symmetric, in q's order) and the generalized
-/// forces from gravity and the velocity products, `-sum m J^T (Jdot qd + g)`.
+/// The mass matrix (full, symmetric, in q's order), written into `m`, and
+/// the generalized forces from gravity and the velocity products, `-sum m
+/// J^T (Jdot qd + g)`. `m` must come in all zeros: the entries M has no term
+/// in stay as they are. It is the caller's so that the integrator's hot path
+/// builds M where it keeps it instead of copying it out of a return value.
 /// External forces on the toes are added by [`add_toe_forces`].
 pub fn assemble(
     k: &ChainConstants,
     q: &[f64; DOF],
     qd: &[f64; DOF],
     t: &Trig,
-) -> ([[f64; DOF]; DOF], [f64; DOF]) {
+    m: &mut [[f64; DOF]; DOF],
+) -> [f64; DOF] {
     use Coordinate::*;
     let (th1, th2, th3, th4) = (0, 1, 2, 3);
     let (r1i, r4i, xi, yi) = (R1.index(), R4.index(), X1.index(), Y1.index());
@@ -172,7 +202,6 @@ pub fn assemble(
     // sin(th4 - th2), sin(th4 - th3), sin(th3 - th2).
     let (s42, s43, s32) = (t.sin_diff(3, 1), t.sin_diff(3, 2), t.sin_diff(2, 1));
 
-    let mut m = [[0.0; DOF]; DOF];
     m[th1][th1] = t11;
     m[th2][th2] = k.t22;
     m[th3][th3] = k.t33;
@@ -222,7 +251,7 @@ pub fn assemble(
     h[th4] = -s4 * (k.r2 * w2[1] * s42 + k.r3 * w2[2] * s43) - r4 * coriolis4 - g * s4 * t.c[3];
     h[r1i] = k.m0 * (r1 * w2[0] - g * t.s[0]);
     h[r4i] = k.m5 * (k.r2 * w2[1] * c24 + k.r3 * w2[2] * c34 + r4 * w2[3] - g * t.s[3]);
-    (m, h)
+    h
 }
 
 /// Adds external forces on the rear and front toes (`J^T f`) to `h`.
@@ -278,6 +307,30 @@ const YI: usize = Coordinate::Y1.index();
 impl ArrowFactor {
     /// Factors `m`; `None` when it is not positive definite (or holds NaN).
     pub fn new(m: &[[f64; DOF]; DOF]) -> Option<ArrowFactor> {
+        let (rear, l) = ArrowFactor::pivots(m)?;
+        let border = ArrowFactor::border(m);
+        let coupling = cholesky_solve4_columns(&l, border);
+        ArrowFactor::complete(m, rear, l, border, coupling)
+    }
+
+    /// Factors `m` and solves it for `b`, see [`solve`].
+    fn factor_and_solve(m: &[[f64; DOF]; DOF], b: &[f64; DOF]) -> Option<[f64; DOF]> {
+        let (rear, l) = ArrowFactor::pivots(m)?;
+        let border = ArrowFactor::border(m);
+        let columns = cholesky_solve4_columns(
+            &l,
+            core::array::from_fn(|i| [border[i][0], border[i][1], b[DENSE[i]]]),
+        );
+        let coupling = core::array::from_fn(|i| [columns[i][0], columns[i][1]]);
+        let factor = ArrowFactor::complete(m, rear, l, border, coupling)?;
+        Some(factor.finish(b, core::array::from_fn(|i| columns[i][2])))
+    }
+
+    /// The rear block and the dense block's Cholesky factor; `None` at a
+    /// pivot that is not positive.
+    #[inline]
+    #[allow(clippy::type_complexity)]
+    fn pivots(m: &[[f64; DOF]; DOF]) -> Option<([(f64, f64, f64); 2], [[f64; 4]; 4])> {
         let mut rear = [(0.0, 0.0, 0.0); 2];
         for (k, &i) in REAR.iter().enumerate() {
             if !positive(m[i][i]) {
@@ -304,18 +357,25 @@ impl ArrowFactor {
                 l[i][j] = s / d;
             }
         }
-        let border: [[f64; 2]; 4] = core::array::from_fn(|i| [m[DENSE[i]][XI], m[DENSE[i]][YI]]);
-        let mut coupling = border;
-        for col in 0..2 {
-            let mut v = [0.0; 4];
-            for i in 0..4 {
-                v[i] = coupling[i][col];
-            }
-            let v = cholesky_solve4(&l, v);
-            for i in 0..4 {
-                coupling[i][col] = v[i];
-            }
-        }
+        Some((rear, l))
+    }
+
+    /// The dense block's coupling to (x, y), `[B_x, B_y]`.
+    #[inline]
+    fn border(m: &[[f64; DOF]; DOF]) -> [[f64; 2]; 4] {
+        core::array::from_fn(|i| [m[DENSE[i]][XI], m[DENSE[i]][YI]])
+    }
+
+    /// The factor from its blocks and the solved coupling: the Schur
+    /// complement on (x, y); `None` when it is not positive definite.
+    #[inline]
+    fn complete(
+        m: &[[f64; DOF]; DOF],
+        rear: [(f64, f64, f64); 2],
+        l: [[f64; 4]; 4],
+        border: [[f64; 2]; 4],
+        coupling: [[f64; 2]; 4],
+    ) -> Option<ArrowFactor> {
         let mut schur = [[m[XI][XI], m[XI][YI]], [m[YI][XI], m[YI][YI]]];
         for &(d, bx, by) in &rear {
             schur[0][0] -= bx * bx / d;
@@ -348,6 +408,12 @@ impl ArrowFactor {
     /// Solves the factored system for `b`.
     pub fn solve(&self, b: &[f64; DOF]) -> [f64; DOF] {
         let dense = cholesky_solve4(&self.l, core::array::from_fn(|i| b[DENSE[i]]));
+        self.finish(b, dense)
+    }
+
+    /// The solve for `b` once the dense block is solved for its part of `b`.
+    #[inline]
+    fn finish(&self, b: &[f64; DOF], dense: [f64; 4]) -> [f64; DOF] {
         let mut rhs = [b[XI], b[YI]];
         for (k, &(d, bx, by)) in self.rear.iter().enumerate() {
             let bi = b[REAR[k]];
@@ -398,9 +464,42 @@ fn cholesky_solve4(l: &[[f64; 4]; 4], mut v: [f64; 4]) -> [f64; 4] {
     v
 }
 
+/// [`cholesky_solve4`] for `N` right-hand sides at once (the columns of
+/// `v`), each with the operations of a solve of its own.
+fn cholesky_solve4_columns<const N: usize>(
+    l: &[[f64; 4]; 4],
+    mut v: [[f64; N]; 4],
+) -> [[f64; N]; 4] {
+    for i in 0..4 {
+        for c in 0..N {
+            let mut s = v[i][c];
+            for k in 0..i {
+                s -= l[i][k] * v[k][c];
+            }
+            v[i][c] = s / l[i][i];
+        }
+    }
+    for i in (0..4).rev() {
+        for c in 0..N {
+            let mut s = v[i][c];
+            for k in i + 1..4 {
+                s -= l[k][i] * v[k][c];
+            }
+            v[i][c] = s / l[i][i];
+        }
+    }
+    v
+}
+
 /// Solves `M x = b` for the mass matrix of [`assemble`] by its block-arrow
 /// structure (see the module doc). `None` when M is not positive definite
 /// (or holds NaN).
+///
+/// The same numbers as `ArrowFactor::new(m)?.solve(b)`, with the dense
+/// block's solve for `b` done alongside those for the couplings instead of
+/// after the whole factorization: the three triangular solves are
+/// independent chains of divisions, and interleaved they overlap where in
+/// sequence each waited for the last (6% of a closed-loop stride).
 pub fn solve(m: &[[f64; DOF]; DOF], b: &[f64; DOF]) -> Option<[f64; DOF]> {
-    ArrowFactor::new(m).map(|f| f.solve(b))
+    ArrowFactor::factor_and_solve(m, b)
 }
