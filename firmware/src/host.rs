@@ -5,7 +5,7 @@ use crate::capacity::{PlannerCapacity, HOST_PLANNER_NODES};
 use crate::navigator::{
     ApexObservation, ApexPlanner, Navigator, NavigatorPolicy, NavigatorStats, PlanMode,
 };
-use crate::planner::{GapTask, NoPlan, Plan, Planner, PlannerConfig};
+use crate::planner::{GapTask, NoPlan, Plan, Planner};
 use crate::schedule::ControllerSchedule;
 use crate::{Firmware, FirmwareConfig, FirmwareError};
 use canid_shared::mesh_table::{MeshTable, MAX_TABLE_BYTES};
@@ -163,21 +163,23 @@ fn plan_once<const N: usize>(
     table: &MeshTable<'_>,
     start: usize,
     gap: &GapTask,
-    config: &PlannerConfig,
-) -> Result<Plan, NoPlan> {
+    policy: &NavigatorPolicy,
+) -> Result<(Plan, bool), NoPlan> {
     let mut planner: Box<Planner<N>> = Box::default();
-    planner.plan(table, start, gap, config)
+    policy.search(&mut planner, table, start, gap)
 }
 
-/// One A* search by a planner of `capacity`.
+/// The search a navigator with `policy` makes (its rules, then its
+/// fallback's: [`NavigatorPolicy::search`]) by a planner of `capacity`:
+/// the plan and whether the fallback found it.
 pub fn plan_with(
     capacity: PlannerCapacity,
     table: &MeshTable<'_>,
     start: usize,
     gap: &GapTask,
-    config: &PlannerConfig,
-) -> Result<Plan, NoPlan> {
-    with_capacity!(capacity, plan_once(table, start, gap, config))
+    policy: &NavigatorPolicy,
+) -> Result<(Plan, bool), NoPlan> {
+    with_capacity!(capacity, plan_once(table, start, gap, policy))
 }
 
 /// A planner capacity from a command line (search nodes, one of

@@ -11,7 +11,7 @@
 //! paper's planner) may find a riskier plan: that beats walking into the
 //! gap under u1.
 
-use crate::planner::{GapTask, Goal, NoPlan, Planner, PlannerConfig, MAX_PLAN_STEPS};
+use crate::planner::{GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, MAX_PLAN_STEPS};
 use crate::schedule::ControllerSchedule;
 use canid_shared::apex::APEX_DIM;
 use canid_shared::mesh_table::MeshTable;
@@ -109,6 +109,28 @@ impl NavigatorPolicy {
             config: PlannerConfig::paper(),
             recover: true,
             fallback: None,
+        }
+    }
+
+    /// Searches `table` from node `start` across `gap` with the policy's
+    /// rules and, when they find no plan, with its fallback's (the error is
+    /// then the fallback's). Returns the plan and whether the fallback
+    /// found it. The navigator and the sweep's first plan both search so.
+    pub fn search<const N: usize>(
+        &self,
+        planner: &mut Planner<N>,
+        table: &MeshTable<'_>,
+        start: usize,
+        gap: &GapTask,
+    ) -> Result<(Plan, bool), NoPlan> {
+        match (
+            planner.plan(table, start, gap, &self.config),
+            &self.fallback,
+        ) {
+            (Err(_), Some(fallback)) => planner
+                .plan(table, start, gap, fallback)
+                .map(|plan| (plan, true)),
+            (found, _) => found.map(|plan| (plan, false)),
         }
     }
 }
@@ -231,20 +253,15 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         }
         let (start, distance) = self.table.nearest(&observation.state);
         self.stats.last_node_distance = distance;
-        let mut found = self
-            .planner
-            .plan(&self.table, start, &gap, &self.policy.config);
-        if found.is_err() {
-            if let Some(fallback) = self.policy.fallback {
-                found = self.planner.plan(&self.table, start, &gap, &fallback);
-                if found.is_ok() {
+        let found = self
+            .policy
+            .search(&mut self.planner, &self.table, start, &gap);
+        let steps: heapless::Vec<_, MAX_PLAN_STEPS> = match found {
+            Ok((plan, by_fallback)) => {
+                self.stats.plans = self.stats.plans.saturating_add(1);
+                if by_fallback {
                     self.stats.fallback_plans = self.stats.fallback_plans.saturating_add(1);
                 }
-            }
-        }
-        let steps: heapless::Vec<_, MAX_PLAN_STEPS> = match found {
-            Ok(plan) => {
-                self.stats.plans = self.stats.plans.saturating_add(1);
                 self.stats.last_failure = None;
                 self.stats.last_plan_steps = plan.steps.len() as u8;
                 plan.steps.iter().map(|s| s.controller).collect()

@@ -247,13 +247,9 @@ pub fn run_case(
     };
     let (start_node, _) = table.nearest(&start.to_vector().map(|v| v as f32));
     let t0 = std::time::Instant::now();
-    let search = |config| plan_with(planner.capacity, &table, start_node, &gap, config);
-    let mut plan = search(&planner.policy.config);
-    let mut planned_by_fallback = false;
-    if let (Err(_), Some(fallback)) = (&plan, &planner.policy.fallback) {
-        plan = search(fallback);
-        planned_by_fallback = plan.is_ok();
-    }
+    let found = plan_with(planner.capacity, &table, start_node, &gap, &planner.policy);
+    let planned_by_fallback = found.as_ref().is_ok_and(|(_, by_fallback)| *by_fallback);
+    let plan = found.map(|(plan, _)| plan);
     let astar_s = t0.elapsed().as_secs_f64();
     let astar_expanded = plan.as_ref().map(|p| p.expanded).unwrap_or(0);
     let (planned, plan_length, predicted, reason) = match &plan {
