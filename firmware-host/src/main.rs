@@ -176,7 +176,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = node.stats();
     let f = node.firmware.status();
     println!(
-        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} max_safe_after_stale_us={} transport_errors={} saturated_ticks={} bad_terrain={} apexes={} stale_by_message={}",
+        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} max_safe_after_stale_us={} transport_errors={} saturated_ticks={} bad_terrain={} unpaired_terrain={} apexes={} stale_by_message={}",
         n.cycle_ticks,
         n.event_ticks,
         n.timer_ticks,
@@ -200,6 +200,7 @@ fn run(cli: Cli) -> Result<(), String> {
         transport_errors,
         f.saturated_ticks,
         f.bad_terrain,
+        f.unpaired_terrain,
         f.apex_count,
         canid_shared::protocol::MESSAGES
             .iter()

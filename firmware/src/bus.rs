@@ -121,6 +121,10 @@ const REQUIRED: [MessageKind; 5] = [
     MessageKind::StateEstimate,
 ];
 
+/// The terrain messages: each used while fresh, none required (a stale
+/// one hides its gap, and is counted).
+const TERRAIN: [MessageKind; 2] = [MessageKind::TerrainAhead, MessageKind::TerrainBeyond];
+
 impl<P: ApexPlanner> FirmwareNode<P> {
     /// The same node for arrival times that scatter around the senders'
     /// periods (a wall clock): see [`Inbox::with_min_spacing`].
@@ -232,8 +236,10 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         for kind in REQUIRED {
             sensor::apply(&mut s, fresh(kind)?);
         }
-        if let Some(terrain) = self.inbox.fresh(MessageKind::TerrainAhead, now_us) {
-            sensor::apply(&mut s, terrain);
+        for kind in TERRAIN {
+            if let Some(terrain) = self.inbox.fresh(kind, now_us) {
+                sensor::apply(&mut s, terrain);
+            }
         }
         Ok(s)
     }
@@ -258,13 +264,10 @@ impl<P: ApexPlanner> FirmwareNode<P> {
         self.last_trigger_was_timer = trigger == Trigger::Timer;
         self.last_tick_us = Some(now_us);
         let sample = self.sample(now_us);
-        if self
-            .inbox
-            .fresh(MessageKind::TerrainAhead, now_us)
-            .is_none()
-        {
-            self.stats.stale[MessageKind::TerrainAhead.index()] =
-                self.stats.stale[MessageKind::TerrainAhead.index()].saturating_add(1);
+        for kind in TERRAIN {
+            if self.inbox.fresh(kind, now_us).is_none() {
+                self.stats.stale[kind.index()] = self.stats.stale[kind.index()].saturating_add(1);
+            }
         }
         if let Err(kind) = sample {
             self.stats.stale[kind.index()] = self.stats.stale[kind.index()].saturating_add(1);
@@ -516,6 +519,7 @@ mod tests {
                 hip_velocity_y: -0.1,
             }),
             Message::TerrainAhead(None),
+            Message::TerrainBeyond(None),
             Message::RearHipEncoder(HipEncoder {
                 angle: -1.0,
                 rate: 0.0,
@@ -556,6 +560,7 @@ mod tests {
                 *t = Some(canid_shared::TerrainAhead {
                     distance_to_near_edge: f32::NAN,
                     width: 0.4,
+                    gap_number: 0,
                 });
             }
         });
@@ -700,7 +705,9 @@ mod tests {
         // Only the Imu of the next cycle comes, and the process takes it
         // 2 ms after the timer was due (10.5 ms): the tick sees the other
         // messages 3.5 ms old.
-        let imu = edited_cycle(10, |_| {})[5];
+        let imu = *edited_cycle(10, |_| {})
+            .last()
+            .expect("the Imu ends a cycle");
         assert_eq!(
             node.handle_frame(&imu, 12_500, &mut bus),
             Some(Trigger::Cycle)

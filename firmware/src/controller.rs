@@ -3,7 +3,7 @@
 use crate::feedback::ApexFeedback;
 use crate::leg::SwingControl;
 use crate::navigator::{ApexObservation, ApexPlanner, NoPlanner};
-use crate::planner::GapTask;
+use crate::planner::{Gap, GapTask};
 use crate::schedule::ControllerSchedule;
 use crate::spine::SpineControl;
 use crate::stance::force_direction_torque;
@@ -13,7 +13,8 @@ use canid_shared::params::within_clearance_window;
 use canid_shared::phase::{GaitPhase, PhaseMachine};
 use canid_shared::protocol::MAX_TORQUE;
 use canid_shared::{
-    ApexState, CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, APEX_DIM, DOF,
+    ApexState, CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, TerrainAhead,
+    APEX_DIM, DOF,
 };
 
 /// What the firmware is built from: the model it controls, its gains, and
@@ -55,6 +56,10 @@ pub struct FirmwareStatus {
     pub safe_entries: u32,
     /// Terrain reports with a non-finite number, taken as no gap in view.
     pub bad_terrain: u32,
+    /// Ticks whose report of the gap beyond the next did not pair with the
+    /// next gap's (another reading, or no next gap): the gap beyond is
+    /// then left out until the two agree again.
+    pub unpaired_terrain: u32,
 }
 
 /// One leg's spring as the firmware models it, with the 4-bar linkage that
@@ -221,6 +226,7 @@ impl<P: ApexPlanner> Firmware<P> {
                 safe_ticks: 0,
                 safe_entries: 0,
                 bad_terrain: 0,
+                unpaired_terrain: 0,
             },
             planner,
             plan_at_next_tick: true,
@@ -244,11 +250,19 @@ impl<P: ApexPlanner> Firmware<P> {
     pub fn observe(&self, s: &SensorFrame) -> ApexObservation {
         let q = configuration(s);
         let front_hip_offset = self.kinematics.hips[1].position(&Pose::new(&q))[0];
-        let gap = s.terrain.map(|t| {
+        let edges = |t: &TerrainAhead| {
             let near_edge = front_hip_offset + t.distance_to_near_edge;
-            GapTask {
+            Gap {
                 near_edge,
                 far_edge: near_edge + t.width,
+            }
+        };
+        let gap = s.terrain.map(|t| {
+            let next = edges(&t);
+            let task = GapTask::new(next.near_edge, next.far_edge);
+            match s.terrain_beyond {
+                Some(beyond) if t.is_followed_by(&beyond) => task.then(edges(&beyond)),
+                _ => task,
             }
         });
         ApexObservation {
@@ -337,7 +351,8 @@ impl<P: ApexPlanner> Firmware<P> {
     /// One control tick: the motor command for this sensor sample.
     ///
     /// A terrain report with a non-finite number is taken as no gap in
-    /// view (as a stale one is) and counted. Any other non-finite value
+    /// view (as a stale one is) and counted; so is a report of the gap
+    /// beyond the next that does not pair with the next gap's. Any other non-finite value
     /// refuses the sample: the safe state is commanded and the phase machine
     /// does not advance on it.
     pub fn tick(&mut self, s: &SensorFrame) -> CommandFrame {
@@ -346,6 +361,18 @@ impl<P: ApexPlanner> Firmware<P> {
         if s.terrain.is_some_and(|t| !t.is_finite()) {
             s.terrain = None;
             self.status.bad_terrain = self.status.bad_terrain.saturating_add(1);
+        }
+        if s.terrain_beyond.is_some_and(|t| !t.is_finite()) {
+            s.terrain_beyond = None;
+            self.status.bad_terrain = self.status.bad_terrain.saturating_add(1);
+        }
+        // The gap beyond the next counts only with the next gap of the same
+        // reading (their frames go out in different cycles).
+        if let Some(beyond) = s.terrain_beyond {
+            if !s.terrain.is_some_and(|t| t.is_followed_by(&beyond)) {
+                s.terrain_beyond = None;
+                self.status.unpaired_terrain = self.status.unpaired_terrain.saturating_add(1);
+            }
         }
         let s = &s;
         if !s.is_finite() {
@@ -494,6 +521,7 @@ mod tests {
         s.terrain = Some(canid_shared::TerrainAhead {
             distance_to_near_edge: 1.0,
             width: f32::NAN,
+            gap_number: 0,
         });
         let c = fw.tick(&s);
         assert!(c.rear_hip_torque != 0.0 && !fw.status().safe_state, "{c:?}");
@@ -502,6 +530,41 @@ mod tests {
             (fw.status().bad_terrain, fw.status().rejected_samples),
             (1, 0)
         );
+    }
+
+    #[test]
+    fn the_gap_beyond_joins_the_task_only_when_it_pairs_with_the_next() {
+        let gap = |distance_to_near_edge, gap_number| canid_shared::TerrainAhead {
+            distance_to_near_edge,
+            width: 0.2,
+            gap_number,
+        };
+        let observe = |beyond| {
+            let mut fw = Firmware::with_planner(&FirmwareConfig::default(), SeenGaps::default());
+            let mut s = flight_sample();
+            s.terrain = Some(gap(1.0, 7));
+            s.terrain_beyond = Some(beyond);
+            fw.tick(&s);
+            let task = fw.planner().0[0].expect("a gap in view");
+            (task, fw.status().unpaired_terrain)
+        };
+        // Gap 7's successor is gap 0 (numbers wrap at 8).
+        let (task, unpaired) = observe(gap(2.0, 0));
+        assert_eq!((task.gaps().len(), unpaired), (2, 0));
+        let g = task.gaps();
+        assert!(
+            (g[1].near_edge - g[0].near_edge - 1.0).abs() < 1e-6,
+            "{g:?}"
+        );
+        assert!((task.far_edge() - g[0].near_edge - 1.2).abs() < 1e-6);
+        // Another reading's gap (the view changed between the frames) is
+        // left out, and counted.
+        let (task, unpaired) = observe(gap(2.0, 3));
+        assert_eq!((task.gaps().len(), unpaired), (1, 1));
+        // A gap beyond that overlaps the next one makes one hole with it.
+        let (task, _) = observe(gap(1.1, 0));
+        assert_eq!(task.gaps().len(), 1);
+        assert!((task.far_edge() - task.near_edge() - 0.3).abs() < 1e-6);
     }
 
     #[test]
@@ -581,6 +644,7 @@ mod tests {
                 hip_velocity_x: uniform(-6.5, 6.5),
                 hip_velocity_y: uniform(-3.2, 3.2),
                 terrain: None,
+                terrain_beyond: None,
             };
             let c = fw.tick(&s);
             for t in [c.rear_hip_torque, c.front_hip_torque, c.spine_torque] {

@@ -12,6 +12,7 @@
 //! * [`stance`]: rear-stance ground-force direction control (eq. 27).
 //! * [`phase`]: the gait phase machine and the apex (Poincare section)
 //!   detector, [`canid_shared::phase`] re-exported (the simulator drives it too).
+//! * [`gap_task`]: the gaps a plan crosses (the next, and the one after it).
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30; or the 4-DOF eqs. 10-13), bounded memory.
 //! * [`plan_graph`]: what A* needs of a mesh (the table implements it).
 //! * [`capacity`]: the planner's search memory on a host and on the board.
@@ -28,6 +29,7 @@ pub mod capacity;
 pub mod controller;
 pub mod error;
 pub mod feedback;
+pub mod gap_task;
 #[cfg(feature = "std")]
 pub mod host;
 pub mod leg;
@@ -53,5 +55,5 @@ pub use navigator::{
     ApexObservation, ApexPlanner, Navigator, NavigatorPolicy, NoPlanner, PlanMode,
 };
 pub use plan_graph::PlanGraph;
-pub use planner::{CostTerms, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};
+pub use planner::{CostTerms, Gap, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};
 pub use schedule::ControllerSchedule;

@@ -22,7 +22,8 @@ pub struct ApexObservation {
     /// The measured apex state (th1..th4, r1, r4, y1 and the eight rates),
     /// in the order of [`canid_shared::ApexState::to_vector`].
     pub state: [f32; APEX_DIM],
-    /// The gap ahead relative to the rear hip, if the terrain sensor sees one.
+    /// The gaps ahead relative to the rear hip (the next one and, when the
+    /// terrain sensor sees it, the one after it), if it sees any.
     pub gap: Option<GapTask>,
 }
 
@@ -215,15 +216,15 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         observation: &ApexObservation,
         schedule: &mut ControllerSchedule,
     ) -> bool {
-        let observed = observation.gap.filter(|g| g.far_edge > 0.0);
+        let observed = observation.gap.filter(|g| g.far_edge() > 0.0);
         // A gap whose near edge moved forward since the last apex is a new
         // one (the same gap's comes closer by a step each apex).
         let new_gap = match (observed, self.last_near_edge) {
-            (Some(g), Some(last)) => g.near_edge > last + NEW_GAP_JUMP,
+            (Some(g), Some(last)) => g.near_edge() > last + NEW_GAP_JUMP,
             (Some(_), None) => true,
             (None, _) => false,
         };
-        self.last_near_edge = observed.map(|g| g.near_edge);
+        self.last_near_edge = observed.map(|g| g.near_edge());
         let gap = match observed {
             Some(gap) => gap,
             None if self.mode == PlanMode::Replan && self.policy.recover && self.planned => {
@@ -236,10 +237,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                     let _ = schedule.set(&[]);
                     return true;
                 }
-                GapTask {
-                    near_edge: f32::NEG_INFINITY,
-                    far_edge: f32::NEG_INFINITY,
-                }
+                GapTask::behind()
             }
             None => {
                 // Nothing ahead (or the gap is behind the rear hip): u1.

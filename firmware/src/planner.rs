@@ -25,7 +25,10 @@
 //!   interval shows (measured: plans through steps with 0.2 m hip spreads
 //!   were the far gaps' falls);
 //! * the goal is a node verified offline to keep bounding under u1 from
-//!   every start of its cell ([`canid_shared::mesh_table::NODE_GOAL`]).
+//!   every start of its cell ([`canid_shared::mesh_table::NODE_GOAL`]);
+//! * a [`GapTask`] may hold the gap after the next one as well: footholds
+//!   must clear both, `dx_gap` is the distance to the nearest edge of
+//!   either, and `x_far` is the last one's far edge.
 //!
 //! CLOSED holds (node, hip position in 1 cm bins): two sequences that reach
 //! the same node at the same place are one.
@@ -35,6 +38,7 @@
 //! the 8-DOF study (with the risk terms above), or the 4-DOF study's eqs.
 //! (10-13) with its goal [`Goal::Crossed`] ([`PlannerConfig::four_dof`]).
 
+pub use crate::gap_task::{Gap, GapTask, MAX_GAPS};
 use crate::plan_graph::PlanGraph;
 use canid_shared::mesh_table::{Successor, Transition};
 use canid_shared::ControllerId;
@@ -45,15 +49,6 @@ use heapless::Vec;
 
 /// Longest plan, steps.
 pub const MAX_PLAN_STEPS: usize = 32;
-
-/// A gap to cross, relative to the rear hip at the start apex, m.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GapTask {
-    /// Near edge.
-    pub near_edge: f32,
-    /// Far edge (near edge + width).
-    pub far_edge: f32,
-}
 
 /// Where a plan may end (always with the rear hip past the far edge).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -269,23 +264,29 @@ fn foothold_intervals(t: &Transition, hip: f32, config: &PlannerConfig) -> [Opti
     ]
 }
 
-/// Least distance of the footholds' intervals to a gap edge, m.
-fn clearance(footholds: &[Option<Interval>], gap: &GapTask) -> f32 {
+/// Least distance of the footholds' intervals to an edge of any of the
+/// task's gaps, m.
+fn clearance(footholds: &[Option<Interval>], task: &GapTask) -> f32 {
     let mut d = f32::INFINITY;
-    for f in footholds.iter().flatten() {
-        let below = gap.near_edge - f.high;
-        let above = f.low - gap.far_edge;
-        d = d.min(if below >= 0.0 { below } else { above.max(0.0) });
+    for gap in task.gaps() {
+        for f in footholds.iter().flatten() {
+            let below = gap.near_edge - f.high;
+            let above = f.low - gap.far_edge;
+            d = d.min(if below >= 0.0 { below } else { above.max(0.0) });
+        }
     }
     d
 }
 
-/// True when a foothold's interval overlaps the gap `[near, far)`.
-fn in_gap(footholds: &[Option<Interval>], gap: &GapTask) -> bool {
-    footholds
-        .iter()
-        .flatten()
-        .any(|f| f.high >= gap.near_edge && f.low < gap.far_edge)
+/// True when a foothold's interval overlaps one of the task's gaps
+/// `[near, far)`.
+fn in_gap(footholds: &[Option<Interval>], task: &GapTask) -> bool {
+    task.gaps().iter().any(|gap| {
+        footholds
+            .iter()
+            .flatten()
+            .any(|f| f.high >= gap.near_edge && f.low < gap.far_edge)
+    })
 }
 
 impl<const N: usize> Planner<N> {
@@ -313,8 +314,8 @@ impl<const N: usize> Planner<N> {
             CostTerms::Eq29And30 => {
                 let goal = table.limit_cycle_node();
                 let mut h = config.beta * libm::sqrtf(table.distance2(node, goal));
-                if hip < gap.far_edge {
-                    h += (gap.far_edge - hip) / mu;
+                if hip < gap.far_edge() {
+                    h += (gap.far_edge() - hip) / mu;
                 }
                 h
             }
@@ -336,7 +337,8 @@ impl<const N: usize> Planner<N> {
         }
     }
 
-    /// Plans from mesh node `start` across `gap`.
+    /// Plans from mesh node `start` across every gap of `gap`, the plan
+    /// ending with the rear hip past the last one's far edge.
     pub fn plan<G: PlanGraph>(
         &mut self,
         table: &G,
@@ -393,11 +395,11 @@ impl<const N: usize> Planner<N> {
                 Goal::Verified => table.is_goal(current.node as usize),
                 Goal::Crossed => {
                     self.rear_foothold(table, &current)
-                        .is_some_and(|r| r >= gap.far_edge)
+                        .is_some_and(|r| r >= gap.far_edge())
                         && table.is_goal(current.node as usize)
                 }
             };
-            if current.hip >= gap.far_edge && at_goal {
+            if current.hip >= gap.far_edge() && at_goal {
                 return Ok(self.unwind(table, gap, config, entry.index, expanded, current.g));
             }
             expanded += 1;

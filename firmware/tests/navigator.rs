@@ -85,27 +85,18 @@ fn plans_across_a_gap_and_queues_the_plan() {
     assert!(!nav.at_apex(&observation(None, 0.0), &mut schedule));
     assert_eq!(schedule.len(), 1);
     // A gap where u1's front foot lands (0.625 m): the long step avoids it.
-    let gap = GapTask {
-        near_edge: 0.56,
-        far_edge: 0.69,
-    };
+    let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
     assert_eq!(nav.stats.plans, 1, "{:?}", nav.stats);
     assert!(!schedule.is_empty());
     assert_eq!(schedule.next_step(), ControllerId::new(1).expect("id"));
     // Open loop: the next apex does not plan again (the same gap, a step
     // closer)...
-    let closer = GapTask {
-        near_edge: gap.near_edge - 0.5,
-        far_edge: gap.far_edge - 0.5,
-    };
+    let closer = GapTask::new(gap.near_edge() - 0.5, gap.far_edge() - 0.5);
     assert!(!nav.at_apex(&observation(Some(closer), 3.0), &mut schedule));
     assert_eq!(nav.stats.plans, 1);
     // ...but the next gap, once this one is behind, gets a plan of its own.
-    let next = GapTask {
-        near_edge: 0.56,
-        far_edge: 0.69,
-    };
+    let next = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(next), 0.0), &mut schedule));
     assert_eq!(nav.stats.plans, 2);
 }
@@ -117,10 +108,7 @@ fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
     let mut nav: Navigator<'_, 256> =
         Navigator::new(table, NavigatorPolicy::default(), PlanMode::Replan);
     let mut schedule = ControllerSchedule::new();
-    let gap = GapTask {
-        near_edge: 0.56,
-        far_edge: 0.69,
-    };
+    let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
     assert_eq!(nav.stats.plans, 2);
@@ -132,10 +120,7 @@ fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
     assert!(nav.at_apex(&observation(None, 0.0), &mut schedule));
     assert!(schedule.is_empty());
     // An impossible gap: no plan, u1, and the reason is kept.
-    let wall = GapTask {
-        near_edge: 0.1,
-        far_edge: 5.0,
-    };
+    let wall = GapTask::new(0.1, 5.0);
     assert!(nav.at_apex(&observation(Some(wall), 0.0), &mut schedule));
     assert!(schedule.is_empty());
     assert_eq!(nav.stats.no_plans, 1);
@@ -148,10 +133,7 @@ fn the_fallback_planner_takes_the_risk_the_risk_aware_one_refuses() {
     // risk-aware planner's 25%.
     let bytes = table_bytes_with_long_step_failures(2);
     let table = MeshTable::parse(&bytes).expect("parses");
-    let gap = GapTask {
-        near_edge: 0.56,
-        far_edge: 0.69,
-    };
+    let gap = GapTask::new(0.56, 0.69);
     let mut schedule = ControllerSchedule::new();
     let no_fallback = NavigatorPolicy {
         fallback: None,

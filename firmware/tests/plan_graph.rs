@@ -71,27 +71,21 @@ fn the_four_dof_costs_keep_the_toes_clear_and_end_with_both_across() {
     let mut planner: Planner<1024> = Planner::new();
     let config = PlannerConfig::four_dof();
     // Footholds of u0 from hip h: h + 0.1 and h + 0.4; of u1: h + 0.2, h + 0.5.
-    let gap = GapTask {
-        near_edge: 1.05,
-        far_edge: 1.15,
-    };
+    let gap = GapTask::new(1.05, 1.15);
     let plan = planner.plan(&graph, 0, &gap, &config).expect("a plan");
     for s in &plan.steps {
         for f in s.footholds.iter().flatten() {
-            assert!(*f < gap.near_edge || *f >= gap.far_edge, "{plan:?}");
+            assert!(*f < gap.near_edge() || *f >= gap.far_edge(), "{plan:?}");
         }
     }
     let last = plan.steps.last().expect("steps");
-    assert!(last.footholds[0].expect("rear") >= gap.far_edge);
+    assert!(last.footholds[0].expect("rear") >= gap.far_edge());
     assert!(plan.min_clearance > 0.0);
     // Eq. (13) sums 1 / clearance: a plan's cost is at least its steps'.
     assert!(plan.cost >= plan.steps.len() as f32 / 0.5);
     // A gap no toe sequence clears: every footfall of either controller
     // lands in [h + 0.1, h + 0.5] for h = 0, 0.5, ...: a 0.6 m gap catches one.
-    let wide = GapTask {
-        near_edge: 1.0,
-        far_edge: 1.6,
-    };
+    let wide = GapTask::new(1.0, 1.6);
     assert_eq!(
         planner.plan(&graph, 0, &wide, &config),
         Err(NoPlan::Infeasible)

@@ -10,7 +10,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic)]
 
-use canid_firmware::planner::{GapTask, Goal, NoPlan, Planner, PlannerConfig};
+use canid_firmware::planner::{Gap, GapTask, Goal, NoPlan, Planner, PlannerConfig};
 use canid_shared::mesh_table::{
     encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM,
 };
@@ -108,7 +108,7 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> O
             Goal::Verified => t.is_goal(node as usize),
             Goal::Crossed => panic!("the reference search has no foothold goal"),
         };
-        hip8 as f32 * EIGHTH >= gap.far_edge && at_goal
+        hip8 as f32 * EIGHTH >= gap.far_edge() && at_goal
     };
     let successors = |&(node, hip8, steps): &(u16, i32, u8)| {
         let mut out = Vec::new();
@@ -136,18 +136,29 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> O
             .iter()
             .filter_map(|(x, s)| x.map(|x| (hip + x as f64, spread(*s) + config.margin as f64)))
             .collect();
-            let (near, far) = (gap.near_edge as f64, gap.far_edge as f64);
-            if feet.iter().any(|(x, w)| x + w >= near && x - w < far) {
+            let edges: Vec<(f64, f64)> = gap
+                .gaps()
+                .iter()
+                .map(|g| (g.near_edge as f64, g.far_edge as f64))
+                .collect();
+            let meets = |&(x, w): &(f64, f64)| {
+                edges
+                    .iter()
+                    .any(|&(near, far)| x + w >= near && x - w < far)
+            };
+            if feet.iter().any(meets) {
                 continue;
             }
             let dx = feet
                 .iter()
-                .map(|(x, w)| {
-                    if x + w <= near {
-                        near - (x + w)
-                    } else {
-                        (x - w) - far
-                    }
+                .flat_map(|&(x, w)| {
+                    edges.iter().map(move |&(near, far)| {
+                        if x + w <= near {
+                            near - (x + w)
+                        } else {
+                            (x - w) - far
+                        }
+                    })
                 })
                 .fold(f64::INFINITY, f64::min)
                 .max(1e-3);
@@ -165,12 +176,13 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> O
 }
 
 /// A* and the reference over 40 random meshes under `config` (with an
-/// admissible heuristic); returns the feasible cases compared.
-fn compare_with_dijkstra(config: PlannerConfig) -> usize {
+/// admissible heuristic), each with one gap and again with a second gap
+/// behind it; returns the feasible cases compared (one-gap, two-gap).
+fn compare_with_dijkstra(config: PlannerConfig) -> (usize, usize) {
     let mut planner: Box<Planner<16384>> = Box::new(Planner::new());
-    let mut compared = 0;
+    let mut compared = [0, 0];
     let mut infeasible = 0;
-    for seed in 1..=40u64 {
+    for (seed, gaps) in (1..=40u64).flat_map(|seed| [(seed, 1), (seed, 2)]) {
         let bytes = encode(&random_mesh(seed, 12)).expect("encodes");
         let table = MeshTable::parse(&bytes).expect("parses");
         let mut r = Lcg(seed * 977);
@@ -178,10 +190,16 @@ fn compare_with_dijkstra(config: PlannerConfig) -> usize {
         // An odd number of sixteenths: never on the 1/8 grid of the footholds.
         let near = (2.0 * (near * 8.0).floor() + 1.0) / 16.0;
         let width = EIGHTH * (1 + r.pick(4)) as f32;
-        let gap = GapTask {
-            near_edge: near,
-            far_edge: near + width,
-        };
+        let mut gap = GapTask::new(near, near + width);
+        if gaps == 2 {
+            // 0.25..1 m of ground, then an eighth or a quarter of gap.
+            let start = near + width + EIGHTH * (2 + r.pick(7)) as f32;
+            gap = gap.then(Gap {
+                near_edge: start,
+                far_edge: start + EIGHTH * (1 + r.pick(2)) as f32,
+            });
+            assert_eq!(gap.gaps().len(), 2);
+        }
         let ours = planner.plan(&table, 0, &gap, &config);
         let theirs = reference_cost(&table, &gap, &config);
         match (ours, theirs) {
@@ -204,21 +222,21 @@ fn compare_with_dijkstra(config: PlannerConfig) -> usize {
                     node = next as usize;
                     assert_eq!(s.hip_after, hip);
                 }
-                assert!(hip >= gap.far_edge && plan.min_clearance > 0.0);
+                assert!(hip >= gap.far_edge() && plan.min_clearance > 0.0);
                 if config.goal == Goal::Verified {
                     assert!(table.is_goal(node));
                 }
-                compared += 1;
+                compared[gaps - 1] += 1;
             }
             (Err(NoPlan::Infeasible), None) => infeasible += 1,
             (o, t) => panic!("seed {seed}: planner {o:?}, reference {t:?}"),
         }
     }
     assert!(
-        compared >= 15,
-        "only {compared} feasible cases ({infeasible} infeasible)"
+        compared[0] >= 15 && compared[1] >= 10,
+        "only {compared:?} feasible cases ({infeasible} infeasible)"
     );
-    compared
+    (compared[0], compared[1])
 }
 
 #[test]
@@ -269,10 +287,7 @@ fn worst_case_footholds_keep_their_margin_from_the_gap() {
     }
     let bytes = encode(&c).expect("encodes");
     let table = MeshTable::parse(&bytes).expect("parses");
-    let gap = GapTask {
-        near_edge: 0.52,
-        far_edge: 0.62,
-    };
+    let gap = GapTask::new(0.52, 0.62);
     let mut planner: Box<Planner<1024>> = Box::new(Planner::new());
     let paper = planner
         .plan(&table, 0, &gap, &PlannerConfig::paper())
@@ -290,10 +305,7 @@ fn worst_case_footholds_keep_their_margin_from_the_gap() {
 fn bounded_memory_runs_out_cleanly() {
     let bytes = encode(&random_mesh(7, 24)).expect("encodes");
     let table = MeshTable::parse(&bytes).expect("parses");
-    let gap = GapTask {
-        near_edge: 1.0625,
-        far_edge: 1.5,
-    };
+    let gap = GapTask::new(1.0625, 1.5);
     let mut tiny: Planner<4> = Planner::new();
     assert_eq!(
         tiny.plan(&table, 0, &gap, &PlannerConfig::default()).err(),

@@ -22,10 +22,10 @@ pub fn codec(data: &[u8]) {
         if let Ok(received) = Message::decode(&frame) {
             let spec = received.message.kind().spec();
             let again = received.message.encode(received.counter);
-            // Without a gap in view the terrain message carries nothing
+            // Without a gap in view a terrain message carries nothing
             // but its flag.
             let carried = match received.message {
-                Message::TerrainAhead(None) => &spec.signals[..1],
+                Message::TerrainAhead(None) | Message::TerrainBeyond(None) => &spec.signals[..1],
                 _ => spec.signals,
             };
             for s in carried {

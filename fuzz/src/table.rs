@@ -31,10 +31,7 @@ pub fn table(data: &[u8]) {
     let (nearest, distance) = table.nearest(&[0.0; STATE_DIM]);
     assert!(nearest < n && !distance.is_nan(), "{nearest} {distance}");
     let mut planner: Box<Planner<256>> = Box::default();
-    let gap = GapTask {
-        near_edge: 0.3,
-        far_edge: 0.6,
-    };
+    let gap = GapTask::new(0.3, 0.6);
     if let Ok(plan) = planner.plan(&table, nearest, &gap, &PlannerConfig::default()) {
         for step in &plan.steps {
             assert!(step.controller.index() < CONTROLLERS.len());

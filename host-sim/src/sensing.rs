@@ -3,7 +3,7 @@
 
 use crate::model::{split, Leg};
 use crate::simulation::Simulator;
-use canid_shared::{Contact, Coordinate, SensorFrame, TerrainAhead};
+use canid_shared::{Contact, Coordinate, SensorFrame, TerrainAhead, GAP_NUMBERS};
 
 /// The sensor sample for the simulator's current state.
 pub fn sense(sim: &Simulator) -> SensorFrame {
@@ -12,13 +12,20 @@ pub fn sense(sim: &Simulator) -> SensorFrame {
     let g = |c: Coordinate| q[c.index()] as f32;
     let gd = |c: Coordinate| qd[c.index()] as f32;
     let stance = |leg: Leg| sim.state.legs[leg.index()].in_contact();
-    // The next gap the rear hip has not yet passed, measured from the front hip
-    // (so the distance goes negative while the body is over it).
+    // The next two gaps the rear hip has not yet passed, measured from the
+    // front hip (so the distance goes negative while the body is over the
+    // first), each numbered by its place along the course.
     let front_hip_x = sim.model.kinematics.hips[1].position(&sim.pose())[0];
-    let terrain = sim.terrain.next_gap(q[X1.index()]).map(|gap| TerrainAhead {
-        distance_to_near_edge: (gap.start - front_hip_x) as f32,
-        width: gap.width as f32,
-    });
+    let mut ahead = sim
+        .terrain
+        .gaps_ahead(q[X1.index()])
+        .map(|(index, gap)| TerrainAhead {
+            distance_to_near_edge: (gap.start - front_hip_x) as f32,
+            width: gap.width as f32,
+            gap_number: (index % usize::from(GAP_NUMBERS)) as u8,
+        });
+    let terrain = ahead.next();
+    let terrain_beyond = ahead.next();
     SensorFrame {
         rear_body_angle: g(Th2),
         front_body_angle: g(Th3),
@@ -40,5 +47,6 @@ pub fn sense(sim: &Simulator) -> SensorFrame {
         hip_velocity_x: gd(X1),
         hip_velocity_y: gd(Y1),
         terrain,
+        terrain_beyond,
     }
 }

@@ -64,9 +64,9 @@ impl Terrain {
 
     /// Ground with these gaps, sorted by near edge. Gaps that overlap or
     /// touch (within [`TOUCHING`]) are one hole and become one gap: the
-    /// terrain sensor reports the next gap only, and two touching gaps
-    /// reported one at a time would show the planner a far edge with no
-    /// ground behind it.
+    /// terrain sensor reports gaps one per message, and two touching gaps
+    /// reported apart would show the planner a far edge with no ground
+    /// behind it (the firmware merges such reports too).
     pub fn with_gaps(mut gaps: Vec<Gap>) -> Terrain {
         gaps.sort_by(|a, b| a.start.total_cmp(&b.start));
         let mut merged: Vec<Gap> = Vec::with_capacity(gaps.len());
@@ -94,7 +94,17 @@ impl Terrain {
 
     /// The first gap whose far edge is still ahead of `x`.
     pub fn next_gap(&self, x: f64) -> Option<Gap> {
-        self.gaps.iter().copied().find(|g| g.end() > x)
+        self.gaps_ahead(x).next().map(|(_, g)| g)
+    }
+
+    /// The gaps whose far edge is still ahead of `x`, in order, each with
+    /// its index in [`Terrain::gaps`] (the terrain sensor numbers gaps so).
+    pub fn gaps_ahead(&self, x: f64) -> impl Iterator<Item = (usize, Gap)> + '_ {
+        self.gaps
+            .iter()
+            .copied()
+            .enumerate()
+            .skip_while(move |(_, g)| g.end() <= x)
     }
 }
 
@@ -119,6 +129,9 @@ mod tests {
         assert_eq!(t.next_gap(0.0).map(|g| g.start), Some(1.0));
         assert_eq!(t.next_gap(1.6).map(|g| g.start), Some(3.0));
         assert!(t.next_gap(3.3).is_none());
+        let ahead: Vec<_> = t.gaps_ahead(1.6).map(|(i, g)| (i, g.start)).collect();
+        assert_eq!(ahead, [(1, 3.0)]);
+        assert_eq!(t.gaps_ahead(0.0).count(), 2);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::host::{navigator_with, plan_with};
-use canid_firmware::planner::GapTask;
+use canid_firmware::planner::{GapTask, MAX_GAPS};
 use canid_firmware::FirmwareConfig;
 use canid_firmware::{NavigatorPolicy, PlanMode};
 use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
@@ -231,7 +231,8 @@ pub fn case_ground(start: &ApexState, gaps: &[(f64, f64)]) -> (f64, f64, f64, Te
 /// at the start apex, m.
 pub type CaseGaps = Vec<(f64, f64)>;
 
-/// Runs one case: the first A* plans across the first gap; the closed-loop
+/// Runs one case: the first A* plans across the first gap and the one after
+/// it (what the terrain sensor shows at the start); the closed-loop
 /// runs meet every gap and must pass the last one.
 pub fn run_case(
     table: MeshTable<'static>,
@@ -241,10 +242,17 @@ pub fn run_case(
 ) -> SweepCase {
     let (x_near, w_gap) = gaps.first().copied().unwrap_or((0.0, 0.0));
     let (near, first_far, far, terrain) = case_ground(start, gaps);
-    let gap = GapTask {
-        near_edge: near as f32,
-        far_edge: first_far as f32,
-    };
+    // What the terrain sensor shows at the start: the first gap and the
+    // one after it.
+    let gap = terrain.gaps().iter().skip(1).take(MAX_GAPS - 1).fold(
+        GapTask::new(near as f32, first_far as f32),
+        |task, g| {
+            task.then(canid_firmware::gap_task::Gap {
+                near_edge: g.start as f32,
+                far_edge: g.end() as f32,
+            })
+        },
+    );
     let (start_node, _) = table.nearest(&start.to_vector().map(|v| v as f32));
     let t0 = std::time::Instant::now();
     let found = plan_with(planner.capacity, &table, start_node, &gap, &planner.policy);

@@ -4,7 +4,7 @@
 //! angles and rates (one IMU per body segment), hip joint angles and rates
 //! (encoders, relative to the body segment the hip is on), leg lengths and rates
 //! (leg-length sensors), foot contact switches, the state estimator's hip height
-//! and velocity, and the terrain sensor's view of the next gap. Nothing else
+//! and velocity, and the terrain sensor's view of the next two gaps. Nothing else
 //! crosses from the simulator to the firmware.
 //!
 //! The [`CommandFrame`] is what the firmware sends the three motor drivers.
@@ -27,7 +27,9 @@ impl Contact {
     }
 }
 
-/// The terrain sensor's report of the next gap the rear hip has not passed.
+/// The terrain sensor's report of one gap: the next gap the rear hip has
+/// not passed ([`SensorFrame::terrain`]), or the one after it
+/// ([`SensorFrame::terrain_beyond`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct TerrainAhead {
     /// Horizontal distance from the front hip to the gap's near edge, m
@@ -35,9 +37,22 @@ pub struct TerrainAhead {
     pub distance_to_near_edge: f32,
     /// Gap width, m.
     pub width: f32,
+    /// The gap's number along the course, mod [`GAP_NUMBERS`]: the gap a
+    /// TerrainBeyond frame reports belongs with the TerrainAhead frame's
+    /// when its number is one more (the two frames go out in different
+    /// cycles, and the sensor's view may change between them).
+    pub gap_number: u8,
 }
 
+/// How many gap numbers the terrain messages tell apart (a 3-bit code).
+pub const GAP_NUMBERS: u8 = 8;
+
 impl TerrainAhead {
+    /// True when `beyond` is the gap after this one in the same reading.
+    pub fn is_followed_by(&self, beyond: &TerrainAhead) -> bool {
+        beyond.gap_number == (self.gap_number + 1) % GAP_NUMBERS
+    }
+
     /// True when both numbers are finite.
     pub fn is_finite(&self) -> bool {
         self.distance_to_near_edge.is_finite() && self.width.is_finite()
@@ -85,12 +100,16 @@ pub struct SensorFrame {
     pub hip_velocity_y: f32,
     /// The next gap ahead, if the terrain sensor sees one.
     pub terrain: Option<TerrainAhead>,
+    /// The gap after the next one, if the terrain sensor sees it (its
+    /// distance also from the front hip).
+    pub terrain_beyond: Option<TerrainAhead>,
 }
 
 impl SensorFrame {
     /// True when every number in the frame is finite.
     pub fn is_finite(&self) -> bool {
         let t = self.terrain.unwrap_or_default();
+        let b = self.terrain_beyond.unwrap_or_default();
         [
             self.rear_body_angle,
             self.front_body_angle,
@@ -109,6 +128,8 @@ impl SensorFrame {
             self.hip_velocity_y,
             t.distance_to_near_edge,
             t.width,
+            b.distance_to_near_edge,
+            b.width,
         ]
         .iter()
         .all(|v| v.is_finite())

@@ -32,7 +32,7 @@ pub mod protocol;
 pub use apex::{ApexState, APEX_DIM, APEX_NAMES};
 pub use controller::{Controller, ControllerId, CONTROLLERS};
 pub use error::SharedError;
-pub use frames::{CommandFrame, Contact, SensorFrame, TerrainAhead};
+pub use frames::{CommandFrame, Contact, SensorFrame, TerrainAhead, GAP_NUMBERS};
 pub use kinematics::{Coordinate, Kinematics, DOF};
 pub use params::{ControlGains, ModelParams};
 pub use phase::{GaitPhase, PhaseMachine};

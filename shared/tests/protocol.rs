@@ -4,7 +4,7 @@
 use canid_shared::protocol::*;
 use canid_shared::{Contact, TerrainAhead};
 
-fn samples() -> [Message; 9] {
+fn samples() -> [Message; 11] {
     [
         Message::MotorCommand(MotorCommand {
             controller: 5,
@@ -50,14 +50,24 @@ fn samples() -> [Message; 9] {
         Message::TerrainAhead(Some(TerrainAhead {
             distance_to_near_edge: 1.234,
             width: 0.4,
+            gap_number: 0,
         })),
         Message::TerrainAhead(None),
+        Message::TerrainBeyond(Some(TerrainAhead {
+            distance_to_near_edge: 2.5,
+            width: 0.25,
+            gap_number: 5,
+        })),
+        Message::TerrainBeyond(None),
     ]
 }
 
 /// The bytes of `samples()` encoded with counter 5: changing the layout,
 /// a scale, the data ids or the CRC changes these and fails the test.
-const FROZEN: [(u16, &[u8]); 9] = [
+///
+/// Version 3 added the 3-bit gap_number in bits 13..15 of the terrain
+/// frames, unused before: a gap numbered 0 has version 2's bytes.
+const FROZEN: [(u16, &[u8]); 11] = [
     (0x080, &[0xEF, 0x55, 0x97, 0x3D, 0x63, 0x31, 0x01]),
     (0x090, &[0x0B, 0x05, 0xEA, 0xCE, 0x01, 0xB5]),
     (0x100, &[0xE5, 0x55, 0x37, 0x8B, 0xBB, 0x97, 0xAD, 0x0F]),
@@ -67,6 +77,8 @@ const FROZEN: [(u16, &[u8]); 9] = [
     (0x130, &[0x27, 0x05, 0x8F, 0x38, 0x8A, 0x28, 0x72, 0xFB]),
     (0x140, &[0x10, 0x15, 0xD2, 0x04, 0x90, 0x01]),
     (0x140, &[0x3B, 0x05, 0x00, 0x00, 0x00, 0x00]),
+    (0x141, &[0x26, 0xB5, 0xC4, 0x09, 0xFA, 0x00]),
+    (0x141, &[0x66, 0x05, 0x00, 0x00, 0x00, 0x00]),
 ];
 
 #[test]
@@ -154,6 +166,7 @@ fn non_finite_unsigned_values_arrive_as_nan_not_as_zero() {
     let terrain = Message::TerrainAhead(Some(TerrainAhead {
         distance_to_near_edge: 1.0,
         width: f32::NAN,
+        gap_number: 0,
     }));
     let Message::TerrainAhead(Some(back)) = Message::decode(&terrain.encode(0)).unwrap().message
     else {
@@ -187,6 +200,7 @@ fn unsigned_not_available_bytes_are_frozen() {
         Message::TerrainAhead(Some(TerrainAhead {
             distance_to_near_edge: 0.0,
             width: f32::NAN,
+            gap_number: 0,
         })),
     ];
     let frozen: [&[u8]; 3] = [

@@ -74,8 +74,17 @@ fn bus_frames() -> Vec<CanFrame> {
         Message::TerrainAhead(Some(TerrainAhead {
             distance_to_near_edge: f32::NAN,
             width: f32::NAN,
+            gap_number: 3,
         }))
         .encode(5),
+    );
+    frames.push(
+        Message::TerrainBeyond(Some(TerrainAhead {
+            distance_to_near_edge: -1.25,
+            width: 0.3,
+            gap_number: 4,
+        }))
+        .encode(6),
     );
     frames
 }
@@ -84,7 +93,7 @@ fn bus_frames() -> Vec<CanFrame> {
 fn cantools_decodes_every_codec_frame_to_the_codec_values() {
     let frames = bus_frames();
     let kinds: std::collections::BTreeSet<u16> = frames.iter().map(|f| f.standard_id()).collect();
-    assert_eq!(kinds.len(), 8, "the log holds every message: {kinds:x?}");
+    assert_eq!(kinds.len(), 9, "the log holds every message: {kinds:x?}");
     let dir = std::env::temp_dir().join(format!("canid-dbc-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let log = dir.join("bus.log");

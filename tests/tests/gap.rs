@@ -42,7 +42,8 @@ fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64, NavigatorS
             })
             .collect(),
     );
-    let gap = *cl.sim.terrain.gaps().last().expect("a gap");
+    let all_gaps = cl.sim.terrain.gaps().to_vec();
+    let gap = *all_gaps.last().expect("a gap");
     let mut cl = cl.with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
         table,
         NavigatorPolicy::default(),
@@ -63,7 +64,10 @@ fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64, NavigatorS
         "did not get past the gap"
     );
     for x in &feet {
-        assert!(!gap.contains(*x), "{mode:?}: a foothold at {x} in the gap");
+        assert!(
+            !all_gaps.iter().any(|g| g.contains(*x)),
+            "{mode:?}: a foothold at {x} in a gap"
+        );
     }
     let stats = cl
         .firmware()
@@ -126,5 +130,21 @@ fn the_fallback_planner_crosses_where_the_risk_aware_one_finds_no_way() {
     for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
         let (_, _, stats) = cross_gaps(mode, &[(0.5, 0.3)]);
         assert!(stats.fallback_plans >= 1, "{mode:?}: {stats:?}");
+    }
+}
+
+#[test]
+fn a_second_gap_a_step_or_two_behind_the_first_is_planned_for_with_it() {
+    // Off-grid two-gap cases that fell in the second gap, in both modes,
+    // while the terrain sensor reported the next gap only: the second was
+    // seen once the rear hip had passed the first, too late. With
+    // TerrainBeyond (protocol version 3) one plan crosses both.
+    for gaps in [
+        [(0.66, 0.122), (1.803, 0.204)],
+        [(1.434, 0.095), (2.17, 0.242)],
+    ] {
+        for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
+            cross_gaps(mode, &gaps);
+        }
     }
 }

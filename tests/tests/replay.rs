@@ -130,7 +130,12 @@ fn replayed_sensor_frames_never_change_the_run_encoders() {
 
 #[test]
 fn replayed_sensor_frames_never_change_the_run_legs_estimate_terrain() {
-    for message in ["LegSensors", "StateEstimate", "TerrainAhead"] {
+    for message in [
+        "LegSensors",
+        "StateEstimate",
+        "TerrainAhead",
+        "TerrainBeyond",
+    ] {
         matrix(Some(message), Direction::ToFirmware);
     }
 }

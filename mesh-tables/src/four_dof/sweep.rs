@@ -219,10 +219,7 @@ pub fn run_case(
         start: near,
         width: w_gap,
     }]);
-    let gap = GapTask {
-        near_edge: near as f32,
-        far_edge: (near + w_gap) as f32,
-    };
+    let gap = GapTask::new(near as f32, (near + w_gap) as f32);
     let mut search: Box<Planner<SEARCH_NODES>> = Box::new(Planner::new());
     let t0 = std::time::Instant::now();
     let plan = search.plan(graph, 0, &gap, config);

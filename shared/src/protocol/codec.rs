@@ -102,6 +102,8 @@ pub enum Message {
     StateEstimate(StateEstimate),
     /// The next gap, or none in view.
     TerrainAhead(Option<TerrainAhead>),
+    /// The gap after the next one, or none in view.
+    TerrainBeyond(Option<TerrainAhead>),
 }
 
 /// A frame that passed its CRC: the message and its rolling counter.
@@ -131,6 +133,16 @@ fn flag(v: bool) -> f32 {
     }
 }
 
+/// A terrain message's gap from its values (gap_seen, gap_number,
+/// distance, width).
+fn terrain(v: &[f32; MAX_SIGNALS]) -> Option<TerrainAhead> {
+    (v[0] != 0.0).then_some(TerrainAhead {
+        distance_to_near_edge: v[2],
+        width: v[3],
+        gap_number: v[1] as u8,
+    })
+}
+
 impl Message {
     /// Which message this is.
     pub fn kind(&self) -> MessageKind {
@@ -143,6 +155,7 @@ impl Message {
             Message::FrontHipEncoder(_) => MessageKind::FrontHipEncoder,
             Message::StateEstimate(_) => MessageKind::StateEstimate,
             Message::TerrainAhead(_) => MessageKind::TerrainAhead,
+            Message::TerrainBeyond(_) => MessageKind::TerrainBeyond,
         }
     }
 
@@ -200,8 +213,16 @@ impl Message {
                 0.0,
                 0.0,
             ],
-            Message::TerrainAhead(t) => match t {
-                Some(t) => [1.0, t.distance_to_near_edge, t.width, 0.0, 0.0, 0.0, 0.0],
+            Message::TerrainAhead(t) | Message::TerrainBeyond(t) => match t {
+                Some(t) => [
+                    1.0,
+                    f32::from(t.gap_number % crate::frames::GAP_NUMBERS),
+                    t.distance_to_near_edge,
+                    t.width,
+                    0.0,
+                    0.0,
+                    0.0,
+                ],
                 None => [0.0; MAX_SIGNALS],
             },
         }
@@ -250,12 +271,8 @@ impl Message {
                 hip_velocity_x: v[1],
                 hip_velocity_y: v[2],
             }),
-            MessageKind::TerrainAhead => {
-                Message::TerrainAhead((v[0] != 0.0).then_some(TerrainAhead {
-                    distance_to_near_edge: v[1],
-                    width: v[2],
-                }))
-            }
+            MessageKind::TerrainAhead => Message::TerrainAhead(terrain(v)),
+            MessageKind::TerrainBeyond => Message::TerrainBeyond(terrain(v)),
         }
     }
 

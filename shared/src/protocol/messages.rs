@@ -21,7 +21,7 @@ pub enum Node {
     LegSensors,
     /// The state estimator (hip height and velocity).
     StateEstimator,
-    /// The terrain sensor (the next gap ahead).
+    /// The terrain sensor (the next two gaps ahead).
     TerrainSensor,
 }
 
@@ -142,6 +142,8 @@ pub enum MessageKind {
     StateEstimate,
     /// The next gap ahead.
     TerrainAhead,
+    /// The gap after the next one.
+    TerrainBeyond,
 }
 
 /// One message's definition.
@@ -221,8 +223,16 @@ const DRIVERS: &[Node] = &[Node::RearHipDriver, Node::FrontHipDriver, Node::Spin
 const HIP_DRIVERS: &[Node] = &[Node::RearHipDriver, Node::FrontHipDriver];
 const FIRMWARE: &[Node] = &[Node::Firmware];
 
+/// The signals of both terrain messages (TerrainAhead, TerrainBeyond).
+const TERRAIN_SIGNALS: &[SignalSpec] = &[
+    flag("gap_seen", 12),
+    code("gap_number", 13, 3, 8),
+    signal("distance_to_near_edge", 16, 16, true, 0.001, "m"),
+    signal("gap_width", 32, 16, false, 0.001, "m"),
+];
+
 /// Every message, in id order.
-pub const MESSAGES: [MessageSpec; 8] = [
+pub const MESSAGES: [MessageSpec; 9] = [
     MessageSpec {
         kind: MessageKind::MotorCommand,
         name: "MotorCommand",
@@ -384,11 +394,26 @@ pub const MESSAGES: [MessageSpec; 8] = [
             offset_us: 1000,
         },
         max_age_us: 50_000,
-        signals: &[
-            flag("gap_seen", 12),
-            signal("distance_to_near_edge", 16, 16, true, 0.001, "m"),
-            signal("gap_width", 32, 16, false, 0.001, "m"),
-        ],
+        signals: TERRAIN_SIGNALS,
+    },
+    // Protocol version 3: the gap after the next one. It cannot share
+    // TerrainAhead's cycle (that cycle and a contact event would overrun
+    // the 1 ms period, `bus_load`), so it goes out 4 ms later; its
+    // gap_number pairs it with the TerrainAhead of the same reading.
+    MessageSpec {
+        kind: MessageKind::TerrainBeyond,
+        name: "TerrainBeyond",
+        id: 0x141,
+        len: 6,
+        data_id: data_id(0x141),
+        sender: Node::TerrainSensor,
+        receivers: FIRMWARE,
+        transmission: Transmission::Periodic {
+            period_us: 20_000,
+            offset_us: 5000,
+        },
+        max_age_us: 50_000,
+        signals: TERRAIN_SIGNALS,
     },
 ];
 
@@ -410,6 +435,7 @@ impl MessageKind {
             MessageKind::FrontHipEncoder => 5,
             MessageKind::StateEstimate => 6,
             MessageKind::TerrainAhead => 7,
+            MessageKind::TerrainBeyond => 8,
         }
     }
 

@@ -9,9 +9,10 @@ use crate::frames::SensorFrame;
 /// The sensor messages in the order of a sensor cycle on the bus: the slow
 /// ones first, the Imu last, because its arrival starts the firmware's
 /// control tick.
-pub const SENSOR_CYCLE_ORDER: [MessageKind; 6] = [
+pub const SENSOR_CYCLE_ORDER: [MessageKind; 7] = [
     MessageKind::StateEstimate,
     MessageKind::TerrainAhead,
+    MessageKind::TerrainBeyond,
     MessageKind::RearHipEncoder,
     MessageKind::FrontHipEncoder,
     MessageKind::LegSensors,
@@ -51,6 +52,7 @@ pub fn sensor_message(kind: MessageKind, s: &SensorFrame, contact_event: bool) -
             hip_velocity_y: s.hip_velocity_y,
         }),
         MessageKind::TerrainAhead => Message::TerrainAhead(s.terrain),
+        MessageKind::TerrainBeyond => Message::TerrainBeyond(s.terrain_beyond),
         MessageKind::MotorCommand | MessageKind::LegTargets => return None,
     })
 }
@@ -86,6 +88,7 @@ pub fn apply(s: &mut SensorFrame, message: &Message) {
             s.hip_velocity_y = m.hip_velocity_y;
         }
         Message::TerrainAhead(t) => s.terrain = *t,
+        Message::TerrainBeyond(t) => s.terrain_beyond = *t,
         Message::MotorCommand(_) | Message::LegTargets(_) => {}
     }
 }
@@ -120,6 +123,12 @@ mod tests {
             terrain: Some(TerrainAhead {
                 distance_to_near_edge: 1.6,
                 width: 1.7,
+                gap_number: 5,
+            }),
+            terrain_beyond: Some(TerrainAhead {
+                distance_to_near_edge: 1.8,
+                width: 1.9,
+                gap_number: 6,
             }),
         };
         let mut back = SensorFrame::default();
