@@ -601,7 +601,7 @@ fn report_link(cl: &mut ClosedLoop) {
         let l = node.link_stats();
         let n = node.stats();
         canid_host_sim::say!(
-            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks (at most {} us after the last valid frame), {} commands from stale data, {} ticks with a torque limited to +-{} N m",
+            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks (at most {} us after the last valid frame), {} commands from stale data, {} ticks with a torque limited to +-{} N m, {} terrain reports not a number, {} ticks whose TerrainBeyond was from another reading",
             l.accepted,
             l.rejected(),
             l.repeated,
@@ -614,7 +614,9 @@ fn report_link(cl: &mut ClosedLoop) {
             n.max_safe_latency_us,
             n.stale_commands,
             node.firmware.status().saturated_ticks,
-            canid_shared::protocol::MAX_TORQUE
+            canid_shared::protocol::MAX_TORQUE,
+            node.firmware.status().bad_terrain,
+            node.firmware.status().unpaired_terrain
         );
     }
 }
