@@ -57,9 +57,15 @@ pub struct FirmwareStatus {
     /// Terrain reports with a non-finite number, taken as no gap in view.
     pub bad_terrain: u32,
     /// Ticks whose report of the gap beyond the next did not pair with the
-    /// next gap's (another reading, or no next gap): the gap beyond is
-    /// then left out until the two agree again.
+    /// next gap's (numbered for another gap, starting before it, or no next
+    /// gap reported): the gap beyond is then left out until the two agree.
     pub unpaired_terrain: u32,
+}
+
+/// True when `beyond` reports the gap after `next`: numbered after it, and
+/// not starting before it.
+fn follows(next: &TerrainAhead, beyond: &TerrainAhead) -> bool {
+    next.is_followed_by(beyond) && beyond.distance_to_near_edge >= next.distance_to_near_edge
 }
 
 /// One leg's spring as the firmware models it, with the 4-bar linkage that
@@ -261,7 +267,7 @@ impl<P: ApexPlanner> Firmware<P> {
             let next = edges(&t);
             let task = GapTask::new(next.near_edge, next.far_edge);
             match s.terrain_beyond {
-                Some(beyond) if t.is_followed_by(&beyond) => task.then(edges(&beyond)),
+                Some(beyond) if follows(&t, &beyond) => task.then(edges(&beyond)),
                 _ => task,
             }
         });
@@ -269,6 +275,7 @@ impl<P: ApexPlanner> Firmware<P> {
             // The apex coordinates: q without x1, then all eight rates.
             state: ApexState::from_coordinates(&q, &rates(s)).to_vector(),
             gap,
+            next_gap_number: s.terrain.map(|t| t.gap_number),
         }
     }
 
@@ -366,10 +373,11 @@ impl<P: ApexPlanner> Firmware<P> {
             s.terrain_beyond = None;
             self.status.bad_terrain = self.status.bad_terrain.saturating_add(1);
         }
-        // The gap beyond the next counts only with the next gap of the same
-        // reading (their frames go out in different cycles).
+        // The gap beyond the next counts only with the next gap it follows:
+        // numbered after it (their frames go out 4 ms apart, and the view
+        // may change between them), and not starting before it.
         if let Some(beyond) = s.terrain_beyond {
-            if !s.terrain.is_some_and(|t| t.is_followed_by(&beyond)) {
+            if !s.terrain.is_some_and(|t| follows(&t, &beyond)) {
                 s.terrain_beyond = None;
                 self.status.unpaired_terrain = self.status.unpaired_terrain.saturating_add(1);
             }
@@ -560,6 +568,9 @@ mod tests {
         // Another reading's gap (the view changed between the frames) is
         // left out, and counted.
         let (task, unpaired) = observe(gap(2.0, 3));
+        assert_eq!((task.gaps().len(), unpaired), (1, 1));
+        // One numbered right but reported before the next gap is a fault.
+        let (task, unpaired) = observe(gap(0.5, 0));
         assert_eq!((task.gaps().len(), unpaired), (1, 1));
         // A gap beyond that overlaps the next one makes one hole with it.
         let (task, _) = observe(gap(1.1, 0));

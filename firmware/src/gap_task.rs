@@ -26,10 +26,17 @@ pub struct Gap {
 }
 
 /// The gaps to cross, in order along x, none touching another.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub struct GapTask {
     gaps: [Gap; MAX_GAPS],
     count: u8,
+}
+
+impl PartialEq for GapTask {
+    /// Two tasks are equal when their gaps are (the unused slots aside).
+    fn eq(&self, other: &GapTask) -> bool {
+        self.gaps() == other.gaps()
+    }
 }
 
 impl GapTask {
@@ -54,9 +61,12 @@ impl GapTask {
     /// This task and the gap `next` after it. A gap that starts before the
     /// last one's far edge (plus [`TOUCHING`]) overlaps or touches it, and
     /// the two become one hole, their union: a far edge with no ground
-    /// behind it would let the planner put a toe there. With
-    /// [`MAX_GAPS`] gaps already, `next` is left out (the task is then the
-    /// first gaps only; a later apex sees the rest).
+    /// behind it would let the planner put a toe there. (A gap reported
+    /// wholly before the last one is a sensor fault the firmware drops
+    /// before it gets here; given one, the union is the safe side: the
+    /// ground between is taken for gap.) With [`MAX_GAPS`] gaps already,
+    /// `next` is left out (the task is then the first gaps only; a later
+    /// apex sees the rest).
     pub fn then(mut self, next: Gap) -> GapTask {
         let last = &mut self.gaps[self.count as usize - 1];
         if next.near_edge <= last.far_edge + TOUCHING {
@@ -123,6 +133,9 @@ mod tests {
         }
         // A strip of ground wider than TOUCHING stays.
         assert_eq!(GapTask::new(1.0, 1.2).then(gap(1.21, 1.4)).gaps().len(), 2);
+        // Equal tasks compare equal whatever the unused slot holds.
+        let merged = GapTask::new(1.0, 1.2).then(gap(1.1, 1.5));
+        assert_eq!(merged, GapTask::new(1.0, 1.5));
     }
 
     #[test]

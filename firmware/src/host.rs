@@ -3,9 +3,9 @@
 
 use crate::capacity::{PlannerCapacity, HOST_PLANNER_NODES};
 use crate::navigator::{
-    ApexObservation, ApexPlanner, Navigator, NavigatorPolicy, NavigatorStats, PlanMode,
+    ApexObservation, ApexPlanner, Found, Navigator, NavigatorPolicy, NavigatorStats, PlanMode,
 };
-use crate::planner::{GapTask, NoPlan, Plan, Planner};
+use crate::planner::{GapTask, NoPlan, Planner};
 use crate::schedule::ControllerSchedule;
 use crate::{Firmware, FirmwareConfig, FirmwareError};
 use canid_shared::mesh_table::{MeshTable, MAX_TABLE_BYTES};
@@ -164,21 +164,21 @@ fn plan_once<const N: usize>(
     start: usize,
     gap: &GapTask,
     policy: &NavigatorPolicy,
-) -> Result<(Plan, bool), NoPlan> {
+) -> Result<Found, NoPlan> {
     let mut planner: Box<Planner<N>> = Box::default();
     policy.search(&mut planner, table, start, gap)
 }
 
 /// The search a navigator with `policy` makes (its rules, then its
-/// fallback's: [`NavigatorPolicy::search`]) by a planner of `capacity`:
-/// the plan and whether the fallback found it.
+/// fallback's, then the first gap alone: [`NavigatorPolicy::search`]) by a
+/// planner of `capacity`.
 pub fn plan_with(
     capacity: PlannerCapacity,
     table: &MeshTable<'_>,
     start: usize,
     gap: &GapTask,
     policy: &NavigatorPolicy,
-) -> Result<(Plan, bool), NoPlan> {
+) -> Result<Found, NoPlan> {
     with_capacity!(capacity, plan_once(table, start, gap, policy))
 }
 

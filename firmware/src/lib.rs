@@ -52,7 +52,7 @@ pub use feedback::ApexFeedback;
 pub use link::RobotLink;
 pub use navigator::NavigatorStats;
 pub use navigator::{
-    ApexObservation, ApexPlanner, Navigator, NavigatorPolicy, NoPlanner, PlanMode,
+    ApexObservation, ApexPlanner, Found, Navigator, NavigatorPolicy, NoPlanner, PlanMode,
 };
 pub use plan_graph::PlanGraph;
 pub use planner::{CostTerms, Gap, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};

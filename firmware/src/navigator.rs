@@ -4,7 +4,8 @@
 //! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
 //! plans again at every apex from the measured state. With no plan, u1.
 //! Open loop plans once per gap: a gap whose near edge jumps forward
-//! between two apexes is a new one and gets its own plan.
+//! between two apexes is a new one and gets its own plan, unless the plan
+//! in hand already crosses it (made when it was the gap after the next).
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
@@ -25,6 +26,9 @@ pub struct ApexObservation {
     /// The gaps ahead relative to the rear hip (the next one and, when the
     /// terrain sensor sees it, the one after it), if it sees any.
     pub gap: Option<GapTask>,
+    /// The terrain sensor's number of the next gap (it changes when the
+    /// next gap does), if it reports one.
+    pub next_gap_number: Option<u8>,
 }
 
 /// A planner the firmware consults at each apex.
@@ -86,6 +90,9 @@ pub struct NavigatorStats {
     pub goal_checks: u32,
     /// Plans found by the fallback search.
     pub fallback_plans: u32,
+    /// Plans across the first of two gaps only, no search having crossed
+    /// both.
+    pub first_gap_only_plans: u32,
 }
 
 /// How a navigator plans: the planner's rules and what it does with plans.
@@ -114,26 +121,64 @@ impl NavigatorPolicy {
     }
 
     /// Searches `table` from node `start` across `gap` with the policy's
-    /// rules and, when they find no plan, with its fallback's (the error is
-    /// then the fallback's). Returns the plan and whether the fallback
-    /// found it. The navigator and the sweep's first plan both search so.
+    /// rules and, when they find no plan, with its fallback's. When `gap`
+    /// holds two gaps and neither search crosses both, the two search the
+    /// first gap alone: crossing it beats walking into it, and the second
+    /// is planned for once it is the next. The error is the last search's.
+    /// The navigator and the sweep's first plan both search so.
     pub fn search<const N: usize>(
         &self,
         planner: &mut Planner<N>,
         table: &MeshTable<'_>,
         start: usize,
         gap: &GapTask,
-    ) -> Result<(Plan, bool), NoPlan> {
+    ) -> Result<Found, NoPlan> {
+        let found = self.search_task(planner, table, start, gap);
+        match found {
+            Err(_) if gap.gaps().len() > 1 => self
+                .search_task(planner, table, start, &gap.first())
+                .map(|found| Found {
+                    first_gap_only: true,
+                    ..found
+                }),
+            found => found,
+        }
+    }
+
+    /// The rules' search, then the fallback's, across all of `gap`.
+    fn search_task<const N: usize>(
+        &self,
+        planner: &mut Planner<N>,
+        table: &MeshTable<'_>,
+        start: usize,
+        gap: &GapTask,
+    ) -> Result<Found, NoPlan> {
+        let found = |plan, by_fallback| Found {
+            plan,
+            by_fallback,
+            first_gap_only: false,
+        };
         match (
             planner.plan(table, start, gap, &self.config),
             &self.fallback,
         ) {
             (Err(_), Some(fallback)) => planner
                 .plan(table, start, gap, fallback)
-                .map(|plan| (plan, true)),
-            (found, _) => found.map(|plan| (plan, false)),
+                .map(|plan| found(plan, true)),
+            (result, _) => result.map(|plan| found(plan, false)),
         }
     }
+}
+
+/// What [`NavigatorPolicy::search`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Found {
+    /// The plan.
+    pub plan: Plan,
+    /// The fallback's rules found it.
+    pub by_fallback: bool,
+    /// It crosses the first of two gaps only (no search crossed both).
+    pub first_gap_only: bool,
 }
 
 impl Default for NavigatorPolicy {
@@ -156,10 +201,15 @@ pub struct Navigator<'t, const N: usize> {
     /// Open loop or replanning.
     pub mode: PlanMode,
     planned: bool,
-    /// The near edge (relative to the rear hip) of the gap at the last
-    /// apex: a new gap shows as a jump forward of the near edge, since the
-    /// same gap's comes closer by a step each apex.
-    last_near_edge: Option<f32>,
+    /// The near edge of the next gap and the far edge of the last gap in
+    /// view (relative to the rear hip) at the last apex: a new gap shows
+    /// as a jump forward of one of them, since the same gap's come closer
+    /// by a step each apex.
+    last_edges: Option<(f32, f32)>,
+    /// The next gap's number at the last apex.
+    last_gap_number: Option<u8>,
+    /// The current plan crosses every gap that was in view when it was made.
+    plan_covers_all: bool,
     /// Counters.
     pub stats: NavigatorStats,
 }
@@ -173,7 +223,9 @@ impl<'t, const N: usize> Navigator<'t, N> {
             policy,
             mode,
             planned: false,
-            last_near_edge: None,
+            last_edges: None,
+            last_gap_number: None,
+            plan_covers_all: false,
             stats: NavigatorStats::default(),
         }
     }
@@ -217,14 +269,28 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         schedule: &mut ControllerSchedule,
     ) -> bool {
         let observed = observation.gap.filter(|g| g.far_edge() > 0.0);
-        // A gap whose near edge moved forward since the last apex is a new
-        // one (the same gap's comes closer by a step each apex).
-        let new_gap = match (observed, self.last_near_edge) {
-            (Some(g), Some(last)) => g.near_edge() > last + NEW_GAP_JUMP,
+        // An edge that moved forward since the last apex belongs to a new
+        // gap (the same gap's come closer by a step each apex): a new next
+        // gap once the last one is passed, or one that came into view
+        // behind the others. Open loop plans again for a new gap, but not
+        // when the next gap changes to one the plan already crosses.
+        let numbers = (observation.next_gap_number, self.last_gap_number);
+        let new_gap = match (observed, self.last_edges) {
+            (Some(g), Some((near, far))) => {
+                // The sensor's gap number says when the next gap changed;
+                // without one, the near edge's jump does.
+                let new_next = match numbers {
+                    (Some(now), Some(last)) => now != last,
+                    _ => g.near_edge() > near + NEW_GAP_JUMP,
+                };
+                let new_last = g.far_edge() > far + NEW_GAP_JUMP;
+                new_last || (new_next && !self.plan_covers_all)
+            }
             (Some(_), None) => true,
             (None, _) => false,
         };
-        self.last_near_edge = observed.map(|g| g.near_edge());
+        self.last_edges = observed.map(|g| (g.near_edge(), g.far_edge()));
+        self.last_gap_number = observed.and(observation.next_gap_number);
         let gap = match observed {
             Some(gap) => gap,
             None if self.mode == PlanMode::Replan && self.policy.recover && self.planned => {
@@ -255,16 +321,22 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
             .policy
             .search(&mut self.planner, &self.table, start, &gap);
         let steps: heapless::Vec<_, MAX_PLAN_STEPS> = match found {
-            Ok((plan, by_fallback)) => {
+            Ok(found) => {
                 self.stats.plans = self.stats.plans.saturating_add(1);
-                if by_fallback {
+                if found.by_fallback {
                     self.stats.fallback_plans = self.stats.fallback_plans.saturating_add(1);
                 }
+                if found.first_gap_only {
+                    self.stats.first_gap_only_plans =
+                        self.stats.first_gap_only_plans.saturating_add(1);
+                }
+                self.plan_covers_all = !found.first_gap_only;
                 self.stats.last_failure = None;
-                self.stats.last_plan_steps = plan.steps.len() as u8;
-                plan.steps.iter().map(|s| s.controller).collect()
+                self.stats.last_plan_steps = found.plan.steps.len() as u8;
+                found.plan.steps.iter().map(|s| s.controller).collect()
             }
             Err(e) => {
+                self.plan_covers_all = false;
                 self.stats.no_plans = self.stats.no_plans.saturating_add(1);
                 self.stats.last_failure = Some(e);
                 heapless::Vec::new()

@@ -4,7 +4,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used)]
 
-use canid_firmware::planner::GapTask;
+use canid_firmware::planner::{Gap, GapTask};
 use canid_firmware::{
     ApexObservation, ApexPlanner, ControllerSchedule, Navigator, NavigatorPolicy, PlanMode,
 };
@@ -70,7 +70,19 @@ fn table_bytes_with_long_step_failures(failed: u8) -> Vec<u8> {
 fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {
     let mut state = [0.0; STATE_DIM];
     state[0] = state0;
-    ApexObservation { state, gap }
+    ApexObservation {
+        state,
+        gap,
+        next_gap_number: None,
+    }
+}
+
+/// The same with the terrain sensor's number of the next gap.
+fn numbered(gap: GapTask, state0: f32, number: u8) -> ApexObservation {
+    ApexObservation {
+        next_gap_number: Some(number),
+        ..observation(Some(gap), state0)
+    }
 }
 
 #[test]
@@ -157,4 +169,69 @@ fn the_fallback_planner_takes_the_risk_the_risk_aware_one_refuses() {
         ),
         (1, 1, 0)
     );
+}
+
+#[test]
+fn open_loop_plans_two_gaps_once_and_again_only_for_a_new_one() {
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut schedule = ControllerSchedule::new();
+    // u1's front foot would land in the first gap, its next front foot in
+    // the second: the long step, then u1 twice, lands clear of both.
+    let second = Gap {
+        near_edge: 1.55,
+        far_edge: 1.6,
+    };
+    let both = GapTask::new(0.56, 0.69).then(second);
+    assert!(nav.at_apex(&numbered(both, 0.0, 4), &mut schedule));
+    assert_eq!(nav.stats.first_gap_only_plans, 0);
+    assert_eq!(schedule.next_step(), ControllerId::new(1).expect("id"));
+    let left = schedule.len();
+    // After the long step (0.875 m) the second gap is the next one: the
+    // plan in hand crosses it, so open loop does not plan again.
+    let shift = |g: Gap| Gap {
+        near_edge: g.near_edge - 0.875,
+        far_edge: g.far_edge - 0.875,
+    };
+    let now = shift(second);
+    let next = GapTask::new(now.near_edge, now.far_edge);
+    assert!(!nav.at_apex(&numbered(next, 3.0, 5), &mut schedule));
+    assert_eq!((nav.stats.plans, schedule.len()), (1, left));
+    // A gap coming into view behind it is new: a plan for both.
+    let third = Gap {
+        near_edge: now.far_edge + 1.0,
+        far_edge: now.far_edge + 1.1,
+    };
+    assert!(nav.at_apex(&numbered(next.then(third), 3.0, 5), &mut schedule));
+    assert_eq!(nav.stats.plans, 2);
+}
+
+#[test]
+fn a_second_gap_no_plan_crosses_leaves_a_plan_for_the_first() {
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut schedule = ControllerSchedule::new();
+    let wall = Gap {
+        near_edge: 1.4,
+        far_edge: 6.0,
+    };
+    let task = GapTask::new(0.56, 0.69).then(wall);
+    assert!(nav.at_apex(&numbered(task, 0.0, 7), &mut schedule));
+    assert_eq!(schedule.next_step(), ControllerId::new(1).expect("id"));
+    assert_eq!(
+        (nav.stats.plans, nav.stats.first_gap_only_plans),
+        (1, 1),
+        "{:?}",
+        nav.stats
+    );
+    // Once the wall is the next gap (its near edge now nearer than the
+    // first gap's was: only the gap number tells), open loop searches
+    // again: the plan in hand did not cross it.
+    let next = GapTask::new(wall.near_edge - 0.875, wall.far_edge - 0.875);
+    assert!(nav.at_apex(&numbered(next, 3.0, 0), &mut schedule));
+    assert_eq!(nav.stats.no_plans, 1);
 }

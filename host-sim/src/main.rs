@@ -601,7 +601,7 @@ fn report_link(cl: &mut ClosedLoop) {
         let l = node.link_stats();
         let n = node.stats();
         canid_host_sim::say!(
-            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks (at most {} us after the last valid frame), {} commands from stale data, {} ticks with a torque limited to +-{} N m, {} terrain reports not a number, {} ticks whose TerrainBeyond was from another reading",
+            "firmware: {} frames accepted, {} refused ({} repeated, {} early, {} out of sequence), {} lost; {} cycle ticks, {} contact-event ticks, {} safe-state ticks (at most {} us after the last valid frame), {} commands from stale data, {} ticks with a torque limited to +-{} N m, {} ticks with a terrain report not a number, {} ticks whose TerrainBeyond did not pair with TerrainAhead",
             l.accepted,
             l.rejected(),
             l.repeated,

@@ -46,6 +46,10 @@ pub struct SweepCase {
     /// only when true).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub planned_by_fallback: bool,
+    /// The first plan crosses the first of two gaps only: no search
+    /// crossed both (written only when true).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub planned_first_gap_only: bool,
     /// Plan length, steps.
     pub plan_length: usize,
     /// The plan's predicted least foothold clearance, m.
@@ -256,8 +260,9 @@ pub fn run_case(
     let (start_node, _) = table.nearest(&start.to_vector().map(|v| v as f32));
     let t0 = std::time::Instant::now();
     let found = plan_with(planner.capacity, &table, start_node, &gap, &planner.policy);
-    let planned_by_fallback = found.as_ref().is_ok_and(|(_, by_fallback)| *by_fallback);
-    let plan = found.map(|(plan, _)| plan);
+    let planned_by_fallback = found.as_ref().is_ok_and(|f| f.by_fallback);
+    let planned_first_gap_only = found.as_ref().is_ok_and(|f| f.first_gap_only);
+    let plan = found.map(|f| f.plan);
     let astar_s = t0.elapsed().as_secs_f64();
     let astar_expanded = plan.as_ref().map(|p| p.expanded).unwrap_or(0);
     let (planned, plan_length, predicted, reason) = match &plan {
@@ -289,6 +294,7 @@ pub fn run_case(
         second_gap: gaps.get(1).map(|g| [g.0, g.1]),
         planned,
         planned_by_fallback,
+        planned_first_gap_only,
         plan_length,
         predicted_min_clearance_m: predicted,
         no_plan_reason: reason,

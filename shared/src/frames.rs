@@ -39,8 +39,8 @@ pub struct TerrainAhead {
     pub width: f32,
     /// The gap's number along the course, mod [`GAP_NUMBERS`]: the gap a
     /// TerrainBeyond frame reports belongs with the TerrainAhead frame's
-    /// when its number is one more (the two frames go out in different
-    /// cycles, and the sensor's view may change between them).
+    /// when its number is one more (the two frames go out 4 ms apart, and
+    /// the sensor's view may change between them).
     pub gap_number: u8,
 }
 
@@ -48,9 +48,10 @@ pub struct TerrainAhead {
 pub const GAP_NUMBERS: u8 = 8;
 
 impl TerrainAhead {
-    /// True when `beyond` is the gap after this one in the same reading.
+    /// True when `beyond` is numbered as the gap after this one (numbers
+    /// taken mod [`GAP_NUMBERS`], as the 3-bit code carries them).
     pub fn is_followed_by(&self, beyond: &TerrainAhead) -> bool {
-        beyond.gap_number == (self.gap_number + 1) % GAP_NUMBERS
+        beyond.gap_number % GAP_NUMBERS == self.gap_number.wrapping_add(1) % GAP_NUMBERS
     }
 
     /// True when both numbers are finite.
@@ -189,5 +190,24 @@ impl CommandFrame {
         ]
         .iter()
         .all(|v| v.is_finite())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gap_numbers_pair_mod_eight_whatever_the_field_holds() {
+        let gap = |gap_number| TerrainAhead {
+            gap_number,
+            ..TerrainAhead::default()
+        };
+        assert!(gap(3).is_followed_by(&gap(4)));
+        assert!(gap(7).is_followed_by(&gap(0)));
+        assert!(!gap(3).is_followed_by(&gap(3)) && !gap(4).is_followed_by(&gap(3)));
+        // Out of the code's range (a frame built in memory): no overflow.
+        assert!(gap(255).is_followed_by(&gap(0)));
+        assert!(gap(6).is_followed_by(&gap(15)));
     }
 }

@@ -229,6 +229,7 @@ pub fn run_case(
             let controllers: Vec<u8> = p.steps.iter().map(|s| s.controller).collect();
             SweepCase {
                 planned_by_fallback: false,
+                planned_first_gap_only: false,
                 x_near,
                 w_gap,
                 second_gap: None,
@@ -247,6 +248,7 @@ pub fn run_case(
         }
         Err(e) => SweepCase {
             planned_by_fallback: false,
+            planned_first_gap_only: false,
             x_near,
             w_gap,
             second_gap: None,
