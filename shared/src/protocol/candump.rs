@@ -93,29 +93,105 @@ pub fn parse_line(line: &str) -> Result<LogLine<'_>, SharedError> {
 }
 
 /// Writes one log line (without a line end).
+///
+/// Formatted by hand into one buffer: `write!` with `{:02X}` per byte was
+/// a third of the cost of `bound`'s bus log (the format is that of
+/// `write!(out, "({}.{:06}) {interface} {:03X}#", ...)` then `{:02X}` per
+/// byte, tested against it).
 pub fn write_line<W: Write>(
     out: &mut W,
     time_us: u64,
     interface: &str,
     frame: &CanFrame,
 ) -> fmt::Result {
-    write!(
-        out,
-        "({}.{:06}) {interface} {:03X}#",
-        time_us / 1_000_000,
-        time_us % 1_000_000,
-        frame.standard_id()
-    )?;
-    for b in frame.bytes() {
-        write!(out, "{b:02X}")?;
+    const HEX: &[u8; 16] = b"0123456789ABCDEF";
+    // "(" + up to 20 digits + "." + 6 digits + ") " before the interface;
+    // " " + 3 hex digits + "#" + 16 hex digits after it.
+    let mut head = [0u8; 30];
+    let mut n = head.len();
+    let mut push_back = |digit: u8| {
+        n -= 1;
+        head[n] = digit;
+    };
+    push_back(b' ');
+    push_back(b')');
+    let mut micros = time_us % 1_000_000;
+    for _ in 0..6 {
+        push_back(b'0' + (micros % 10) as u8);
+        micros /= 10;
     }
-    Ok(())
+    push_back(b'.');
+    let mut secs = time_us / 1_000_000;
+    loop {
+        push_back(b'0' + (secs % 10) as u8);
+        secs /= 10;
+        if secs == 0 {
+            break;
+        }
+    }
+    push_back(b'(');
+    let mut tail = [0u8; 21];
+    let id = frame.standard_id();
+    tail[0] = b' ';
+    // 11-bit ids: three hex digits.
+    tail[1] = HEX[usize::from(id >> 8) & 0xF];
+    tail[2] = HEX[usize::from(id >> 4) & 0xF];
+    tail[3] = HEX[usize::from(id) & 0xF];
+    tail[4] = b'#';
+    let mut m = 5;
+    for b in frame.bytes() {
+        tail[m] = HEX[usize::from(b >> 4)];
+        tail[m + 1] = HEX[usize::from(b & 0xF)];
+        m += 2;
+    }
+    // Both buffers hold ASCII only.
+    out.write_str(core::str::from_utf8(&head[n..]).map_err(|_| fmt::Error)?)?;
+    out.write_str(interface)?;
+    out.write_str(core::str::from_utf8(&tail[..m]).map_err(|_| fmt::Error)?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::string::String;
+
+    #[test]
+    fn hand_formatting_writes_what_write_did() {
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let (mut ours, mut theirs) = (String::new(), String::new());
+        for k in 0..20_000 {
+            let time_us = match k {
+                0 => 0,
+                1 => u64::MAX,
+                2 => 999_999,
+                _ => next() >> (next() % 64),
+            };
+            let len = (next() % 9) as usize;
+            let data: std::vec::Vec<u8> = (0..len).map(|_| next() as u8).collect();
+            let frame = CanFrame::standard((next() % 0x800) as u16, &data).unwrap();
+            ours.clear();
+            theirs.clear();
+            write_line(&mut ours, time_us, "vcan0", &frame).unwrap();
+            write!(
+                theirs,
+                "({}.{:06}) vcan0 {:03X}#",
+                time_us / 1_000_000,
+                time_us % 1_000_000,
+                frame.standard_id()
+            )
+            .unwrap();
+            for b in frame.bytes() {
+                write!(theirs, "{b:02X}").unwrap();
+            }
+            assert_eq!(ours, theirs);
+        }
+    }
 
     #[test]
     fn a_written_line_reads_back_the_same() {
