@@ -44,6 +44,54 @@ pub fn faulty_u1_closed_loop(
     ))
 }
 
+/// As [`faulty_u1_closed_loop`], over two gaps (0.15 m wide, 0.8 m and 1.8
+/// m ahead of the front toe), the firmware planning across them with the
+/// committed table, replanning at every apex: the terrain messages then
+/// carry gaps the run depends on (the robot crosses both in its first 1.1 s).
+pub fn faulty_two_gap_closed_loop(
+    fault: canid_host_sim::faults::Fault,
+) -> Result<ClosedLoop, canid_host_sim::SimError> {
+    use canid_firmware::capacity::PlannerCapacity;
+    use canid_firmware::{NavigatorPolicy, PlanMode};
+    use canid_host_sim::faults::FaultyLink;
+    use canid_host_sim::link::{FirmwareClock, InProcess};
+    use canid_host_sim::{model::split, Gap, Leg};
+    let start = cycles::committed_u1()?;
+    let navigator = canid_firmware::host::navigator_with(
+        committed_table()?,
+        NavigatorPolicy::default(),
+        PlanMode::Replan,
+        PlannerCapacity::N16384,
+    );
+    let firmware = canid_firmware::host::started_firmware(
+        &FirmwareConfig::default(),
+        ControllerId::PRIMARY,
+        Some(navigator),
+    );
+    let link = FaultyLink::new(
+        InProcess::with_clock(firmware, FirmwareClock::Simulated),
+        fault,
+    );
+    let model = Model::new(ModelParams::CANID);
+    let front_toe = model.toe_position(Leg::Front, &split(&start.to_state(0.0)).0)[0];
+    let terrain = Terrain::with_gaps(
+        [0.8, 1.8]
+            .iter()
+            .map(|x_near| Gap {
+                start: front_toe + x_near,
+                width: 0.15,
+            })
+            .collect(),
+    );
+    Ok(ClosedLoop::with_link(
+        model,
+        terrain,
+        SimConfig::default(),
+        &start,
+        Box::new(link),
+    ))
+}
+
 /// The committed mesh table.
 pub fn committed_table(
 ) -> Result<canid_shared::mesh_table::MeshTable<'static>, canid_host_sim::SimError> {

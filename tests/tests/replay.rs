@@ -12,12 +12,18 @@
 use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::faults::{Direction, Fault};
 use canid_host_sim::ClosedLoop;
-use canid_tests::faulty_u1_closed_loop;
+use canid_tests::{faulty_two_gap_closed_loop, faulty_u1_closed_loop};
 
-/// The closed loop with `fault` (or a fault that never acts).
-fn closed_loop(fault: &str, direction: Direction) -> ClosedLoop {
+/// The closed loop with `fault` (or a fault that never acts): on flat
+/// ground, or over two gaps with the firmware planning across them.
+fn closed_loop(fault: &str, direction: Direction, gaps: bool) -> ClosedLoop {
     let fault = Fault::parse(fault, direction).unwrap();
-    faulty_u1_closed_loop(fault).unwrap().with_trajectory()
+    let cl = if gaps {
+        faulty_two_gap_closed_loop(fault)
+    } else {
+        faulty_u1_closed_loop(fault)
+    };
+    cl.unwrap().with_trajectory()
 }
 
 /// Runs whole steps until the simulated time passes `until_s` (or the
@@ -52,15 +58,21 @@ struct Matrix {
     safe_and_back: u32,
 }
 
-/// Every age, start and duration for `message` (None: every message).
+/// Every age, start and duration for `message` (None: every message), on
+/// flat ground.
 fn matrix(message: Option<&str>, direction: Direction) -> Matrix {
+    matrix_over(message, direction, false)
+}
+
+/// The same, on flat ground or (`gaps`) over two gaps.
+fn matrix_over(message: Option<&str>, direction: Direction, gaps: bool) -> Matrix {
     let mut m = Matrix {
         runs: 0,
         unchanged: 0,
         safe_and_back: 0,
     };
     let horizon = (STARTS_MS[3] + DURATIONS_MS[3]) as f64 / 1e3 + MARGIN_S;
-    let (clean, fell) = run_until(&mut closed_loop("silence@0+0", direction), horizon);
+    let (clean, fell) = run_until(&mut closed_loop("silence@0+0", direction, gaps), horizon);
     assert!(!fell);
     for age in 1..=15 {
         for start in STARTS_MS {
@@ -70,7 +82,7 @@ fn matrix(message: Option<&str>, direction: Direction) -> Matrix {
                     None => format!("replay={age}@{start}+{duration}"),
                 };
                 let until = (start + duration) as f64 / 1e3 + MARGIN_S;
-                let mut cl = closed_loop(&fault, direction);
+                let mut cl = closed_loop(&fault, direction, gaps);
                 let (ticks, fell) = run_until(&mut cl, until);
                 assert!(!fell, "{fault} {direction:?}: the robot fell");
                 m.runs += 1;
@@ -130,13 +142,14 @@ fn replayed_sensor_frames_never_change_the_run_encoders() {
 
 #[test]
 fn replayed_sensor_frames_never_change_the_run_legs_estimate_terrain() {
-    for message in [
-        "LegSensors",
-        "StateEstimate",
-        "TerrainAhead",
-        "TerrainBeyond",
-    ] {
+    for message in ["LegSensors", "StateEstimate"] {
         matrix(Some(message), Direction::ToFirmware);
+    }
+    // On flat ground every terrain frame says "no gap": over two gaps a
+    // replayed one (an old distance, or a gap already passed) would move
+    // the plan.
+    for message in ["TerrainAhead", "TerrainBeyond"] {
+        matrix_over(Some(message), Direction::ToFirmware, true);
     }
 }
 
