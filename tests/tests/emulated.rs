@@ -1,5 +1,5 @@
 //! The firmware on an emulated Cortex-M4 (issue 11, item 3): a `bound` log
-//! with a gap ahead (so that the firmware plans) is replayed by
+//! with two gaps ahead (so that the firmware plans) is replayed by
 //! `canid-firmware-replay` under `qemu-system-arm -machine netduinoplus2`
 //! (the STM32F405, 168 MHz, 1 MiB flash, 128 KiB RAM) through the same
 //! `FirmwareNode` and the board's planner. Its frames must be the log's,
@@ -22,6 +22,7 @@ use canid_firmware::replay::{sent_by_firmware, ReplayClock};
 use canid_firmware::PlanMode;
 use canid_host_sim::output::candump_lines;
 use canid_host_sim::replay::{replay_log, replay_node, ReplayFirmware};
+use canid_host_sim::{Gap, Terrain};
 use canid_shared::protocol::candump::parse_line;
 use canid_tests::{committed_table, gap_closed_loop};
 use std::path::{Path, PathBuf};
@@ -87,8 +88,9 @@ fn firmware_elf() -> PathBuf {
     target_dir.join("thumbv7em-none-eabihf/release/canid-firmware-replay")
 }
 
-/// A gap run with the board's planner, as `bound --gap 0.8:0.2
-/// --planner-nodes 2048 --steps 8` records it: its bus.log.
+/// A two-gap run with the board's planner, as `bound --gap 0.8:0.2 --gap
+/// 1.8:0.15 --planner-nodes 2048 --steps 8` records it: its bus.log. The
+/// firmware plans across both gaps (TerrainBeyond) from the first apex.
 fn recorded_log() -> String {
     let navigator = navigator_with(
         committed_table().expect("table"),
@@ -100,6 +102,14 @@ fn recorded_log() -> String {
         .expect("closed loop")
         .with_navigator(navigator)
         .with_bus_log();
+    let first = cl.sim.terrain.gaps()[0];
+    cl.sim.terrain = Terrain::with_gaps(vec![
+        first,
+        Gap {
+            start: first.start + 1.0,
+            width: 0.15,
+        },
+    ]);
     for _ in 0..8 {
         cl.run_step().expect("bounds on");
     }
