@@ -232,11 +232,11 @@ impl<P: ApexPlanner> FirmwareNode<P> {
     /// required message that is stale or missing.
     ///
     /// The terrain frames come every 20 ms, and a gap's distance is from
-    /// the front hip when the sensor read it: up to 4 cm behind at 2 m/s.
-    /// The sample's distances are advanced to `now_us` by the estimated
-    /// forward hip velocity times the age of the TerrainAhead frame
-    /// (TerrainBeyond carries the same reading). Measured on the gap
-    /// sweep with replanning: 546 of 798 crossed against 531 without.
+    /// the front hip when the sensor read it (when it sent the frame): up
+    /// to 4 cm behind at 2 m/s. Each terrain frame's distance is advanced
+    /// to `now_us` by the estimated forward hip velocity times that
+    /// frame's age. Measured on the gap sweep with replanning: 546 of 798
+    /// crossed against 531 without.
     pub fn sample(&self, now_us: u64) -> Result<SensorFrame, MessageKind> {
         let fresh = |kind| self.inbox.fresh(kind, now_us).ok_or(kind);
         let mut s = SensorFrame::default();
@@ -248,17 +248,19 @@ impl<P: ApexPlanner> FirmwareNode<P> {
                 sensor::apply(&mut s, terrain);
             }
         }
-        let age_s = self
-            .inbox
-            .age_us(MessageKind::TerrainAhead, now_us)
-            .unwrap_or(0) as f32
-            * 1e-6;
-        let travelled = s.hip_velocity_x * age_s;
-        for t in [s.terrain.as_mut(), s.terrain_beyond.as_mut()]
-            .into_iter()
-            .flatten()
-        {
-            t.distance_to_near_edge -= travelled;
+        let travelled = |kind| {
+            let age_us = self.inbox.age_us(kind, now_us).unwrap_or(0);
+            s.hip_velocity_x * age_us as f32 * 1e-6
+        };
+        let (ahead, beyond) = (
+            travelled(MessageKind::TerrainAhead),
+            travelled(MessageKind::TerrainBeyond),
+        );
+        if let Some(t) = s.terrain.as_mut() {
+            t.distance_to_near_edge -= ahead;
+        }
+        if let Some(t) = s.terrain_beyond.as_mut() {
+            t.distance_to_near_edge -= beyond;
         }
         Ok(s)
     }
@@ -605,21 +607,42 @@ mod tests {
                 });
             }
         };
-        // The terrain frame in cycle 0 only; cycles 1..=10 bring the rest.
-        for f in edited_cycle(0, terrain) {
-            node.handle_frame(&f, 0, &mut bus);
-        }
-        for k in 1..=10u8 {
-            for f in edited_cycle(k, |_| {}) {
-                if f.standard_id() != MessageKind::TerrainAhead.spec().id {
+        let beyond = |m: &mut Message| {
+            if let Message::TerrainBeyond(t) = m {
+                *t = Some(canid_shared::TerrainAhead {
+                    distance_to_near_edge: 2.0,
+                    width: 0.2,
+                    gap_number: 1,
+                });
+            }
+        };
+        // TerrainAhead in cycle 0 only, TerrainBeyond in cycle 4 only;
+        // cycles 1..=10 bring the rest.
+        let terrain_ids =
+            [MessageKind::TerrainAhead, MessageKind::TerrainBeyond].map(|k| k.spec().id);
+        for k in 0..=10u8 {
+            let frames = match k {
+                0 => edited_cycle(k, terrain),
+                4 => edited_cycle(k, beyond),
+                _ => edited_cycle(k, |_| {}),
+            };
+            for f in frames {
+                let sent_terrain = match k {
+                    0 => f.standard_id() == terrain_ids[0],
+                    4 => f.standard_id() == terrain_ids[1],
+                    _ => false,
+                };
+                if sent_terrain || !terrain_ids.contains(&f.standard_id()) {
                     node.handle_frame(&f, u64::from(k) * 1000, &mut bus);
                 }
             }
         }
-        // 10 ms old at 2 m/s (edited_cycle's hip velocity): 2 cm nearer.
+        // At 2 m/s (edited_cycle's hip velocity), each by its own age:
+        // 10 ms, 2 cm nearer; 6 ms, 1.2 cm nearer.
         let s = node.sample(10_000).expect("fresh");
-        let t = s.terrain.expect("a gap");
+        let (t, b) = (s.terrain.expect("a gap"), s.terrain_beyond.expect("beyond"));
         assert!((t.distance_to_near_edge - 0.98).abs() < 1e-4, "{t:?}");
+        assert!((b.distance_to_near_edge - 1.988).abs() < 1e-4, "{b:?}");
     }
 
     #[test]

@@ -275,7 +275,13 @@ impl<P: ApexPlanner> Firmware<P> {
             // The apex coordinates: q without x1, then all eight rates.
             state: ApexState::from_coordinates(&q, &rates(s)).to_vector(),
             gap,
-            next_gap_number: s.terrain.map(|t| t.gap_number),
+            gap_numbers: [
+                s.terrain.map(|t| t.gap_number),
+                s.terrain
+                    .zip(s.terrain_beyond)
+                    .filter(|(t, b)| follows(t, b))
+                    .map(|(_, b)| b.gap_number),
+            ],
         }
     }
 

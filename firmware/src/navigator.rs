@@ -3,16 +3,18 @@
 //! the gap its terrain sensor reports, and queues the plan, one controller a
 //! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
 //! plans again at every apex from the measured state. With no plan, u1.
-//! Open loop plans once per gap: a gap whose near edge jumps forward
-//! between two apexes is a new one and gets its own plan, unless the plan
-//! in hand already crosses it (made when it was the gap after the next).
+//! Open loop plans once per gap: when a gap the plan in hand does not
+//! cross comes into view (told by the terrain sensor's gap numbers), and
+//! when the plan ran out with a gap still ahead.
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
 //! paper's planner) may find a riskier plan: that beats walking into the
 //! gap under u1.
 
-use crate::planner::{GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, MAX_PLAN_STEPS};
+use crate::planner::{
+    GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, MAX_GAPS, MAX_PLAN_STEPS,
+};
 use crate::schedule::ControllerSchedule;
 use canid_shared::apex::APEX_DIM;
 use canid_shared::mesh_table::MeshTable;
@@ -26,9 +28,11 @@ pub struct ApexObservation {
     /// The gaps ahead relative to the rear hip (the next one and, when the
     /// terrain sensor sees it, the one after it), if it sees any.
     pub gap: Option<GapTask>,
-    /// The terrain sensor's number of the next gap (it changes when the
-    /// next gap does), if it reports one.
-    pub next_gap_number: Option<u8>,
+    /// The terrain sensor's numbers of the gaps in `gap`: the next one's,
+    /// and the one after it's when `gap` holds it (merged or apart). `None`
+    /// where there is no number (a caller without the sensor's numbers:
+    /// open loop then tells a new gap by its near edge jumping forward).
+    pub gap_numbers: [Option<u8>; MAX_GAPS],
 }
 
 /// A planner the firmware consults at each apex.
@@ -201,15 +205,14 @@ pub struct Navigator<'t, const N: usize> {
     /// Open loop or replanning.
     pub mode: PlanMode,
     planned: bool,
-    /// The near edge of the next gap and the far edge of the last gap in
-    /// view (relative to the rear hip) at the last apex: a new gap shows
-    /// as a jump forward of one of them, since the same gap's come closer
-    /// by a step each apex.
-    last_edges: Option<(f32, f32)>,
-    /// The next gap's number at the last apex.
-    last_gap_number: Option<u8>,
-    /// The current plan crosses every gap that was in view when it was made.
-    plan_covers_all: bool,
+    /// The last search found a plan.
+    plan_found: bool,
+    /// The sensor's numbers of the gaps the plan in hand crosses.
+    covered: [Option<u8>; MAX_GAPS],
+    /// Without numbers: the next gap's near edge at the last apex, relative
+    /// to the rear hip (a new next gap shows as a jump forward of it, since
+    /// the same gap's comes closer by a step each apex).
+    last_near_edge: Option<f32>,
     /// Counters.
     pub stats: NavigatorStats,
 }
@@ -223,9 +226,9 @@ impl<'t, const N: usize> Navigator<'t, N> {
             policy,
             mode,
             planned: false,
-            last_edges: None,
-            last_gap_number: None,
-            plan_covers_all: false,
+            plan_found: false,
+            covered: [None; MAX_GAPS],
+            last_near_edge: None,
             stats: NavigatorStats::default(),
         }
     }
@@ -269,28 +272,22 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         schedule: &mut ControllerSchedule,
     ) -> bool {
         let observed = observation.gap.filter(|g| g.far_edge() > 0.0);
-        // An edge that moved forward since the last apex belongs to a new
-        // gap (the same gap's come closer by a step each apex): a new next
-        // gap once the last one is passed, or one that came into view
-        // behind the others. Open loop plans again for a new gap, but not
-        // when the next gap changes to one the plan already crosses.
-        let numbers = (observation.next_gap_number, self.last_gap_number);
-        let new_gap = match (observed, self.last_edges) {
-            (Some(g), Some((near, far))) => {
-                // The sensor's gap number says when the next gap changed;
-                // without one, the near edge's jump does.
-                let new_next = match numbers {
-                    (Some(now), Some(last)) => now != last,
-                    _ => g.near_edge() > near + NEW_GAP_JUMP,
-                };
-                let new_last = g.far_edge() > far + NEW_GAP_JUMP;
-                new_last || (new_next && !self.plan_covers_all)
-            }
-            (Some(_), None) => true,
-            (None, _) => false,
+        // Open loop plans again for a gap in view that the plan in hand
+        // does not cross, and when that plan ran out short of a gap.
+        let numbered = observation.gap_numbers.iter().any(|n| n.is_some());
+        let new_gap = match observed {
+            None => false,
+            Some(_) if !self.planned || (self.plan_found && schedule.is_empty()) => true,
+            Some(_) if numbered => observation
+                .gap_numbers
+                .iter()
+                .flatten()
+                .any(|n| !self.covered.contains(&Some(*n))),
+            Some(g) => self
+                .last_near_edge
+                .is_none_or(|last| g.near_edge() > last + NEW_GAP_JUMP),
         };
-        self.last_edges = observed.map(|g| (g.near_edge(), g.far_edge()));
-        self.last_gap_number = observed.and(observation.next_gap_number);
+        self.last_near_edge = observed.map(|g| g.near_edge());
         let gap = match observed {
             Some(gap) => gap,
             None if self.mode == PlanMode::Replan && self.policy.recover && self.planned => {
@@ -330,13 +327,18 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                     self.stats.first_gap_only_plans =
                         self.stats.first_gap_only_plans.saturating_add(1);
                 }
-                self.plan_covers_all = !found.first_gap_only;
+                self.plan_found = true;
+                self.covered = observation.gap_numbers;
+                if found.first_gap_only {
+                    self.covered[1..].fill(None);
+                }
                 self.stats.last_failure = None;
                 self.stats.last_plan_steps = found.plan.steps.len() as u8;
                 found.plan.steps.iter().map(|s| s.controller).collect()
             }
             Err(e) => {
-                self.plan_covers_all = false;
+                self.plan_found = false;
+                self.covered = [None; MAX_GAPS];
                 self.stats.no_plans = self.stats.no_plans.saturating_add(1);
                 self.stats.last_failure = Some(e);
                 heapless::Vec::new()

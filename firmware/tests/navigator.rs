@@ -73,14 +73,16 @@ fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {
     ApexObservation {
         state,
         gap,
-        next_gap_number: None,
+        gap_numbers: [None; 2],
     }
 }
 
-/// The same with the terrain sensor's number of the next gap.
+/// The same with the terrain sensor's numbers of the gaps in `gap` (the
+/// next one is `number`).
 fn numbered(gap: GapTask, state0: f32, number: u8) -> ApexObservation {
+    let beyond = (gap.gaps().len() > 1).then_some((number + 1) % 8);
     ApexObservation {
-        next_gap_number: Some(number),
+        gap_numbers: [Some(number), beyond],
         ..observation(Some(gap), state0)
     }
 }
@@ -199,13 +201,26 @@ fn open_loop_plans_two_gaps_once_and_again_only_for_a_new_one() {
     let next = GapTask::new(now.near_edge, now.far_edge);
     assert!(!nav.at_apex(&numbered(next, 3.0, 5), &mut schedule));
     assert_eq!((nav.stats.plans, schedule.len()), (1, left));
-    // A gap coming into view behind it is new: a plan for both.
+    // The gap after it dropping out of view (a stale TerrainBeyond) and
+    // coming back is no new gap.
+    assert!(!nav.at_apex(&numbered(both, 0.0, 4), &mut schedule));
+    assert_eq!(nav.stats.plans, 1);
+    // A gap coming into view close behind it is new (its far edge is
+    // nearer than the last apex's last far edge was: only the number
+    // tells): a plan for both.
     let third = Gap {
-        near_edge: now.far_edge + 1.0,
-        far_edge: now.far_edge + 1.1,
+        near_edge: now.far_edge + 0.1,
+        far_edge: now.far_edge + 0.2,
     };
     assert!(nav.at_apex(&numbered(next.then(third), 3.0, 5), &mut schedule));
     assert_eq!(nav.stats.plans, 2);
+    // A plan that ran out with a gap still ahead (the robot short of where
+    // the plan put it) is made again.
+    while !schedule.is_empty() {
+        schedule.next_step();
+    }
+    assert!(nav.at_apex(&numbered(next.then(third), 3.0, 5), &mut schedule));
+    assert_eq!(nav.stats.plans, 3);
 }
 
 #[test]

@@ -107,7 +107,16 @@ impl Fault {
                     .iter()
                     .find(|m| m.name.eq_ignore_ascii_case(name.trim()))
                     .map(|m| m.kind)
-                    .ok_or_else(|| format!("'{name}': not a canid message name"))?,
+                    .ok_or_else(|| {
+                        let names: Vec<&str> = canid_shared::protocol::MESSAGES
+                            .iter()
+                            .map(|m| m.name)
+                            .collect();
+                        format!(
+                            "'{name}': not a canid message name (one of {})",
+                            names.join(", ")
+                        )
+                    })?,
             ),
         };
         if let Some(m) = message {

@@ -156,7 +156,7 @@ struct BoundArgs {
     out: PathBuf,
     /// A gap ahead: X_NEAR:WIDTH in metres, X_NEAR measured from the front toe
     /// at the start apex (repeatable).
-    #[arg(long, value_parser = parse_gap)]
+    #[arg(long, value_parser = parse_gap, allow_hyphen_values = true)]
     gap: Vec<(f64, f64)>,
     /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
     /// fl+5, fl-5, f+2, f-2; at most 65); u1 afterwards. In-process only
@@ -411,6 +411,12 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
             g.end()
         );
     }
+    if terrain.gaps().len() < gaps.len() {
+        canid_host_sim::say!(
+            "({} gaps given; those that touch or overlap are one hole)",
+            gaps.len()
+        );
+    }
     canid_host_sim::say!(
         "{:>4} {:>8} {:>6} {:>9} {:>8} {:>8} {:>9} {:>9} {:>6}",
         "step",
@@ -477,9 +483,11 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     if let Some(nav) = cl.firmware().and_then(|f| f.planner().0.as_deref()) {
         let st = nav.stats();
         canid_host_sim::say!(
-            "navigator: {} plans ({} by the fallback planner), {} searches without a plan{}",
+            "navigator: {} plan{} ({} by the fallback planner, {} across the first of two gaps only), {} searches without a plan{}",
             st.plans,
+            if st.plans == 1 { "" } else { "s" },
             st.fallback_plans,
+            st.first_gap_only_plans,
             st.no_plans,
             st.last_failure
                 .map(|f| format!(" (last: {f})"))

@@ -9,7 +9,7 @@ use canid_shared::protocol::stream::SendCounter;
 use canid_shared::protocol::{
     CanFrame, Inbox, LinkStats, Message, MessageKind, Node, MESSAGES, SAFE_STATE_PHASE,
 };
-use canid_shared::{CommandFrame, ControllerId, SensorFrame, TerrainAhead};
+use canid_shared::{CommandFrame, ControllerId, SensorFrame};
 
 /// The sensor nodes' transmit side.
 #[derive(Debug, Clone, Default)]
@@ -17,10 +17,6 @@ pub struct SensorNodes {
     counters: [SendCounter; MESSAGES.len()],
     /// The control period (its grid index) of the last contact-event frame.
     last_event_period: Option<u64>,
-    /// The gap after the next one as the terrain sensor saw it when it last
-    /// sent TerrainAhead: TerrainBeyond, 4 ms later, reports that reading,
-    /// so both frames' distances are from the same instant.
-    beyond_at_last_reading: Option<TerrainAhead>,
 }
 
 impl SensorNodes {
@@ -51,22 +47,8 @@ impl SensorNodes {
     /// 21, not 1).
     pub fn cycle_frames(&mut self, s: &SensorFrame, cycle: u64, out: &mut Vec<CanFrame>) {
         for kind in SENSOR_CYCLE_ORDER {
-            if !kind.spec().transmission.due_after_power_up(cycle) {
-                continue;
-            }
-            match kind {
-                MessageKind::TerrainAhead => {
-                    self.beyond_at_last_reading = s.terrain_beyond;
-                    out.extend(self.encode(kind, s, false));
-                }
-                MessageKind::TerrainBeyond => {
-                    let reading = SensorFrame {
-                        terrain_beyond: self.beyond_at_last_reading,
-                        ..*s
-                    };
-                    out.extend(self.encode(kind, &reading, false));
-                }
-                _ => out.extend(self.encode(kind, s, false)),
+            if kind.spec().transmission.due_after_power_up(cycle) {
+                out.extend(self.encode(kind, s, false));
             }
         }
     }
@@ -208,6 +190,7 @@ impl MotorDrivers {
 mod tests {
     use super::*;
     use canid_shared::protocol::MotorCommand;
+    use canid_shared::TerrainAhead;
 
     #[test]
     fn periodic_frames_advance_the_counter_and_events_repeat_it() {
@@ -234,8 +217,8 @@ mod tests {
         };
         let mut beyond = Vec::new();
         for cycle in 0..30 {
-            // The view moves every cycle; TerrainBeyond reports the
-            // reading TerrainAhead went out with.
+            // The view moves every cycle; each TerrainBeyond frame reports
+            // its own cycle's reading (the firmware ages it by its own age).
             let s = SensorFrame {
                 terrain_beyond: Some(gap(cycle as f32)),
                 ..SensorFrame::default()
@@ -252,7 +235,7 @@ mod tests {
                 beyond.push((cycle, t.distance_to_near_edge.round()));
             }
         }
-        assert_eq!(beyond, [(0, 0.0), (25, 21.0)]);
+        assert_eq!(beyond, [(0, 0.0), (25, 25.0)]);
         let counter = |f: &CanFrame| f.bytes()[1] & 0x0F;
         let legs = |frames: &[CanFrame]| {
             *frames

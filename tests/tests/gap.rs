@@ -148,3 +148,16 @@ fn a_second_gap_a_step_or_two_behind_the_first_is_planned_for_with_it() {
         }
     }
 }
+
+#[test]
+fn open_loop_plans_again_for_a_third_gap_close_behind_the_second() {
+    // The third comes into view when the first is passed, its far edge
+    // nearer than the second's was an apex before: told apart by the
+    // terrain sensor's gap numbers (an edge-jump rule missed it, and the
+    // robot ran its two-gap plan into the third gap).
+    let (_, _, stats) = cross_gaps(
+        PlanMode::OpenLoop,
+        &[(0.66, 0.122), (1.803, 0.204), (2.5, 0.1)],
+    );
+    assert_eq!(stats.plans, 2, "{stats:?}");
+}

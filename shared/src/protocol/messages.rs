@@ -398,8 +398,8 @@ pub const MESSAGES: [MessageSpec; 9] = [
     },
     // Protocol version 3: the gap after the next one. It cannot share
     // TerrainAhead's cycle (that cycle and a contact event would overrun
-    // the 1 ms period, `bus_load`), so it goes out 4 ms later with the
-    // reading TerrainAhead went out with; its gap_number pairs the two.
+    // the 1 ms period, `bus_load`), so it goes out 4 ms later, with the
+    // reading of its own cycle; its gap_number pairs it with TerrainAhead.
     MessageSpec {
         kind: MessageKind::TerrainBeyond,
         name: "TerrainBeyond",
