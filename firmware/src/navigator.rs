@@ -3,6 +3,8 @@
 //! the gap its terrain sensor reports, and queues the plan, one controller a
 //! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
 //! plans again at every apex from the measured state. With no plan, u1.
+//! Beyond the paper, the default policy plans for a gap only once it is
+//! within [`PLAN_WITHIN`] of the rear hip ([`NavigatorPolicy::plan_within`]).
 //! Open loop plans once per gap: when a gap the plan in hand does not
 //! cross comes into view (told by the terrain sensor's gap numbers), and
 //! when the plan ran out with a gap still ahead.
@@ -110,6 +112,13 @@ pub struct NavigatorPolicy {
     pub recover: bool,
     /// A second search's rules when the first finds no plan (`None`: u1).
     pub fallback: Option<PlannerConfig>,
+    /// Plan for a gap only once its near edge is at most this far ahead
+    /// of the rear hip, m, and bound on under the primary controller until
+    /// then (`None`: as soon as it is in view, the paper's way). The mesh
+    /// predicts u1's steps from its limit cycle best, and every planned
+    /// step adds its cell's error: a plan made from further away chains
+    /// more of them.
+    pub plan_within: Option<f32>,
 }
 
 impl NavigatorPolicy {
@@ -121,6 +130,7 @@ impl NavigatorPolicy {
             config: PlannerConfig::paper(),
             recover: true,
             fallback: None,
+            plan_within: None,
         }
     }
 
@@ -185,11 +195,20 @@ pub struct Found {
     pub first_gap_only: bool,
 }
 
+/// [`NavigatorPolicy::plan_within`] of the default policy, m. Chosen on
+/// the gap sweep's grid from 1.8, 2.0, 2.2, 2.4 and 2.6 m: small gaps
+/// crossed (of 282, open loop / replanning) 282/282 for 1.8-2.2,
+/// 279/282 for 2.4, 279/281 for 2.6; all 798: 581/566 at 2.2, the most.
+/// The off-grid set played no part in the choice.
+pub const PLAN_WITHIN: f32 = 2.2;
+
 impl Default for NavigatorPolicy {
-    /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`].
+    /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`],
+    /// planning for a gap from [`PLAN_WITHIN`] on.
     fn default() -> Self {
         NavigatorPolicy {
             config: PlannerConfig::default(),
+            plan_within: Some(PLAN_WITHIN),
             fallback: Some(PlannerConfig::paper()),
             ..NavigatorPolicy::paper()
         }
@@ -271,7 +290,11 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         observation: &ApexObservation,
         schedule: &mut ControllerSchedule,
     ) -> bool {
-        let observed = observation.gap.filter(|g| g.far_edge() > 0.0);
+        // A gap further ahead than plan_within is not planned for yet.
+        let within = self.policy.plan_within.unwrap_or(f32::INFINITY);
+        let observed = observation
+            .gap
+            .filter(|g| g.far_edge() > 0.0 && g.near_edge() <= within);
         // Open loop plans again for a gap in view that the plan in hand
         // does not cross, and when that plan ran out short of a gap.
         let numbered = observation.gap_numbers.iter().any(|n| n.is_some());

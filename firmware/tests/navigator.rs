@@ -250,3 +250,25 @@ fn a_second_gap_no_plan_crosses_leaves_a_plan_for_the_first() {
     assert!(nav.at_apex(&numbered(next, 3.0, 0), &mut schedule));
     assert_eq!(nav.stats.no_plans, 1);
 }
+
+#[test]
+fn the_default_policy_plans_for_a_gap_only_within_plan_within() {
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    for mode in [PlanMode::OpenLoop, PlanMode::Replan] {
+        let mut nav: Navigator<'_, 256> = Navigator::new(table, NavigatorPolicy::default(), mode);
+        let mut schedule = ControllerSchedule::new();
+        let at = |near: f32| GapTask::new(near, near + 0.13);
+        // Beyond 2.2 m: u1 on, nothing planned.
+        assert!(!nav.at_apex(&numbered(at(2.56), 0.0, 0), &mut schedule));
+        assert_eq!(nav.stats.plans + nav.stats.no_plans, 0, "{mode:?}");
+        // Within: planned.
+        assert!(nav.at_apex(&numbered(at(2.06), 0.0, 0), &mut schedule));
+        assert_eq!(nav.stats.plans, 1, "{mode:?}: {:?}", nav.stats);
+    }
+    // The paper's policy plans as soon as the gap is in view.
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::paper(), PlanMode::OpenLoop);
+    let mut schedule = ControllerSchedule::new();
+    assert!(nav.at_apex(&numbered(GapTask::new(2.56, 2.69), 0.0, 0), &mut schedule));
+}
