@@ -263,12 +263,18 @@ impl<P: ApexPlanner> Firmware<P> {
                 far_edge: near_edge + t.width,
             }
         };
+        // The gap beyond only with the next gap it follows.
+        let beyond = s
+            .terrain
+            .zip(s.terrain_beyond)
+            .filter(|(t, b)| follows(t, b))
+            .map(|(_, b)| b);
         let gap = s.terrain.map(|t| {
             let next = edges(&t);
             let task = GapTask::new(next.near_edge, next.far_edge);
-            match s.terrain_beyond {
-                Some(beyond) if follows(&t, &beyond) => task.then(edges(&beyond)),
-                _ => task,
+            match beyond {
+                Some(b) => task.then(edges(&b)),
+                None => task,
             }
         });
         ApexObservation {
@@ -277,10 +283,7 @@ impl<P: ApexPlanner> Firmware<P> {
             gap,
             gap_numbers: [
                 s.terrain.map(|t| t.gap_number),
-                s.terrain
-                    .zip(s.terrain_beyond)
-                    .filter(|(t, b)| follows(t, b))
-                    .map(|(_, b)| b.gap_number),
+                beyond.map(|b| b.gap_number),
             ],
         }
     }

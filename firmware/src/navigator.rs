@@ -346,13 +346,11 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 if found.by_fallback {
                     self.stats.fallback_plans = self.stats.fallback_plans.saturating_add(1);
                 }
-                if found.first_gap_only {
-                    self.stats.first_gap_only_plans =
-                        self.stats.first_gap_only_plans.saturating_add(1);
-                }
                 self.plan_found = true;
                 self.covered = observation.gap_numbers;
                 if found.first_gap_only {
+                    self.stats.first_gap_only_plans =
+                        self.stats.first_gap_only_plans.saturating_add(1);
                     self.covered[1..].fill(None);
                 }
                 self.stats.last_failure = None;

@@ -55,11 +55,6 @@ impl ControllerSchedule {
     pub fn is_empty(&self) -> bool {
         self.planned.is_empty()
     }
-
-    /// The planned controllers, the next step's first.
-    pub fn iter(&self) -> impl Iterator<Item = ControllerId> + '_ {
-        self.planned.iter().copied()
-    }
 }
 
 #[cfg(test)]
