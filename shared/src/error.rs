@@ -8,7 +8,7 @@ use core::fmt;
 pub enum SharedError {
     /// A controller index outside `0..CONTROLLERS.len()`.
     UnknownController(u8),
-    /// A controller name that is not one of the seven.
+    /// A controller name that is not one of [`crate::CONTROLLERS`].
     UnknownControllerName,
     /// A mesh table shorter than its fixed parts.
     TableTruncated,
@@ -26,7 +26,7 @@ pub enum SharedError {
     TableHeader,
     /// The table header decodes but describes an impossible table (a
     /// sigma that is not positive, a d_thr or mu_dx that is not a positive
-    /// number, a controller count other than the seven, an unknown failure
+    /// number, a controller count naming no controller set, an unknown failure
     /// code): the reason.
     TableInconsistent(&'static str),
     /// The table's length does not match its header.

@@ -7,8 +7,9 @@
 //!   same geometry.
 //! * [`apex`]: the Poincare section: the 15-component apex state
 //!   [`ApexState`], generic over the float type, its order and names.
-//! * [`controller`]: the controller vector u = [th_rl_TD, th_fl_TD, th_f] (eq. 28)
-//!   and the seven controllers of paper Sec. IV-D.
+//! * [`controller`]: the controller vector u = [th_rl_TD, th_fl_TD, th_f] (eq. 28),
+//!   the seven controllers of paper Sec. IV-D and `fl+10`, and the sets a
+//!   mesh is built over.
 //! * [`e2e`]: CRC-8 (SAE J1850) and rolling-counter protection for CAN frames.
 //! * [`protocol`]: the CAN wire protocol: messages, codec, checked receiving.
 //! * [`mesh_table`]: the compact mesh table the planner reads in place.
@@ -30,7 +31,7 @@ pub mod phase;
 pub mod protocol;
 
 pub use apex::{ApexState, APEX_DIM, APEX_NAMES};
-pub use controller::{Controller, ControllerId, CONTROLLERS};
+pub use controller::{Controller, ControllerId, ControllerSet, CONTROLLERS};
 pub use error::SharedError;
 pub use frames::{CommandFrame, Contact, SensorFrame, TerrainAhead, GAP_NUMBERS};
 pub use kinematics::{Coordinate, Kinematics, DOF};

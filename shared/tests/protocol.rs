@@ -215,20 +215,22 @@ fn unsigned_not_available_bytes_are_frozen() {
 }
 
 #[test]
-fn a_controller_index_beyond_the_seven_is_refused() {
-    let command = |controller| {
-        Message::MotorCommand(MotorCommand {
+fn every_controller_code_on_the_wire_names_a_controller() {
+    // The controller signal's 3 bits hold exactly the eight controllers
+    // (the paper's seven and fl+10), so no value is left undefined.
+    for controller in 0..8u8 {
+        let frame = Message::MotorCommand(MotorCommand {
             controller,
             ..MotorCommand::default()
         })
-        .encode(0)
-    };
-    assert!(Message::decode(&command(6)).is_ok());
-    let bad = Message::decode(&command(7));
-    assert!(bad.is_err(), "{bad:?}");
-    let mut inbox = Inbox::for_receivers(&[Node::SpineDriver]);
-    assert!(inbox.accept_frame(&command(7), 0).is_err());
-    assert_eq!(inbox.stats.rejected(), 1);
+        .encode(0);
+        match Message::decode(&frame).map(|r| r.message) {
+            Ok(Message::MotorCommand(m)) => assert_eq!(m.controller, controller),
+            other => panic!("{controller}: {other:?}"),
+        }
+        assert!(canid_shared::ControllerId::new(controller).is_ok());
+    }
+    assert_eq!(canid_shared::CONTROLLERS.len(), 8);
 }
 
 #[test]

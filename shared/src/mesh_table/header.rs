@@ -56,8 +56,10 @@ impl TableHeader {
         if n >= super::FAILED_BASE as usize {
             return inconsistent("more nodes than the u16 successors can name (65520)");
         }
-        if self.controller_count as usize != crate::controller::CONTROLLERS.len() {
-            return inconsistent("controller count is not the seven controllers");
+        if crate::controller::ControllerSet::from_len(self.controller_count as usize).is_none() {
+            return inconsistent(
+                "controller count is neither the paper's seven nor the extended eight",
+            );
         }
         if self.limit_cycle_node as usize >= n {
             return inconsistent("the limit-cycle node is not a node");

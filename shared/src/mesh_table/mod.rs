@@ -63,8 +63,8 @@ pub const SCALE: f32 = 1000.0;
 pub const MAX_SCALED: f64 = 32.0;
 /// The largest header the writer produces, bytes.
 pub const MAX_HEADER_LEN: usize = 256;
-/// The longest valid table of this format, bytes (65519 nodes of the
-/// seven controllers, about 7.5 MB): hosts read no more of a table file
+/// The longest valid table of this format, bytes (65519 nodes of all eight
+/// controllers, about 8.3 MB): hosts read no more of a table file
 /// than this, so no valid table is refused and nothing else is read for
 /// ever. (A board's flash budget, 512 KiB, is smaller: see the README.)
 pub const MAX_TABLE_BYTES: usize = 2
@@ -282,6 +282,13 @@ impl<'a> MeshTable<'a> {
     /// Number of controllers per node.
     pub fn controller_count(&self) -> usize {
         self.header.controller_count as usize
+    }
+
+    /// The controllers the table was meshed over (the header's count names
+    /// one; a table naming none is refused when parsed).
+    pub fn controller_set(&self) -> crate::controller::ControllerSet {
+        crate::controller::ControllerSet::from_len(self.controller_count())
+            .unwrap_or(crate::controller::ControllerSet::Paper)
     }
 
     /// Node `i`'s state scaled by sigma (units of sigma): the space of eq. (1).

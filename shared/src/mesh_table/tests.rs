@@ -234,7 +234,7 @@ fn tables_with_impossible_headers_are_refused_with_the_reason() {
         ("mu NaN", |h| h.mean_hip_advance = f32::NAN),
         ("mu negative", |h| h.mean_hip_advance = -0.4),
         ("mean NaN", |h| h.state_mean[2] = f32::NAN),
-        ("8 controllers", |h| h.controller_count = 8),
+        ("9 controllers", |h| h.controller_count = 9),
         ("6 controllers", |h| h.controller_count = 6),
     ];
     for (what, edit) in cases {
@@ -281,8 +281,9 @@ fn the_longest_valid_table_is_within_the_read_limit() {
     let bytes = encode(&small()).unwrap();
     let header_len = u16::from_le_bytes([bytes[0], bytes[1]]) as usize;
     assert!(header_len <= MAX_HEADER_LEN);
-    // 65519 nodes of seven controllers: 31 + 7 x 16 = 143 bytes each.
-    assert_eq!(MAX_TABLE_BYTES, 2 + 256 + 65_519 * 143 + 4);
+    // 65519 nodes of the extended set's eight controllers: 31 + 8 x 16 =
+    // 159 bytes each.
+    assert_eq!(MAX_TABLE_BYTES, 2 + 256 + 65_519 * 159 + 4);
 }
 
 #[test]

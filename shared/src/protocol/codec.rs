@@ -11,7 +11,8 @@ use crate::SharedError;
 /// Torques for the three motor drivers.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MotorCommand {
-    /// The controller of the current step (index into `CONTROLLERS`).
+    /// The controller of the current step (index into `CONTROLLERS`; the 3
+    /// bits hold all eight).
     pub controller: u8,
     /// The firmware's gait phase (`GaitPhase::code`: 0 descending, 1
     /// stance, 2 ascending), or [`SAFE_STATE_PHASE`] in the safe state.
@@ -294,7 +295,7 @@ impl Message {
 
     /// The message a received frame carries, after the length and CRC
     /// checks. Unknown ids, wrong lengths, bad CRCs and codes beyond their
-    /// values (a controller index of 7) are errors; the counter is the
+    /// values are errors; the counter is the
     /// caller's to check (see [`super::stream::StreamCheck`]).
     pub fn decode(frame: &CanFrame) -> Result<Received, SharedError> {
         let id = frame.standard_id();

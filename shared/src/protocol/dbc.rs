@@ -51,7 +51,7 @@ fn signal_line(out: &mut String, s: &SignalSpec, receivers: &str) {
 /// The DBC text.
 pub fn dbc() -> String {
     let mut out = String::new();
-    out.push_str("VERSION \"canid 3\"\n\nNS_ :\n\tCM_\n\tBA_DEF_\n\tBA_\n\tVAL_\n\nBS_:\n\n");
+    out.push_str("VERSION \"canid 4\"\n\nNS_ :\n\tCM_\n\tBA_DEF_\n\tBA_\n\tVAL_\n\nBS_:\n\n");
     let nodes: Vec<_> = Node::ALL.iter().map(|n| n.name()).collect();
     let _ = writeln!(out, "BU_: {}\n", nodes.join(" "));
     for m in &MESSAGES {

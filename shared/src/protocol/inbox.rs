@@ -25,8 +25,9 @@ pub struct LinkStats {
     pub bad_length: u32,
     /// Frames whose CRC failed.
     pub bad_crc: u32,
-    /// Frames with a code the protocol does not define (a controller
-    /// index beyond the seven).
+    /// Frames with a code value the protocol does not define (none of
+    /// protocol v3's codes leaves a value undefined; kept for the codes a
+    /// later version may add).
     pub bad_value: u32,
     /// Frames already taken in their period, byte for byte (duplicates).
     pub repeated: u32,

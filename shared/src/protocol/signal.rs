@@ -202,6 +202,25 @@ mod tests {
     };
 
     #[test]
+    fn a_code_defines_only_the_values_below_its_count() {
+        // No code of the current messages leaves a raw value undefined (the
+        // controller's 3 bits name all eight controllers), so the decoder's
+        // refusal is tested here on a code that does.
+        let five = SignalSpec {
+            name: "c",
+            start: 0,
+            bits: 3,
+            signed: false,
+            factor: 1.0,
+            unit: "",
+            kind: SignalKind::Code { values: 5 },
+        };
+        assert!((0..5).all(|raw| five.defines(raw)));
+        assert!((5..8).all(|raw| !five.defines(raw)));
+        assert!(!five.defines(-1));
+    }
+
+    #[test]
     fn round_trips_within_half_a_count_and_clamps() {
         let mut d = [0u8; 8];
         for v in [-1.6, -0.5, -0.0002, 0.0, 0.0001, 0.7777, 1.6] {
