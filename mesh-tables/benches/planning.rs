@@ -40,6 +40,7 @@ fn planning(c: &mut Criterion) {
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
         firmware: canid_firmware::FirmwareConfig::default(),
+        controllers: canid_shared::ControllerSet::Paper,
     };
     let (mean, sigma) = reachable_scaling(&ctx, &seed);
     let seed = seed.to_vector();

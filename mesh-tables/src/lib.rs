@@ -4,6 +4,8 @@
 //!   and their stability (paper Sec. IV-C, SPEC section 4).
 //! * [`mesh`]: the reachable apex states (paper Alg. 1).
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
+//! * [`reach`]: what a controller set can cross at all (exhaustive search in
+//!   exact simulation, no mesh).
 //! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
 //! * [`watch`]: a sweep case's runs as animations (`sweep --animate`).
 //! * [`error`]: the tools' error type.
@@ -14,6 +16,7 @@ pub mod figures;
 pub mod four_dof;
 pub mod limit_cycle;
 pub mod mesh;
+pub mod reach;
 pub mod sweep;
 pub mod watch;
 

@@ -4,7 +4,7 @@ use canid_firmware::FirmwareConfig;
 use canid_host_sim::{Model, SimConfig};
 use canid_mesh_tables::limit_cycle::{crude_apex, settle_guess};
 use canid_mesh_tables::{find_limit_cycle, LimitCycle, MeshToolError, NewtonSettings};
-use canid_shared::{ControllerId, ModelParams};
+use canid_shared::{ControllerId, ControllerSet, ModelParams};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -44,9 +44,10 @@ enum Command {
         #[arg(long, value_enum, default_value_t = ModelKind::EightDof)]
         model: ModelKind,
         /// Distance threshold d_thr of eq. (1), in units of sigma (8-DOF
-        /// default 2: the paper's 0.5 makes a mesh too large for us, see the
-        /// README; 4-DOF default 0.2: the paper's 5e-3 does not close, see the
-        /// README).
+        /// default 2.2 for the extended controllers, 2 for the paper's: the
+        /// paper's 0.5 makes a mesh too large for us, and at 2.2 the extended
+        /// table fits the 512 KiB table budget, see the README; 4-DOF
+        /// default 0.2: the paper's 5e-3 does not close, see the README).
         #[arg(long, value_parser = parse_dthr)]
         dthr: Option<f64>,
         /// Stop with an error when the mesh grows past this many nodes (4-DOF
@@ -66,6 +67,33 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// The limit-cycle file whose u1 fixed point seeds the mesh.
+        #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+        limit_cycles: PathBuf,
+        /// 8-DOF: the controllers to mesh over: `paper` (the seven of Sec.
+        /// IV-D) or `extended` (those and fl+10).
+        #[arg(long, default_value = "extended", value_parser = parse_controller_set)]
+        controller_set: ControllerSet,
+    },
+    /// What a controller set can cross at all: every sequence of up to
+    /// --depth controllers, then u1, simulated exactly from the u1 apex (no
+    /// mesh, no planner). Prints the crossing sequences, the widest
+    /// clearance first.
+    Reach {
+        /// A gap as X_NEAR:WIDTH, m, X_NEAR ahead of the front toe at the
+        /// start apex, as in the sweep (repeatable).
+        #[arg(long, value_name = "X_NEAR:WIDTH", required = true, value_parser = canid_host_sim::terrain::parse_gap)]
+        gap: Vec<(f64, f64)>,
+        /// The controllers: `paper` or `extended`.
+        #[arg(long, default_value = "extended", value_parser = parse_controller_set)]
+        controller_set: ControllerSet,
+        /// Maneuver steps searched before u1 takes over (1 to 4: the
+        /// search grows as the set's size to this power).
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u8).range(1..=4))]
+        depth: u8,
+        /// Sequences printed.
+        #[arg(long, default_value_t = 5)]
+        show: usize,
+        /// The limit-cycle file (the start apex).
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
     },
@@ -101,8 +129,8 @@ enum Command {
         /// The limit-cycle file (the start apex).
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
-        /// Replanning runs stop planning once the gap is behind (no steering
-        /// back to a goal through the mesh).
+        /// Runs stop planning once the gap is behind (no steering back to a
+        /// goal through the mesh).
         #[arg(long)]
         no_recovery: bool,
         /// Plan with the paper's A* (eqs. 29-30 on the nominal transitions,
@@ -304,6 +332,8 @@ const PAPER_GUARANTEED_WIDTH: [(f64, f64); 3] = [(0.0, 0.04), (0.5, 0.375), (2.8
 struct SweepSummary {
     /// "risk-aware" or "paper".
     planner: &'static str,
+    /// The mesh's controllers: "paper" or "extended".
+    controllers: &'static str,
     planner_nodes: usize,
     cases: usize,
     planned: usize,
@@ -334,6 +364,7 @@ fn sweep(
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
     let table = canid_host_sim::files::load_table(&mesh)?;
+    let controllers = table.controller_set().name();
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let cases = match off_grid {
         Some((n, seed)) => canid_mesh_tables::sweep::off_grid(seed, n, n / 3),
@@ -347,6 +378,7 @@ fn sweep(
         |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
     let summary = SweepSummary {
         planner: if paper_planner { "paper" } else { "risk-aware" },
+        controllers,
         planner_nodes: planner.capacity.nodes(),
         cases: results.len(),
         planned: planned.len(),
@@ -360,6 +392,17 @@ fn sweep(
         guaranteed_width_replan: guaranteed_width(&results, |c| ok(&c.replan)),
     };
     create_dir_all(&out)?;
+    canid_host_sim::say!(
+        "{} planner, {controllers} controllers ({}): {} table nodes",
+        summary.planner,
+        table
+            .controller_set()
+            .ids()
+            .map(|u| u.name())
+            .collect::<Vec<_>>()
+            .join(" "),
+        table.node_count()
+    );
     canid_host_sim::say!(
         "{} cases in {wall:.1} s: {} planned (mean {:.1} steps), crossed open loop {}, with replanning {}",
         summary.cases, summary.planned, summary.mean_plan_length, summary.open_loop_success, summary.replan_success
@@ -425,6 +468,43 @@ fn sweep(
     let json = serde_json::to_string_pretty(&file)?;
     write(&out.join("sweep.json"), json + "\n")?;
     canid_host_sim::say!("wrote {}/sweep.json and three figures", out.display());
+    Ok(())
+}
+
+fn reach(
+    gaps: &[(f64, f64)],
+    set: ControllerSet,
+    depth: usize,
+    show: usize,
+    limit_cycles: &Path,
+) -> Result<(), MeshToolError> {
+    let start = canid_host_sim::cycles::load_fixed_point(limit_cycles, "u1")?;
+    let t0 = std::time::Instant::now();
+    let (edges, reach) = canid_mesh_tables::reach::case(set, &start, gaps, depth);
+    canid_host_sim::say!(
+        "{} controllers ({}), up to {depth} maneuver steps then u1, gaps at {}: {} crossing sequences ({} steps simulated in {:.1} s)",
+        set.name(),
+        set.ids().map(|u| u.name()).collect::<Vec<_>>().join(" "),
+        edges
+            .iter()
+            .map(|(a, b)| format!("{a:.3}-{b:.3} m"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        reach.crossings.len(),
+        reach.simulated_steps,
+        t0.elapsed().as_secs_f64()
+    );
+    for c in reach.crossings.iter().take(show) {
+        canid_host_sim::say!(
+            "  clearance {:.3} m: {}",
+            c.clearance,
+            c.controllers
+                .iter()
+                .map(|u| u.name())
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+    }
     Ok(())
 }
 
@@ -501,6 +581,7 @@ fn mesh(
     limit_cycles: PathBuf,
     max_nodes: usize,
     samples: usize,
+    controllers: ControllerSet,
 ) -> Result<(), MeshToolError> {
     use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
     use canid_mesh_tables::mesh::generate;
@@ -512,6 +593,7 @@ fn mesh(
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
         firmware: FirmwareConfig::default(),
+        controllers,
     };
     let start = std::time::Instant::now();
     let (mean, sigma) = reachable_scaling(&ctx, &seed);
@@ -549,6 +631,15 @@ fn mesh(
         create_dir_all(dir)?;
     }
     write(&out, &bytes)?;
+    canid_host_sim::say!(
+        "controllers: {} ({})",
+        controllers.name(),
+        controllers
+            .ids()
+            .map(|u| u.name())
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
     canid_host_sim::say!(
         "d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail ({meshed_steps} steps)",
         mesh.nodes.len(),
@@ -632,12 +723,14 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             max_nodes,
             samples,
             controllers: _,
+            controller_set,
         } => mesh(
-            dthr.unwrap_or(2.0),
+            dthr.unwrap_or(default_dthr(controller_set)),
             out.unwrap_or_else(|| "mesh-tables/tables/canid8.mesh".into()),
             limit_cycles,
             max_nodes.unwrap_or(65_000),
             samples,
+            controller_set,
         ),
         Command::Mesh {
             model: ModelKind::FourDof,
@@ -652,6 +745,13 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             &controllers,
             &out.unwrap_or_else(|| "results/4dof/mesh.json".into()),
         ),
+        Command::Reach {
+            gap,
+            controller_set,
+            depth,
+            show,
+            limit_cycles,
+        } => reach(&gap, controller_set, depth as usize, show, &limit_cycles),
         Command::Sweep {
             model: ModelKind::FourDof,
             out,
@@ -855,6 +955,21 @@ fn parse_width_step(s: &str) -> Result<f64, String> {
 
 fn parse_number(s: &str) -> Result<f64, String> {
     s.parse().map_err(|_| format!("'{s}': not a number"))
+}
+
+/// The 8-DOF mesh's default d_thr for a controller set: 2 for the paper's
+/// seven; 2.2 for the extended set, whose table at 2 (4330 nodes, 672 KiB)
+/// is beyond the 512 KiB table budget (2758 nodes, 428 KiB at 2.2).
+fn default_dthr(set: ControllerSet) -> f64 {
+    match set {
+        ControllerSet::Paper => 2.0,
+        ControllerSet::Extended => 2.2,
+    }
+}
+
+fn parse_controller_set(s: &str) -> Result<ControllerSet, String> {
+    ControllerSet::from_name(s)
+        .ok_or_else(|| format!("{s}: the controller set is `paper` or `extended`"))
 }
 
 fn parse_dthr(s: &str) -> Result<f64, String> {

@@ -13,6 +13,7 @@ fn ctx() -> StepContext {
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
         firmware: FirmwareConfig::default(),
+        controllers: canid_shared::ControllerSet::Paper,
     }
 }
 

@@ -16,7 +16,7 @@ use canid_firmware::FirmwareConfig;
 use canid_host_sim::apex::APEX_DIM;
 use canid_host_sim::{apex_map, ApexState, Failure, Leg, Model, SimConfig, StepRecord};
 use canid_shared::mesh_table::{FailureCode, TableContents};
-use canid_shared::ControllerId;
+use canid_shared::{ControllerId, ControllerSet};
 use rayon::prelude::*;
 
 /// Random walks that fix sigma: this many walks of [`SCALING_WALK_STEPS`] steps.
@@ -47,6 +47,8 @@ pub struct StepContext {
     pub config: SimConfig,
     /// Firmware settings.
     pub firmware: FirmwareConfig,
+    /// The controllers the mesh is built over.
+    pub controllers: ControllerSet,
 }
 
 impl StepContext {
@@ -75,7 +77,7 @@ fn last_foothold(step: &StepRecord, leg: Leg) -> Option<f64> {
 
 impl SectionMap<APEX_DIM> for StepContext {
     fn controller_count(&self) -> usize {
-        ControllerId::all().count()
+        self.controllers.len()
     }
 
     fn step(
@@ -84,7 +86,9 @@ impl SectionMap<APEX_DIM> for StepContext {
         controller: usize,
     ) -> Result<Result<Step<APEX_DIM>, FailureCode>, MeshToolError> {
         let u = ControllerId::new(controller as u8)
-            .map_err(|_| MeshToolError::Internal("a controller index beyond the seven"))?;
+            .ok()
+            .filter(|u| self.controllers.contains(*u))
+            .ok_or(MeshToolError::Internal("a controller index beyond the set"))?;
         Ok(
             match StepContext::step(self, &ApexState::from_vector(start), u) {
                 Ok(s) => Ok(Step {
