@@ -12,22 +12,41 @@ use canid_shared::Coordinate;
 use canid_tests::u1_closed_loop;
 
 fn cross(mode: PlanMode, x_near: f64, width: f64) -> (Vec<f64>, f64) {
-    let (feet, dvx, _) = cross_gaps(mode, &[(x_near, width)]);
-    (feet, dvx)
+    let crossing = cross_gaps(mode, &[(x_near, width)]);
+    (crossing.feet, crossing.hip_speed_error)
 }
 
-/// Crosses gaps given as (distance ahead of the front toe, width), m:
-/// the footholds, the hip speed's distance from the limit cycle's at the
-/// end, and the navigator's counters.
-fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64, NavigatorStats) {
-    let table = load_table(
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../mesh-tables/tables/canid8.mesh"
-        )
-        .as_ref(),
-    )
-    .expect("committed table");
+/// The committed default table (the extended controllers).
+const TABLE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../mesh-tables/tables/canid8.mesh"
+);
+/// The committed table of the paper's seven controllers.
+const PAPER_TABLE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../mesh-tables/tables/canid8-paper.mesh"
+);
+
+/// What a crossing did.
+struct Crossing {
+    /// Every touchdown's x, m.
+    feet: Vec<f64>,
+    /// The hip speed's distance from the limit cycle's at the end, m/s.
+    hip_speed_error: f64,
+    /// The navigator's counters.
+    stats: NavigatorStats,
+    /// The controller of each step.
+    controllers: Vec<&'static str>,
+}
+
+fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> Crossing {
+    cross_gaps_with(TABLE, mode, gaps)
+}
+
+/// Crosses gaps given as (distance ahead of the front toe, width), m, with
+/// the table at `table`.
+fn cross_gaps_with(table: &str, mode: PlanMode, gaps: &[(f64, f64)]) -> Crossing {
+    let table = load_table(table.as_ref()).expect("committed table");
     let mut cl = u1_closed_loop().expect("limit cycle");
     let limit_cycle_speed = cl.sim.state.x[8 + Coordinate::X1.index()];
     let front_toe = cl
@@ -50,12 +69,14 @@ fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64, NavigatorS
         mode,
     )));
     let mut feet = Vec::new();
+    let mut controllers = Vec::new();
     let mut last = None;
     for k in 0..STEPS {
         let step = cl
             .run_step()
             .unwrap_or_else(|e| panic!("{mode:?}: fell in step {}: {e}", k + 1));
         feet.extend(step.footholds.iter().map(|f| f.position[0]));
+        controllers.push(step.controller.name());
         last = Some(step);
     }
     let end = last.expect("steps").end;
@@ -78,11 +99,12 @@ fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> (Vec<f64>, f64, NavigatorS
         .expect("navigator")
         .stats();
     assert!(stats.plans >= 1, "{stats:?}");
-    (
+    Crossing {
         feet,
-        end[8 + Coordinate::X1.index()] - limit_cycle_speed,
+        hip_speed_error: end[8 + Coordinate::X1.index()] - limit_cycle_speed,
         stats,
-    )
+        controllers,
+    }
 }
 
 /// Steps each crossing runs. After the maneuvers u1 keeps bounding but
@@ -107,7 +129,7 @@ fn two_touching_gaps_are_crossed_as_the_one_hole_they_make() {
     // Given as two gaps, the hole used to be reported one half at a time:
     // the planner aimed at the ground the second half takes away.
     let (one, _) = cross(PlanMode::Replan, 1.2, 0.4);
-    let (two, _, _) = cross_gaps(PlanMode::Replan, &[(1.2, 0.2), (1.4, 0.2)]);
+    let two = cross_gaps(PlanMode::Replan, &[(1.2, 0.2), (1.4, 0.2)]).feet;
     assert_eq!(one, two);
 }
 
@@ -125,11 +147,28 @@ fn far_gaps_are_crossed_without_steps_whose_end_apex_wanders() {
 
 #[test]
 fn the_fallback_planner_crosses_where_the_risk_aware_one_finds_no_way() {
-    // 0.3 m seen 0.5 m ahead: no risk-aware plan from the start (u1 used to
-    // run into the gap); the paper's planner, the fallback, finds one.
+    // With the paper's controllers, 0.3 m seen 0.5 m ahead: no risk-aware
+    // plan from the start (u1 used to run into the gap); the paper's
+    // planner, the fallback, finds one.
     for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
-        let (_, _, stats) = cross_gaps(mode, &[(0.5, 0.3)]);
+        let stats = cross_gaps_with(PAPER_TABLE, mode, &[(0.5, 0.3)]).stats;
         assert!(stats.fallback_plans >= 1, "{mode:?}: {stats:?}");
+    }
+}
+
+#[test]
+fn a_0_4_m_gap_seen_0_5_m_ahead_is_crossed_with_fl_plus_10() {
+    // Beyond the paper's controllers: no sequence of theirs crosses it,
+    // not even in exact simulation (`tests/reach.rs` in canid-mesh-tables).
+    // With fl+10 in the table the front leg reaches over it on the first
+    // steps.
+    for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
+        let crossing = cross_gaps(mode, &[(0.5, 0.4)]);
+        assert!(
+            crossing.controllers[..3].contains(&"fl+10"),
+            "{mode:?}: {:?}",
+            crossing.controllers
+        );
     }
 }
 
@@ -155,9 +194,10 @@ fn open_loop_plans_again_for_a_third_gap_close_behind_the_second() {
     // nearer than the second's was an apex before: told apart by the
     // terrain sensor's gap numbers (an edge-jump rule missed it, and the
     // robot ran its two-gap plan into the third gap).
-    let (_, _, stats) = cross_gaps(
+    let stats = cross_gaps(
         PlanMode::OpenLoop,
         &[(0.66, 0.122), (1.803, 0.204), (2.5, 0.1)],
-    );
+    )
+    .stats;
     assert_eq!(stats.plans, 2, "{stats:?}");
 }
