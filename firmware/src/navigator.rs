@@ -94,6 +94,9 @@ pub struct NavigatorStats {
     /// whether the robot is back at a goal (a table scan, as costly as a
     /// short search on a board).
     pub goal_checks: u32,
+    /// Apexes after a gap at which the measured state was beyond d_thr of
+    /// every node, so the robot ran u1 instead of steering back.
+    pub off_mesh_recoveries: u32,
     /// Plans found by the fallback search.
     pub fallback_plans: u32,
     /// Plans across the first of two gaps only, no search having crossed
@@ -109,7 +112,11 @@ pub struct NavigatorPolicy {
     /// In replanning mode, after the gap, keep planning back to a goal (a
     /// verified node, or the limit cycle's neighbourhood: the planner's
     /// [`crate::planner::Goal`]) until the measured state's node is one.
+    /// Off the mesh (beyond d_thr of every node) it runs u1 instead.
     pub recover: bool,
+    /// The same after the gap in open loop, which otherwise runs u1 once
+    /// its plan is done (the paper's way). Needs `recover`.
+    pub recover_open_loop: bool,
     /// A second search's rules when the first finds no plan (`None`: u1).
     pub fallback: Option<PlannerConfig>,
     /// Plan for a gap only once its near edge is at most this far ahead
@@ -124,11 +131,13 @@ pub struct NavigatorPolicy {
 impl NavigatorPolicy {
     /// The paper's planner (eqs. 29-30 on nominal transitions), searching
     /// again at every apex when replanning, steering back to the limit
-    /// cycle after the gap.
+    /// cycle after the gap when replanning; open loop runs its plan, then
+    /// u1.
     pub const fn paper() -> NavigatorPolicy {
         NavigatorPolicy {
             config: PlannerConfig::paper(),
             recover: true,
+            recover_open_loop: false,
             fallback: None,
             plan_within: None,
         }
@@ -204,10 +213,12 @@ pub const PLAN_WITHIN: f32 = 2.2;
 
 impl Default for NavigatorPolicy {
     /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`],
-    /// planning for a gap from [`PLAN_WITHIN`] on.
+    /// planning for a gap from [`PLAN_WITHIN`] on, steering back to a goal
+    /// after the gap in both modes.
     fn default() -> Self {
         NavigatorPolicy {
             config: PlannerConfig::default(),
+            recover_open_loop: true,
             plan_within: Some(PLAN_WITHIN),
             fallback: Some(PlannerConfig::paper()),
             ..NavigatorPolicy::paper()
@@ -313,13 +324,28 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         self.last_near_edge = observed.map(|g| g.near_edge());
         let gap = match observed {
             Some(gap) => gap,
-            None if self.mode == PlanMode::Replan && self.policy.recover && self.planned => {
+            None if self.policy.recover
+                && self.planned
+                && (self.mode == PlanMode::Replan || self.policy.recover_open_loop) =>
+            {
                 // Beyond the paper: after a gap, steer back to a goal
-                // through the mesh until the measured state is at one.
-                let (node, _) = self.table.nearest(&observation.state);
+                // through the mesh until the measured state is at one (open
+                // loop too: its plan ends at a goal the robot reaches only
+                // as well as the mesh predicts it).
+                let (node, distance) = self.table.nearest(&observation.state);
                 self.stats.goal_checks = self.stats.goal_checks.saturating_add(1);
                 if self.at_goal(node) {
                     self.planned = false;
+                    let _ = schedule.set(&[]);
+                    return true;
+                }
+                if distance > self.table.header().distance_threshold {
+                    // Off the mesh (beyond d_thr of every node): the mesh
+                    // cannot predict a way back, and u1 is the one
+                    // controller stable on its own. Steer again once the
+                    // state is back within a cell.
+                    self.stats.off_mesh_recoveries =
+                        self.stats.off_mesh_recoveries.saturating_add(1);
                     let _ = schedule.set(&[]);
                     return true;
                 }
@@ -332,7 +358,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
             }
         };
         // The paper's way: plan once per gap, then run the plan open loop.
-        if self.mode == PlanMode::OpenLoop && self.planned && !new_gap {
+        if self.mode == PlanMode::OpenLoop && self.planned && !new_gap && observed.is_some() {
             return false;
         }
         let (start, distance) = self.table.nearest(&observation.state);

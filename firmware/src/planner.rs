@@ -110,6 +110,15 @@ pub struct PlannerConfig {
     pub costs: CostTerms,
 }
 
+/// The risk-aware planner's extra clearance around every foothold, m.
+///
+/// Why 2 cm: with `fl+10` in the table, replanning at 1 cm lands a rear toe
+/// in the gap from x_near 1.9-2.05 m (a step its cell mispredicts by more
+/// than a centimetre); chosen on the sweep's grid from 1, 1.5, 2, 2.5 and
+/// 3 cm (README). The paper's table crosses the same grid cases at 1 and 2
+/// cm.
+pub const MARGIN: f32 = 0.02;
+
 impl Default for PlannerConfig {
     /// The risk-aware planner (beyond the paper).
     fn default() -> Self {
@@ -117,7 +126,7 @@ impl Default for PlannerConfig {
             risk_weight: 10.0,
             max_risk: 0.25,
             use_spread: true,
-            margin: 0.01,
+            margin: MARGIN,
             hip_spread_weight: 50.0,
             goal: Goal::Verified,
             ..PlannerConfig::paper()

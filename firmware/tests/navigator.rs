@@ -142,6 +142,51 @@ fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
 }
 
 #[test]
+fn open_loop_plans_once_for_the_gap_and_steers_back_after_it() {
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut schedule = ControllerSchedule::new();
+    let gap = GapTask::new(0.56, 0.69);
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    // The same gap at the next apex: no new plan (once per gap).
+    assert!(!nav.at_apex(&observation(Some(gap), 3.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 1);
+    // Past it, on node 1 (not a goal): a plan back, as replanning does.
+    assert!(nav.at_apex(&observation(None, 3.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
+    assert_eq!(schedule.next_step(), ControllerId::PRIMARY);
+    // At the goal: u1 from here.
+    assert!(nav.at_apex(&observation(None, 0.0), &mut schedule));
+    assert!(schedule.is_empty());
+    assert_eq!(nav.stats.plans, 2);
+}
+
+#[test]
+fn off_the_mesh_after_the_gap_it_runs_u1_instead_of_steering() {
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::Replan);
+    let mut schedule = ControllerSchedule::new();
+    let gap = GapTask::new(0.56, 0.69);
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 1);
+    // Past the gap, 1.5 from the nearest node (node 1 at 3.0), beyond d_thr
+    // 0.5: no search, u1.
+    assert!(nav.at_apex(&observation(None, 4.5), &mut schedule));
+    assert_eq!(nav.stats.plans, 1, "{:?}", nav.stats);
+    assert_eq!(nav.stats.off_mesh_recoveries, 1);
+    assert!(schedule.is_empty());
+    // Back within a cell of node 1 (0.3 from it): it steers again.
+    assert!(nav.at_apex(&observation(None, 3.3), &mut schedule));
+    assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
+    assert_eq!(schedule.next_step(), ControllerId::PRIMARY);
+    assert_eq!(nav.stats.off_mesh_recoveries, 1);
+}
+
+#[test]
 fn the_fallback_planner_takes_the_risk_the_risk_aware_one_refuses() {
     // The only way across fails from half its sampled starts: above the
     // risk-aware planner's 25%.

@@ -159,7 +159,7 @@ struct BoundArgs {
     #[arg(long, value_parser = parse_gap, allow_hyphen_values = true)]
     gap: Vec<(f64, f64)>,
     /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
-    /// fl+5, fl-5, f+2, f-2; at most 65); u1 afterwards. In-process only
+    /// fl+5, fl-5, f+2, f-2, fl+10; at most 65); u1 afterwards. In-process only
     /// (with --can, give it to canid-firmware).
     #[arg(long, value_delimiter = ',', value_parser = parse_controller, conflicts_with = "can")]
     plan: Vec<ControllerId>,
@@ -361,9 +361,10 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
             } else {
                 let table = load_table(&mesh)?;
                 canid_host_sim::say!(
-                    "planning with {} ({} nodes), {}",
+                    "planning with {} ({} nodes, {} controllers), {}",
                     mesh.display(),
                     table.node_count(),
+                    table.controller_set().name(),
                     if open_loop {
                         "open loop (plan once)"
                     } else {
@@ -483,12 +484,13 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     if let Some(nav) = cl.firmware().and_then(|f| f.planner().0.as_deref()) {
         let st = nav.stats();
         canid_host_sim::say!(
-            "navigator: {} plan{} ({} by the fallback planner, {} across the first of two gaps only), {} searches without a plan{}",
+            "navigator: {} plan{} ({} by the fallback planner, {} across the first of two gaps only), {} searches without a plan, {} apexes off the mesh after a gap (u1, no steering){}",
             st.plans,
             if st.plans == 1 { "" } else { "s" },
             st.fallback_plans,
             st.first_gap_only_plans,
             st.no_plans,
+            st.off_mesh_recoveries,
             st.last_failure
                 .map(|f| format!(" (last: {f})"))
                 .unwrap_or_default()

@@ -106,7 +106,11 @@ impl SweepPlanner {
             NavigatorPolicy::default()
         };
         SweepPlanner {
-            policy: NavigatorPolicy { recover, ..policy },
+            policy: NavigatorPolicy {
+                recover,
+                recover_open_loop: recover && policy.recover_open_loop,
+                ..policy
+            },
             capacity,
         }
     }
