@@ -40,12 +40,17 @@ struct Crossing {
 }
 
 fn cross_gaps(mode: PlanMode, gaps: &[(f64, f64)]) -> Crossing {
-    cross_gaps_with(TABLE, mode, gaps)
+    cross_gaps_with(TABLE, NavigatorPolicy::default(), mode, gaps)
 }
 
 /// Crosses gaps given as (distance ahead of the front toe, width), m, with
-/// the table at `table`.
-fn cross_gaps_with(table: &str, mode: PlanMode, gaps: &[(f64, f64)]) -> Crossing {
+/// the table at `table` and `policy`.
+fn cross_gaps_with(
+    table: &str,
+    policy: NavigatorPolicy,
+    mode: PlanMode,
+    gaps: &[(f64, f64)],
+) -> Crossing {
     let table = load_table(table.as_ref()).expect("committed table");
     let mut cl = u1_closed_loop().expect("limit cycle");
     let limit_cycle_speed = cl.sim.state.x[8 + Coordinate::X1.index()];
@@ -64,9 +69,7 @@ fn cross_gaps_with(table: &str, mode: PlanMode, gaps: &[(f64, f64)]) -> Crossing
     let all_gaps = cl.sim.terrain.gaps().to_vec();
     let gap = *all_gaps.last().expect("a gap");
     let mut cl = cl.with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
-        table,
-        NavigatorPolicy::default(),
-        mode,
+        table, policy, mode,
     )));
     let mut feet = Vec::new();
     let mut controllers = Vec::new();
@@ -151,7 +154,8 @@ fn the_fallback_planner_crosses_where_the_risk_aware_one_finds_no_way() {
     // plan from the start (u1 used to run into the gap); the paper's
     // planner, the fallback, finds one.
     for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
-        let stats = cross_gaps_with(PAPER_TABLE, mode, &[(0.5, 0.3)]).stats;
+        let stats =
+            cross_gaps_with(PAPER_TABLE, NavigatorPolicy::default(), mode, &[(0.5, 0.3)]).stats;
         assert!(stats.fallback_plans >= 1, "{mode:?}: {stats:?}");
     }
 }
@@ -194,7 +198,14 @@ fn open_loop_plans_again_for_a_third_gap_close_behind_the_second() {
     // nearer than the second's was an apex before: told apart by the
     // terrain sensor's gap numbers (an edge-jump rule missed it, and the
     // robot ran its two-gap plan into the third gap).
-    let stats = cross_gaps(
+    // Without steering back after the gaps, every plan is one for a gap.
+    let policy = NavigatorPolicy {
+        recover_open_loop: false,
+        ..NavigatorPolicy::default()
+    };
+    let stats = cross_gaps_with(
+        TABLE,
+        policy,
         PlanMode::OpenLoop,
         &[(0.66, 0.122), (1.803, 0.204), (2.5, 0.1)],
     )
