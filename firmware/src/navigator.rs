@@ -7,7 +7,9 @@
 //! within [`PLAN_WITHIN`] of the rear hip ([`NavigatorPolicy::plan_within`]).
 //! Open loop plans once per gap: when a gap the plan in hand does not
 //! cross comes into view (told by the terrain sensor's gap numbers), and
-//! when the plan ran out with a gap still ahead.
+//! when the plan ran out with a gap still ahead. After the gap, once its
+//! plan has run out, the default policy steers back to a goal as
+//! replanning does (at every apex until the measured state is at one).
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
@@ -71,7 +73,9 @@ impl<T: ApexPlanner> ApexPlanner for Option<T> {
 /// Plan once per gap (the paper's way) or at every apex.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlanMode {
-    /// Plan when a gap first comes into view, then run the plan open loop.
+    /// Plan when a gap first comes into view, then run the plan open loop
+    /// (and, with [`NavigatorPolicy::recover_open_loop`], steer back to a
+    /// goal once it has run out past the gap).
     OpenLoop,
     /// Plan again at every apex from the measured state.
     Replan,
@@ -114,8 +118,8 @@ pub struct NavigatorPolicy {
     /// [`crate::planner::Goal`]) until the measured state's node is one.
     /// Off the mesh (beyond d_thr of every node) it runs u1 instead.
     pub recover: bool,
-    /// The same after the gap in open loop, which otherwise runs u1 once
-    /// its plan is done (the paper's way). Needs `recover`.
+    /// The same after the gap in open loop, once its plan has run out;
+    /// otherwise open loop runs u1 then (the paper's way). Needs `recover`.
     pub recover_open_loop: bool,
     /// A second search's rules when the first finds no plan (`None`: u1).
     pub fallback: Option<PlannerConfig>,
@@ -326,12 +330,24 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
             Some(gap) => gap,
             None if self.policy.recover
                 && self.planned
+                && self.mode == PlanMode::OpenLoop
+                && self.policy.recover_open_loop
+                && !schedule.is_empty() =>
+            {
+                // Open loop's plan still running past the gap: let it run,
+                // and steer back once it has run out.
+                return false;
+            }
+            None if self.policy.recover
+                && self.planned
                 && (self.mode == PlanMode::Replan || self.policy.recover_open_loop) =>
             {
                 // Beyond the paper: after a gap, steer back to a goal
-                // through the mesh until the measured state is at one (open
-                // loop too: its plan ends at a goal the robot reaches only
-                // as well as the mesh predicts it).
+                // through the mesh until the measured state is at one. Open
+                // loop too, once its plan has run out: the plan ends at a
+                // goal the robot reaches only as well as the mesh predicts
+                // it. (A plan still running crosses a gap beyond
+                // plan_within it was made for; it is not cut short.)
                 let (node, distance) = self.table.nearest(&observation.state);
                 self.stats.goal_checks = self.stats.goal_checks.saturating_add(1);
                 if self.at_goal(node) {
@@ -363,6 +379,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         }
         let (start, distance) = self.table.nearest(&observation.state);
         self.stats.last_node_distance = distance;
+        let recovery = observed.is_none();
         let found = self
             .policy
             .search(&mut self.planner, &self.table, start, &gap);
@@ -373,7 +390,13 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                     self.stats.fallback_plans = self.stats.fallback_plans.saturating_add(1);
                 }
                 self.plan_found = true;
-                self.covered = observation.gap_numbers;
+                // A plan back to a goal crosses no gap: the next one, still
+                // beyond plan_within, gets a plan of its own when in range.
+                self.covered = if recovery {
+                    [None; MAX_GAPS]
+                } else {
+                    observation.gap_numbers
+                };
                 if found.first_gap_only {
                     self.stats.first_gap_only_plans =
                         self.stats.first_gap_only_plans.saturating_add(1);

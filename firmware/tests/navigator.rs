@@ -153,7 +153,15 @@ fn open_loop_plans_once_for_the_gap_and_steers_back_after_it() {
     // The same gap at the next apex: no new plan (once per gap).
     assert!(!nav.at_apex(&observation(Some(gap), 3.0), &mut schedule));
     assert_eq!(nav.stats.plans, 1);
-    // Past it, on node 1 (not a goal): a plan back, as replanning does.
+    // Past it, the plan still running: no search.
+    assert!(!schedule.is_empty());
+    assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 1);
+    // The plan has run out, on node 1 (not a goal): a plan back, as
+    // replanning does.
+    while !schedule.is_empty() {
+        schedule.next_step();
+    }
     assert!(nav.at_apex(&observation(None, 3.0), &mut schedule));
     assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
     assert_eq!(schedule.next_step(), ControllerId::PRIMARY);
@@ -161,6 +169,31 @@ fn open_loop_plans_once_for_the_gap_and_steers_back_after_it() {
     assert!(nav.at_apex(&observation(None, 0.0), &mut schedule));
     assert!(schedule.is_empty());
     assert_eq!(nav.stats.plans, 2);
+}
+
+#[test]
+fn open_loop_plans_for_the_next_gap_while_steering_back_from_the_last() {
+    // The terrain sensor numbers every gap it reports, also one beyond
+    // plan_within. A plan back to a goal must not count as crossing it
+    // (review: it did, and the next gap went unplanned until the plan back
+    // had run out).
+    let bytes = table_bytes();
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut schedule = ControllerSchedule::new();
+    let searches = |nav: &Navigator<'_, 256>| nav.stats.plans + nav.stats.no_plans;
+    assert!(nav.at_apex(&numbered(GapTask::new(0.56, 0.69), 0.0, 0), &mut schedule));
+    while !schedule.is_empty() {
+        schedule.next_step();
+    }
+    // Past gap 0, on node 1; gap 1 in view beyond 2.2 m: steering back.
+    assert!(nav.at_apex(&numbered(GapTask::new(2.56, 2.69), 3.0, 1), &mut schedule));
+    assert_eq!(searches(&nav), 2, "{:?}", nav.stats);
+    assert!(!schedule.is_empty());
+    // Gap 1 comes within 2.2 m while the plan back is queued: a search for it.
+    assert!(nav.at_apex(&numbered(GapTask::new(2.06, 2.19), 3.0, 1), &mut schedule));
+    assert_eq!(searches(&nav), 3, "{:?}", nav.stats);
 }
 
 #[test]
