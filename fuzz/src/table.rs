@@ -2,13 +2,12 @@
 
 use canid_firmware::planner::{GapTask, Planner, PlannerConfig};
 use canid_shared::mesh_table::{crc32, MeshTable, Successor, STATE_DIM};
-use canid_shared::CONTROLLERS;
 
 /// Parses the bytes as a mesh table after writing a valid CRC-32 over
 /// them (else only the checksum test would be reached). A table that
 /// parses must be usable: every node state finite, every successor a node,
 /// the nearest node a node, and a plan across a gap (found or not) made of
-/// the seven controllers only.
+/// the table's own controllers only (a paper-set table never yields fl+10).
 pub fn table(data: &[u8]) {
     let mut bytes = data.to_vec();
     if bytes.len() >= 6 {
@@ -34,7 +33,7 @@ pub fn table(data: &[u8]) {
     let gap = GapTask::new(0.3, 0.6);
     if let Ok(plan) = planner.plan(&table, nearest, &gap, &PlannerConfig::default()) {
         for step in &plan.steps {
-            assert!(step.controller.index() < CONTROLLERS.len());
+            assert!(step.controller.index() < table.controller_count());
         }
     }
 }

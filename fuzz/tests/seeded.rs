@@ -57,8 +57,13 @@ fn the_firmware_node_holds_on_random_frames() {
     );
 }
 
-/// A valid table of the seven controllers, three nodes.
+/// A valid table of the paper's seven controllers, three nodes.
 fn seed_table() -> Vec<u8> {
+    seed_table_of(7)
+}
+
+/// The same with `controllers` per node (7 or 8).
+fn seed_table_of(controllers: u16) -> Vec<u8> {
     let t = |s: Successor, adv: f32| Transition {
         successor: s,
         hip_advance: adv,
@@ -73,7 +78,7 @@ fn seed_table() -> Vec<u8> {
     };
     let mut transitions = Vec::new();
     for node in 0..3u16 {
-        for u in 0..7u16 {
+        for u in 0..controllers {
             transitions.push(if u == 3 {
                 t(Successor::Failed(FailureCode::PitchLimit), 0.0)
             } else {
@@ -84,7 +89,7 @@ fn seed_table() -> Vec<u8> {
     encode(&TableContents {
         nodes: vec![[0.0; 15], [0.3; 15], [-0.2; 15]],
         transitions,
-        controller_count: 7,
+        controller_count: controllers as u8,
         limit_cycle_node: 0,
         distance_threshold: 0.5,
         mean_hip_advance: 0.45,
@@ -99,11 +104,13 @@ fn seed_table() -> Vec<u8> {
 
 #[test]
 fn the_table_parser_holds_on_mutated_tables() {
-    let seed = seed_table();
+    let seeds = [seed_table(), seed_table_of(8)];
     let mut rng = Rng(0x7AB1_E5EE_D000_0001);
-    canid_fuzz::table(&seed);
+    for seed in &seeds {
+        canid_fuzz::table(seed);
+    }
     for k in 0..20_000 {
-        let mut bytes = seed.clone();
+        let mut bytes = seeds[k % 2].clone();
         // Mostly the header (the first ~150 bytes), sometimes anywhere.
         let span = if k % 4 == 0 { bytes.len() } else { 150 };
         for _ in 0..1 + rng.below(4) {

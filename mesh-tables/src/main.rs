@@ -23,7 +23,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Find the apex-to-apex fixed point of each of the seven controllers by
+    /// Find the apex-to-apex fixed point of each of the eight controllers by
     /// Newton-Raphson and the eigenvalues of the Poincare map's Jacobian.
     LimitCycle {
         /// Where to write the JSON.
@@ -62,7 +62,8 @@ enum Command {
         #[arg(long, default_value_t = canid_mesh_tables::mesh::samples::SAMPLES, value_parser = parse_samples)]
         samples: usize,
         /// Where to write the table (8-DOF; default
-        /// mesh-tables/tables/canid8.mesh) or the summary (4-DOF; default
+        /// mesh-tables/tables/canid8.mesh, with --controller-set paper
+        /// canid8-paper.mesh) or the summary (4-DOF; default
         /// results/4dof/mesh.json).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -726,7 +727,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             controller_set,
         } => mesh(
             dthr.unwrap_or(default_dthr(controller_set)),
-            out.unwrap_or_else(|| "mesh-tables/tables/canid8.mesh".into()),
+            out.unwrap_or_else(|| default_table(controller_set).into()),
             limit_cycles,
             max_nodes.unwrap_or(65_000),
             samples,
@@ -964,6 +965,15 @@ fn default_dthr(set: ControllerSet) -> f64 {
     match set {
         ControllerSet::Paper => 2.0,
         ControllerSet::Extended => 2.2,
+    }
+}
+
+/// The committed table of a controller set (the board and the emulated
+/// replay include `canid8.mesh`).
+fn default_table(set: ControllerSet) -> &'static str {
+    match set {
+        ControllerSet::Paper => "mesh-tables/tables/canid8-paper.mesh",
+        ControllerSet::Extended => "mesh-tables/tables/canid8.mesh",
     }
 }
 

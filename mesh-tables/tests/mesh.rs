@@ -1,4 +1,4 @@
-//! Meshing is deterministic, and the committed table is sound.
+//! Meshing is deterministic, and the committed tables are sound.
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::{cycles, Model, SimConfig};
@@ -6,14 +6,14 @@ use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepCon
 use canid_mesh_tables::mesh::samples::{sample_transitions, verify_goals};
 use canid_mesh_tables::mesh::{generate, MAX_NODES};
 use canid_shared::mesh_table::{encode, MeshTable, Successor};
-use canid_shared::ModelParams;
+use canid_shared::{ControllerSet, ModelParams};
 
 fn ctx() -> StepContext {
     StepContext {
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
         firmware: FirmwareConfig::default(),
-        controllers: canid_shared::ControllerSet::Paper,
+        controllers: ControllerSet::Paper,
     }
 }
 
@@ -46,25 +46,62 @@ fn two_mesh_runs_give_identical_bytes_and_know_their_error() {
 }
 
 #[test]
-fn the_committed_table_parses_and_starts_on_the_limit_cycle() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tables/canid8.mesh");
-    let bytes = std::fs::read(path).expect("committed table");
-    assert!(
-        bytes.len() <= 512 * 1024,
-        "{} bytes over the 512 KiB budget",
-        bytes.len()
-    );
-    let t = MeshTable::parse(&bytes).expect("parses");
-    let u1 = cycles::committed_u1()
-        .expect("limit cycle")
-        .to_vector()
-        .map(|v| v as f32);
-    let (node, distance) = t.nearest(&u1);
-    assert_eq!(node, t.header().limit_cycle_node as usize);
-    assert!(distance < 0.01, "{distance}");
-    // u1 from the limit-cycle node stays there.
-    assert_eq!(
-        t.transition(node, 0).successor,
-        Successor::Node(node as u16)
-    );
+fn the_committed_tables_parse_hold_their_sets_and_start_on_the_limit_cycle() {
+    for (file, set) in [
+        ("canid8.mesh", ControllerSet::Extended),
+        ("canid8-paper.mesh", ControllerSet::Paper),
+    ] {
+        let path = format!("{}/tables/{file}", env!("CARGO_MANIFEST_DIR"));
+        let bytes = std::fs::read(&path).expect("committed table");
+        assert!(
+            bytes.len() <= 512 * 1024,
+            "{file}: {} bytes over the 512 KiB budget",
+            bytes.len()
+        );
+        let t = MeshTable::parse(&bytes).expect("parses");
+        assert_eq!(t.controller_set(), set, "{file}");
+        assert_eq!(t.controller_count(), set.len(), "{file}");
+        let u1 = cycles::committed_u1()
+            .expect("limit cycle")
+            .to_vector()
+            .map(|v| v as f32);
+        let (node, distance) = t.nearest(&u1);
+        assert_eq!(node, t.header().limit_cycle_node as usize, "{file}");
+        assert!(distance < 0.01, "{file}: {distance}");
+        // u1 from the limit-cycle node stays there.
+        assert_eq!(
+            t.transition(node, 0).successor,
+            Successor::Node(node as u16),
+            "{file}"
+        );
+    }
+}
+
+#[test]
+fn the_extended_set_meshes_eight_transitions_a_node_with_the_paper_sets_sigma() {
+    let seed = cycles::committed_u1().expect("committed limit cycle");
+    let paper = ctx();
+    let extended = StepContext {
+        controllers: ControllerSet::Extended,
+        ..ctx()
+    };
+    // One sigma for both tables (the walks draw from the paper's seven).
+    let (mean, sigma) = reachable_scaling(&extended, &seed);
+    assert_eq!((mean, sigma), reachable_scaling(&paper, &seed));
+    let mesh = generate(
+        &extended,
+        &seed.to_vector(),
+        3.0,
+        mean,
+        sigma,
+        MAX_NODES,
+        0,
+        &(),
+    )
+    .expect("meshes");
+    assert_eq!(mesh.controller_count, 8);
+    assert_eq!(mesh.transitions.len(), 8 * mesh.nodes.len());
+    let t = encode(&table_contents(&mesh, 3)).expect("encodes");
+    let t = MeshTable::parse(&t).expect("parses");
+    assert_eq!(t.controller_set(), ControllerSet::Extended);
 }

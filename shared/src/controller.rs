@@ -39,7 +39,7 @@ impl Controller {
     }
 }
 
-/// Index of one of the seven controllers in [`CONTROLLERS`].
+/// Index of one of the controllers in [`CONTROLLERS`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct ControllerId(u8);
 

@@ -85,11 +85,11 @@ impl fmt::Display for SharedError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SharedError::UnknownController(i) => {
-                write!(f, "unknown controller index {i} (there are 7: 0..=6)")
+                write!(f, "unknown controller index {i} (there are 8: 0..=7)")
             }
             SharedError::UnknownControllerName => write!(
                 f,
-                "unknown controller name (expected one of u1, rl+5, rl-5, fl+5, fl-5, f+2, f-2)"
+                "unknown controller name (expected one of u1, rl+5, rl-5, fl+5, fl-5, f+2, f-2, fl+10)"
             ),
             SharedError::TableTruncated => write!(f, "mesh table truncated"),
             SharedError::TableBadMagic => write!(f, "not a canid mesh table (bad magic)"),

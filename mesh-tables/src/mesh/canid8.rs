@@ -106,10 +106,12 @@ impl SectionMap<APEX_DIM> for StepContext {
     }
 }
 
-/// sigma and mean of eq. (1): the spread of the states the controller set
-/// reaches, from [`SCALING_WALKS`] seeded random walks of
-/// [`SCALING_WALK_STEPS`] steps from `seed`, each step under a controller
-/// drawn uniformly (a walk ends where it fails). See the module doc for why
+/// sigma and mean of eq. (1): the spread of the states the paper's
+/// controllers reach, from [`SCALING_WALKS`] seeded random walks of
+/// [`SCALING_WALK_STEPS`] steps from `seed`, each step under one of the
+/// seven drawn uniformly (a walk ends where it fails). For the extended set
+/// too: one sigma for both tables, so d_thr means the same in both (the
+/// extended table's 2.2 is a coarser mesh than the paper set's 2.0). See the module doc for why
 /// not the mesh's own spread.
 pub fn reachable_scaling(
     ctx: &StepContext,
@@ -130,7 +132,10 @@ pub fn reachable_scaling(
             let mut x = *seed;
             let mut visited = Vec::with_capacity(SCALING_WALK_STEPS);
             for _ in 0..SCALING_WALK_STEPS {
-                let Some(u) = ControllerId::new((draw() % 7) as u8).ok() else {
+                // The paper's seven for either set: both tables measure
+                // eq. (1) with the same sigma, so their d_thr compare.
+                let paper = ControllerSet::Paper.len() as u64;
+                let Some(u) = ControllerId::new((draw() % paper) as u8).ok() else {
                     break;
                 };
                 match ctx.step(&x, u) {

@@ -64,7 +64,7 @@ pub const MAX_SCALED: f64 = 32.0;
 /// The largest header the writer produces, bytes.
 pub const MAX_HEADER_LEN: usize = 256;
 /// The longest valid table of this format, bytes (65519 nodes of all eight
-/// controllers, about 8.3 MB): hosts read no more of a table file
+/// controllers, about 10.4 MB): hosts read no more of a table file
 /// than this, so no valid table is refused and nothing else is read for
 /// ever. (A board's flash budget, 512 KiB, is smaller: see the README.)
 pub const MAX_TABLE_BYTES: usize = 2

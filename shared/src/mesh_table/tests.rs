@@ -15,7 +15,7 @@ fn small() -> TableContents {
         rear_last_foothold: None,
         front_last_foothold: None,
     };
-    // Seven controllers (as every table has); the last five of each node
+    // Seven controllers (the paper's set); the last five of each node
     // repeat u1's step.
     let mut transitions = vec![
         Transition {

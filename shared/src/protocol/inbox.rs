@@ -26,7 +26,7 @@ pub struct LinkStats {
     /// Frames whose CRC failed.
     pub bad_crc: u32,
     /// Frames with a code value the protocol does not define (none of
-    /// protocol v3's codes leaves a value undefined; kept for the codes a
+    /// protocol v4's codes leaves a value undefined; kept for the codes a
     /// later version may add).
     pub bad_value: u32,
     /// Frames already taken in their period, byte for byte (duplicates).
