@@ -495,6 +495,13 @@ fn reach(
         reach.simulated_steps,
         t0.elapsed().as_secs_f64()
     );
+    if reach.ran_out > 0 {
+        canid_host_sim::say!(
+            "  {} sequences were still short of the last gap {} steps in: a gap that far is beyond this search",
+            reach.ran_out,
+            depth + 12
+        );
+    }
     for c in reach.crossings.iter().take(show) {
         canid_host_sim::say!(
             "  clearance {:.3} m: {}",

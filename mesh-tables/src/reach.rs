@@ -34,6 +34,9 @@ pub struct Reach {
     pub crossings: Vec<Crossing>,
     /// Apex-to-apex steps simulated.
     pub simulated_steps: usize,
+    /// Sequences dropped still short of the last gap (12 steps past
+    /// `depth`): the gaps are further than the search looks.
+    pub ran_out: usize,
 }
 
 struct Branch {
@@ -72,8 +75,9 @@ pub fn case(
 /// Searches every sequence of at most `depth` controllers of `set` (then
 /// u1 until the hip is past the last gap and [`STEPS_AFTER`] more) from
 /// `start` (rear hip at x = 0) over `gaps` given as (near edge, far edge)
-/// in that frame, m. Sequences that reach no further than 12 steps past
-/// `depth` are dropped (a run of u1 that never passes the gaps).
+/// in that frame, m. Sequences still short of the last gap 12 steps past
+/// `depth` are dropped and counted in [`Reach::ran_out`] (a run of u1 that
+/// never passes the gaps, or gaps further than the search looks).
 pub fn exhaustive(
     model: &Model,
     config: &SimConfig,
@@ -128,6 +132,7 @@ pub fn exhaustive(
                 continue;
             }
             if controllers.len() > depth + 12 {
+                reach.ran_out += 1;
                 continue;
             }
             stack.push(Branch {

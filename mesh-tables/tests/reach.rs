@@ -20,12 +20,21 @@ fn no_sequence_of_the_papers_controllers_crosses_0_35_m_seen_0_5_m_ahead() {
     // with these controllers, whatever the mesh and the planner.
     let found = reach(ControllerSet::Paper, 0.5, 0.35, 3);
     assert!(found.crossings.is_empty(), "{:?}", found.crossings[0]);
-    // It did search: the first step's seven, and their successors.
+    // It did search: the first step's seven, and their successors, and
+    // no branch ran out of steps before the gap.
     assert!(found.simulated_steps > 7, "{}", found.simulated_steps);
+    assert_eq!(found.ran_out, 0);
     // Narrower, it finds the crossings the sweep plans.
     assert!(!reach(ControllerSet::Paper, 0.5, 0.30, 2)
         .crossings
         .is_empty());
+}
+
+#[test]
+fn a_gap_beyond_the_search_is_reported_as_such() {
+    let found = reach(ControllerSet::Paper, 30.0, 0.4, 1);
+    assert!(found.crossings.is_empty());
+    assert!(found.ran_out > 0, "{found:?}");
 }
 
 #[test]
