@@ -340,6 +340,9 @@ struct SweepSummary {
     planned: usize,
     open_loop_success: usize,
     replan_success: usize,
+    /// Runs that fell once the rear hip had passed the last far edge.
+    open_loop_falls_after_gap: usize,
+    replan_falls_after_gap: usize,
     mean_plan_length: f64,
     astar_mean_s: f64,
     astar_max_s: f64,
@@ -377,6 +380,9 @@ fn sweep(
     let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
     let ok =
         |v: &Option<canid_mesh_tables::sweep::Verification>| v.as_ref().is_some_and(|v| v.success);
+    let after = |v: &Option<canid_mesh_tables::sweep::Verification>| {
+        v.as_ref().and_then(|v| v.fell_after_gap) == Some(true)
+    };
     let summary = SweepSummary {
         planner: if paper_planner { "paper" } else { "risk-aware" },
         controllers,
@@ -385,6 +391,8 @@ fn sweep(
         planned: planned.len(),
         open_loop_success: results.iter().filter(|c| ok(&c.open_loop)).count(),
         replan_success: results.iter().filter(|c| ok(&c.replan)).count(),
+        open_loop_falls_after_gap: results.iter().filter(|c| after(&c.open_loop)).count(),
+        replan_falls_after_gap: results.iter().filter(|c| after(&c.replan)).count(),
         mean_plan_length: planned.iter().map(|c| c.plan_length as f64).sum::<f64>()
             / planned.len().max(1) as f64,
         astar_mean_s: results.iter().map(|c| c.astar_s).sum::<f64>() / results.len().max(1) as f64,
@@ -407,6 +415,11 @@ fn sweep(
     canid_host_sim::say!(
         "{} cases in {wall:.1} s: {} planned (mean {:.1} steps), crossed open loop {}, with replanning {}",
         summary.cases, summary.planned, summary.mean_plan_length, summary.open_loop_success, summary.replan_success
+    );
+    canid_host_sim::say!(
+        "runs that fell once past the last far edge: open loop {}, replanning {}",
+        summary.open_loop_falls_after_gap,
+        summary.replan_falls_after_gap
     );
     canid_host_sim::say!(
         "A* mean {:.2} ms, max {:.2} ms (wall, not a benchmark)",

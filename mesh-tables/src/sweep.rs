@@ -28,6 +28,11 @@ pub struct Verification {
     pub min_clearance_m: Option<f64>,
     /// Steps simulated.
     pub steps: usize,
+    /// For a run that fell (a failure other than not passing in time):
+    /// whether its rear hip had already passed the last gap's far edge at an
+    /// apex. `None` for runs that did not fall, and in the 4-DOF sweep.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fell_after_gap: Option<bool>,
 }
 
 /// One sweep case.
@@ -197,6 +202,7 @@ pub fn verify_logged(
         steps: records,
         fell: failure.clone(),
     });
+    let fell_after_gap = failure.is_some().then_some(after > 0);
     let verification = Verification {
         success: failure.is_none() && after >= STEPS_AFTER_GAP,
         failure: failure.or_else(|| {
@@ -206,6 +212,7 @@ pub fn verify_logged(
         }),
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
+        fell_after_gap,
     };
     (verification, run)
 }

@@ -201,6 +201,7 @@ fn verify(
         failure: failure.or_else(|| (!past).then(|| "did not pass the gap".to_string())),
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
+        fell_after_gap: None,
     }
 }
 

@@ -1,0 +1,32 @@
+//! The sweep's verification tells a fall after the gap from one at it.
+
+// Test helpers outside #[test] functions may panic: that is a test failure.
+#![allow(clippy::expect_used)]
+
+use canid_firmware::capacity::PlannerCapacity;
+use canid_firmware::PlanMode;
+use canid_host_sim::{cycles, files::load_table};
+use canid_mesh_tables::sweep::{case_ground, verify_logged, SweepPlanner, Verification};
+
+fn verify(mode: PlanMode, x_near: f64, width: f64) -> Verification {
+    let table = load_table(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/canid8.mesh").as_ref())
+        .expect("committed table");
+    let start = cycles::committed_u1().expect("committed limit cycle");
+    let (_, _, far, terrain) = case_ground(&start, &[(x_near, width)]);
+    let planner = SweepPlanner::new(false, true, PlannerCapacity::N16384);
+    verify_logged(table, &start, &terrain, far, mode, &planner, false).0
+}
+
+#[test]
+fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not() {
+    // Committed sweep cases (results/sweep): open loop lands the 0.60 m leap
+    // with the hip 10 cm past the far edge and falls; the 0.55 m case falls
+    // with the hip short of it; 1.2 m / 0.4 m crosses.
+    let after = verify(PlanMode::OpenLoop, 0.85, 0.6);
+    assert_eq!(after.fell_after_gap, Some(true), "{after:?}");
+    let at = verify(PlanMode::OpenLoop, 1.15, 0.55);
+    assert_eq!(at.fell_after_gap, Some(false), "{at:?}");
+    let crossed = verify(PlanMode::Replan, 1.2, 0.4);
+    assert!(crossed.success, "{crossed:?}");
+    assert_eq!(crossed.fell_after_gap, None);
+}
