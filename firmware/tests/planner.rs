@@ -30,8 +30,8 @@ impl Lcg {
     }
 }
 
-/// Controllers the random meshes use; a table always has seven, the rest
-/// of each node's transitions fail.
+/// Controllers the random meshes use; their tables have seven (the paper's
+/// set), the rest of each node's transitions fail.
 const CONTROLLERS: usize = 3;
 const EIGHTH: f32 = 0.125;
 
