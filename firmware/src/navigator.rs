@@ -326,18 +326,12 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 .is_none_or(|last| g.near_edge() > last + NEW_GAP_JUMP),
         };
         self.last_near_edge = observed.map(|g| g.near_edge());
+        // The nearest node, when the recovery's goal check has found it
+        // already (one table scan per apex: on a board it costs as much as
+        // a short search).
+        let mut nearest = None;
         let gap = match observed {
             Some(gap) => gap,
-            None if self.policy.recover
-                && self.planned
-                && self.mode == PlanMode::OpenLoop
-                && self.policy.recover_open_loop
-                && !schedule.is_empty() =>
-            {
-                // Open loop's plan still running past the gap: let it run,
-                // and steer back once it has run out.
-                return false;
-            }
             None if self.policy.recover
                 && self.planned
                 && (self.mode == PlanMode::Replan || self.policy.recover_open_loop) =>
@@ -346,9 +340,13 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 // through the mesh until the measured state is at one. Open
                 // loop too, once its plan has run out: the plan ends at a
                 // goal the robot reaches only as well as the mesh predicts
-                // it. (A plan still running crosses a gap beyond
-                // plan_within it was made for; it is not cut short.)
+                // it. A plan still running crosses a gap beyond plan_within
+                // it was made for: it is not cut short.
+                if self.mode == PlanMode::OpenLoop && !schedule.is_empty() {
+                    return false;
+                }
                 let (node, distance) = self.table.nearest(&observation.state);
+                nearest = Some((node, distance));
                 self.stats.goal_checks = self.stats.goal_checks.saturating_add(1);
                 if self.at_goal(node) {
                     self.planned = false;
@@ -377,7 +375,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         if self.mode == PlanMode::OpenLoop && self.planned && !new_gap && observed.is_some() {
             return false;
         }
-        let (start, distance) = self.table.nearest(&observation.state);
+        let (start, distance) = nearest.unwrap_or_else(|| self.table.nearest(&observation.state));
         self.stats.last_node_distance = distance;
         let recovery = observed.is_none();
         let found = self
