@@ -404,12 +404,7 @@ fn sweep(
     canid_host_sim::say!(
         "{} planner, {controllers} controllers ({}): {} table nodes",
         summary.planner,
-        table
-            .controller_set()
-            .ids()
-            .map(|u| u.name())
-            .collect::<Vec<_>>()
-            .join(" "),
+        controller_names(table.controller_set()),
         table.node_count()
     );
     canid_host_sim::say!(
@@ -494,14 +489,13 @@ fn reach(
 ) -> Result<(), MeshToolError> {
     let start = canid_host_sim::cycles::load_fixed_point(limit_cycles, "u1")?;
     let t0 = std::time::Instant::now();
-    let (edges, reach) = canid_mesh_tables::reach::case(set, &start, gaps, depth);
+    let (gaps, reach) = canid_mesh_tables::reach::case(set, &start, gaps, depth);
     canid_host_sim::say!(
         "{} controllers ({}), up to {depth} maneuver steps then u1, gaps at {}: {} crossing sequences ({} steps simulated in {:.1} s)",
         set.name(),
-        set.ids().map(|u| u.name()).collect::<Vec<_>>().join(" "),
-        edges
-            .iter()
-            .map(|(a, b)| format!("{a:.3}-{b:.3} m"))
+        controller_names(set),
+        gaps.iter()
+            .map(|g| format!("{:.3}-{:.3} m", g.start, g.end()))
             .collect::<Vec<_>>()
             .join(", "),
         reach.crossings.len(),
@@ -655,11 +649,7 @@ fn mesh(
     canid_host_sim::say!(
         "controllers: {} ({})",
         controllers.name(),
-        controllers
-            .ids()
-            .map(|u| u.name())
-            .collect::<Vec<_>>()
-            .join(" ")
+        controller_names(controllers)
     );
     canid_host_sim::say!(
         "d_thr {dthr}: {} nodes, {} transitions, {:.1}% fail ({meshed_steps} steps)",
@@ -995,6 +985,11 @@ fn default_table(set: ControllerSet) -> &'static str {
         ControllerSet::Paper => "mesh-tables/tables/canid8-paper.mesh",
         ControllerSet::Extended => "mesh-tables/tables/canid8.mesh",
     }
+}
+
+/// A set's controllers by name, space separated (`u1 rl+5 ...`).
+fn controller_names(set: ControllerSet) -> String {
+    set.ids().map(|u| u.name()).collect::<Vec<_>>().join(" ")
 }
 
 fn parse_controller_set(s: &str) -> Result<ControllerSet, String> {

@@ -9,8 +9,9 @@
 //! falls. A gap no sequence crosses is beyond the set's reach from that
 //! start, whatever the mesh.
 
+use crate::sweep::edge_distance;
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{apex_map, ApexState, Model, SimConfig};
+use canid_host_sim::{apex_map, ApexState, Gap, Model, SimConfig};
 use canid_shared::{ControllerId, ControllerSet, Coordinate, ModelParams};
 
 /// u1 steps a crossing must still take without a fall or a foothold in a
@@ -51,31 +52,32 @@ struct Branch {
 
 /// [`exhaustive`] for a sweep case: `gaps` as (x_near ahead of the front
 /// toe at `start`, width), m, the robot and the firmware at their
-/// defaults. Returns the gaps' (near, far) edges in the search's frame too.
+/// defaults. Returns the gaps in the search's frame too (merged where
+/// they touch, as the sweep's terrain has them).
 pub fn case(
     set: ControllerSet,
     start: &ApexState,
     gaps: &[(f64, f64)],
     depth: usize,
-) -> (Vec<(f64, f64)>, Reach) {
+) -> (Vec<Gap>, Reach) {
     let (_, _, _, terrain) = crate::sweep::case_ground(start, gaps);
-    let edges: Vec<(f64, f64)> = terrain.gaps().iter().map(|g| (g.start, g.end())).collect();
+    let gaps = terrain.gaps().to_vec();
     let reach = exhaustive(
         &Model::new(ModelParams::CANID),
         &SimConfig::default(),
         &FirmwareConfig::default(),
         set,
         start,
-        &edges,
+        &gaps,
         depth,
     );
-    (edges, reach)
+    (gaps, reach)
 }
 
 /// Searches every sequence of at most `depth` controllers of `set` (then
 /// u1 until the hip is past the last gap and [`STEPS_AFTER`] more) from
-/// `start` (rear hip at x = 0) over `gaps` given as (near edge, far edge)
-/// in that frame, m. Sequences still short of the last gap 12 steps past
+/// `start` (rear hip at x = 0) over `gaps` in that frame. A touchdown in a
+/// gap ([`Gap::contains`], as the simulated terrain has it) ends a branch. Sequences still short of the last gap 12 steps past
 /// `depth` are dropped and counted in [`Reach::ran_out`] (a run of u1 that
 /// never passes the gaps, or gaps further than the search looks).
 pub fn exhaustive(
@@ -84,10 +86,10 @@ pub fn exhaustive(
     firmware: &FirmwareConfig,
     set: ControllerSet,
     start: &ApexState,
-    gaps: &[(f64, f64)],
+    gaps: &[Gap],
     depth: usize,
 ) -> Reach {
-    let last_far = gaps.iter().map(|g| g.1).fold(f64::NEG_INFINITY, f64::max);
+    let last_far = gaps.iter().map(Gap::end).fold(f64::NEG_INFINITY, f64::max);
     let mut reach = Reach::default();
     let mut stack = vec![Branch {
         controllers: Vec::new(),
@@ -108,18 +110,14 @@ pub fn exhaustive(
             let Ok(step) = apex_map(model, config, firmware, u, &branch.start) else {
                 continue;
             };
-            let mut clearance = branch.clearance;
-            let mut in_gap = false;
-            for f in &step.footholds {
-                let x = f.position[0] + branch.offset;
-                for &(near, far) in gaps {
-                    in_gap |= x > near && x < far;
-                    clearance = clearance.min((x - near).abs()).min((x - far).abs());
-                }
-            }
-            if in_gap {
+            let touchdowns = step.footholds.iter().map(|f| f.position[0] + branch.offset);
+            if touchdowns
+                .clone()
+                .any(|x| gaps.iter().any(|g| g.contains(x)))
+            {
                 continue;
             }
+            let clearance = branch.clearance.min(edge_distance(touchdowns, gaps));
             let hip = step.end[Coordinate::X1.index()] + branch.offset;
             let mut controllers = branch.controllers.clone();
             controllers.push(u);

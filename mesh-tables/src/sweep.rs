@@ -10,7 +10,6 @@ use canid_firmware::FirmwareConfig;
 use canid_firmware::{NavigatorPolicy, PlanMode};
 use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
 use canid_host_sim::model::split;
-use canid_host_sim::simulation::ContactEvent;
 use canid_host_sim::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::{ControllerId, ModelParams};
@@ -71,14 +70,12 @@ pub struct SweepCase {
     pub replan: Option<Verification>,
 }
 
-/// Least distance of the touchdowns to any gap edge, m.
-fn edge_distance<'a>(touchdowns: impl Iterator<Item = &'a ContactEvent>, gaps: &[Gap]) -> f64 {
+/// Least distance of the touchdowns (their x, m) to any gap edge, m.
+pub(crate) fn edge_distance(touchdowns: impl Iterator<Item = f64>, gaps: &[Gap]) -> f64 {
     let mut d = f64::INFINITY;
-    for e in touchdowns {
+    for x in touchdowns {
         for g in gaps {
-            d = d
-                .min((e.position[0] - g.start).abs())
-                .min((e.position[0] - g.end()).abs());
+            d = d.min((x - g.start).abs()).min((x - g.end()).abs());
         }
     }
     d
@@ -111,11 +108,7 @@ impl SweepPlanner {
             NavigatorPolicy::default()
         };
         SweepPlanner {
-            policy: NavigatorPolicy {
-                recover,
-                recover_open_loop: recover && policy.recover_open_loop,
-                ..policy
-            },
+            policy: NavigatorPolicy { recover, ..policy },
             capacity,
         }
     }
@@ -176,7 +169,8 @@ pub fn verify_logged(
         match cl.run_step() {
             Ok(step) => {
                 steps += 1;
-                clearance = clearance.min(edge_distance(step.footholds.iter(), &gaps));
+                let touchdowns = step.footholds.iter().map(|f| f.position[0]);
+                clearance = clearance.min(edge_distance(touchdowns, &gaps));
                 let past = step.end[canid_shared::Coordinate::X1.index()] > far;
                 if log {
                     records.push(step);
@@ -191,7 +185,7 @@ pub fn verify_logged(
             Err(e) => {
                 // Footholds of the failing step count too (a toe in the gap).
                 let touchdowns = cl.sim.contact_log.iter().filter(|e| e.touchdown);
-                clearance = clearance.min(edge_distance(touchdowns, &gaps));
+                clearance = clearance.min(edge_distance(touchdowns.map(|e| e.position[0]), &gaps));
                 failure = Some(e.to_string());
                 break;
             }

@@ -111,8 +111,8 @@ impl SectionMap<APEX_DIM> for StepContext {
 /// [`SCALING_WALK_STEPS`] steps from `seed`, each step under one of the
 /// seven drawn uniformly (a walk ends where it fails). For the extended set
 /// too: one sigma for both tables, so d_thr means the same in both (the
-/// extended table's 2.2 is a coarser mesh than the paper set's 2.0). See the module doc for why
-/// not the mesh's own spread.
+/// extended table's 2.2 is a coarser mesh than the paper set's 2.0). See
+/// the module doc for why not the mesh's own spread.
 pub fn reachable_scaling(
     ctx: &StepContext,
     seed: &ApexState,
@@ -134,8 +134,8 @@ pub fn reachable_scaling(
             for _ in 0..SCALING_WALK_STEPS {
                 // The paper's seven for either set: both tables measure
                 // eq. (1) with the same sigma, so their d_thr compare.
-                let paper = ControllerSet::Paper.len() as u64;
-                let Some(u) = ControllerId::new((draw() % paper) as u8).ok() else {
+                const PAPER: u64 = ControllerSet::Paper.len() as u64;
+                let Some(u) = ControllerId::new((draw() % PAPER) as u8).ok() else {
                     break;
                 };
                 match ctx.step(&x, u) {
