@@ -67,6 +67,12 @@ fn table_bytes_with_long_step_failures(failed: u8) -> Vec<u8> {
     .expect("encodes")
 }
 
+/// A navigator with the default policy over the table `bytes`.
+fn default_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
+    let table = MeshTable::parse(bytes).expect("parses");
+    Navigator::new(table, NavigatorPolicy::default(), mode)
+}
+
 fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {
     let mut state = [0.0; STATE_DIM];
     state[0] = state0;
@@ -90,9 +96,7 @@ fn numbered(gap: GapTask, state0: f32, number: u8) -> ApexObservation {
 #[test]
 fn plans_across_a_gap_and_queues_the_plan() {
     let bytes = table_bytes();
-    let table = MeshTable::parse(&bytes).expect("parses");
-    let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut nav = default_navigator(&bytes, PlanMode::OpenLoop);
     let mut schedule = ControllerSchedule::new();
     // No gap: nothing planned, the schedule untouched.
     schedule.push(ControllerId::PRIMARY).expect("room");
@@ -118,9 +122,7 @@ fn plans_across_a_gap_and_queues_the_plan() {
 #[test]
 fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
     let bytes = table_bytes();
-    let table = MeshTable::parse(&bytes).expect("parses");
-    let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, NavigatorPolicy::default(), PlanMode::Replan);
+    let mut nav = default_navigator(&bytes, PlanMode::Replan);
     let mut schedule = ControllerSchedule::new();
     let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
@@ -144,9 +146,7 @@ fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
 #[test]
 fn open_loop_plans_once_for_the_gap_and_steers_back_after_it() {
     let bytes = table_bytes();
-    let table = MeshTable::parse(&bytes).expect("parses");
-    let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut nav = default_navigator(&bytes, PlanMode::OpenLoop);
     let mut schedule = ControllerSchedule::new();
     let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
@@ -178,9 +178,7 @@ fn open_loop_plans_for_the_next_gap_while_steering_back_from_the_last() {
     // (review: it did, and the next gap went unplanned until the plan back
     // had run out).
     let bytes = table_bytes();
-    let table = MeshTable::parse(&bytes).expect("parses");
-    let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut nav = default_navigator(&bytes, PlanMode::OpenLoop);
     let mut schedule = ControllerSchedule::new();
     let searches = |nav: &Navigator<'_, 256>| nav.stats.plans + nav.stats.no_plans;
     assert!(nav.at_apex(&numbered(GapTask::new(0.56, 0.69), 0.0, 0), &mut schedule));
@@ -199,9 +197,7 @@ fn open_loop_plans_for_the_next_gap_while_steering_back_from_the_last() {
 #[test]
 fn off_the_mesh_after_the_gap_it_runs_u1_instead_of_steering() {
     let bytes = table_bytes();
-    let table = MeshTable::parse(&bytes).expect("parses");
-    let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, NavigatorPolicy::default(), PlanMode::Replan);
+    let mut nav = default_navigator(&bytes, PlanMode::Replan);
     let mut schedule = ControllerSchedule::new();
     let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
@@ -254,9 +250,7 @@ fn the_fallback_planner_takes_the_risk_the_risk_aware_one_refuses() {
 #[test]
 fn open_loop_plans_two_gaps_once_and_again_only_for_a_new_one() {
     let bytes = table_bytes();
-    let table = MeshTable::parse(&bytes).expect("parses");
-    let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut nav = default_navigator(&bytes, PlanMode::OpenLoop);
     let mut schedule = ControllerSchedule::new();
     // u1's front foot would land in the first gap, its next front foot in
     // the second: the long step, then u1 twice, lands clear of both.
@@ -304,9 +298,7 @@ fn open_loop_plans_two_gaps_once_and_again_only_for_a_new_one() {
 #[test]
 fn a_second_gap_no_plan_crosses_leaves_a_plan_for_the_first() {
     let bytes = table_bytes();
-    let table = MeshTable::parse(&bytes).expect("parses");
-    let mut nav: Navigator<'_, 256> =
-        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut nav = default_navigator(&bytes, PlanMode::OpenLoop);
     let mut schedule = ControllerSchedule::new();
     let wall = Gap {
         near_edge: 1.4,
