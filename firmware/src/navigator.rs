@@ -14,7 +14,9 @@
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
 //! paper's planner) may find a riskier plan: that beats walking into the
-//! gap under u1.
+//! gap under u1. Where the navigator steers back after a gap, such a plan
+//! ends with the step that takes the rear hip past the last far edge: its
+//! goal is not verified, and its steps beyond the crossing are not needed.
 
 use crate::planner::{
     GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, MAX_GAPS, MAX_PLAN_STEPS,
@@ -278,6 +280,11 @@ impl<'t, const N: usize> Navigator<'t, N> {
 const NEW_GAP_JUMP: f32 = 0.05;
 
 impl<const N: usize> Navigator<'_, N> {
+    /// True when the policy steers back to a goal after a gap in this mode.
+    fn recovers(&self) -> bool {
+        self.policy.recover && (self.mode == PlanMode::Replan || self.policy.recover_open_loop)
+    }
+
     /// True when `node` is where the planner's goal rule lets a plan end.
     fn at_goal(&self, node: usize) -> bool {
         match self.policy.config.goal {
@@ -332,10 +339,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         let mut nearest = None;
         let gap = match observed {
             Some(gap) => gap,
-            None if self.policy.recover
-                && self.planned
-                && (self.mode == PlanMode::Replan || self.policy.recover_open_loop) =>
-            {
+            None if self.planned && self.recovers() => {
                 // Beyond the paper: after a gap, steer back to a goal
                 // through the mesh until the measured state is at one. Open
                 // loop too, once its plan has run out: the plan ends at a
@@ -401,8 +405,25 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                     self.covered[1..].fill(None);
                 }
                 self.stats.last_failure = None;
-                self.stats.last_plan_steps = found.plan.steps.len() as u8;
-                found.plan.steps.iter().map(|s| s.controller).collect()
+                let mut steps = found.plan.steps.as_slice();
+                if found.by_fallback && !recovery && self.recovers() {
+                    // The fallback's goal (the limit cycle's neighbourhood)
+                    // was never verified to hold the robot: its steps after
+                    // the crossing slowed it until it fell (open loop,
+                    // 2.0 m / 0.70 m). Run them up to the one whose rear
+                    // hip passes the last far edge, then steer back to a
+                    // verified goal from the measured state.
+                    let far_edge = if found.first_gap_only {
+                        gap.first().far_edge()
+                    } else {
+                        gap.far_edge()
+                    };
+                    if let Some(last) = steps.iter().position(|s| s.hip_after >= far_edge) {
+                        steps = &steps[..=last];
+                    }
+                }
+                self.stats.last_plan_steps = steps.len() as u8;
+                steps.iter().map(|s| s.controller).collect()
             }
             Err(e) => {
                 self.plan_found = false;

@@ -248,6 +248,36 @@ fn the_fallback_planner_takes_the_risk_the_risk_aware_one_refuses() {
 }
 
 #[test]
+fn a_fallback_plan_ends_at_the_crossing_and_steering_back_takes_over() {
+    // The fallback's plan is the long step across, then u1 back towards the
+    // limit cycle's neighbourhood, a goal never verified to hold the robot.
+    // Open loop runs the crossing only, then steers back from the measured
+    // state (before, the unverified tail ran: open loop, 2.0 m / 0.70 m,
+    // slowed to 1.2 m/s and fell 5 steps after the gap).
+    let bytes = table_bytes_with_long_step_failures(2);
+    let gap = GapTask::new(0.56, 0.69);
+    let queued = |policy: NavigatorPolicy| {
+        let table = MeshTable::parse(&bytes).expect("parses");
+        let mut nav: Navigator<'_, 256> = Navigator::new(table, policy, PlanMode::OpenLoop);
+        let mut schedule = ControllerSchedule::new();
+        assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+        assert_eq!(nav.stats.fallback_plans, 1);
+        let mut steps = Vec::new();
+        while !schedule.is_empty() {
+            steps.push(schedule.next_step().index());
+        }
+        (steps, nav.stats.last_plan_steps)
+    };
+    assert_eq!(queued(NavigatorPolicy::default()), (vec![1], 1));
+    // Without steering back in open loop, the whole plan runs.
+    let plan_then_u1 = NavigatorPolicy {
+        recover_open_loop: false,
+        ..NavigatorPolicy::default()
+    };
+    assert_eq!(queued(plan_then_u1), (vec![1, 0], 2));
+}
+
+#[test]
 fn open_loop_plans_two_gaps_once_and_again_only_for_a_new_one() {
     let bytes = table_bytes();
     let mut nav = default_navigator(&bytes, PlanMode::OpenLoop);

@@ -159,8 +159,9 @@ struct BoundArgs {
     #[arg(long, value_parser = parse_gap, allow_hyphen_values = true)]
     gap: Vec<(f64, f64)>,
     /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
-    /// fl+5, fl-5, f+2, f-2, fl+10; at most 65); u1 afterwards. In-process only
-    /// (with --can, give it to canid-firmware).
+    /// fl+5, fl-5, f+2, f-2, fl+10; at most 65); u1 afterwards. With --gap,
+    /// the firmware does not plan: the run shows what this sequence does at
+    /// the gap. In-process only (with --can, give it to canid-firmware).
     #[arg(long, value_delimiter = ',', value_parser = parse_controller, conflicts_with = "can")]
     plan: Vec<ControllerId>,
     /// The limit-cycle file to start from.
@@ -168,12 +169,12 @@ struct BoundArgs {
     limit_cycles: PathBuf,
     /// The mesh table the firmware plans with when a gap is ahead.
     /// In-process only (with --can, give it to canid-firmware).
-    #[arg(long, default_value = DEFAULT_MESH, conflicts_with = "can")]
+    #[arg(long, default_value = DEFAULT_MESH, conflicts_with_all = ["can", "plan"])]
     mesh: PathBuf,
     /// Plan once when the gap comes into view and run the plan open loop
     /// (the paper's way) instead of replanning at every apex. In-process
     /// only (with --can, give it to canid-firmware).
-    #[arg(long, conflicts_with = "can")]
+    #[arg(long, conflicts_with_all = ["can", "plan"])]
     open_loop: bool,
     /// The firmware planner's search memory, nodes (256 .. 16384, a power
     /// of two): 16384 as the host firmware, 2048 as the board's. In-process
@@ -357,6 +358,11 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         }
         None => {
             let navigator = if gaps.is_empty() {
+                None
+            } else if !plan.is_empty() {
+                // A plan of the user's own over the terrain: the navigator
+                // would replace it at the first apex with a gap in range.
+                canid_host_sim::say!("running --plan over the terrain (no planning)");
                 None
             } else {
                 let table = load_table(&mesh)?;

@@ -143,6 +143,8 @@ fn bad_arguments_are_refused_with_a_clear_message() {
         ),
         (vec!["bound", "--plan", &PLAN_66], "at most 65"),
         (vec!["bound", "--can", "vcan0", "--plan", "u1"], "--plan"),
+        (vec!["bound", "--plan", "u1", "--open-loop"], "--open-loop"),
+        (vec!["bound", "--plan", "u1", "--mesh", "x.mesh"], "--mesh"),
         (
             vec!["bound", "--can", "vcan0", "--mesh", "x.mesh"],
             "--mesh",
@@ -178,6 +180,45 @@ fn the_longest_plan_runs() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+#[test]
+fn a_plan_over_a_gap_runs_as_given() {
+    // Before, the navigator replaced --plan at the first apex with a gap in
+    // range, and the run showed the planner's steps, not the user's.
+    let dir = scratch("plan-gap");
+    let out = bin()
+        .args([
+            "bound",
+            "--steps",
+            "4",
+            "--gap",
+            "0.85:0.6",
+            "--plan",
+            "f+2,fl+10,f-2,u1",
+            "--no-animation",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("running --plan over the terrain"),
+        "{stdout}"
+    );
+    let controllers: Vec<&str> = stdout
+        .lines()
+        .filter_map(|l| {
+            let mut words = l.split_whitespace();
+            words.next()?.parse::<u32>().ok()?;
+            words.nth(1)
+        })
+        .collect();
+    // Replanning's steps here are f+2, fl+10, rl-5; open loop's fourth is
+    // fl-5.
+    assert_eq!(controllers, ["f+2", "fl+10", "f-2", "u1"], "{stdout}");
 }
 
 #[test]
