@@ -42,6 +42,7 @@ pub mod output;
 pub mod planner_state;
 pub mod replay;
 pub mod rosenbrock;
+pub mod run_files;
 pub mod sensing;
 pub mod simulation;
 pub mod terrain;

@@ -18,7 +18,8 @@ use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRe
 use canid_host_sim::faults::{Direction, Fault, FaultyLink};
 use canid_host_sim::files::load_table;
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
-use canid_host_sim::output::{plot_run, RunFiles};
+use canid_host_sim::output::plot_run;
+use canid_host_sim::run_files::RunFiles;
 use canid_host_sim::terrain::parse_gap;
 use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
 use canid_host_sim::{Failure, SimError};
@@ -455,7 +456,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         let room = PLOT_TICKS.saturating_sub(plotted.len());
         plotted.extend(ticks.iter().take(room));
         if write_error.is_none() {
-            write_error = files.append(&ticks, &frames).err();
+            write_error = files.append(ticks, frames).err();
         }
         match step {
             Ok(s) => {
@@ -485,6 +486,11 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
             }
         }
     }
+    // The wall time includes the writer's: the files are complete here.
+    let streamed = match write_error {
+        Some(e) => Err(e),
+        None => files.finish_streams(),
+    };
     let wall_s = wall.elapsed().as_secs_f64();
     report_link(&mut cl);
     if let Some(nav) = cl.firmware().and_then(|f| f.planner().0.as_deref()) {
@@ -512,10 +518,11 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
         Some(_) => unfinished_touchdowns(&cl),
         None => Vec::new(),
     };
-    let written = match write_error {
-        Some(e) => Err(e),
-        None => write_outputs(
-            files,
+    let written = match streamed {
+        Err(e) => Err(e),
+        Ok(paths) => write_outputs(
+            &files,
+            paths,
             &Run {
                 model: &model,
                 samples: &plotted,
@@ -552,10 +559,14 @@ fn run_title(gaps: &[(f64, f64)], open_loop: bool, can: bool) -> String {
 
 /// Finishes the streamed files, draws the plot (of the plotted ticks and
 /// the steps within them) and the animation (of the same).
-fn write_outputs(files: RunFiles, run: &Run, speed: f64) -> Result<(), SimError> {
+fn write_outputs(
+    files: &RunFiles,
+    (csv_path, log_path): (PathBuf, PathBuf),
+    run: &Run,
+    speed: f64,
+) -> Result<(), SimError> {
     let png_path = files.png.clone();
     let gif_path = files.gif.clone();
-    let (csv_path, log_path) = files.finish()?;
     canid_host_sim::say!("wrote {} (candump -l format)", log_path.display());
     let end = run.samples.last().map_or(0.0, |t| t.time);
     let steps: Vec<StepRecord> = run

@@ -1,7 +1,5 @@
 //! Run outputs: the per-tick trajectory CSV, the candump bus log and the
-//! PNG plot. [`RunFiles`] creates them before a run starts (so an
-//! unwritable directory is found first) and streams the CSV and the log as
-//! the run goes (so their size is bounded by the disk, not the memory).
+//! PNG plot ([`crate::run_files::RunFiles`] creates and streams them).
 //!
 //! The CSV prints every float with Rust's shortest round-trip formatting, so
 //! the same run gives the same bytes and the values read back exactly.
@@ -14,8 +12,7 @@ use canid_shared::kinematics::Pose;
 use canid_shared::Coordinate;
 use plotters::prelude::*;
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The CSV header.
 pub const CSV_HEADER: &str = "time_s,th1_rad,th2_rad,th3_rad,th4_rad,r1_m,r4_m,x1_m,y1_m,\
@@ -304,123 +301,5 @@ pub fn candump_lines(
         // Writing to a String cannot fail.
         let _ = canid_shared::protocol::candump::write_line(out, f.time_us, interface, &f.frame);
         out.push('\n');
-    }
-}
-
-/// Creates (or truncates) the file at `path`.
-fn create_empty(path: &Path) -> Result<(), SimError> {
-    std::fs::File::create(path)
-        .map(drop)
-        .map_err(|source| SimError::Write {
-            path: path.into(),
-            source,
-        })
-}
-
-/// One output file, written as the run goes.
-#[derive(Debug)]
-struct Stream {
-    path: PathBuf,
-    file: std::io::BufWriter<std::fs::File>,
-}
-
-impl Stream {
-    fn create(path: PathBuf) -> Result<Stream, SimError> {
-        match std::fs::File::create(&path) {
-            Ok(f) => Ok(Stream {
-                path,
-                file: std::io::BufWriter::new(f),
-            }),
-            Err(source) => Err(SimError::Write { path, source }),
-        }
-    }
-
-    fn write(&mut self, text: &str) -> Result<(), SimError> {
-        self.file
-            .write_all(text.as_bytes())
-            .map_err(|source| SimError::Write {
-                path: self.path.clone(),
-                source,
-            })
-    }
-
-    fn finish(mut self) -> Result<PathBuf, SimError> {
-        match self.file.flush() {
-            Ok(()) => Ok(self.path),
-            Err(source) => Err(SimError::Write {
-                path: self.path,
-                source,
-            }),
-        }
-    }
-}
-
-/// The files of one run in a directory: `trajectory.csv` and `bus.log`,
-/// created at once and streamed, and `bound.png` (and `bound.gif`, with
-/// [`RunFiles::with_animation`]), created at once (so their paths are known
-/// to be writable) and drawn at the end.
-#[derive(Debug)]
-pub struct RunFiles {
-    csv: Stream,
-    log: Stream,
-    /// Where the plot goes.
-    pub png: PathBuf,
-    /// Where the animation goes, when there is one.
-    pub gif: Option<PathBuf>,
-    interface: String,
-    text: String,
-}
-
-impl RunFiles {
-    /// Creates `dir` (and its parents) and the three files; the CSV gets
-    /// its header. `interface` names the bus in the log.
-    pub fn create(dir: &Path, interface: &str) -> Result<RunFiles, SimError> {
-        std::fs::create_dir_all(dir).map_err(|source| SimError::Write {
-            path: dir.into(),
-            source,
-        })?;
-        let mut csv = Stream::create(dir.join("trajectory.csv"))?;
-        csv.write(CSV_HEADER)?;
-        csv.write("\n")?;
-        let log = Stream::create(dir.join("bus.log"))?;
-        let png = dir.join("bound.png");
-        create_empty(&png)?;
-        Ok(RunFiles {
-            csv,
-            log,
-            png,
-            gif: None,
-            interface: interface.into(),
-            text: String::new(),
-        })
-    }
-
-    /// Also creates `bound.gif` beside the plot, for the animation.
-    pub fn with_animation(mut self) -> Result<RunFiles, SimError> {
-        let gif = self.png.with_file_name("bound.gif");
-        create_empty(&gif)?;
-        self.gif = Some(gif);
-        Ok(self)
-    }
-
-    /// Appends ticks to the CSV and frames to the log.
-    pub fn append(
-        &mut self,
-        samples: &[TickSample],
-        frames: &[crate::closed_loop::LoggedFrame],
-    ) -> Result<(), SimError> {
-        self.text.clear();
-        csv_rows(&mut self.text, samples);
-        self.csv.write(&self.text)?;
-        self.text.clear();
-        candump_lines(&mut self.text, frames, &self.interface);
-        self.log.write(&self.text)
-    }
-
-    /// Flushes the CSV and the log: their paths.
-    pub fn finish(self) -> Result<(PathBuf, PathBuf), SimError> {
-        let csv = self.csv.finish()?;
-        let log = self.log.finish()?;
-        Ok((csv, log))
     }
 }
