@@ -52,6 +52,9 @@ pub enum MeshToolError {
     Argument(String),
     /// The 4-DOF study could not start (its nominal controller fell).
     FourDof(String),
+    /// The apex feedback could not be designed (a finite-difference step
+    /// fell, or the Riccati iteration did not settle).
+    FeedbackDesign(String),
 }
 
 impl fmt::Display for MeshToolError {
@@ -82,6 +85,7 @@ impl fmt::Display for MeshToolError {
             MeshToolError::Internal(what) => write!(f, "internal: {what}"),
             MeshToolError::Argument(what) => write!(f, "{what}"),
             MeshToolError::FourDof(what) => write!(f, "4-DOF study: {what}"),
+            MeshToolError::FeedbackDesign(what) => write!(f, "apex feedback design: {what}"),
         }
     }
 }

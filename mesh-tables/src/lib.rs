@@ -6,11 +6,16 @@
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
 //! * [`reach`]: what a controller set can cross at all (exhaustive search in
 //!   exact simulation, no mesh).
+//! * [`basin`]: what the primary gait recovers from (perturbed apexes,
+//!   maneuver sequences), and [`apex_feedback`]: the step-to-step
+//!   feedback's LQR gain.
 //! * [`figures`]: its maps and the guaranteed-width line (Figs. 9, 10).
 //! * [`watch`]: a sweep case's runs as animations (`sweep --animate`).
 //! * [`error`]: the tools' error type.
 //! * [`four_dof`]: the 4-DOF model of Sec. III and its controller search.
 
+pub mod apex_feedback;
+pub mod basin;
 pub mod error;
 pub mod figures;
 pub mod four_dof;

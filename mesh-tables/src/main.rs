@@ -98,6 +98,37 @@ enum Command {
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
     },
+    /// What the primary gait recovers from: perturbed apex states (speed,
+    /// height, pitch, pitch rate, spine) and every maneuver sequence of
+    /// one to three steps from the u1 fixed point, each followed by 20
+    /// steps of u1; with --feedback, under the step-to-step apex feedback
+    /// (an LQR designed here). Writes a JSON report.
+    Basin {
+        /// Run under the apex feedback (designed on the u1 apex map's
+        /// finite-difference Jacobians).
+        #[arg(long)]
+        feedback: bool,
+        /// The feedback design's weight on each controller parameter, per
+        /// deg^2 (the state's is 1 per sigma^2 of the mesh).
+        #[arg(long, default_value_t = 1.0, value_parser = parse_effort)]
+        effort: f64,
+        /// The feedback's correction limit, deg.
+        #[arg(long, default_value_t = 5.0, value_parser = parse_limit_deg)]
+        limit_deg: f64,
+        /// The controllers of the sequences: `paper` or `extended`.
+        #[arg(long, default_value = "extended", value_parser = parse_controller_set)]
+        controller_set: ControllerSet,
+        /// The mesh table whose sigma and d_thr measure the distance back
+        /// to the fixed point.
+        #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
+        mesh: PathBuf,
+        /// The limit-cycle file (the fixed point).
+        #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+        limit_cycles: PathBuf,
+        /// Where to write the report.
+        #[arg(long, default_value = "results/basin.json")]
+        out: PathBuf,
+    },
     /// The gap feasibility sweep (paper Fig. 9): plan, then verify in closed
     /// loop open loop and replanning; writes sweep.json and the figures.
     Sweep {
@@ -480,6 +511,91 @@ fn sweep(
     Ok(())
 }
 
+struct BasinArgs {
+    /// The feedback design's effort and limit, when it is on.
+    feedback: Option<(f64, f32)>,
+    set: ControllerSet,
+    mesh: PathBuf,
+    limit_cycles: PathBuf,
+    out: PathBuf,
+}
+
+fn basin(args: &BasinArgs) -> Result<(), MeshToolError> {
+    use canid_mesh_tables::basin::{measure, Basin, DIRECTIONS, STEPS_AFTER};
+    let table = canid_host_sim::files::load_table(&args.mesh)?;
+    let fixed_point = canid_host_sim::cycles::load_fixed_point(&args.limit_cycles, "u1")?;
+    let t0 = std::time::Instant::now();
+    let design = match args.feedback {
+        Some((effort, limit)) => {
+            let sigma = table.header().sigma.map(f64::from);
+            let d = canid_mesh_tables::apex_feedback::design(&fixed_point, &sigma, effort, limit)
+                .map_err(MeshToolError::FeedbackDesign)?;
+            let top = |v: &[f64]| {
+                v.iter()
+                    .take(3)
+                    .map(|l| format!("{l:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            canid_host_sim::say!(
+                "apex feedback (LQR, effort {effort} per deg^2, limit {limit} deg): largest |eigenvalues| {} on u1 alone, {} under the feedback",
+                top(&d.open_loop_eigenvalue_abs),
+                top(&d.closed_loop_eigenvalue_abs)
+            );
+            Some(d)
+        }
+        None => None,
+    };
+    let firmware = canid_firmware::FirmwareConfig {
+        feedback: design.as_ref().map(|d| d.law(&fixed_point)),
+        ..canid_firmware::FirmwareConfig::default()
+    };
+    let report = measure(&firmware, &table, &fixed_point, args.set, 3);
+    canid_host_sim::say!(
+        "{} ({}), then {STEPS_AFTER} steps of u1, {}, in {:.1} s:",
+        if design.is_some() {
+            "under the apex feedback"
+        } else {
+            "the paper's controllers as they are"
+        },
+        args.set.name(),
+        "stood / of those back within d_thr of the fixed point",
+        t0.elapsed().as_secs_f64()
+    );
+    for d in &DIRECTIONS {
+        let of_direction = report.in_direction(d.name);
+        let (stood, back) = Basin::counts(&of_direction);
+        let invalid = of_direction.iter().filter(|o| !o.valid_start).count();
+        canid_host_sim::say!(
+            "  {:<10} {stood:>2} / {back:>2} of {:>2}; every amount up to +-{} {} stood{}",
+            d.name,
+            of_direction.len() - invalid,
+            report.largest_stood(d),
+            d.unit,
+            if invalid > 0 {
+                format!(" ({invalid} more put a toe below the ground: not run)")
+            } else {
+                String::new()
+            }
+        );
+    }
+    for length in 1..=3 {
+        let of_length = report.of_length(length);
+        let (stood, back) = Basin::counts(&of_length);
+        canid_host_sim::say!(
+            "  {length} maneuver step{}: {stood} / {back} of {}",
+            if length == 1 { " " } else { "s" },
+            of_length.len()
+        );
+    }
+    write_json(
+        &args.out,
+        &serde_json::json!({ "design": design, "basin": report }),
+    )?;
+    canid_host_sim::say!("wrote {}", args.out.display());
+    Ok(())
+}
+
 fn reach(
     gaps: &[(f64, f64)],
     set: ControllerSet,
@@ -756,6 +872,21 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             &controllers,
             &out.unwrap_or_else(|| "results/4dof/mesh.json".into()),
         ),
+        Command::Basin {
+            feedback,
+            effort,
+            limit_deg,
+            controller_set,
+            mesh,
+            limit_cycles,
+            out,
+        } => basin(&BasinArgs {
+            feedback: feedback.then_some((effort, limit_deg as f32)),
+            set: controller_set,
+            mesh,
+            limit_cycles,
+            out,
+        }),
         Command::Reach {
             gap,
             controller_set,
@@ -1023,6 +1154,26 @@ fn write_json(out: &Path, value: &impl serde::Serialize) -> Result<(), MeshToolE
     }
     let json = serde_json::to_string_pretty(value)?;
     write(out, json + "\n")
+}
+
+fn parse_effort(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: the effort weight must be above 0"))
+    }
+}
+
+fn parse_limit_deg(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 30.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v}: the correction limit must be above 0 and at most 30 deg"
+        ))
+    }
 }
 
 fn parse_positive(s: &str) -> Result<f64, String> {

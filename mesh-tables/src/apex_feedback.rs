@@ -1,0 +1,182 @@
+//! The step-to-step feedback's gain, designed offline (the gap-crossing
+//! issue's item 1): a discrete LQR on the apex map's finite-difference
+//! Jacobians at the u1 fixed point x*,
+//! `x_{k+1} - x* = A (x_k - x*) + B du_k`, `du = K (x - x*)` with
+//! `K = -(R + B^T P B)^-1 B^T P A` and P the Riccati equation's fixed point.
+//! The firmware applies it at each apex ([`canid_firmware::feedback`]).
+//!
+//! The state is weighted by the mesh's sigma (eq. 1's scaling: `Q =
+//! diag(1 / sigma^2)`), the three controller parameters (deg) by
+//! `effort` each.
+
+use canid_firmware::feedback::ApexFeedback;
+use canid_firmware::FirmwareConfig;
+use canid_host_sim::{apex_map, ApexState, Model, SimConfig};
+use canid_shared::{ControllerId, ModelParams, APEX_DIM};
+use nalgebra::{SMatrix, SVector};
+use serde::Serialize;
+
+type StateMatrix = SMatrix<f64, APEX_DIM, APEX_DIM>;
+type InputMatrix = SMatrix<f64, APEX_DIM, 3>;
+
+/// Relative finite-difference step of the state (as the limit-cycle
+/// search's: the map through the codec is flat below the bus's quanta).
+const STATE_STEP: f64 = 1e-2;
+/// Finite-difference step of the controller parameters, deg.
+const INPUT_STEP: f64 = 0.5;
+
+/// The designed law and what it was designed from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Design {
+    /// The gain K (deg per SI unit), rows rear touchdown, front touchdown,
+    /// force angle.
+    pub gain: [[f32; APEX_DIM]; 3],
+    /// The correction limit, deg.
+    pub limit_deg: f32,
+    /// The input weight (per deg^2; the state's is 1 per sigma^2).
+    pub effort: f64,
+    /// |eigenvalues| of A, descending: u1 on its own.
+    pub open_loop_eigenvalue_abs: Vec<f64>,
+    /// |eigenvalues| of A + B K, descending: under the feedback.
+    pub closed_loop_eigenvalue_abs: Vec<f64>,
+}
+
+impl Design {
+    /// The firmware's law at `fixed_point`.
+    pub fn law(&self, fixed_point: &ApexState) -> ApexFeedback {
+        ApexFeedback {
+            reference: fixed_point.to_vector().map(|v| v as f32),
+            gain: self.gain,
+            limit: [self.limit_deg; 3],
+        }
+    }
+}
+
+/// The law that corrects the step from `start` by exactly `du` (deg): a
+/// gain on one component, with the reference 1 below the start's value.
+fn constant_offset(start: &ApexState, du: [f64; 3]) -> ApexFeedback {
+    const COMPONENT: usize = 13; // x1_dot, about 2 m/s: well away from 0
+    let mut reference = start.to_vector().map(|v| v as f32);
+    reference[COMPONENT] -= 1.0;
+    let mut gain = [[0.0; APEX_DIM]; 3];
+    for (row, d) in gain.iter_mut().zip(du) {
+        row[COMPONENT] = d as f32;
+    }
+    ApexFeedback {
+        reference,
+        gain,
+        limit: [90.0; 3],
+    }
+}
+
+fn step(
+    model: &Model,
+    config: &SimConfig,
+    firmware: &FirmwareConfig,
+    x: &[f64; APEX_DIM],
+) -> Result<[f64; APEX_DIM], String> {
+    apex_map(
+        model,
+        config,
+        firmware,
+        ControllerId::PRIMARY,
+        &ApexState::from_vector(x),
+    )
+    .map(|s| s.end_apex().to_vector())
+    .map_err(|f| f.to_string())
+}
+
+/// A and B of the u1 apex map at `fixed_point`, by central differences on
+/// the reference integrator.
+pub fn jacobians(fixed_point: &ApexState) -> Result<(StateMatrix, InputMatrix), String> {
+    let model = Model::new(ModelParams::CANID);
+    let config = SimConfig::reference();
+    let plain = FirmwareConfig::default();
+    let x = fixed_point.to_vector();
+    let mut a = StateMatrix::zeros();
+    for c in 0..APEX_DIM {
+        let h = STATE_STEP * x[c].abs().max(1.0);
+        let (mut xp, mut xm) = (x, x);
+        xp[c] += h;
+        xm[c] -= h;
+        let (fp, fm) = (
+            step(&model, &config, &plain, &xp)?,
+            step(&model, &config, &plain, &xm)?,
+        );
+        for r in 0..APEX_DIM {
+            a[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
+        }
+    }
+    let mut b = InputMatrix::zeros();
+    for c in 0..3 {
+        let mut du = [0.0; 3];
+        du[c] = INPUT_STEP;
+        let plus = FirmwareConfig {
+            feedback: Some(constant_offset(fixed_point, du)),
+            ..plain
+        };
+        du[c] = -INPUT_STEP;
+        let minus = FirmwareConfig {
+            feedback: Some(constant_offset(fixed_point, du)),
+            ..plain
+        };
+        let (fp, fm) = (
+            step(&model, &config, &plus, &x)?,
+            step(&model, &config, &minus, &x)?,
+        );
+        for r in 0..APEX_DIM {
+            b[(r, c)] = (fp[r] - fm[r]) / (2.0 * INPUT_STEP);
+        }
+    }
+    Ok((a, b))
+}
+
+fn eigenvalue_abs(m: &StateMatrix) -> Vec<f64> {
+    let mut v: Vec<f64> = m.complex_eigenvalues().iter().map(|l| l.norm()).collect();
+    v.sort_by(|p, q| q.total_cmp(p));
+    v
+}
+
+/// The discrete LQR gain for `(a, b)` with state weights `1 / sigma^2` and
+/// input weight `effort`; `None` when the Riccati iteration does not settle.
+pub fn lqr(
+    a: &StateMatrix,
+    b: &InputMatrix,
+    sigma: &[f64; APEX_DIM],
+    effort: f64,
+) -> Option<SMatrix<f64, 3, APEX_DIM>> {
+    let q = StateMatrix::from_diagonal(&SVector::from_fn(|i, _| 1.0 / (sigma[i] * sigma[i])));
+    let r = SMatrix::<f64, 3, 3>::identity() * effort;
+    let mut p = q;
+    for _ in 0..10_000 {
+        let btpa = b.transpose() * p * a;
+        let gain = (r + b.transpose() * p * b).try_inverse()? * btpa;
+        let next = q + a.transpose() * p * a - btpa.transpose() * gain;
+        let change = (next - p).abs().max() / next.abs().max().max(1e-300);
+        p = next;
+        if change < 1e-12 {
+            let btpa = b.transpose() * p * a;
+            return Some(-(r + b.transpose() * p * b).try_inverse()? * btpa);
+        }
+    }
+    None
+}
+
+/// The design at `fixed_point`.
+pub fn design(
+    fixed_point: &ApexState,
+    sigma: &[f64; APEX_DIM],
+    effort: f64,
+    limit_deg: f32,
+) -> Result<Design, String> {
+    let (a, b) = jacobians(fixed_point)?;
+    let k = lqr(&a, &b, sigma, effort).ok_or("the Riccati iteration did not settle")?;
+    let closed = a + b * k;
+    Ok(Design {
+        gain: core::array::from_fn(|r| core::array::from_fn(|c| k[(r, c)] as f32)),
+        limit_deg,
+        effort,
+        open_loop_eigenvalue_abs: eigenvalue_abs(&a),
+        closed_loop_eigenvalue_abs: eigenvalue_abs(&closed),
+    })
+}

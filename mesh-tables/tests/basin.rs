@@ -1,0 +1,72 @@
+//! The primary gait's basin (`basin`): what u1 carries through 20 steps,
+//! with and without the step-to-step apex feedback.
+
+// Test helpers outside #[test] functions may panic: that is a test failure.
+#![allow(clippy::expect_used)]
+
+use canid_firmware::FirmwareConfig;
+use canid_mesh_tables::apex_feedback::design;
+use canid_mesh_tables::basin::{measure, Basin, DIRECTIONS};
+use canid_shared::mesh_table::MeshTable;
+use canid_shared::ControllerSet;
+
+const TABLE: &[u8] = include_bytes!("../tables/canid8.mesh");
+
+fn fallen(outcomes: &[canid_mesh_tables::basin::Outcome]) -> Vec<String> {
+    outcomes
+        .iter()
+        .filter(|o| o.valid_start && !o.stood)
+        .map(|o| o.start.clone())
+        .collect()
+}
+
+#[test]
+fn u1_carries_every_perturbation_and_every_pair_but_fl10_then_fl5_back() {
+    let table = MeshTable::parse(TABLE).expect("committed table");
+    let fixed_point = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let plain = measure(
+        &FirmwareConfig::default(),
+        &table,
+        &fixed_point,
+        ControllerSet::Extended,
+        2,
+    );
+    // Every valid perturbed start stands, to the largest amount tried.
+    assert_eq!(fallen(&plain.perturbations), Vec::<String>::new());
+    for d in &DIRECTIONS {
+        let largest = d.amounts.last().copied().unwrap_or(0.0);
+        assert_eq!(plain.largest_stood(d), largest, "{}", d.name);
+    }
+    // Some starts are no starts (a toe below the ground), and are said so.
+    assert!(plain.perturbations.iter().any(|o| !o.valid_start));
+    // The one pair that falls: the front touchdown angle 10 deg forward,
+    // then 5 deg back (15 deg in one step); the body lands on the ground.
+    assert_eq!(fallen(&plain.of_length(2)), ["fl+10,fl-5"]);
+    assert_eq!(fallen(&plain.of_length(1)), Vec::<String>::new());
+
+    // Under the LQR feedback, the slowest mode is faster and more of the
+    // pairs end within d_thr of the fixed point; the same pair falls.
+    let sigma = table.header().sigma.map(f64::from);
+    let law = design(&fixed_point, &sigma, 1.0, 5.0).expect("designs");
+    assert!(
+        law.closed_loop_eigenvalue_abs[0] < 0.8 * law.open_loop_eigenvalue_abs[0],
+        "{:?} against {:?}",
+        law.closed_loop_eigenvalue_abs,
+        law.open_loop_eigenvalue_abs
+    );
+    let with_feedback = measure(
+        &FirmwareConfig {
+            feedback: Some(law.law(&fixed_point)),
+            ..FirmwareConfig::default()
+        },
+        &table,
+        &fixed_point,
+        ControllerSet::Extended,
+        2,
+    );
+    let (stood, back) = Basin::counts(&with_feedback.of_length(2));
+    let (plain_stood, plain_back) = Basin::counts(&plain.of_length(2));
+    assert_eq!(stood, plain_stood);
+    assert!(back > plain_back, "{back} against {plain_back}");
+    assert_eq!(fallen(&with_feedback.of_length(2)), ["fl+10,fl-5"]);
+}
