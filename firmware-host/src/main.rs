@@ -48,21 +48,26 @@ struct Cli {
     #[arg(long, value_enum, default_value_t = Timing::Lockstep)]
     timing: Timing,
     /// Controllers for the first steps, comma separated (as `bound --plan`,
-    /// at most 65).
+    /// at most 65); u1 afterwards. The firmware then does not plan, as
+    /// `bound --plan` in-process.
     #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
     plan: Vec<ControllerId>,
     /// The mesh table to plan with when the terrain sensor reports a gap.
-    #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
+    #[arg(
+        long,
+        default_value = "mesh-tables/tables/canid8.mesh",
+        conflicts_with = "plan"
+    )]
     mesh: PathBuf,
     /// Run without a mesh table (no planning, u1 throughout).
     #[arg(long, conflicts_with = "mesh")]
     no_mesh: bool,
     /// Plan once per gap instead of at every apex.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "plan")]
     open_loop: bool,
     /// The planner's search memory, nodes (256 .. 16384, a power of two):
     /// 16384 as on a host, 2048 as the board's.
-    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes)]
+    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes, conflicts_with = "plan")]
     planner_nodes: PlannerCapacity,
     /// Real time slowed down by this factor (0 < S <= 1), as the
     /// simulator's `--time-scale`: the firmware's clock runs at S times the
@@ -88,7 +93,7 @@ fn parse_seconds(s: &str) -> Result<f64, String> {
 }
 
 fn run(cli: Cli) -> Result<(), String> {
-    let navigator = if cli.no_mesh {
+    let navigator = if cli.no_mesh || !cli.plan.is_empty() {
         None
     } else {
         let bytes = read_table_file(&cli.mesh).map_err(|e| {
@@ -136,7 +141,9 @@ fn run(cli: Cli) -> Result<(), String> {
         "canid-firmware: on {} ({:?}), {}",
         cli.can,
         cli.timing,
-        if cli.no_mesh {
+        if !cli.plan.is_empty() {
+            "running --plan (no planning)"
+        } else if cli.no_mesh {
             "no mesh"
         } else {
             "planning with the mesh"

@@ -38,6 +38,8 @@ fn bad_arguments_exit_with_status_2() {
         vec!["--can", "vcan0", "--plan", "warp"],
         vec!["--can", "vcan0", "--time-scale", "0"],
         vec!["--plan", "u1"],
+        vec!["--can", "vcan0", "--plan", "u1", "--open-loop"],
+        vec!["--can", "vcan0", "--plan", "u1", "--mesh", "x.mesh"],
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_canid-firmware"))
             .args(&args)

@@ -15,8 +15,9 @@
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
 //! paper's planner) may find a riskier plan: that beats walking into the
 //! gap under u1. Where the navigator steers back after a gap, such a plan
-//! ends with the step that takes the rear hip past the last far edge: its
-//! goal is not verified, and its steps beyond the crossing are not needed.
+//! ends with the step that takes the rear hip past the far edge of the
+//! last gap it crosses: its goal is not verified, and its steps beyond the
+//! crossing are not needed.
 
 use crate::planner::{
     GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, MAX_GAPS, MAX_PLAN_STEPS,

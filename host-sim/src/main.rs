@@ -72,19 +72,20 @@ struct ReplayArgs {
     #[arg(long)]
     commands: Option<PathBuf>,
     /// The mesh table the recording's firmware planned with.
-    #[arg(long, default_value = DEFAULT_MESH)]
+    #[arg(long, default_value = DEFAULT_MESH, conflicts_with = "plan")]
     mesh: PathBuf,
     /// The recording's firmware had no mesh table.
     #[arg(long, conflicts_with = "mesh")]
     no_mesh: bool,
     /// The recording planned once per gap (`--open-loop`).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "plan")]
     open_loop: bool,
-    /// The recording's `--plan`.
+    /// The recording's `--plan` (its firmware did not plan, as `bound
+    /// --plan`).
     #[arg(long, value_delimiter = ',', value_parser = parse_controller)]
     plan: Vec<ControllerId>,
     /// The recording's planner search memory, nodes.
-    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes)]
+    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes, conflicts_with = "plan")]
     planner_nodes: PlannerCapacity,
     /// The firmware's clock: lockstep (sensor cycles served: `bound`
     /// in-process or `--timing lockstep`) or log (the log's stamps with the
@@ -109,7 +110,8 @@ fn replay(a: ReplayArgs) -> Result<Outcome, SimError> {
             SCHEDULE_CAPACITY + 1
         ));
     }
-    let navigator = if a.no_mesh {
+    // With --plan the recording's firmware did not plan (bound --plan).
+    let navigator = if a.no_mesh || !a.plan.is_empty() {
         None
     } else {
         Some(navigator_with(
@@ -180,7 +182,7 @@ struct BoundArgs {
     /// The firmware planner's search memory, nodes (256 .. 16384, a power
     /// of two): 16384 as the host firmware, 2048 as the board's. In-process
     /// only.
-    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes, conflicts_with = "can")]
+    #[arg(long, default_value = "16384", value_parser = parse_planner_nodes, conflicts_with_all = ["can", "plan"])]
     planner_nodes: PlannerCapacity,
     /// Run the firmware as another process over this SocketCAN interface
     /// (start `canid-firmware --can IFACE` first) instead of in-process.
@@ -402,7 +404,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     if !no_animation {
         files = files.with_animation()?;
     }
-    let title = run_title(&gaps, open_loop, can.is_some());
+    let title = run_title(&gaps, open_loop, can.is_some() || !plan.is_empty());
     let mut cl = ClosedLoop::with_link(
         model.clone(),
         terrain.clone(),

@@ -6,12 +6,14 @@
 //! The firmware applies it at each apex ([`canid_firmware::feedback`]).
 //!
 //! The state is weighted by the mesh's sigma (eq. 1's scaling: `Q =
-//! diag(1 / sigma^2)`), the three controller parameters (deg) by
-//! `effort` each.
+//! diag(1 / sigma^2)`, sigma from the paper set's random walks under the
+//! plain firmware, the committed tables' sigma), the three controller
+//! parameters (deg) by `effort` each.
 
+use crate::limit_cycle::{eigenvalue_abs, MapContext};
 use canid_firmware::feedback::ApexFeedback;
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{apex_map, ApexState, Model, SimConfig};
+use canid_host_sim::{ApexState, Model, SimConfig};
 use canid_shared::{ControllerId, ModelParams, APEX_DIM};
 use nalgebra::{SMatrix, SVector};
 use serde::Serialize;
@@ -19,8 +21,8 @@ use serde::Serialize;
 type StateMatrix = SMatrix<f64, APEX_DIM, APEX_DIM>;
 type InputMatrix = SMatrix<f64, APEX_DIM, 3>;
 
-/// Relative finite-difference step of the state (as the limit-cycle
-/// search's: the map through the codec is flat below the bus's quanta).
+/// Relative finite-difference step of the state (the limit-cycle search's:
+/// the map through the codec is flat below the bus's quanta).
 const STATE_STEP: f64 = 1e-2;
 /// Finite-difference step of the controller parameters, deg.
 const INPUT_STEP: f64 = 0.5;
@@ -55,7 +57,8 @@ impl Design {
 /// The law that corrects the step from `start` by exactly `du` (deg): a
 /// gain on one component, with the reference 1 below the start's value.
 fn constant_offset(start: &ApexState, du: [f64; 3]) -> ApexFeedback {
-    const COMPONENT: usize = 13; // x1_dot, about 2 m/s: well away from 0
+    // x1_dot: any component works (the reference sits 1 below the start's).
+    const COMPONENT: usize = 13;
     let mut reference = start.to_vector().map(|v| v as f32);
     reference[COMPONENT] -= 1.0;
     let mut gain = [[0.0; APEX_DIM]; 3];
@@ -69,72 +72,50 @@ fn constant_offset(start: &ApexState, du: [f64; 3]) -> ApexFeedback {
     }
 }
 
-fn step(
-    model: &Model,
-    config: &SimConfig,
-    firmware: &FirmwareConfig,
-    x: &[f64; APEX_DIM],
-) -> Result<[f64; APEX_DIM], String> {
-    apex_map(
-        model,
-        config,
-        firmware,
-        ControllerId::PRIMARY,
-        &ApexState::from_vector(x),
-    )
-    .map(|s| s.end_apex().to_vector())
-    .map_err(|f| f.to_string())
-}
-
 /// A and B of the u1 apex map at `fixed_point`, by central differences on
 /// the reference integrator.
 pub fn jacobians(fixed_point: &ApexState) -> Result<(StateMatrix, InputMatrix), String> {
     let model = Model::new(ModelParams::CANID);
     let config = SimConfig::reference();
     let plain = FirmwareConfig::default();
-    let x = fixed_point.to_vector();
-    let mut a = StateMatrix::zeros();
-    for c in 0..APEX_DIM {
-        let h = STATE_STEP * x[c].abs().max(1.0);
-        let (mut xp, mut xm) = (x, x);
-        xp[c] += h;
-        xm[c] -= h;
-        let (fp, fm) = (
-            step(&model, &config, &plain, &xp)?,
-            step(&model, &config, &plain, &xm)?,
-        );
-        for r in 0..APEX_DIM {
-            a[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
+    fn map<'a>(
+        model: &'a Model,
+        config: &'a SimConfig,
+        firmware: &'a FirmwareConfig,
+    ) -> MapContext<'a> {
+        MapContext {
+            model,
+            config,
+            firmware,
+            controller: ControllerId::PRIMARY,
         }
     }
+    let x = fixed_point.to_vector();
+    let a = map(&model, &config, &plain)
+        .jacobian(&x, STATE_STEP)
+        .map_err(|f| f.to_string())?;
     let mut b = InputMatrix::zeros();
     for c in 0..3 {
-        let mut du = [0.0; 3];
-        du[c] = INPUT_STEP;
-        let plus = FirmwareConfig {
-            feedback: Some(constant_offset(fixed_point, du)),
-            ..plain
+        let offset = |sign: f64| {
+            let mut du = [0.0; 3];
+            du[c] = sign * INPUT_STEP;
+            FirmwareConfig {
+                feedback: Some(constant_offset(fixed_point, du)),
+                ..plain
+            }
         };
-        du[c] = -INPUT_STEP;
-        let minus = FirmwareConfig {
-            feedback: Some(constant_offset(fixed_point, du)),
-            ..plain
-        };
-        let (fp, fm) = (
-            step(&model, &config, &plus, &x)?,
-            step(&model, &config, &minus, &x)?,
-        );
+        let (plus, minus) = (offset(1.0), offset(-1.0));
+        let fp = map(&model, &config, &plus)
+            .map(&x)
+            .map_err(|f| f.to_string())?;
+        let fm = map(&model, &config, &minus)
+            .map(&x)
+            .map_err(|f| f.to_string())?;
         for r in 0..APEX_DIM {
             b[(r, c)] = (fp[r] - fm[r]) / (2.0 * INPUT_STEP);
         }
     }
     Ok((a, b))
-}
-
-fn eigenvalue_abs(m: &StateMatrix) -> Vec<f64> {
-    let mut v: Vec<f64> = m.complex_eigenvalues().iter().map(|l| l.norm()).collect();
-    v.sort_by(|p, q| q.total_cmp(p));
-    v
 }
 
 /// The discrete LQR gain for `(a, b)` with state weights `1 / sigma^2` and
@@ -171,7 +152,7 @@ pub fn design(
 ) -> Result<Design, String> {
     let (a, b) = jacobians(fixed_point)?;
     let k = lqr(&a, &b, sigma, effort).ok_or("the Riccati iteration did not settle")?;
-    let closed = a + b * k;
+    let closed: StateMatrix = a + b * k;
     Ok(Design {
         gain: core::array::from_fn(|r| core::array::from_fn(|c| k[(r, c)] as f32)),
         limit_deg,
@@ -179,4 +160,32 @@ pub fn design(
         open_loop_eigenvalue_abs: eigenvalue_abs(&a),
         closed_loop_eigenvalue_abs: eigenvalue_abs(&closed),
     })
+}
+
+/// The sigma the design weights the state by: the random walks of the
+/// mesh's scaling (the paper set's controllers) under the plain firmware,
+/// as in the committed tables' headers.
+pub fn design_sigma(fixed_point: &ApexState) -> [f64; APEX_DIM] {
+    let ctx = crate::mesh::canid8::StepContext {
+        model: Model::new(ModelParams::CANID),
+        config: SimConfig::default(),
+        firmware: FirmwareConfig::default(),
+        controllers: canid_shared::ControllerSet::Paper,
+    };
+    crate::mesh::canid8::reachable_scaling(&ctx, fixed_point).1
+}
+
+/// The firmware under the feedback designed with `effort` and `limit_deg`
+/// at `fixed_point`, and the design.
+pub fn firmware_with_feedback(
+    fixed_point: &ApexState,
+    effort: f64,
+    limit_deg: f32,
+) -> Result<(FirmwareConfig, Design), String> {
+    let d = design(fixed_point, &design_sigma(fixed_point), effort, limit_deg)?;
+    let firmware = FirmwareConfig {
+        feedback: Some(d.law(fixed_point)),
+        ..FirmwareConfig::default()
+    };
+    Ok((firmware, d))
 }

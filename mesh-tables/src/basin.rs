@@ -122,8 +122,9 @@ impl Basin {
             .collect()
     }
 
-    /// The largest amount of `direction` up to which every amount stood
-    /// with both signs (0 when the smallest did not).
+    /// The largest amount of `direction` up to which every amount was run
+    /// and stood with both signs (0 when the smallest did not); an amount
+    /// with a start that was no start ends it.
     pub fn largest_stood(&self, direction: &Direction) -> f64 {
         let of = self.in_direction(direction.name);
         direction
@@ -132,7 +133,7 @@ impl Basin {
             .take_while(|&&a| {
                 of.iter()
                     .filter(|o| o.perturbation.is_some_and(|(_, x)| x.abs() == a))
-                    .all(|o| o.stood || !o.valid_start)
+                    .all(|o| o.stood && o.valid_start)
             })
             .last()
             .copied()

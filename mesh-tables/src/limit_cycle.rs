@@ -25,7 +25,8 @@ use canid_shared::ControllerId;
 use nalgebra::SMatrix;
 use serde::Serialize;
 
-type Jacobian = SMatrix<f64, APEX_DIM, APEX_DIM>;
+/// The apex map's Jacobian dP/dx.
+pub(crate) type Jacobian = SMatrix<f64, APEX_DIM, APEX_DIM>;
 
 /// Newton-Raphson settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,11 +85,13 @@ pub struct LimitCycle {
     pub failure: Option<String>,
 }
 
-struct MapContext<'a> {
-    model: &'a Model,
-    config: &'a SimConfig,
-    firmware: &'a FirmwareConfig,
-    controller: ControllerId,
+/// One controller's apex map in one closed loop (also the apex feedback
+/// design's, `crate::apex_feedback`).
+pub(crate) struct MapContext<'a> {
+    pub(crate) model: &'a Model,
+    pub(crate) config: &'a SimConfig,
+    pub(crate) firmware: &'a FirmwareConfig,
+    pub(crate) controller: ControllerId,
 }
 
 impl MapContext<'_> {
@@ -102,11 +105,13 @@ impl MapContext<'_> {
         )
     }
 
-    fn map(&self, x: &[f64; APEX_DIM]) -> Result<[f64; APEX_DIM], Failure> {
+    /// The next apex from `x`.
+    pub(crate) fn map(&self, x: &[f64; APEX_DIM]) -> Result<[f64; APEX_DIM], Failure> {
         Ok(self.step(x)?.end_apex().to_vector())
     }
 
-    fn jacobian(&self, x: &[f64; APEX_DIM], rel: f64) -> Result<Jacobian, Failure> {
+    /// dP/dx at `x` by central differences of relative step `rel`.
+    pub(crate) fn jacobian(&self, x: &[f64; APEX_DIM], rel: f64) -> Result<Jacobian, Failure> {
         let mut j = Jacobian::zeros();
         for c in 0..APEX_DIM {
             let h = rel * x[c].abs().max(1.0);
@@ -121,6 +126,13 @@ impl MapContext<'_> {
         }
         Ok(j)
     }
+}
+
+/// |eigenvalues| of `j`, descending.
+pub(crate) fn eigenvalue_abs(j: &Jacobian) -> Vec<f64> {
+    let mut v: Vec<f64> = j.complex_eigenvalues().iter().map(|c| c.norm()).collect();
+    v.sort_by(|a, b| b.total_cmp(a));
+    v
 }
 
 fn max_abs(v: &[f64; APEX_DIM]) -> f64 {
@@ -204,11 +216,10 @@ pub fn find_limit_cycle(
     };
     let _ = last_jacobian;
     // Eigenvalues mean stability only at a fixed point.
-    let mut eigenvalue_abs: Vec<f64> = jacobian
+    let eigenvalue_abs: Vec<f64> = jacobian
         .filter(|_| converged)
-        .map(|j| j.complex_eigenvalues().iter().map(|c| c.norm()).collect())
+        .map(|j| eigenvalue_abs(&j))
         .unwrap_or_default();
-    eigenvalue_abs.sort_by(|a, b| b.total_cmp(a));
     let u = controller.controller();
     let (flight_velocity_mps, step_length_m, period_s) = match &step {
         Ok(s) => (com_velocity(model, &s.end)[0], s.hip_advance(), s.period()),

@@ -74,6 +74,13 @@ enum Command {
         /// IV-D) or `extended` (those and fl+10).
         #[arg(long, default_value = "extended", value_parser = parse_controller_set)]
         controller_set: ControllerSet,
+        /// 8-DOF, an experiment: mesh under the step-to-step apex feedback
+        /// designed with this effort weight (as `basin --feedback
+        /// --effort`). The table does not hold the gain: sweep it with the
+        /// same --feedback-effort. Needs --out (the committed tables are
+        /// the plain firmware's).
+        #[arg(long, value_parser = parse_effort, requires = "out")]
+        feedback_effort: Option<f64>,
     },
     /// What a controller set can cross at all: every sequence of up to
     /// --depth controllers, then u1, simulated exactly from the u1 apex (no
@@ -110,10 +117,10 @@ enum Command {
         feedback: bool,
         /// The feedback design's weight on each controller parameter, per
         /// deg^2 (the state's is 1 per sigma^2 of the mesh).
-        #[arg(long, default_value_t = 1.0, value_parser = parse_effort)]
+        #[arg(long, default_value_t = 1.0, value_parser = parse_effort, requires = "feedback")]
         effort: f64,
         /// The feedback's correction limit, deg.
-        #[arg(long, default_value_t = 5.0, value_parser = parse_limit_deg)]
+        #[arg(long, default_value_t = 5.0, value_parser = parse_limit_deg, requires = "feedback")]
         limit_deg: f64,
         /// The controllers of the sequences: `paper` or `extended`.
         #[arg(long, default_value = "extended", value_parser = parse_controller_set)]
@@ -181,6 +188,12 @@ enum Command {
         /// two): 16384 as the host firmware, 2048 as the board's.
         #[arg(long, default_value = "16384", value_parser = canid_firmware::host::parse_planner_nodes)]
         planner_nodes: canid_firmware::capacity::PlannerCapacity,
+        /// 8-DOF, an experiment: run the firmware under the step-to-step
+        /// apex feedback designed with this effort weight (for a table
+        /// made with `mesh --feedback-effort` and the same weight). Needs
+        /// --out and --mesh (the committed sweeps are the plain firmware's).
+        #[arg(long, value_parser = parse_effort, conflicts_with = "animate", requires_all = ["out", "mesh"])]
+        feedback_effort: Option<f64>,
         /// Instead of the grid, run only this case (repeatable) and write
         /// the animation of each of its runs, as bound's bound.gif, to
         /// --animation-dir: gap-X_NEAR-WIDTH-open-loop.gif (when A*
@@ -367,6 +380,9 @@ struct SweepSummary {
     /// The mesh's controllers: "paper" or "extended".
     controllers: &'static str,
     planner_nodes: usize,
+    /// The apex feedback's effort weight, when the runs were under it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    feedback_effort: Option<f64>,
     cases: usize,
     planned: usize,
     open_loop_success: usize,
@@ -392,9 +408,14 @@ fn sweep(
     mesh: PathBuf,
     step: f64,
     limit_cycles: PathBuf,
-    planner: canid_mesh_tables::sweep::SweepPlanner,
+    mut planner: canid_mesh_tables::sweep::SweepPlanner,
     off_grid: Option<(usize, u64)>,
+    feedback_effort: Option<f64>,
 ) -> Result<(), MeshToolError> {
+    if let Some(effort) = feedback_effort {
+        let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
+        planner.firmware = feedback_firmware(&start, effort)?;
+    }
     let paper_planner = planner.policy.config == canid_firmware::PlannerConfig::paper();
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
@@ -418,6 +439,7 @@ fn sweep(
         planner: if paper_planner { "paper" } else { "risk-aware" },
         controllers,
         planner_nodes: planner.capacity.nodes(),
+        feedback_effort,
         cases: results.len(),
         planned: planned.len(),
         open_loop_success: results.iter().filter(|c| ok(&c.open_loop)).count(),
@@ -525,11 +547,14 @@ fn basin(args: &BasinArgs) -> Result<(), MeshToolError> {
     let table = canid_host_sim::files::load_table(&args.mesh)?;
     let fixed_point = canid_host_sim::cycles::load_fixed_point(&args.limit_cycles, "u1")?;
     let t0 = std::time::Instant::now();
-    let design = match args.feedback {
+    let (firmware, design) = match args.feedback {
         Some((effort, limit)) => {
-            let sigma = table.header().sigma.map(f64::from);
-            let d = canid_mesh_tables::apex_feedback::design(&fixed_point, &sigma, effort, limit)
-                .map_err(MeshToolError::FeedbackDesign)?;
+            let (firmware, d) = canid_mesh_tables::apex_feedback::firmware_with_feedback(
+                &fixed_point,
+                effort,
+                limit,
+            )
+            .map_err(MeshToolError::FeedbackDesign)?;
             let top = |v: &[f64]| {
                 v.iter()
                     .take(3)
@@ -542,13 +567,9 @@ fn basin(args: &BasinArgs) -> Result<(), MeshToolError> {
                 top(&d.open_loop_eigenvalue_abs),
                 top(&d.closed_loop_eigenvalue_abs)
             );
-            Some(d)
+            (firmware, Some(d))
         }
-        None => None,
-    };
-    let firmware = canid_firmware::FirmwareConfig {
-        feedback: design.as_ref().map(|d| d.law(&fixed_point)),
-        ..canid_firmware::FirmwareConfig::default()
+        None => (canid_firmware::FirmwareConfig::default(), None),
     };
     let report = measure(&firmware, &table, &fixed_point, args.set, 3);
     canid_host_sim::say!(
@@ -713,6 +734,7 @@ fn mesh(
     max_nodes: usize,
     samples: usize,
     controllers: ControllerSet,
+    feedback_effort: Option<f64>,
 ) -> Result<(), MeshToolError> {
     use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
     use canid_mesh_tables::mesh::generate;
@@ -720,10 +742,14 @@ fn mesh(
         sample_transitions, verify_goals, GOAL_RADIUS, GOAL_STEPS,
     };
     let seed = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
+    let firmware = match feedback_effort {
+        Some(effort) => feedback_firmware(&seed, effort)?,
+        None => FirmwareConfig::default(),
+    };
     let ctx = StepContext {
         model: Model::new(ModelParams::CANID),
         config: SimConfig::default(),
-        firmware: FirmwareConfig::default(),
+        firmware,
         controllers,
     };
     let start = std::time::Instant::now();
@@ -843,6 +869,18 @@ fn mesh(
 fn run(cli: Cli) -> Result<(), MeshToolError> {
     match cli.command {
         Command::Mesh {
+            model: ModelKind::FourDof,
+            feedback_effort: Some(_),
+            ..
+        }
+        | Command::Sweep {
+            model: ModelKind::FourDof,
+            feedback_effort: Some(_),
+            ..
+        } => Err(MeshToolError::Argument(
+            "--feedback-effort: the apex feedback is the 8-DOF firmware's".into(),
+        )),
+        Command::Mesh {
             model: ModelKind::EightDof,
             dthr,
             out,
@@ -851,6 +889,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             samples,
             controllers: _,
             controller_set,
+            feedback_effort,
         } => mesh(
             dthr.unwrap_or(default_dthr(controller_set)),
             out.unwrap_or_else(|| default_table(controller_set).into()),
@@ -858,6 +897,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             max_nodes.unwrap_or(65_000),
             samples,
             controller_set,
+            feedback_effort,
         ),
         Command::Mesh {
             model: ModelKind::FourDof,
@@ -945,6 +985,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             off_grid,
             seed,
             planner_nodes,
+            feedback_effort,
             ..
         } => sweep(
             out.unwrap_or_else(|| "results/sweep".into()),
@@ -953,6 +994,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             limit_cycles,
             canid_mesh_tables::sweep::SweepPlanner::new(paper_planner, !no_recovery, planner_nodes),
             off_grid.map(|n| (n as usize, seed)),
+            feedback_effort,
         ),
         Command::Controllers {
             model,
@@ -1154,6 +1196,23 @@ fn write_json(out: &Path, value: &impl serde::Serialize) -> Result<(), MeshToolE
     }
     let json = serde_json::to_string_pretty(value)?;
     write(out, json + "\n")
+}
+
+/// The firmware under the apex feedback of `effort` (limit 5 deg) at the
+/// u1 fixed point `seed`, said on the terminal.
+fn feedback_firmware(
+    seed: &canid_host_sim::ApexState,
+    effort: f64,
+) -> Result<FirmwareConfig, MeshToolError> {
+    let (firmware, design) =
+        canid_mesh_tables::apex_feedback::firmware_with_feedback(seed, effort, 5.0)
+            .map_err(MeshToolError::FeedbackDesign)?;
+    canid_host_sim::say!(
+        "under the apex feedback (effort {effort} per deg^2, limit 5 deg): largest |eigenvalue| {:.3}, u1 alone {:.3}",
+        design.closed_loop_eigenvalue_abs.first().copied().unwrap_or(0.0),
+        design.open_loop_eigenvalue_abs.first().copied().unwrap_or(0.0)
+    );
+    Ok(firmware)
 }
 
 fn parse_effort(s: &str) -> Result<f64, String> {

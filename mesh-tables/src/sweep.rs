@@ -96,6 +96,9 @@ pub struct SweepPlanner {
     pub policy: NavigatorPolicy,
     /// The planner's search capacity (the host's or the board's).
     pub capacity: PlannerCapacity,
+    /// The firmware the runs use (the plain one, or one under the apex
+    /// feedback).
+    pub firmware: FirmwareConfig,
 }
 
 impl SweepPlanner {
@@ -110,6 +113,7 @@ impl SweepPlanner {
         SweepPlanner {
             policy: NavigatorPolicy { recover, ..policy },
             capacity,
+            firmware: FirmwareConfig::default(),
         }
     }
 }
@@ -151,7 +155,7 @@ pub fn verify_logged(
         Model::new(ModelParams::CANID),
         terrain.clone(),
         SimConfig::default(),
-        &FirmwareConfig::default(),
+        &planner.firmware,
         start,
         ControllerId::PRIMARY,
     )

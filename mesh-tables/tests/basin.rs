@@ -5,7 +5,7 @@
 #![allow(clippy::expect_used)]
 
 use canid_firmware::FirmwareConfig;
-use canid_mesh_tables::apex_feedback::design;
+use canid_mesh_tables::apex_feedback::{design, design_sigma};
 use canid_mesh_tables::basin::{measure, Basin, DIRECTIONS};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::ControllerSet;
@@ -31,14 +31,27 @@ fn u1_carries_every_perturbation_and_every_pair_but_fl10_then_fl5_back() {
         ControllerSet::Extended,
         2,
     );
-    // Every valid perturbed start stands, to the largest amount tried.
+    // Every valid perturbed start stands, to the largest amount tried
+    // where every start is one.
     assert_eq!(fallen(&plain.perturbations), Vec::<String>::new());
     for d in &DIRECTIONS {
-        let largest = d.amounts.last().copied().unwrap_or(0.0);
-        assert_eq!(plain.largest_stood(d), largest, "{}", d.name);
+        let all_valid = plain.in_direction(d.name).iter().all(|o| o.valid_start);
+        let largest = plain.largest_stood(d);
+        if all_valid {
+            assert_eq!(Some(&largest), d.amounts.last(), "{}", d.name);
+        } else {
+            assert!(largest < d.amounts[d.amounts.len() - 1], "{}", d.name);
+        }
     }
-    // Some starts are no starts (a toe below the ground), and are said so.
-    assert!(plain.perturbations.iter().any(|o| !o.valid_start));
+    // Some starts are no starts (a toe below the ground: height -4 cm,
+    // pitch -0.1 rad and beyond), and are said so.
+    let not_run: Vec<_> = plain
+        .perturbations
+        .iter()
+        .filter(|o| !o.valid_start)
+        .map(|o| o.start.as_str())
+        .collect();
+    assert_eq!(not_run.len(), 4, "{not_run:?}");
     // The one pair that falls: the front touchdown angle 10 deg forward,
     // then 5 deg back (15 deg in one step); the body lands on the ground.
     assert_eq!(fallen(&plain.of_length(2)), ["fl+10,fl-5"]);
@@ -46,8 +59,7 @@ fn u1_carries_every_perturbation_and_every_pair_but_fl10_then_fl5_back() {
 
     // Under the LQR feedback, the slowest mode is faster and more of the
     // pairs end within d_thr of the fixed point; the same pair falls.
-    let sigma = table.header().sigma.map(f64::from);
-    let law = design(&fixed_point, &sigma, 1.0, 5.0).expect("designs");
+    let law = design(&fixed_point, &design_sigma(&fixed_point), 1.0, 5.0).expect("designs");
     assert!(
         law.closed_loop_eigenvalue_abs[0] < 0.8 * law.open_loop_eigenvalue_abs[0],
         "{:?} against {:?}",

@@ -48,6 +48,38 @@ fn bad_animate_arguments_exit_with_status_2_and_say_why() {
         ),
         (vec!["sweep", "--animation-dir", "x"], "--animate"),
         (vec!["sweep", "--animation-speed", "0.5"], "--animate"),
+        (vec!["sweep", "--feedback-effort", "0"], "above 0"),
+        (vec!["sweep", "--feedback-effort", "NaN"], "above 0"),
+        (
+            vec!["mesh", "--feedback-effort=-1", "--out", "x"],
+            "above 0",
+        ),
+        (vec!["mesh", "--feedback-effort", "x"], "not a number"),
+        (vec!["mesh", "--feedback-effort", "1"], "--out"),
+        (
+            vec!["sweep", "--feedback-effort", "1", "--out", "x"],
+            "--mesh",
+        ),
+        (
+            vec![
+                "mesh",
+                "--model",
+                "4dof",
+                "--feedback-effort",
+                "1",
+                "--out",
+                "x",
+            ],
+            "8-DOF",
+        ),
+        (vec!["basin", "--effort", "2"], "--feedback"),
+        (
+            vec!["sweep", "--feedback-effort", "1", "--animate", "1.0:0.3"],
+            "--animate",
+        ),
+        (vec!["basin", "--effort", "0"], "above 0"),
+        (vec!["basin", "--limit-deg", "45"], "at most 30"),
+        (vec!["basin", "--limit-deg", "inf"], "at most 30"),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
             .args(&args)
