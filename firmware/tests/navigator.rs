@@ -278,6 +278,32 @@ fn a_fallback_plan_ends_at_the_crossing_and_steering_back_takes_over() {
 }
 
 #[test]
+fn a_fallback_plan_across_the_first_of_two_gaps_ends_past_the_first() {
+    // No step crosses the second gap (2 m of it): the search falls back to
+    // the first gap alone, whose far edge the cut is measured against (the
+    // task's last far edge, 3.0 m, is never reached: nothing would be cut).
+    let bytes = table_bytes_with_long_step_failures(2);
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let mut nav: Navigator<'_, 256> =
+        Navigator::new(table, NavigatorPolicy::default(), PlanMode::OpenLoop);
+    let mut schedule = ControllerSchedule::new();
+    let gaps = GapTask::new(0.56, 0.69).then(Gap {
+        near_edge: 1.0,
+        far_edge: 3.0,
+    });
+    assert!(nav.at_apex(&numbered(gaps, 0.0, 0), &mut schedule));
+    assert_eq!(
+        (nav.stats.fallback_plans, nav.stats.first_gap_only_plans),
+        (1, 1)
+    );
+    let mut steps = Vec::new();
+    while !schedule.is_empty() {
+        steps.push(schedule.next_step().index());
+    }
+    assert_eq!(steps, [1]);
+}
+
+#[test]
 fn open_loop_plans_two_gaps_once_and_again_only_for_a_new_one() {
     let bytes = table_bytes();
     let mut nav = default_navigator(&bytes, PlanMode::OpenLoop);
