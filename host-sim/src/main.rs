@@ -404,7 +404,9 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     if !no_animation {
         files = files.with_animation()?;
     }
-    let title = run_title(&gaps, open_loop, can.is_some() || !plan.is_empty());
+    // The planner's mode is named only where this process plans.
+    let plans_here = can.is_none() && plan.is_empty();
+    let title = run_title(&gaps, open_loop, plans_here);
     let mut cl = ClosedLoop::with_link(
         model.clone(),
         terrain.clone(),
@@ -543,13 +545,14 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     }
 }
 
-/// The run's name on the animation's frames.
-fn run_title(gaps: &[(f64, f64)], open_loop: bool, can: bool) -> String {
+/// The run's name on the animation's frames (with the planning mode when
+/// `plans_here`).
+fn run_title(gaps: &[(f64, f64)], open_loop: bool, plans_here: bool) -> String {
     let mut title = String::from("canid bound");
     for (x_near, width) in gaps {
         title.push_str(&format!(", gap {x_near}:{width}"));
     }
-    if !gaps.is_empty() && !can {
+    if !gaps.is_empty() && plans_here {
         title.push_str(if open_loop {
             ", open loop"
         } else {
@@ -559,8 +562,8 @@ fn run_title(gaps: &[(f64, f64)], open_loop: bool, can: bool) -> String {
     title
 }
 
-/// Finishes the streamed files, draws the plot (of the plotted ticks and
-/// the steps within them) and the animation (of the same).
+/// Once the streamed files are written (at `paths`), draws the plot (of the
+/// plotted ticks and the steps within them) and the animation (of the same).
 fn write_outputs(
     files: &RunFiles,
     (csv_path, log_path): (PathBuf, PathBuf),

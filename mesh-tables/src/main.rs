@@ -119,8 +119,8 @@ enum Command {
         /// deg^2 (the state's is 1 per sigma^2 of the mesh).
         #[arg(long, default_value_t = 1.0, value_parser = parse_effort, requires = "feedback")]
         effort: f64,
-        /// The feedback's correction limit, deg.
-        #[arg(long, default_value_t = 5.0, value_parser = parse_limit_deg, requires = "feedback")]
+        /// The feedback's correction limit, deg (`mesh` and `sweep` use 5).
+        #[arg(long, default_value_t = FEEDBACK_LIMIT_DEG as f64, value_parser = parse_limit_deg, requires = "feedback")]
         limit_deg: f64,
         /// The controllers of the sequences: `paper` or `extended`.
         #[arg(long, default_value = "extended", value_parser = parse_controller_set)]
@@ -412,16 +412,15 @@ fn sweep(
     off_grid: Option<(usize, u64)>,
     feedback_effort: Option<f64>,
 ) -> Result<(), MeshToolError> {
-    if let Some(effort) = feedback_effort {
-        let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
-        planner.firmware = feedback_firmware(&start, effort)?;
-    }
     let paper_planner = planner.policy.config == canid_firmware::PlannerConfig::paper();
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
     let table = canid_host_sim::files::load_table(&mesh)?;
     let controllers = table.controller_set().name();
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
+    if let Some(effort) = feedback_effort {
+        planner.firmware = feedback_firmware(&start, effort, FEEDBACK_LIMIT_DEG)?.0;
+    }
     let cases = match off_grid {
         Some((n, seed)) => canid_mesh_tables::sweep::off_grid(seed, n, n / 3),
         None => grid(step),
@@ -549,24 +548,7 @@ fn basin(args: &BasinArgs) -> Result<(), MeshToolError> {
     let t0 = std::time::Instant::now();
     let (firmware, design) = match args.feedback {
         Some((effort, limit)) => {
-            let (firmware, d) = canid_mesh_tables::apex_feedback::firmware_with_feedback(
-                &fixed_point,
-                effort,
-                limit,
-            )
-            .map_err(MeshToolError::FeedbackDesign)?;
-            let top = |v: &[f64]| {
-                v.iter()
-                    .take(3)
-                    .map(|l| format!("{l:.3}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            };
-            canid_host_sim::say!(
-                "apex feedback (LQR, effort {effort} per deg^2, limit {limit} deg): largest |eigenvalues| {} on u1 alone, {} under the feedback",
-                top(&d.open_loop_eigenvalue_abs),
-                top(&d.closed_loop_eigenvalue_abs)
-            );
+            let (firmware, d) = feedback_firmware(&fixed_point, effort, limit)?;
             (firmware, Some(d))
         }
         None => (canid_firmware::FirmwareConfig::default(), None),
@@ -743,7 +725,7 @@ fn mesh(
     };
     let seed = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let firmware = match feedback_effort {
-        Some(effort) => feedback_firmware(&seed, effort)?,
+        Some(effort) => feedback_firmware(&seed, effort, FEEDBACK_LIMIT_DEG)?.0,
         None => FirmwareConfig::default(),
     };
     let ctx = StepContext {
@@ -1198,21 +1180,33 @@ fn write_json(out: &Path, value: &impl serde::Serialize) -> Result<(), MeshToolE
     write(out, json + "\n")
 }
 
-/// The firmware under the apex feedback of `effort` (limit 5 deg) at the
-/// u1 fixed point `seed`, said on the terminal.
+/// The apex feedback's correction limit in `mesh` and `sweep`, deg (the
+/// default of `basin --limit-deg`).
+const FEEDBACK_LIMIT_DEG: f32 = 5.0;
+
+/// The firmware under the apex feedback of `effort` and `limit` (deg) at
+/// the u1 fixed point `seed`, and its design, said on the terminal.
 fn feedback_firmware(
     seed: &canid_host_sim::ApexState,
     effort: f64,
-) -> Result<FirmwareConfig, MeshToolError> {
+    limit: f32,
+) -> Result<(FirmwareConfig, canid_mesh_tables::apex_feedback::Design), MeshToolError> {
     let (firmware, design) =
-        canid_mesh_tables::apex_feedback::firmware_with_feedback(seed, effort, 5.0)
+        canid_mesh_tables::apex_feedback::firmware_with_feedback(seed, effort, limit)
             .map_err(MeshToolError::FeedbackDesign)?;
+    let top = |v: &[f64]| {
+        v.iter()
+            .take(3)
+            .map(|l| format!("{l:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     canid_host_sim::say!(
-        "under the apex feedback (effort {effort} per deg^2, limit 5 deg): largest |eigenvalue| {:.3}, u1 alone {:.3}",
-        design.closed_loop_eigenvalue_abs.first().copied().unwrap_or(0.0),
-        design.open_loop_eigenvalue_abs.first().copied().unwrap_or(0.0)
+        "apex feedback (LQR, effort {effort} per deg^2, limit {limit} deg): largest |eigenvalues| {} on u1 alone, {} under the feedback",
+        top(&design.open_loop_eigenvalue_abs),
+        top(&design.closed_loop_eigenvalue_abs)
     );
-    Ok(firmware)
+    Ok((firmware, design))
 }
 
 fn parse_effort(s: &str) -> Result<f64, String> {
