@@ -20,13 +20,17 @@
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::apex::APEX_DIM;
 use canid_host_sim::closed_loop::{apex_map, com_velocity};
-use canid_host_sim::{ApexState, Failure, Model, SimConfig, StepRecord};
+use canid_host_sim::{ApexState, Failure, Leg, Model, SimConfig, StepRecord};
 use canid_shared::ControllerId;
 use nalgebra::SMatrix;
 use serde::Serialize;
 
 /// The apex map's Jacobian dP/dx.
 pub(crate) type Jacobian = SMatrix<f64, APEX_DIM, APEX_DIM>;
+
+/// How many iterates of the map itself are tried when Newton's step no
+/// longer lowers the residual (see [`find_limit_cycle`]).
+const POLISH_ITERATES: usize = 10;
 
 /// Newton-Raphson settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,24 +98,54 @@ pub(crate) struct MapContext<'a> {
     pub(crate) controller: ControllerId,
 }
 
+/// Why the apex map has no value at a state.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum MapError {
+    /// The robot fell.
+    Fell(Failure),
+    /// The next apex came without a touchdown of each leg: no stride. A
+    /// state with a toe in its dent and the COM about to turn over returns
+    /// to the section microseconds later, a trivial "fixed point" the
+    /// search found once (f-2, running backwards, period 0.8 us).
+    NotAStride,
+}
+
+impl core::fmt::Display for MapError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            MapError::Fell(failure) => write!(f, "{failure}"),
+            MapError::NotAStride => {
+                write!(f, "the next apex came without a touchdown of each leg")
+            }
+        }
+    }
+}
+
 impl MapContext<'_> {
-    fn step(&self, x: &[f64; APEX_DIM]) -> Result<StepRecord, Failure> {
-        apex_map(
+    fn step(&self, x: &[f64; APEX_DIM]) -> Result<StepRecord, MapError> {
+        let step = apex_map(
             self.model,
             self.config,
             self.firmware,
             self.controller,
             &ApexState::from_vector(x),
         )
+        .map_err(MapError::Fell)?;
+        let touched = |leg: Leg| step.footholds.iter().any(|e| e.leg == leg);
+        if touched(Leg::Rear) && touched(Leg::Front) {
+            Ok(step)
+        } else {
+            Err(MapError::NotAStride)
+        }
     }
 
     /// The next apex from `x`.
-    pub(crate) fn map(&self, x: &[f64; APEX_DIM]) -> Result<[f64; APEX_DIM], Failure> {
+    pub(crate) fn map(&self, x: &[f64; APEX_DIM]) -> Result<[f64; APEX_DIM], MapError> {
         Ok(self.step(x)?.end_apex().to_vector())
     }
 
     /// dP/dx at `x` by central differences of relative step `rel`.
-    pub(crate) fn jacobian(&self, x: &[f64; APEX_DIM], rel: f64) -> Result<Jacobian, Failure> {
+    pub(crate) fn jacobian(&self, x: &[f64; APEX_DIM], rel: f64) -> Result<Jacobian, MapError> {
         let mut j = Jacobian::zeros();
         for c in 0..APEX_DIM {
             let h = rel * x[c].abs().max(1.0);
@@ -203,6 +237,26 @@ pub fn find_limit_cycle(
             scale *= 0.5;
         }
         if !accepted {
+            // Newton has stalled on the map's quantization floor. A stable
+            // cycle's own map still draws the state about the fixed point
+            // (each iterate lands elsewhere in the floor's noise), so a few
+            // iterates may reach below the tolerance where the last Newton
+            // step did not: keep the first that lowers the residual and go
+            // on from there. An unstable cycle's iterates move away and are
+            // not taken.
+            let mut trial = fx;
+            for _ in 0..POLISH_ITERATES {
+                let Ok(p) = ctx.map(&trial) else { break };
+                let r = max_abs(&core::array::from_fn(|i| p[i] - trial[i]));
+                if r < residual {
+                    x = trial;
+                    accepted = true;
+                    break;
+                }
+                trial = p;
+            }
+        }
+        if !accepted {
             break;
         }
         iterations = it + 1;
@@ -285,4 +339,55 @@ pub fn settle_guess(
         a = apex_map(model, config, firmware, controller, &a)?.end_apex();
     }
     Ok(a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canid_shared::ModelParams;
+
+    /// The state the search once took for f-2's fixed point (running
+    /// backwards, the rear toe 2 mm deep in its dent, the COM turning over):
+    /// its "step" returns to the section in under a microsecond, without a
+    /// touchdown. The map refuses it; u1's fixed point maps to a stride.
+    #[test]
+    fn a_return_to_the_section_without_a_touchdown_of_each_leg_is_no_stride() {
+        let model = Model::new(ModelParams::CANID);
+        let (config, firmware) = (SimConfig::reference(), FirmwareConfig::default());
+        let map = |controller, x: &ApexState| {
+            MapContext {
+                model: &model,
+                config: &config,
+                firmware: &firmware,
+                controller,
+            }
+            .map(&x.to_vector())
+        };
+        let trivial = ApexState::from_vector(&[
+            -2.3450107990460256,
+            0.16436962181533052,
+            0.25532323939795953,
+            -1.143366422173257,
+            0.29574130062476217,
+            0.2994498554138206,
+            0.21113615056342327,
+            7.310826973014965,
+            -4.674602826271932,
+            -4.41994176868771,
+            -0.07527062730489743,
+            -0.8590929645223812,
+            0.04458812585178438,
+            -2.1622059216193112,
+            1.1070107451553588,
+        ]);
+        let f_minus_2 = ControllerId::all()
+            .find(|c| c.name() == "f-2")
+            .expect("f-2 is a controller");
+        let step = apex_map(&model, &config, &firmware, f_minus_2, &trivial)
+            .expect("the simulator returns this step");
+        assert!(step.period() < 1e-3, "period {}", step.period());
+        assert_eq!(map(f_minus_2, &trivial), Err(MapError::NotAStride));
+        let u1 = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+        assert!(map(ControllerId::PRIMARY, &u1).is_ok());
+    }
 }
