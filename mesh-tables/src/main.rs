@@ -132,9 +132,10 @@ enum Command {
         /// The limit-cycle file (the fixed point).
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
-        /// Where to write the report.
-        #[arg(long, default_value = "results/basin.json")]
-        out: PathBuf,
+        /// Where to write the report [default: results/basin.json, or
+        /// results/basin-feedback.json with --feedback].
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// The gap feasibility sweep (paper Fig. 9): plan, then verify in closed
     /// loop open loop and replanning; writes sweep.json and the figures.
@@ -907,7 +908,15 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             set: controller_set,
             mesh,
             limit_cycles,
-            out,
+            // Each report has its own file, so that the README's two
+            // commands do not overwrite each other.
+            out: out.unwrap_or_else(|| {
+                PathBuf::from(if feedback {
+                    "results/basin-feedback.json"
+                } else {
+                    "results/basin.json"
+                })
+            }),
         }),
         Command::Reach {
             gap,
