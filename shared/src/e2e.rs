@@ -101,6 +101,15 @@ pub fn protect(data_id: u16, counter: u8, frame: &mut [u8]) -> Result<(), Shared
     Ok(())
 }
 
+/// [`protect`] for a frame of `len` (2..=8) bytes held as its
+/// little-endian word: the same bytes, without a byte written to memory and
+/// read back as part of a word (a store-forwarding stall on every frame).
+pub(crate) fn protect_word(data_id: u16, counter: u8, word: u64, len: usize) -> u64 {
+    let word = (word & !0x0F00) | (u64::from(counter & 0x0F) << 8);
+    let crc = frame_crc(data_id, &word.to_le_bytes()[..len.clamp(2, 8)]);
+    (word & !0xFF) | u64::from(crc)
+}
+
 /// Checks a received frame's CRC; returns its counter.
 pub fn check(data_id: u16, frame: &[u8]) -> Result<u8, SharedError> {
     if !(2..=8).contains(&frame.len()) {
@@ -143,6 +152,27 @@ mod tests {
                 frame_crc(data_id, frame),
                 crc8_j1850(&[&data_id.to_le_bytes(), &frame[1..]]),
                 "{data_id:#x} {frame:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_word_protection_writes_the_bytes_of_the_slice_protection() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        for round in 0..20_000u32 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let len = 2 + (round % 7) as usize;
+            // A message leaves the bytes beyond its length zero.
+            let word = state & (u64::MAX >> (8 * (8 - len)));
+            let (data_id, counter) = ((state >> 20) as u16, (state >> 40) as u8);
+            let mut bytes = word.to_le_bytes();
+            protect(data_id, counter, &mut bytes[..len]).unwrap();
+            assert_eq!(
+                protect_word(data_id, counter, word, len).to_le_bytes(),
+                bytes,
+                "{data_id:#x} {counter} {word:#x} {len}"
             );
         }
     }

@@ -286,11 +286,10 @@ impl Message {
         for (signal, value) in spec.signals.iter().zip(values) {
             word = signal.insert_raw(word, signal.quantize(value));
         }
-        let mut data = word.to_le_bytes();
         // Lengths in the table are 2..=8 and ids 11-bit (tested), so
         // neither protection nor the frame can fail.
-        let _ = e2e::protect(spec.data_id, counter, &mut data[..spec.len as usize]);
-        CanFrame::from_parts(spec.id, spec.len, data)
+        let word = e2e::protect_word(spec.data_id, counter, word, spec.len as usize);
+        CanFrame::from_parts(spec.id, spec.len, word.to_le_bytes())
     }
 
     /// The message a received frame carries, after the length and CRC
