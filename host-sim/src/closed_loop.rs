@@ -57,8 +57,8 @@ pub struct TickSample {
 /// What one apex-to-apex step did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepRecord {
-    /// The controller the firmware ran in this step (reported at its last
-    /// tick before the closing apex).
+    /// The controller the firmware ran in this step's stances (reported
+    /// at its first touchdown; without one, at its last tick).
     pub controller: ControllerId,
     /// Start time (apex), s.
     pub start_time: f64,
@@ -289,12 +289,15 @@ impl ClosedLoop {
         let start_time = self.sim.state.time;
         let start = self.sim.state.x;
         self.sim.contact_log.clear();
-        // The controller the firmware reported at the step's last tick:
-        // the one that ran its stances. (It switches on its own apex
-        // detection from quantized sensors, which can be a tick after the
-        // simulator's exact apex, so the first tick may still report the
-        // previous step's.)
+        // The controller the firmware reported at the step's first
+        // touchdown: the one that runs its stances. The firmware switches
+        // on its own apex detection from quantized sensors, which can come
+        // a tick after the simulator's exact apex (so the first tick may
+        // still report the previous step's) or, in a stance whose toe
+        // chatters, milliseconds before it (so the last tick may report
+        // the next step's). Without a touchdown, the last tick's.
         let mut controller = None;
+        let mut stance_controller = None;
         let mut max_friction_ratio: f64 = 0.0;
         loop {
             if self.sim.state.time >= self.tick_time(self.next_tick) {
@@ -313,7 +316,14 @@ impl ClosedLoop {
             match self.sim.advance(until, &self.held)? {
                 Advance::Reached => {}
                 // The simulator bounds how many of these come at one instant.
-                Advance::ContactChange => self.tick(false)?,
+                Advance::ContactChange => {
+                    self.tick(false)?;
+                    if stance_controller.is_none()
+                        && self.sim.contact_log.iter().any(|e| e.touchdown)
+                    {
+                        stance_controller = Some(self.reported_controller());
+                    }
+                }
                 Advance::Apex => break,
             }
             if self.sim.state.time - start_time > self.sim.config.step_time_limit {
@@ -331,7 +341,9 @@ impl ClosedLoop {
             .copied()
             .collect();
         Ok(StepRecord {
-            controller: controller.unwrap_or(self.reported_controller()),
+            controller: stance_controller
+                .or(controller)
+                .unwrap_or(self.reported_controller()),
             start_time,
             end_time: self.sim.state.time,
             start,

@@ -212,3 +212,56 @@ fn open_loop_plans_again_for_a_third_gap_close_behind_the_second() {
     .stats;
     assert_eq!(stats.plans, 2, "{stats:?}");
 }
+
+#[test]
+fn a_step_is_labelled_with_the_controller_that_ran_its_stance() {
+    // Replanning 1.4 m ahead of a 0.35 m gap: in the fourth step the
+    // firmware's own apex (from quantized sensors) comes 4 ms before the
+    // simulator's, and the step's last ticks already run the next
+    // controller. The label is the one that ran the stance: the
+    // controller of most ticks with a toe on the ground.
+    let table = load_table(TABLE.as_ref()).expect("committed table");
+    let mut cl = u1_closed_loop().expect("limit cycle");
+    let front_toe = cl
+        .sim
+        .model
+        .toe_position(Leg::Front, &split(&cl.sim.state.x).0)[0];
+    cl.sim.terrain = Terrain::with_gaps(vec![Gap {
+        start: front_toe + 1.4,
+        width: 0.35,
+    }]);
+    let mut cl =
+        cl.with_trajectory()
+            .with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
+                table,
+                NavigatorPolicy::default(),
+                PlanMode::Replan,
+            )));
+    let mut early_apexes = 0;
+    for k in 0..10 {
+        let step = cl.run_step().expect("bounds");
+        let samples = cl.trajectory.as_ref().expect("recording");
+        let mut in_step = samples
+            .iter()
+            .filter(|s| s.time > step.start_time && s.time <= step.end_time);
+        let mut stance_ticks = std::collections::BTreeMap::new();
+        for s in in_step.clone().filter(|s| s.contact.iter().any(|&c| c)) {
+            *stance_ticks.entry(s.controller.name()).or_insert(0) += 1;
+        }
+        let ran = stance_ticks
+            .iter()
+            .max_by_key(|(_, &n)| n)
+            .map(|(name, _)| *name)
+            .expect("a stance");
+        assert_eq!(
+            step.controller.name(),
+            ran,
+            "step {}: {stance_ticks:?}",
+            k + 1
+        );
+        let last = in_step.next_back().expect("ticks").controller;
+        early_apexes += usize::from(last != step.controller);
+    }
+    // The case this guards: some step's last tick ran another controller.
+    assert!(early_apexes >= 1, "no step ended on the next controller");
+}
