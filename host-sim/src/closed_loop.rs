@@ -58,7 +58,8 @@ pub struct TickSample {
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepRecord {
     /// The controller the firmware ran in this step's stances (reported
-    /// at its first touchdown; without one, at its last tick).
+    /// at its first touchdown that is a foothold; without one, at its last
+    /// periodic tick).
     pub controller: ControllerId,
     /// Start time (apex), s.
     pub start_time: f64,
@@ -318,8 +319,15 @@ impl ClosedLoop {
                 // The simulator bounds how many of these come at one instant.
                 Advance::ContactChange => {
                     self.tick(false)?;
+                    // A toe meeting again the dent it has just left (a
+                    // chattering stance running on past an apex) starts no
+                    // stance of this step.
                     if stance_controller.is_none()
-                        && self.sim.contact_log.iter().any(|e| e.touchdown)
+                        && self
+                            .sim
+                            .contact_log
+                            .iter()
+                            .any(|e| e.touchdown && !e.on_dent)
                     {
                         stance_controller = Some(self.reported_controller());
                     }

@@ -144,6 +144,21 @@ impl MapContext<'_> {
         Ok(self.step(x)?.end_apex().to_vector())
     }
 
+    /// The next apex from `x` for a difference quotient: a state 1e-2
+    /// off a candidate need not make a stride for the slope to mean
+    /// something, and refusing it would end the search (it ended fl+10's).
+    fn difference_point(&self, x: &[f64; APEX_DIM]) -> Result<[f64; APEX_DIM], MapError> {
+        apex_map(
+            self.model,
+            self.config,
+            self.firmware,
+            self.controller,
+            &ApexState::from_vector(x),
+        )
+        .map(|step| step.end_apex().to_vector())
+        .map_err(MapError::Fell)
+    }
+
     /// dP/dx at `x` by central differences of relative step `rel`.
     pub(crate) fn jacobian(&self, x: &[f64; APEX_DIM], rel: f64) -> Result<Jacobian, MapError> {
         let mut j = Jacobian::zeros();
@@ -153,7 +168,7 @@ impl MapContext<'_> {
             let mut xm = *x;
             xp[c] += h;
             xm[c] -= h;
-            let (fp, fm) = (self.map(&xp)?, self.map(&xm)?);
+            let (fp, fm) = (self.difference_point(&xp)?, self.difference_point(&xm)?);
             for r in 0..APEX_DIM {
                 j[(r, c)] = (fp[r] - fm[r]) / (2.0 * h);
             }
@@ -242,8 +257,8 @@ pub fn find_limit_cycle(
             // (each iterate lands elsewhere in the floor's noise), so a few
             // iterates may reach below the tolerance where the last Newton
             // step did not: keep the first that lowers the residual and go
-            // on from there. An unstable cycle's iterates move away and are
-            // not taken.
+            // on from there. (An unstable cycle's iterates usually move
+            // away; stability is judged afterwards from the eigenvalues.)
             let mut trial = fx;
             for _ in 0..POLISH_ITERATES {
                 let Ok(p) = ctx.map(&trial) else { break };
@@ -261,8 +276,14 @@ pub fn find_limit_cycle(
         }
         iterations = it + 1;
     }
-    let converged = failure.is_none() && residual < settings.tolerance;
     let step = ctx.step(&x);
+    // The residual of the state reported (a step accepted in the last
+    // iteration was never measured again).
+    if let Ok(s) = &step {
+        let end = s.end_apex().to_vector();
+        residual = max_abs(&core::array::from_fn(|i| end[i] - x[i]));
+    }
+    let converged = failure.is_none() && residual < settings.tolerance;
     let jacobian = if converged {
         ctx.jacobian(&x, settings.fd_step).ok()
     } else {
@@ -385,7 +406,7 @@ mod tests {
             .expect("f-2 is a controller");
         let step = apex_map(&model, &config, &firmware, f_minus_2, &trivial)
             .expect("the simulator returns this step");
-        assert!(step.period() < 1e-3, "period {}", step.period());
+        assert!(step.period() < 1e-5, "period {}", step.period());
         assert_eq!(map(f_minus_2, &trivial), Err(MapError::NotAStride));
         let u1 = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
         assert!(map(ControllerId::PRIMARY, &u1).is_ok());

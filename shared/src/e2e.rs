@@ -105,6 +105,9 @@ pub fn protect(data_id: u16, counter: u8, frame: &mut [u8]) -> Result<(), Shared
 /// little-endian word: the same bytes, without a byte written to memory and
 /// read back as part of a word (a store-forwarding stall on every frame).
 pub(crate) fn protect_word(data_id: u16, counter: u8, word: u64, len: usize) -> u64 {
+    // The message table's lengths are 2..=8 (tested in the codec); a
+    // wrong one would protect bytes beyond the frame, so catch it in tests.
+    debug_assert!((2..=8).contains(&len), "frame length {len}");
     let word = (word & !0x0F00) | (u64::from(counter & 0x0F) << 8);
     let crc = frame_crc(data_id, &word.to_le_bytes()[..len.clamp(2, 8)]);
     (word & !0xFF) | u64::from(crc)

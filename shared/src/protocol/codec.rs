@@ -287,7 +287,8 @@ impl Message {
             word = signal.insert_raw(word, signal.quantize(value));
         }
         // Lengths in the table are 2..=8 and ids 11-bit (tested), so
-        // neither protection nor the frame can fail.
+        // neither protection nor the frame can fail (protect_word checks the
+        // length in debug builds).
         let word = e2e::protect_word(spec.data_id, counter, word, spec.len as usize);
         CanFrame::from_parts(spec.id, spec.len, word.to_le_bytes())
     }
