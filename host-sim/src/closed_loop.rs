@@ -319,15 +319,11 @@ impl ClosedLoop {
                 // The simulator bounds how many of these come at one instant.
                 Advance::ContactChange => {
                     self.tick(false)?;
-                    // A toe meeting again the dent it has just left (a
-                    // chattering stance running on past an apex) starts no
-                    // stance of this step.
+                    // The event just logged. A toe meeting again the dent
+                    // it has just left (a chattering stance running on past
+                    // an apex) starts no stance of this step.
                     if stance_controller.is_none()
-                        && self
-                            .sim
-                            .contact_log
-                            .iter()
-                            .any(|e| e.touchdown && !e.on_dent)
+                        && self.sim.contact_log.last().is_some_and(|e| e.is_foothold())
                     {
                         stance_controller = Some(self.reported_controller());
                     }
@@ -345,7 +341,7 @@ impl ClosedLoop {
             .sim
             .contact_log
             .iter()
-            .filter(|e| e.touchdown && !e.on_dent)
+            .filter(|e| e.is_foothold())
             .copied()
             .collect();
         Ok(StepRecord {

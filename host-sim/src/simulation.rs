@@ -217,6 +217,14 @@ pub struct ContactEvent {
     pub position: [f64; 2],
 }
 
+impl ContactEvent {
+    /// A touchdown on new ground: a foothold (not a toe meeting again the
+    /// dent it has just left).
+    pub fn is_foothold(&self) -> bool {
+        self.touchdown && !self.on_dent
+    }
+}
+
 /// The integration method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntegratorKind {

@@ -122,15 +122,21 @@ impl core::fmt::Display for MapError {
 }
 
 impl MapContext<'_> {
-    fn step(&self, x: &[f64; APEX_DIM]) -> Result<StepRecord, MapError> {
-        let step = apex_map(
+    /// The step from `x`, stride or not.
+    fn simulate(&self, x: &[f64; APEX_DIM]) -> Result<StepRecord, MapError> {
+        apex_map(
             self.model,
             self.config,
             self.firmware,
             self.controller,
             &ApexState::from_vector(x),
         )
-        .map_err(MapError::Fell)?;
+        .map_err(MapError::Fell)
+    }
+
+    /// The stride from `x`.
+    fn step(&self, x: &[f64; APEX_DIM]) -> Result<StepRecord, MapError> {
+        let step = self.simulate(x)?;
         let touched = |leg: Leg| step.footholds.iter().any(|e| e.leg == leg);
         if touched(Leg::Rear) && touched(Leg::Front) {
             Ok(step)
@@ -148,15 +154,7 @@ impl MapContext<'_> {
     /// off a candidate need not make a stride for the slope to mean
     /// something, and refusing it would end the search (it ended fl+10's).
     fn difference_point(&self, x: &[f64; APEX_DIM]) -> Result<[f64; APEX_DIM], MapError> {
-        apex_map(
-            self.model,
-            self.config,
-            self.firmware,
-            self.controller,
-            &ApexState::from_vector(x),
-        )
-        .map(|step| step.end_apex().to_vector())
-        .map_err(MapError::Fell)
+        Ok(self.simulate(x)?.end_apex().to_vector())
     }
 
     /// dP/dx at `x` by central differences of relative step `rel`.
@@ -186,6 +184,11 @@ pub(crate) fn eigenvalue_abs(j: &Jacobian) -> Vec<f64> {
 
 fn max_abs(v: &[f64; APEX_DIM]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// `max |P(x) - x|` for `x` and its image `p`.
+fn residual_of(x: &[f64; APEX_DIM], p: &[f64; APEX_DIM]) -> f64 {
+    max_abs(&core::array::from_fn(|i| p[i] - x[i]))
 }
 
 /// Finds the limit cycle of `controller` from the initial apex guess.
@@ -242,7 +245,7 @@ pub fn find_limit_cycle(
         for _ in 0..8 {
             let trial: [f64; APEX_DIM] = core::array::from_fn(|i| x[i] + scale * dx[i]);
             if let Ok(p) = ctx.map(&trial) {
-                let r = max_abs(&core::array::from_fn(|i| p[i] - trial[i]));
+                let r = residual_of(&trial, &p);
                 if r < residual {
                     x = trial;
                     accepted = true;
@@ -262,7 +265,7 @@ pub fn find_limit_cycle(
             let mut trial = fx;
             for _ in 0..POLISH_ITERATES {
                 let Ok(p) = ctx.map(&trial) else { break };
-                let r = max_abs(&core::array::from_fn(|i| p[i] - trial[i]));
+                let r = residual_of(&trial, &p);
                 if r < residual {
                     x = trial;
                     accepted = true;
@@ -280,8 +283,7 @@ pub fn find_limit_cycle(
     // The residual of the state reported (a step accepted in the last
     // iteration was never measured again).
     if let Ok(s) = &step {
-        let end = s.end_apex().to_vector();
-        residual = max_abs(&core::array::from_fn(|i| end[i] - x[i]));
+        residual = residual_of(&x, &s.end_apex().to_vector());
     }
     let converged = failure.is_none() && residual < settings.tolerance;
     let jacobian = if converged {

@@ -138,15 +138,22 @@ mod tests {
         assert_eq!(crc8_j1850(&[b"1234", b"56789"]), 0x4B);
     }
 
+    /// The next of a xorshift sequence: pseudo-random test contents
+    /// without a dependency.
+    fn xorshift(state: &mut u64) -> u64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        *state
+    }
+
     #[test]
     fn the_frame_crc_is_the_catalogue_crc() {
         // Every data id byte pair's low byte and every frame length, over
-        // pseudo-random contents (a xorshift: no dependency for a test).
+        // pseudo-random contents.
         let mut state = 0x2545_F491_4F6C_DD1Du64;
         for round in 0..20_000u32 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = xorshift(&mut state);
             let bytes = state.to_le_bytes();
             let data_id = (round as u16).wrapping_mul(0x9E37) ^ u16::from(bytes[7]);
             let len = 2 + (round as usize % 7);
@@ -163,9 +170,7 @@ mod tests {
     fn the_word_protection_writes_the_bytes_of_the_slice_protection() {
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
         for round in 0..20_000u32 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = xorshift(&mut state);
             let len = 2 + (round % 7) as usize;
             // A message leaves the bytes beyond its length zero.
             let word = state & (u64::MAX >> (8 * (8 - len)));

@@ -7,7 +7,7 @@
 use canid_firmware::{Navigator, NavigatorPolicy, NavigatorStats, PlanMode, HOST_PLANNER_NODES};
 use canid_host_sim::files::load_table;
 use canid_host_sim::model::split;
-use canid_host_sim::{Gap, Leg, Terrain};
+use canid_host_sim::{ClosedLoop, Gap, Leg, Terrain};
 use canid_shared::Coordinate;
 use canid_tests::u1_closed_loop;
 
@@ -51,26 +51,11 @@ fn cross_gaps_with(
     mode: PlanMode,
     gaps: &[(f64, f64)],
 ) -> Crossing {
-    let table = load_table(table.as_ref()).expect("committed table");
-    let mut cl = u1_closed_loop().expect("limit cycle");
+    let mut cl = over_gaps(table, policy, mode, gaps);
+    // The run starts at u1's fixed point.
     let limit_cycle_speed = cl.sim.state.x[8 + Coordinate::X1.index()];
-    let front_toe = cl
-        .sim
-        .model
-        .toe_position(Leg::Front, &split(&cl.sim.state.x).0)[0];
-    cl.sim.terrain = Terrain::with_gaps(
-        gaps.iter()
-            .map(|&(x_near, width)| Gap {
-                start: front_toe + x_near,
-                width,
-            })
-            .collect(),
-    );
     let all_gaps = cl.sim.terrain.gaps().to_vec();
     let gap = *all_gaps.last().expect("a gap");
-    let mut cl = cl.with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
-        table, policy, mode,
-    )));
     let mut feet = Vec::new();
     let mut controllers = Vec::new();
     let mut last = None;
@@ -108,6 +93,34 @@ fn cross_gaps_with(
         stats,
         controllers,
     }
+}
+
+/// The u1 bound from its fixed point over gaps given as (distance ahead of
+/// the front toe, width), m, planning with the table at `table` and
+/// `policy`.
+fn over_gaps(
+    table: &str,
+    policy: NavigatorPolicy,
+    mode: PlanMode,
+    gaps: &[(f64, f64)],
+) -> ClosedLoop {
+    let table = load_table(table.as_ref()).expect("committed table");
+    let mut cl = u1_closed_loop().expect("limit cycle");
+    let front_toe = cl
+        .sim
+        .model
+        .toe_position(Leg::Front, &split(&cl.sim.state.x).0)[0];
+    cl.sim.terrain = Terrain::with_gaps(
+        gaps.iter()
+            .map(|&(x_near, width)| Gap {
+                start: front_toe + x_near,
+                width,
+            })
+            .collect(),
+    );
+    cl.with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
+        table, policy, mode,
+    )))
 }
 
 /// Steps each crossing runs. After the maneuvers u1 keeps bounding but
@@ -220,23 +233,13 @@ fn a_step_is_labelled_with_the_controller_that_ran_its_stance() {
     // simulator's, and the step's last ticks already run the next
     // controller. The label is the one that ran the stance: the
     // controller of most ticks with a toe on the ground.
-    let table = load_table(TABLE.as_ref()).expect("committed table");
-    let mut cl = u1_closed_loop().expect("limit cycle");
-    let front_toe = cl
-        .sim
-        .model
-        .toe_position(Leg::Front, &split(&cl.sim.state.x).0)[0];
-    cl.sim.terrain = Terrain::with_gaps(vec![Gap {
-        start: front_toe + 1.4,
-        width: 0.35,
-    }]);
-    let mut cl =
-        cl.with_trajectory()
-            .with_navigator(Box::new(Navigator::<HOST_PLANNER_NODES>::new(
-                table,
-                NavigatorPolicy::default(),
-                PlanMode::Replan,
-            )));
+    let mut cl = over_gaps(
+        TABLE,
+        NavigatorPolicy::default(),
+        PlanMode::Replan,
+        &[(1.4, 0.35)],
+    )
+    .with_trajectory();
     let mut early_apexes = 0;
     for k in 0..10 {
         let step = cl.run_step().expect("bounds");
