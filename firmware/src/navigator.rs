@@ -8,8 +8,11 @@
 //! Open loop plans once per gap: when a gap the plan in hand does not
 //! cross comes into view (told by the terrain sensor's gap numbers), and
 //! when the plan ran out with a gap still ahead. After the gap, once its
-//! plan has run out, the default policy steers back to a goal as
-//! replanning does (at every apex until the measured state is at one).
+//! plan has run out, the default policy steers open loop back to a goal
+//! (at every apex until the measured state is at one); replanning stops
+//! searching once the gap is behind: the rest of its last plan, which ends
+//! at a verified goal, runs, then u1 (see [`NavigatorPolicy::default`] for
+//! why).
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
@@ -120,9 +123,11 @@ pub struct NavigatorPolicy {
     /// verified node, or the limit cycle's neighbourhood: the planner's
     /// [`crate::planner::Goal`]) until the measured state's node is one.
     /// Off the mesh (beyond d_thr of every node) it runs u1 instead.
-    pub recover: bool,
+    /// Otherwise replanning searches no more once the gap is behind: the
+    /// rest of its last plan runs, then u1.
+    pub recover_replan: bool,
     /// The same after the gap in open loop, once its plan has run out;
-    /// otherwise open loop runs u1 then (the paper's way). Needs `recover`.
+    /// otherwise open loop runs u1 then (the paper's way).
     pub recover_open_loop: bool,
     /// A second search's rules when the first finds no plan (`None`: u1).
     pub fallback: Option<PlannerConfig>,
@@ -143,7 +148,7 @@ impl NavigatorPolicy {
     pub const fn paper() -> NavigatorPolicy {
         NavigatorPolicy {
             config: PlannerConfig::paper(),
-            recover: true,
+            recover_replan: true,
             recover_open_loop: false,
             fallback: None,
             plan_within: None,
@@ -220,15 +225,27 @@ pub const PLAN_WITHIN: f32 = 2.2;
 
 impl Default for NavigatorPolicy {
     /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`],
-    /// planning for a gap from [`PLAN_WITHIN`] on, steering back to a goal
-    /// after the gap in both modes.
+    /// planning for a gap from [`PLAN_WITHIN`] on. After the gap, open loop
+    /// steers back to a goal once its plan has run out; replanning searches
+    /// no more: the rest of its last plan (which ends at a verified goal)
+    /// runs, then u1.
+    ///
+    /// Why the modes differ, measured over five tables made by the same
+    /// code from u1's fixed point moved far below a bus quantum (the README's
+    /// table-variance study), falls after the gap on the grid, per table:
+    /// replanning that steers back by searching again at every apex fell in
+    /// 0, 22, 30, 25 and 33 cases (its searches chain maneuvers predicted
+    /// from nodes up to d_thr away: fl-5 from 0.5 d_thr off its node falls
+    /// where u1 bounds on); finishing the last plan, in 0, 0, 2, 0 and 2;
+    /// dropping it for u1 at once, in 4, 0, 5, 2 and 4. Open loop fell in 1
+    /// on every table steering back, and in 4-6 running u1 after its plan.
     fn default() -> Self {
         NavigatorPolicy {
             config: PlannerConfig::default(),
+            recover_replan: false,
             recover_open_loop: true,
             plan_within: Some(PLAN_WITHIN),
             fallback: Some(PlannerConfig::paper()),
-            ..NavigatorPolicy::paper()
         }
     }
 }
@@ -283,7 +300,10 @@ const NEW_GAP_JUMP: f32 = 0.05;
 impl<const N: usize> Navigator<'_, N> {
     /// True when the policy steers back to a goal after a gap in this mode.
     fn recovers(&self) -> bool {
-        self.policy.recover && (self.mode == PlanMode::Replan || self.policy.recover_open_loop)
+        match self.mode {
+            PlanMode::Replan => self.policy.recover_replan,
+            PlanMode::OpenLoop => self.policy.recover_open_loop,
+        }
     }
 
     /// True when `node` is where the planner's goal rule lets a plan end.
@@ -371,7 +391,8 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 GapTask::behind()
             }
             None => {
-                // Nothing ahead (or the gap is behind the rear hip): u1.
+                // Nothing ahead (or the gap is behind the rear hip): the
+                // rest of the plan in hand, if any, then u1.
                 self.planned = false;
                 return false;
             }

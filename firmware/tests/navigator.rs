@@ -73,6 +73,16 @@ fn default_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
     Navigator::new(table, NavigatorPolicy::default(), mode)
 }
 
+/// The same, steering back to a goal after the gap in replanning too.
+fn steering_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
+    let table = MeshTable::parse(bytes).expect("parses");
+    let policy = NavigatorPolicy {
+        recover_replan: true,
+        ..NavigatorPolicy::default()
+    };
+    Navigator::new(table, policy, mode)
+}
+
 fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {
     let mut state = [0.0; STATE_DIM];
     state[0] = state0;
@@ -120,9 +130,36 @@ fn plans_across_a_gap_and_queues_the_plan() {
 }
 
 #[test]
-fn replanning_plans_every_apex_and_steers_back_after_the_gap() {
+fn replanning_plans_every_apex_then_finishes_its_last_plan_after_the_gap() {
     let bytes = table_bytes();
     let mut nav = default_navigator(&bytes, PlanMode::Replan);
+    let mut schedule = ControllerSchedule::new();
+    let gap = GapTask::new(0.56, 0.69);
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 2);
+    let queued = schedule.len();
+    assert!(queued > 1, "the plan has steps beyond this one: {queued}");
+    schedule.next_step();
+    // Past the gap, measured on node 1 (off the limit cycle, not a goal):
+    // no search, no goal check; the rest of the last plan stays queued.
+    assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
+    assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
+    assert_eq!(nav.stats.goal_checks, 0, "{:?}", nav.stats);
+    assert_eq!(schedule.len(), queued - 1);
+    // Once it has run out, u1: still no search.
+    while !schedule.is_empty() {
+        schedule.next_step();
+    }
+    assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
+    assert!(schedule.is_empty());
+    assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
+}
+
+#[test]
+fn replanning_that_steers_back_plans_every_apex_and_after_the_gap() {
+    let bytes = table_bytes();
+    let mut nav = steering_navigator(&bytes, PlanMode::Replan);
     let mut schedule = ControllerSchedule::new();
     let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
@@ -197,7 +234,7 @@ fn open_loop_plans_for_the_next_gap_while_steering_back_from_the_last() {
 #[test]
 fn off_the_mesh_after_the_gap_it_runs_u1_instead_of_steering() {
     let bytes = table_bytes();
-    let mut nav = default_navigator(&bytes, PlanMode::Replan);
+    let mut nav = steering_navigator(&bytes, PlanMode::Replan);
     let mut schedule = ControllerSchedule::new();
     let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));

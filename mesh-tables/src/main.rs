@@ -169,9 +169,13 @@ enum Command {
         /// The limit-cycle file (the start apex).
         #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
         limit_cycles: PathBuf,
-        /// Runs stop planning once the gap is behind (no steering back to a
-        /// goal through the mesh).
-        #[arg(long)]
+        /// In which modes the runs steer back to a goal through the mesh
+        /// once the gap is behind (`policy`: as the planner's policy has
+        /// it; the default one steers back in open loop only).
+        #[arg(long, value_enum, default_value_t = canid_mesh_tables::sweep::Recovery::Policy)]
+        recovery: canid_mesh_tables::sweep::Recovery,
+        /// The same as `--recovery none`: no steering back in either mode.
+        #[arg(long, conflicts_with = "recovery")]
         no_recovery: bool,
         /// Plan with the paper's A* (eqs. 29-30 on the nominal transitions,
         /// the goal near the limit cycle) instead of the risk-aware planner.
@@ -346,6 +350,18 @@ fn controllers(
         rayon::current_num_threads().min(2)
     );
     Ok(())
+}
+
+/// `--recovery`, or `none` with `--no-recovery`.
+fn recovery_of(
+    recovery: canid_mesh_tables::sweep::Recovery,
+    no_recovery: bool,
+) -> canid_mesh_tables::sweep::Recovery {
+    if no_recovery {
+        canid_mesh_tables::sweep::Recovery::None
+    } else {
+        recovery
+    }
 }
 
 /// Which model a command works on.
@@ -946,6 +962,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             model: ModelKind::EightDof,
             mesh,
             limit_cycles,
+            recovery,
             no_recovery,
             paper_planner,
             planner_nodes,
@@ -959,7 +976,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             &limit_cycles,
             &canid_mesh_tables::sweep::SweepPlanner::new(
                 paper_planner,
-                !no_recovery,
+                recovery_of(recovery, no_recovery),
                 planner_nodes,
             ),
             &animation_dir,
@@ -971,6 +988,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             mesh,
             step,
             limit_cycles,
+            recovery,
             no_recovery,
             paper_planner,
             off_grid,
@@ -983,7 +1001,11 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
             mesh,
             step,
             limit_cycles,
-            canid_mesh_tables::sweep::SweepPlanner::new(paper_planner, !no_recovery, planner_nodes),
+            canid_mesh_tables::sweep::SweepPlanner::new(
+                paper_planner,
+                recovery_of(recovery, no_recovery),
+                planner_nodes,
+            ),
             off_grid.map(|n| (n as usize, seed)),
             feedback_effort,
         ),

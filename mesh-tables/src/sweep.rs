@@ -101,17 +101,54 @@ pub struct SweepPlanner {
     pub firmware: FirmwareConfig,
 }
 
+/// In which modes the navigators steer back to a goal through the mesh
+/// after the gap ([`NavigatorPolicy::recover_replan`],
+/// [`NavigatorPolicy::recover_open_loop`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Recovery {
+    /// As the policy has it (the default policy: open loop only; the
+    /// paper's: replanning only).
+    #[default]
+    Policy,
+    /// In neither mode.
+    None,
+    /// In open loop only.
+    OpenLoop,
+    /// In replanning only.
+    Replan,
+    /// In both modes.
+    Both,
+}
+
+impl Recovery {
+    /// `policy` with this choice of recovery.
+    pub fn apply(self, policy: NavigatorPolicy) -> NavigatorPolicy {
+        let (recover_replan, recover_open_loop) = match self {
+            Recovery::Policy => (policy.recover_replan, policy.recover_open_loop),
+            Recovery::None => (false, false),
+            Recovery::OpenLoop => (false, true),
+            Recovery::Replan => (true, false),
+            Recovery::Both => (true, true),
+        };
+        NavigatorPolicy {
+            recover_replan,
+            recover_open_loop,
+            ..policy
+        }
+    }
+}
+
 impl SweepPlanner {
     /// The paper's planner (`paper`) or the risk-aware default, steering
-    /// back to a goal after the gap when `recover`, with `capacity`.
-    pub fn new(paper: bool, recover: bool, capacity: PlannerCapacity) -> SweepPlanner {
+    /// back to a goal after the gap as `recovery` says, with `capacity`.
+    pub fn new(paper: bool, recovery: Recovery, capacity: PlannerCapacity) -> SweepPlanner {
         let policy = if paper {
             NavigatorPolicy::paper()
         } else {
             NavigatorPolicy::default()
         };
         SweepPlanner {
-            policy: NavigatorPolicy { recover, ..policy },
+            policy: recovery.apply(policy),
             capacity,
             firmware: FirmwareConfig::default(),
         }

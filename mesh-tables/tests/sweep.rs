@@ -6,14 +6,14 @@
 use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::PlanMode;
 use canid_host_sim::{cycles, files::load_table};
-use canid_mesh_tables::sweep::{case_ground, verify_logged, SweepPlanner, Verification};
+use canid_mesh_tables::sweep::{case_ground, verify_logged, Recovery, SweepPlanner, Verification};
 
 fn verify(mode: PlanMode, x_near: f64, width: f64) -> Verification {
     let table = load_table(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/canid8.mesh").as_ref())
         .expect("committed table");
     let start = cycles::committed_u1().expect("committed limit cycle");
     let (_, _, far, terrain) = case_ground(&start, &[(x_near, width)]);
-    let planner = SweepPlanner::new(false, true, PlannerCapacity::N16384);
+    let planner = SweepPlanner::new(false, Recovery::Policy, PlannerCapacity::N16384);
     verify_logged(table, &start, &terrain, far, mode, &planner, false).0
 }
 
