@@ -10,9 +10,9 @@
 //! when the plan ran out with a gap still ahead. After the gap, once its
 //! plan has run out, the default policy steers open loop back to a goal
 //! (at every apex until the measured state is at one); replanning stops
-//! searching once the gap is behind: the rest of its last plan, which ends
-//! at a verified goal, runs, then u1 (see [`NavigatorPolicy::default`] for
-//! why).
+//! searching once the gap is behind: the rest of its last plan runs (a
+//! risk-aware plan ends at a verified goal, a fallback plan near the limit
+//! cycle), then u1 (see [`NavigatorPolicy::default`] for why).
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
@@ -83,7 +83,9 @@ pub enum PlanMode {
     /// (and, with [`NavigatorPolicy::recover_open_loop`], steer back to a
     /// goal once it has run out past the gap).
     OpenLoop,
-    /// Plan again at every apex from the measured state.
+    /// Plan again at every apex from the measured state (and, with
+    /// [`NavigatorPolicy::recover_replan`], after the gap too, back to a
+    /// goal).
     Replan,
 }
 
@@ -227,8 +229,8 @@ impl Default for NavigatorPolicy {
     /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`],
     /// planning for a gap from [`PLAN_WITHIN`] on. After the gap, open loop
     /// steers back to a goal once its plan has run out; replanning searches
-    /// no more: the rest of its last plan (which ends at a verified goal)
-    /// runs, then u1.
+    /// no more: the rest of its last plan (a risk-aware one ends at a
+    /// verified goal) runs, then u1.
     ///
     /// Why the modes differ, measured over five tables made by the same
     /// code from u1's fixed point moved far below a bus quantum (the README's
@@ -391,8 +393,9 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 GapTask::behind()
             }
             None => {
-                // Nothing ahead (or the gap is behind the rear hip): the
-                // rest of the plan in hand, if any, then u1.
+                // No gap to plan for (none ahead, the gap behind the rear
+                // hip, or the next beyond plan_within): the rest of the
+                // plan in hand, if any, then u1.
                 self.planned = false;
                 return false;
             }

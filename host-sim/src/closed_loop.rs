@@ -279,7 +279,7 @@ impl ClosedLoop {
     }
 
     /// The controller the firmware reported last.
-    fn reported_controller(&self) -> ControllerId {
+    pub fn reported_controller(&self) -> ControllerId {
         self.applied
             .map(|a| a.controller)
             .unwrap_or(ControllerId::PRIMARY)

@@ -171,7 +171,8 @@ enum Command {
         limit_cycles: PathBuf,
         /// In which modes the runs steer back to a goal through the mesh
         /// once the gap is behind (`policy`: as the planner's policy has
-        /// it; the default one steers back in open loop only).
+        /// it: the default one steers back in open loop only, the paper's
+        /// planner, `--paper-planner`, in replanning only).
         #[arg(long, value_enum, default_value_t = canid_mesh_tables::sweep::Recovery::Policy)]
         recovery: canid_mesh_tables::sweep::Recovery,
         /// The same as `--recovery none`: no steering back in either mode.

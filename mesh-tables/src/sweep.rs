@@ -32,6 +32,34 @@ pub struct Verification {
     /// apex. `None` for runs that did not fall, and in the 4-DOF sweep.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fell_after_gap: Option<bool>,
+    /// The controller of each step, in order, space separated (`NAME*N`
+    /// for N steps of the same one); when the run fell, the last is the
+    /// one the firmware had reported when it fell. `None` in the 4-DOF
+    /// sweep.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controllers: Option<String>,
+}
+
+/// The controllers of a run's steps as [`Verification::controllers`]
+/// writes them: `u1*3 rl-5 f+2 u1*20`.
+pub fn controller_sequence(controllers: &[ControllerId]) -> String {
+    let mut out = String::new();
+    let mut i = 0;
+    while i < controllers.len() {
+        let run = controllers[i..]
+            .iter()
+            .take_while(|&&c| c == controllers[i])
+            .count();
+        if !out.is_empty() {
+            out.push(' ');
+        }
+        out.push_str(controllers[i].name());
+        if run > 1 {
+            out.push_str(&format!("*{run}"));
+        }
+        i += run;
+    }
+    out
 }
 
 /// One sweep case.
@@ -206,10 +234,12 @@ pub fn verify_logged(
     let mut after = 0;
     let mut steps = 0;
     let mut failure = None;
+    let mut controllers = Vec::new();
     while steps < MAX_STEPS {
         match cl.run_step() {
             Ok(step) => {
                 steps += 1;
+                controllers.push(step.controller);
                 let touchdowns = step.footholds.iter().map(|f| f.position[0]);
                 clearance = clearance.min(edge_distance(touchdowns, &gaps));
                 let past = step.end[canid_shared::Coordinate::X1.index()] > far;
@@ -228,6 +258,7 @@ pub fn verify_logged(
                 let touchdowns = cl.sim.contact_log.iter().filter(|e| e.touchdown);
                 clearance = clearance.min(edge_distance(touchdowns.map(|e| e.position[0]), &gaps));
                 failure = Some(e.to_string());
+                controllers.push(cl.reported_controller());
                 break;
             }
         }
@@ -248,6 +279,7 @@ pub fn verify_logged(
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
         fell_after_gap,
+        controllers: Some(controller_sequence(&controllers)),
     };
     (verification, run)
 }
@@ -451,6 +483,17 @@ pub fn guaranteed_width(cases: &[SweepCase], ok: impl Fn(&SweepCase) -> bool) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_controller_sequence_counts_repeats() {
+        let id = |i| ControllerId::new(i).expect("an id");
+        let (u1, rl_minus) = (ControllerId::PRIMARY, id(2));
+        assert_eq!(controller_sequence(&[]), "");
+        assert_eq!(
+            controller_sequence(&[u1, u1, rl_minus, u1, u1, u1]),
+            format!("u1*2 {} u1*3", rl_minus.name())
+        );
+    }
 
     #[test]
     fn the_off_grid_set_is_reproducible_and_in_its_ranges() {

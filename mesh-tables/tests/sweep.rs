@@ -30,3 +30,32 @@ fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not
     assert!(crossed.success, "{crossed:?}");
     assert_eq!(crossed.fell_after_gap, None);
 }
+
+#[test]
+fn a_verification_lists_its_steps_controllers_with_the_failing_one_last() {
+    // 0.85 m / 0.60 m open loop (committed): the fallback plan's four
+    // steps after two of u1 (README: f+2, fl+10, f-2, fl-5), the front
+    // body down in the step after.
+    let count = |listed: &str| -> usize {
+        listed
+            .split(' ')
+            .map(|c| {
+                c.split_once('*')
+                    .map_or(1, |(_, n)| n.parse().expect("a count"))
+            })
+            .sum()
+    };
+    let fell = verify(PlanMode::OpenLoop, 0.85, 0.6);
+    let listed = fell.controllers.as_deref().expect("8-DOF runs list them");
+    // One entry per completed step and one for the step that fell.
+    assert_eq!(count(listed), fell.steps + 1, "{listed}");
+    assert!(listed.contains("f+2 fl+10 f-2 fl-5"), "{listed}");
+    // A crossing: its plan, then u1 for the 20 steps past the far edge.
+    let crossed = verify(PlanMode::Replan, 1.2, 0.4);
+    let listed = crossed.controllers.as_deref().expect("listed");
+    assert_eq!(count(listed), crossed.steps, "{listed}");
+    let (plan, tail) = listed.rsplit_once(' ').expect("more than one entry");
+    assert!(!plan.is_empty() && tail.starts_with("u1*"), "{listed}");
+    let tail: usize = tail["u1*".len()..].parse().expect("a count");
+    assert!(tail >= 19, "{listed}");
+}

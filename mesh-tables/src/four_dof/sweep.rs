@@ -202,6 +202,7 @@ fn verify(
         min_clearance_m: clearance.is_finite().then_some(clearance),
         steps,
         fell_after_gap: None,
+        controllers: None,
     }
 }
 
