@@ -377,7 +377,7 @@ impl<'a> Scene<'a> {
         }
         let recovering = self.run.terrain.next_gap(search.rear_hip_x).is_none();
         let what = if recovering {
-            "recovering to the limit cycle"
+            "steering back to a goal"
         } else {
             "planning across the gap"
         };
