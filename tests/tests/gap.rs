@@ -141,6 +141,23 @@ fn crosses_a_0_4_m_gap_and_returns_to_bounding() {
 }
 
 #[test]
+fn replanning_searches_no_more_once_the_gap_is_behind_unless_told_to_steer_back() {
+    // The default: the rest of the last plan, then u1; no goal check after
+    // the gap (README: over eight tables this cut the falls after the gap
+    // from 110 to 8).
+    let plain = cross_gaps(PlanMode::Replan, &[(1.2, 0.4)]).stats;
+    assert_eq!(plain.goal_checks, 0, "{plain:?}");
+    assert_eq!(plain.off_mesh_recoveries, 0, "{plain:?}");
+    // Last round's rule searches back to a verified goal after the gap.
+    let steering = NavigatorPolicy {
+        recover_replan: true,
+        ..NavigatorPolicy::default()
+    };
+    let steered = cross_gaps_with(TABLE, steering, PlanMode::Replan, &[(1.2, 0.4)]).stats;
+    assert!(steered.goal_checks > 0, "{steered:?}");
+}
+
+#[test]
 fn two_touching_gaps_are_crossed_as_the_one_hole_they_make() {
     // Given as two gaps, the hole used to be reported one half at a time:
     // the planner aimed at the ground the second half takes away.
