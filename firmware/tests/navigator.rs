@@ -67,20 +67,24 @@ fn table_bytes_with_long_step_failures(failed: u8) -> Vec<u8> {
     .expect("encodes")
 }
 
+/// A navigator with `policy` over the table `bytes`.
+fn navigator(bytes: &[u8], policy: NavigatorPolicy, mode: PlanMode) -> Navigator<'_, 256> {
+    let table = MeshTable::parse(bytes).expect("parses");
+    Navigator::new(table, policy, mode)
+}
+
 /// A navigator with the default policy over the table `bytes`.
 fn default_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
-    let table = MeshTable::parse(bytes).expect("parses");
-    Navigator::new(table, NavigatorPolicy::default(), mode)
+    navigator(bytes, NavigatorPolicy::default(), mode)
 }
 
 /// The same, steering back to a goal after the gap in replanning too.
 fn steering_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
-    let table = MeshTable::parse(bytes).expect("parses");
     let policy = NavigatorPolicy {
         recover_replan: true,
         ..NavigatorPolicy::default()
     };
-    Navigator::new(table, policy, mode)
+    navigator(bytes, policy, mode)
 }
 
 fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {

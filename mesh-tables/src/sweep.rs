@@ -43,23 +43,14 @@ pub struct Verification {
 /// The controllers of a run's steps as [`Verification::controllers`]
 /// writes them: `u1*3 rl-5 f+2 u1*20`.
 pub fn controller_sequence(controllers: &[ControllerId]) -> String {
-    let mut out = String::new();
-    let mut i = 0;
-    while i < controllers.len() {
-        let run = controllers[i..]
-            .iter()
-            .take_while(|&&c| c == controllers[i])
-            .count();
-        if !out.is_empty() {
-            out.push(' ');
-        }
-        out.push_str(controllers[i].name());
-        if run > 1 {
-            out.push_str(&format!("*{run}"));
-        }
-        i += run;
-    }
-    out
+    controllers
+        .chunk_by(|a, b| a == b)
+        .map(|run| match run.len() {
+            1 => run[0].name().to_string(),
+            n => format!("{}*{n}", run[0].name()),
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// One sweep case.
