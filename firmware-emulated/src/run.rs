@@ -135,24 +135,17 @@ fn replay(out: &mut Out) -> bool {
                 return false;
             }
         };
-        // Apex work (searches and goal checks: table scans) runs at low
-        // priority on the board, outside the control tick.
-        let searches = {
-            let s = replay.node.firmware.planner().0.stats;
-            s.plans + s.no_plans + s.goal_checks
-        };
+        // Apex work (searches, goal checks and nearest-node lookups: table
+        // scans) runs at low priority on the board, outside the control tick.
+        let searches = replay.node.firmware.planner().0.stats.table_scans();
         let start = counter::now();
         let ticks = replay.line(number, &parsed, &mut |p: &Produced| {
             let _ = produced.push(*p);
         });
         let counts = counter::elapsed(start, counter::now());
-        let s = replay.node.firmware.planner().0.stats;
-        if s.plans + s.no_plans + s.goal_checks != searches {
-            out!(
-                out,
-                "plan {counts} {}",
-                s.plans + s.no_plans + s.goal_checks - searches
-            );
+        let scans = replay.node.firmware.planner().0.stats.table_scans();
+        if scans != searches {
+            out!(out, "plan {counts} {}", scans - searches);
         } else if ticks > 0 {
             out!(out, "tick {counts}");
         } else {

@@ -17,7 +17,9 @@
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
 //! paper's planner) may find a riskier plan: that beats walking into the
-//! gap under u1. Where the navigator steers back after a gap, such a plan
+//! gap under u1. When neither search finds a plan while replanning, the
+//! default policy runs on the plan in hand rather than u1
+//! ([`NavigatorPolicy::keep_plan_when_search_fails`]). Where the navigator steers back after a gap, such a plan
 //! ends with the step that takes the rear hip past the far edge of the
 //! last gap it crosses: its goal is not verified, and its steps beyond the
 //! crossing are not needed.
@@ -114,6 +116,26 @@ pub struct NavigatorStats {
     /// Plans across the first of two gaps only, no search having crossed
     /// both.
     pub first_gap_only_plans: u32,
+    /// Apexes in replanning mode at which no search found a plan and the
+    /// plan in hand ran on ([`NavigatorPolicy::keep_plan_when_search_fails`]);
+    /// also counted in `no_plans`.
+    pub kept_after_failed_search: u32,
+    /// Apexes in replanning mode at which the measured state was beyond
+    /// [`NavigatorPolicy::replan_radius`] of its nearest node, so the plan
+    /// in hand ran on without a search.
+    pub kept_far_from_node: u32,
+}
+
+impl NavigatorStats {
+    /// Apexes at which the navigator scanned the table (a search, a goal
+    /// check, or a nearest-node lookup that kept the plan in hand): the
+    /// work a board runs outside its control tick.
+    pub fn table_scans(&self) -> u32 {
+        self.plans
+            .saturating_add(self.no_plans)
+            .saturating_add(self.goal_checks)
+            .saturating_add(self.kept_far_from_node)
+    }
 }
 
 /// How a navigator plans: the planner's rules and what it does with plans.
@@ -140,6 +162,21 @@ pub struct NavigatorPolicy {
     /// step adds its cell's error: a plan made from further away chains
     /// more of them.
     pub plan_within: Option<f32>,
+    /// In replanning mode, when no search finds a plan from the measured
+    /// state while a gap is ahead, run on the plan in hand (found from an
+    /// earlier apex) rather than u1 (the paper's rule: no plan, u1). From
+    /// a state the mesh predicts no way across, u1 is a guess as well, and
+    /// usually one the table says lands in the gap; the plan in hand was
+    /// feasible from a state the mesh knew better.
+    pub keep_plan_when_search_fails: bool,
+    /// In replanning mode, search again only from a measured state within
+    /// this many d_thr of its nearest node; from farther out the plan in
+    /// hand runs on (`None`: search at every apex, the paper's way). A gap
+    /// the plan does not cross is always planned for. The table knows a
+    /// node's steps from starts within d_thr / 2 of it and from the states
+    /// mapped to it; a state farther out gets a new plan no better founded
+    /// than the one in hand, whose start the mesh knew better.
+    pub replan_radius: Option<f32>,
 }
 
 impl NavigatorPolicy {
@@ -154,6 +191,8 @@ impl NavigatorPolicy {
             recover_open_loop: false,
             fallback: None,
             plan_within: None,
+            keep_plan_when_search_fails: false,
+            replan_radius: None,
         }
     }
 
@@ -225,6 +264,14 @@ pub struct Found {
 /// The off-grid set played no part in the choice.
 pub const PLAN_WITHIN: f32 = 2.2;
 
+/// [`NavigatorPolicy::replan_radius`] of the default policy, in d_thr.
+/// Chosen over the five extended tables of the README's variance study
+/// from 0.5, 0.75 and 1.0 (replanning, the grid's small gaps crossed of
+/// 1410: 1410, 1410, 1408; guaranteed width from 0.5 m 0.45 m on 5, 4
+/// and 4 tables; off-grid of 1000: 968, 980, 980; falls after the gap 10,
+/// 5, 4); without it 1407, on none (0.20-0.40 m), 980 and 4.
+pub const REPLAN_RADIUS: f32 = 0.75;
+
 impl Default for NavigatorPolicy {
     /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`],
     /// planning for a gap from [`PLAN_WITHIN`] on. After the gap, open loop
@@ -248,6 +295,8 @@ impl Default for NavigatorPolicy {
             recover_open_loop: true,
             plan_within: Some(PLAN_WITHIN),
             fallback: Some(PlannerConfig::paper()),
+            keep_plan_when_search_fails: true,
+            replan_radius: Some(REPLAN_RADIUS),
         }
     }
 }
@@ -407,6 +456,18 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         let (start, distance) = nearest.unwrap_or_else(|| self.table.nearest(&observation.state));
         self.stats.last_node_distance = distance;
         let recovery = observed.is_none();
+        if let Some(radius) = self.policy.replan_radius {
+            if self.mode == PlanMode::Replan
+                && !recovery
+                && !new_gap
+                && self.plan_found
+                && !schedule.is_empty()
+                && distance > radius * self.table.header().distance_threshold
+            {
+                self.stats.kept_far_from_node = self.stats.kept_far_from_node.saturating_add(1);
+                return false;
+            }
+        }
         let found = self
             .policy
             .search(&mut self.planner, &self.table, start, &gap);
@@ -449,6 +510,19 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 }
                 self.stats.last_plan_steps = steps.len() as u8;
                 steps.iter().map(|s| s.controller).collect()
+            }
+            Err(e)
+                if self.mode == PlanMode::Replan
+                    && self.policy.keep_plan_when_search_fails
+                    && !recovery
+                    && self.plan_found
+                    && !schedule.is_empty() =>
+            {
+                self.stats.no_plans = self.stats.no_plans.saturating_add(1);
+                self.stats.last_failure = Some(e);
+                self.stats.kept_after_failed_search =
+                    self.stats.kept_after_failed_search.saturating_add(1);
+                return false;
             }
             Err(e) => {
                 self.plan_found = false;

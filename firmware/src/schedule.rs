@@ -46,6 +46,11 @@ impl ControllerSchedule {
         self.planned.pop_front().unwrap_or(ControllerId::PRIMARY)
     }
 
+    /// The planned controllers, the next step's first.
+    pub fn iter(&self) -> impl Iterator<Item = ControllerId> + '_ {
+        self.planned.iter().copied()
+    }
+
     /// Steps still planned.
     pub fn len(&self) -> usize {
         self.planned.len()

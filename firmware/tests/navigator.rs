@@ -78,11 +78,20 @@ fn default_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
     navigator(bytes, NavigatorPolicy::default(), mode)
 }
 
+/// The default policy with the paper's rule for a search that finds no
+/// plan: u1, the plan in hand dropped.
+fn searching_policy() -> NavigatorPolicy {
+    NavigatorPolicy {
+        keep_plan_when_search_fails: false,
+        ..NavigatorPolicy::default()
+    }
+}
+
 /// The same, steering back to a goal after the gap in replanning too.
 fn steering_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
     let policy = NavigatorPolicy {
         recover_replan: true,
-        ..NavigatorPolicy::default()
+        ..searching_policy()
     };
     navigator(bytes, policy, mode)
 }
@@ -134,9 +143,54 @@ fn plans_across_a_gap_and_queues_the_plan() {
 }
 
 #[test]
+fn replanning_runs_on_the_plan_in_hand_when_no_search_finds_one() {
+    let bytes = table_bytes();
+    let long = ControllerId::new(1).expect("id");
+    let gap = GapTask::new(0.56, 0.69);
+    for (policy, kept) in [
+        (NavigatorPolicy::default(), true),
+        (searching_policy(), false),
+    ] {
+        let mut nav = navigator(&bytes, policy, PlanMode::Replan);
+        let mut schedule = ControllerSchedule::new();
+        assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+        assert_eq!(
+            schedule.iter().collect::<Vec<_>>(),
+            [long, ControllerId::PRIMARY]
+        );
+        // The same state at the next apex: searched again, the same plan.
+        assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+        assert_eq!(nav.stats.plans, 2);
+        // Measured on node 1 with the gap still ahead: the long step fails
+        // from there and u1 lands in the gap, so no search finds a plan.
+        let changed = nav.at_apex(&observation(Some(gap), 3.0), &mut schedule);
+        assert_eq!((nav.stats.plans, nav.stats.no_plans), (2, 1));
+        assert!(nav.stats.last_failure.is_some());
+        if kept {
+            // The default: the plan in hand runs on.
+            assert!(!changed);
+            assert_eq!(nav.stats.kept_after_failed_search, 1);
+            assert_eq!(
+                schedule.iter().collect::<Vec<_>>(),
+                [long, ControllerId::PRIMARY]
+            );
+        } else {
+            // The paper's rule: u1.
+            assert!(changed);
+            assert_eq!(nav.stats.kept_after_failed_search, 0);
+            assert!(schedule.is_empty());
+        }
+        // With no plan in hand, there is nothing to keep: u1.
+        let mut empty = ControllerSchedule::new();
+        assert!(nav.at_apex(&observation(Some(gap), 3.0), &mut empty));
+        assert!(empty.is_empty());
+    }
+}
+
+#[test]
 fn replanning_plans_every_apex_then_finishes_its_last_plan_after_the_gap() {
     let bytes = table_bytes();
-    let mut nav = default_navigator(&bytes, PlanMode::Replan);
+    let mut nav = navigator(&bytes, searching_policy(), PlanMode::Replan);
     let mut schedule = ControllerSchedule::new();
     let gap = GapTask::new(0.56, 0.69);
     assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));

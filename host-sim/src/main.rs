@@ -500,12 +500,14 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     if let Some(nav) = cl.firmware().and_then(|f| f.planner().0.as_deref()) {
         let st = nav.stats();
         canid_host_sim::say!(
-            "navigator: {} plan{} ({} by the fallback planner, {} across the first of two gaps only), {} searches without a plan, {} apexes off the mesh after a gap (u1, no steering){}",
+            "navigator: {} plan{} ({} by the fallback planner, {} across the first of two gaps only), {} searches without a plan ({} of them ran on the plan in hand), {} apexes too far from a node to search again, {} apexes off the mesh after a gap (u1, no steering){}",
             st.plans,
             if st.plans == 1 { "" } else { "s" },
             st.fallback_plans,
             st.first_gap_only_plans,
             st.no_plans,
+            st.kept_after_failed_search,
+            st.kept_far_from_node,
             st.off_mesh_recoveries,
             st.last_failure
                 .map(|f| format!(" (last: {f})"))

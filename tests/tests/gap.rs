@@ -158,6 +158,27 @@ fn replanning_searches_no_more_once_the_gap_is_behind_unless_told_to_steer_back(
 }
 
 #[test]
+fn replanning_runs_on_its_plan_in_hand_when_no_search_finds_one() {
+    // 0.75 m / 0.55 m (README): after rl-5 and fl+10, no search from the
+    // measured state finds a plan. The plan in hand (fl+10 once more)
+    // crosses; the paper's rule, u1, puts the front toe in the gap.
+    let gaps = [(0.75, 0.55)];
+    let kept = cross_gaps(PlanMode::Replan, &gaps);
+    assert!(kept.stats.kept_after_failed_search >= 1, "{:?}", kept.stats);
+    assert_eq!(&kept.controllers[..3], ["rl-5", "fl+10", "fl+10"]);
+    let paper_rule = NavigatorPolicy {
+        keep_plan_when_search_fails: false,
+        ..NavigatorPolicy::default()
+    };
+    let mut cl = over_gaps(TABLE, paper_rule, PlanMode::Replan, &gaps);
+    let fell = (0..STEPS).find_map(|_| cl.run_step().err());
+    let why = fell
+        .expect("u1 after the failed search lands in the gap")
+        .to_string();
+    assert!(why.contains("front toe touched down in a gap"), "{why}");
+}
+
+#[test]
 fn two_touching_gaps_are_crossed_as_the_one_hole_they_make() {
     // Given as two gaps, the hole used to be reported one half at a time:
     // the planner aimed at the ground the second half takes away.
