@@ -188,6 +188,40 @@ fn replanning_runs_on_the_plan_in_hand_when_no_search_finds_one() {
 }
 
 #[test]
+fn replanning_searches_again_only_from_a_state_near_a_node() {
+    let bytes = table_bytes();
+    let gap = GapTask::new(0.56, 0.69);
+    let mut nav = default_navigator(&bytes, PlanMode::Replan);
+    let mut schedule = ControllerSchedule::new();
+    assert!(nav.at_apex(&numbered(gap, 0.0, 1), &mut schedule));
+    let plan: Vec<_> = schedule.iter().collect();
+    // Halfway between the two nodes (1.5 from each, 3 d_thr): beyond
+    // replan_radius of both, so the plan in hand runs on unsearched.
+    assert!(!nav.at_apex(&numbered(gap, 1.5, 1), &mut schedule));
+    assert_eq!((nav.stats.plans, nav.stats.no_plans), (1, 0));
+    assert_eq!(nav.stats.kept_far_from_node, 1);
+    assert_eq!(schedule.iter().collect::<Vec<_>>(), plan);
+    // A gap the plan does not cross is planned for from there all the same.
+    assert!(nav.at_apex(&numbered(gap, 1.5, 2), &mut schedule));
+    assert_eq!(nav.stats.kept_far_from_node, 1);
+    assert_eq!(nav.stats.plans + nav.stats.no_plans, 2);
+    // Within the radius of a node: a search, as every apex without it.
+    let mut nav = default_navigator(&bytes, PlanMode::Replan);
+    assert!(nav.at_apex(&numbered(gap, 0.0, 1), &mut schedule));
+    assert!(nav.at_apex(&numbered(gap, 0.3, 1), &mut schedule));
+    assert_eq!((nav.stats.plans, nav.stats.kept_far_from_node), (2, 0));
+    let paper = NavigatorPolicy {
+        replan_radius: None,
+        ..NavigatorPolicy::default()
+    };
+    let mut nav = navigator(&bytes, paper, PlanMode::Replan);
+    assert!(nav.at_apex(&numbered(gap, 0.0, 1), &mut schedule));
+    nav.at_apex(&numbered(gap, 1.5, 1), &mut schedule);
+    assert_eq!(nav.stats.kept_far_from_node, 0);
+    assert_eq!(nav.stats.plans + nav.stats.no_plans, 2);
+}
+
+#[test]
 fn replanning_plans_every_apex_then_finishes_its_last_plan_after_the_gap() {
     let bytes = table_bytes();
     let mut nav = navigator(&bytes, searching_policy(), PlanMode::Replan);
