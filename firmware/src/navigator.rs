@@ -3,6 +3,11 @@
 //! the gap its terrain sensor reports, and queues the plan, one controller a
 //! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
 //! plans again at every apex from the measured state. With no plan, u1.
+//! Beyond the paper, the default policy's replanning does not search from
+//! a state beyond [`REPLAN_RADIUS`] d_thr of every node, and runs on the
+//! plan in hand when no search finds one
+//! ([`NavigatorPolicy::replan_radius`],
+//! [`NavigatorPolicy::keep_plan_when_search_fails`]).
 //! Beyond the paper, the default policy plans for a gap only once it is
 //! within [`PLAN_WITHIN`] of the rear hip ([`NavigatorPolicy::plan_within`]).
 //! Open loop plans once per gap: when a gap the plan in hand does not

@@ -268,7 +268,7 @@ fn the_emulated_firmware_replays_a_gap_log_bit_for_bit_within_its_time() {
         100.0 * tick_max / PERIOD_INSTRUCTIONS
     );
     println!(
-        "  apex work (a tick with an A* search or a goal check): p50 {plan_p50:.0} instructions ({:.2} ms at 168 MHz), max {plan_max:.0} ({:.2} ms)",
+        "  apex work (a tick with an A* search or a table scan alone): p50 {plan_p50:.0} instructions ({:.2} ms at 168 MHz), max {plan_max:.0} ({:.2} ms)",
         plan_p50 / PERIOD_INSTRUCTIONS,
         plan_max / PERIOD_INSTRUCTIONS
     );
