@@ -105,7 +105,7 @@ pub fn keep_table(bytes: Vec<u8>) -> Result<MeshTable<'static>, SharedError> {
     MeshTable::parse(bytes)
 }
 
-/// The navigator over `table`: replanning at every apex, or planning once
+/// The navigator over `table`: replanning at the apexes, or planning once
 /// per gap (`open_loop`, the paper's way), with the host's planner
 /// capacity.
 pub fn navigator(table: MeshTable<'static>, open_loop: bool) -> Box<HostNavigator> {

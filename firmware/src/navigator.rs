@@ -2,8 +2,8 @@
 //! firmware finds the mesh node nearest its measured apex state, plans across
 //! the gap its terrain sensor reports, and queues the plan, one controller a
 //! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
-//! plans again at every apex from the measured state. With no plan, u1.
-//! Beyond the paper, the default policy's replanning does not search from
+//! plans again at every apex from the measured state (the paper's rule:
+//! with no plan, u1). Beyond the paper, the default policy's replanning does not search from
 //! a state beyond [`REPLAN_RADIUS`] d_thr of every node, and runs on the
 //! plan in hand when no search finds one
 //! ([`NavigatorPolicy::replan_radius`],
@@ -90,9 +90,11 @@ pub enum PlanMode {
     /// (and, with [`NavigatorPolicy::recover_open_loop`], steer back to a
     /// goal once it has run out past the gap).
     OpenLoop,
-    /// Plan again at every apex from the measured state (and, with
+    /// Plan again at every apex from the measured state (the default
+    /// policy: from a state near a node, [`NavigatorPolicy::replan_radius`]),
+    /// and, with
     /// [`NavigatorPolicy::recover_replan`], after the gap too, back to a
-    /// goal).
+    /// goal.
     Replan,
 }
 
@@ -132,9 +134,10 @@ pub struct NavigatorStats {
 }
 
 impl NavigatorStats {
-    /// Apexes at which the navigator scanned the table (a search, a goal
-    /// check, or a nearest-node lookup that kept the plan in hand): the
-    /// work a board runs outside its control tick.
+    /// Table scans: searches, goal checks and nearest-node lookups that
+    /// kept the plan in hand without a search, the work a board runs
+    /// outside its control tick. An apex that checks for a goal and then
+    /// searches counts twice.
     pub fn table_scans(&self) -> u32 {
         self.plans
             .saturating_add(self.no_plans)
@@ -168,7 +171,9 @@ pub struct NavigatorPolicy {
     /// more of them.
     pub plan_within: Option<f32>,
     /// In replanning mode, when no search finds a plan from the measured
-    /// state while a gap is ahead, run on the plan in hand (found from an
+    /// state while a gap the plan in hand was made for is ahead (not a new
+    /// one: its tail after an earlier gap, or a plan across the first of
+    /// two gaps only, is not kept), run on that plan (found from an
     /// earlier apex) rather than u1 (the paper's rule: no plan, u1). From
     /// a state the mesh predicts no way across, u1 is a guess as well, and
     /// usually one the table says lands in the gap; the plan in hand was
@@ -177,7 +182,11 @@ pub struct NavigatorPolicy {
     /// In replanning mode, search again only from a measured state within
     /// this many d_thr of its nearest node; from farther out the plan in
     /// hand runs on (`None`: search at every apex, the paper's way). A gap
-    /// the plan does not cross is always planned for. The table knows a
+    /// the plan does not cross is planned for all the same, as far as the
+    /// navigator can tell a new gap: by the terrain sensor's gap numbers,
+    /// or without them by the next gap's near edge jumping forward (a
+    /// second gap appearing behind an unchanged next one is not seen as
+    /// new). The table knows a
     /// node's steps from starts within d_thr / 2 of it and from the states
     /// mapped to it; a state farther out gets a new plan no better founded
     /// than the one in hand, whose start the mesh knew better.
@@ -274,12 +283,16 @@ pub const PLAN_WITHIN: f32 = 2.2;
 /// from 0.5, 0.75 and 1.0 (replanning, the grid's small gaps crossed of
 /// 1410: 1410, 1410, 1408; guaranteed width from 0.5 m 0.45 m on 5, 4
 /// and 4 tables; off-grid of 1000: 968, 980, 980; falls after the gap 10,
-/// 5, 4); without it 1407, on none (0.20-0.40 m), 980 and 4.
+/// 5, 4; all 3990 crossed: 3481, 3447, 3448); without it 1407, on none
+/// (0.20-0.40 m), 980, 4 and 3470: the radius gives up wide gaps for the
+/// small ones.
 pub const REPLAN_RADIUS: f32 = 0.75;
 
 impl Default for NavigatorPolicy {
     /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`],
-    /// planning for a gap from [`PLAN_WITHIN`] on. After the gap, open loop
+    /// planning for a gap from [`PLAN_WITHIN`] on. Replanning does not
+    /// search from a state beyond [`REPLAN_RADIUS`] d_thr of every node, and
+    /// runs on the plan in hand when no search finds one. After the gap, open loop
     /// steers back to a goal once its plan has run out; replanning searches
     /// no more: the rest of its last plan (a risk-aware one ends at a
     /// verified goal) runs, then u1.
@@ -315,7 +328,8 @@ pub struct Navigator<'t, const N: usize> {
     /// Open loop or replanning.
     pub mode: PlanMode,
     planned: bool,
-    /// The last search found a plan.
+    /// The schedule holds a plan a search found (the last one, or one
+    /// kept when a later search found none).
     plan_found: bool,
     /// The sensor's numbers of the gaps the plan in hand crosses.
     covered: [Option<u8>; MAX_GAPS],
@@ -519,6 +533,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
             Err(e)
                 if self.mode == PlanMode::Replan
                     && self.policy.keep_plan_when_search_fails
+                    && !new_gap
                     && !recovery
                     && self.plan_found
                     && !schedule.is_empty() =>

@@ -201,15 +201,20 @@ fn replanning_searches_again_only_from_a_state_near_a_node() {
     assert_eq!((nav.stats.plans, nav.stats.no_plans), (1, 0));
     assert_eq!(nav.stats.kept_far_from_node, 1);
     assert_eq!(schedule.iter().collect::<Vec<_>>(), plan);
-    // A gap the plan does not cross is planned for from there all the same.
+    // A gap the plan does not cross is planned for from there all the
+    // same (the nearest node of a tie is the first, node 0: the same plan).
+    schedule.next_step();
     assert!(nav.at_apex(&numbered(gap, 1.5, 2), &mut schedule));
     assert_eq!(nav.stats.kept_far_from_node, 1);
-    assert_eq!(nav.stats.plans + nav.stats.no_plans, 2);
-    // Within the radius of a node: a search, as every apex without it.
-    let mut nav = default_navigator(&bytes, PlanMode::Replan);
-    assert!(nav.at_apex(&numbered(gap, 0.0, 1), &mut schedule));
-    assert!(nav.at_apex(&numbered(gap, 0.3, 1), &mut schedule));
-    assert_eq!((nav.stats.plans, nav.stats.kept_far_from_node), (2, 0));
+    assert_eq!((nav.stats.plans, nav.stats.no_plans), (2, 0));
+    assert_eq!(schedule.iter().collect::<Vec<_>>(), plan);
+    // The radius is 0.75 d_thr (0.375 here): 0.4 from node 0 is beyond it,
+    // 0.35 within.
+    assert_eq!(canid_firmware::navigator::REPLAN_RADIUS, 0.75);
+    assert!(!nav.at_apex(&numbered(gap, 0.4, 2), &mut schedule));
+    assert_eq!((nav.stats.plans, nav.stats.kept_far_from_node), (2, 2));
+    assert!(nav.at_apex(&numbered(gap, 0.35, 2), &mut schedule));
+    assert_eq!((nav.stats.plans, nav.stats.kept_far_from_node), (3, 2));
     let paper = NavigatorPolicy {
         replan_radius: None,
         ..NavigatorPolicy::default()
@@ -219,6 +224,26 @@ fn replanning_searches_again_only_from_a_state_near_a_node() {
     nav.at_apex(&numbered(gap, 1.5, 1), &mut schedule);
     assert_eq!(nav.stats.kept_far_from_node, 0);
     assert_eq!(nav.stats.plans + nav.stats.no_plans, 2);
+}
+
+#[test]
+fn a_plan_is_not_kept_for_a_gap_it_was_not_made_for() {
+    // The plan for gap 1 is still queued when gap 1 is behind; gap 2 then
+    // comes into view, and from node 1 no search finds a way across it:
+    // u1, not the old plan's tail.
+    let bytes = table_bytes();
+    let gap = GapTask::new(0.56, 0.69);
+    let mut nav = default_navigator(&bytes, PlanMode::Replan);
+    let mut schedule = ControllerSchedule::new();
+    assert!(nav.at_apex(&numbered(gap, 0.0, 1), &mut schedule));
+    assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
+    assert!(!schedule.is_empty());
+    assert!(nav.at_apex(&numbered(gap, 3.0, 2), &mut schedule));
+    assert_eq!(
+        (nav.stats.no_plans, nav.stats.kept_after_failed_search),
+        (1, 0)
+    );
+    assert!(schedule.is_empty());
 }
 
 #[test]

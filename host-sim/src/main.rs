@@ -175,7 +175,7 @@ struct BoundArgs {
     #[arg(long, default_value = DEFAULT_MESH, conflicts_with_all = ["can", "plan"])]
     mesh: PathBuf,
     /// Plan once when the gap comes into view and run the plan open loop
-    /// (the paper's way) instead of replanning at every apex. In-process
+    /// (the paper's way) instead of replanning at the apexes. In-process
     /// only (with --can, give it to canid-firmware).
     #[arg(long, conflicts_with_all = ["can", "plan"])]
     open_loop: bool,
@@ -377,7 +377,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
                     if open_loop {
                         "open loop (plan once)"
                     } else {
-                        "replanning at every apex"
+                        "replanning at the apexes"
                     }
                 );
                 Some(navigator_with(

@@ -515,7 +515,7 @@ fn sweep(
     )?;
     feasibility_map(
         &out.join("fig9-replan.png"),
-        "Replanning at every apex",
+        "Replanning at the apexes",
         &results,
         |c| c.replan.as_ref(),
     )?;

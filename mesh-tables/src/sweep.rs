@@ -1,7 +1,7 @@
 //! The feasibility sweep of paper Fig. 9: for gaps of width `w_gap` whose near
 //! edge lies `x_near` ahead of the front toe at the start apex (on the u1
 //! limit cycle), plan with A* and verify the plan in closed loop, both open
-//! loop (the paper's way: plan once) and replanning at every apex.
+//! loop (the paper's way: plan once) and replanning at the apexes.
 
 use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::host::{navigator_with, plan_with};
@@ -85,7 +85,7 @@ pub struct SweepCase {
     pub astar_expanded: u32,
     /// The plan run open loop.
     pub open_loop: Option<Verification>,
-    /// Replanning at every apex.
+    /// Replanning at the apexes.
     pub replan: Option<Verification>,
 }
 

@@ -46,7 +46,7 @@ pub fn faulty_u1_closed_loop(
 
 /// As [`faulty_u1_closed_loop`], over two gaps (0.15 m wide, 0.8 m and 1.8
 /// m ahead of the front toe), the firmware planning across them with the
-/// committed table, replanning at every apex: the terrain messages then
+/// committed table, replanning at the apexes: the terrain messages then
 /// carry gaps the run depends on (the robot crosses both in its first 1.1 s).
 pub fn faulty_two_gap_closed_loop(
     fault: canid_host_sim::faults::Fault,
