@@ -137,15 +137,15 @@ fn replay(out: &mut Out) -> bool {
         };
         // Apex work (searches, goal checks and nearest-node lookups: table
         // scans) runs at low priority on the board, outside the control tick.
-        let searches = replay.node.firmware.planner().0.stats.table_scans();
+        let scans_before = replay.node.firmware.planner().0.stats.table_scans();
         let start = counter::now();
         let ticks = replay.line(number, &parsed, &mut |p: &Produced| {
             let _ = produced.push(*p);
         });
         let counts = counter::elapsed(start, counter::now());
         let scans = replay.node.firmware.planner().0.stats.table_scans();
-        if scans != searches {
-            out!(out, "plan {counts} {}", scans - searches);
+        if scans != scans_before {
+            out!(out, "plan {counts} {}", scans - scans_before);
         } else if ticks > 0 {
             out!(out, "tick {counts}");
         } else {

@@ -3,9 +3,9 @@
 //! the gap its terrain sensor reports, and queues the plan, one controller a
 //! step. The paper planned once and ran the plan open loop; [`PlanMode::Replan`]
 //! plans again at every apex from the measured state (the paper's rule:
-//! with no plan, u1). Beyond the paper, the default policy's replanning does not search from
-//! a state beyond [`REPLAN_RADIUS`] d_thr of every node, and runs on the
-//! plan in hand when no search finds one
+//! with no plan, u1). Beyond the paper, the default policy's replanning
+//! does not search from a state beyond [`REPLAN_RADIUS`] d_thr of every
+//! node, and runs on the plan in hand when no search finds one
 //! ([`NavigatorPolicy::replan_radius`],
 //! [`NavigatorPolicy::keep_plan_when_search_fails`]).
 //! Beyond the paper, the default policy plans for a gap only once it is
@@ -24,10 +24,10 @@
 //! paper's planner) may find a riskier plan: that beats walking into the
 //! gap under u1. When neither search finds a plan while replanning, the
 //! default policy runs on the plan in hand rather than u1
-//! ([`NavigatorPolicy::keep_plan_when_search_fails`]). Where the navigator steers back after a gap, such a plan
-//! ends with the step that takes the rear hip past the far edge of the
-//! last gap it crosses: its goal is not verified, and its steps beyond the
-//! crossing are not needed.
+//! ([`NavigatorPolicy::keep_plan_when_search_fails`]). Where the navigator
+//! steers back after a gap, a fallback plan ends with the step that takes
+//! the rear hip past the far edge of the last gap it crosses: its goal is
+//! not verified, and its steps beyond the crossing are not needed.
 
 use crate::planner::{
     GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, MAX_GAPS, MAX_PLAN_STEPS,
@@ -92,9 +92,8 @@ pub enum PlanMode {
     OpenLoop,
     /// Plan again at every apex from the measured state (the default
     /// policy: from a state near a node, [`NavigatorPolicy::replan_radius`]),
-    /// and, with
-    /// [`NavigatorPolicy::recover_replan`], after the gap too, back to a
-    /// goal.
+    /// and, with [`NavigatorPolicy::recover_replan`], after the gap too,
+    /// back to a goal.
     Replan,
 }
 
@@ -186,10 +185,10 @@ pub struct NavigatorPolicy {
     /// navigator can tell a new gap: by the terrain sensor's gap numbers,
     /// or without them by the next gap's near edge jumping forward (a
     /// second gap appearing behind an unchanged next one is not seen as
-    /// new). The table knows a
-    /// node's steps from starts within d_thr / 2 of it and from the states
-    /// mapped to it; a state farther out gets a new plan no better founded
-    /// than the one in hand, whose start the mesh knew better.
+    /// new). The table knows a node's steps from starts within d_thr / 2
+    /// of it and from the states mapped to it; a state farther out gets a
+    /// new plan no better founded than the one in hand, whose start the
+    /// mesh knew better.
     pub replan_radius: Option<f32>,
 }
 
@@ -291,10 +290,10 @@ pub const REPLAN_RADIUS: f32 = 0.75;
 impl Default for NavigatorPolicy {
     /// The risk-aware planner (beyond the paper), see [`PlannerConfig::default`],
     /// planning for a gap from [`PLAN_WITHIN`] on. Replanning does not
-    /// search from a state beyond [`REPLAN_RADIUS`] d_thr of every node, and
-    /// runs on the plan in hand when no search finds one. After the gap, open loop
-    /// steers back to a goal once its plan has run out; replanning searches
-    /// no more: the rest of its last plan (a risk-aware one ends at a
+    /// search from a state beyond [`REPLAN_RADIUS`] d_thr of every node,
+    /// and runs on the plan in hand when no search finds one. After the
+    /// gap, open loop steers back to a goal once its plan has run out;
+    /// replanning searches no more: the rest of its last plan (a risk-aware one ends at a
     /// verified goal) runs, then u1.
     ///
     /// Why the modes differ, measured over five tables made by the same
@@ -475,14 +474,15 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         let (start, distance) = nearest.unwrap_or_else(|| self.table.nearest(&observation.state));
         self.stats.last_node_distance = distance;
         let recovery = observed.is_none();
+        // Replanning with a searched plan for this gap still queued: the
+        // plan the two keep rules may run on.
+        let plan_for_this_gap = self.mode == PlanMode::Replan
+            && !recovery
+            && !new_gap
+            && self.plan_found
+            && !schedule.is_empty();
         if let Some(radius) = self.policy.replan_radius {
-            if self.mode == PlanMode::Replan
-                && !recovery
-                && !new_gap
-                && self.plan_found
-                && !schedule.is_empty()
-                && distance > radius * self.table.header().distance_threshold
-            {
+            if plan_for_this_gap && distance > radius * self.table.header().distance_threshold {
                 self.stats.kept_far_from_node = self.stats.kept_far_from_node.saturating_add(1);
                 return false;
             }
@@ -530,14 +530,7 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 self.stats.last_plan_steps = steps.len() as u8;
                 steps.iter().map(|s| s.controller).collect()
             }
-            Err(e)
-                if self.mode == PlanMode::Replan
-                    && self.policy.keep_plan_when_search_fails
-                    && !new_gap
-                    && !recovery
-                    && self.plan_found
-                    && !schedule.is_empty() =>
-            {
+            Err(e) if plan_for_this_gap && self.policy.keep_plan_when_search_fails => {
                 self.stats.no_plans = self.stats.no_plans.saturating_add(1);
                 self.stats.last_failure = Some(e);
                 self.stats.kept_after_failed_search =
