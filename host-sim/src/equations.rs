@@ -28,8 +28,10 @@
 //!
 //! The solve uses the structure: with q ordered `[th1, r1 | th2, th3, th4, r4
 //! | x, y]`, M is block-arrow shaped (a diagonal 2x2, a dense 4x4, both
-//! coupled only to x, y), so one 4x4 Cholesky and a 2x2 Schur complement
-//! solve it.
+//! coupled only to x, y), so one 4x4 `L D L^T` and a 2x2 Schur complement
+//! solve it. `L D L^T` rather than Cholesky: no square roots, and with the
+//! pivots' reciprocals kept a solve has no division at all (the solves were
+//! chains of dependent divisions, a third of a closed-loop stride).
 
 use canid_shared::{Coordinate, ModelParams, DOF};
 
@@ -136,6 +138,50 @@ impl TrigMemo {
         let trig = Trig::new(q);
         self.last.set(Some((key, trig)));
         trig
+    }
+
+    /// The trigonometry of `q` from the kept one by the angle-addition
+    /// formulas, when every angle is within [`NEAR_ANGLE`] of the kept
+    /// angles (the integrator's stages, a fraction of a step from its
+    /// start), else `Trig::new(q)`; the kept one is not replaced. Within 2
+    /// ulp of `Trig::new(q)` (tested), at about 60% of its cost (perf).
+    pub fn near(&self, q: &[f64; DOF]) -> Trig {
+        if let Some((last, trig)) = self.last.get() {
+            let delta: [f64; 4] = core::array::from_fn(|i| q[i] - f64::from_bits(last[i]));
+            if delta.iter().all(|d| d.abs() <= NEAR_ANGLE) {
+                return trig.shifted(&delta);
+            }
+        }
+        Trig::new(q)
+    }
+}
+
+/// How far [`TrigMemo::near`] extrapolates, rad: its series are exact to
+/// below 1e-18 here.
+pub const NEAR_ANGLE: f64 = 0.0625;
+
+impl Trig {
+    /// The trigonometry of the angles moved by `delta` (each at most
+    /// [`NEAR_ANGLE`]): `sin(a + d) = sin a + (sin a (cos d - 1) + cos a
+    /// sin d)`, with `cos d - 1` and `sin d` by their Taylor series to d^8
+    /// and d^9 (the next terms are below 3e-19). Adding the small
+    /// correction to sin a keeps the result within about an ulp.
+    fn shifted(&self, delta: &[f64; 4]) -> Trig {
+        let mut c = [0.0; 4];
+        let mut s = [0.0; 4];
+        for i in 0..4 {
+            let d = delta[i];
+            let d2 = d * d;
+            let cos_minus_one =
+                -d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))));
+            let sin = d
+                * (1.0
+                    - d2 * (1.0 / 6.0
+                        - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (1.0 / 362880.0)))));
+            s[i] = self.s[i] + (self.s[i] * cos_minus_one + self.c[i] * sin);
+            c[i] = self.c[i] + (self.c[i] * cos_minus_one - self.s[i] * sin);
+        }
+        Trig { c, s }
     }
 }
 
@@ -282,10 +328,14 @@ pub fn add_toe_forces(
 /// of the linearly implicit integrator, whose stiff springs keep it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArrowFactor {
-    /// Diagonal of the rear-leg block (th1, r1) and its coupling to (x, y).
+    /// Diagonal of the rear-leg block (th1, r1), its reciprocal, and its
+    /// coupling to (x, y).
     rear: [(f64, f64, f64); 2],
-    /// Cholesky factor of the dense block (th2, th3, th4, r4).
+    rear_inverse: [f64; 2],
+    /// Unit lower factor L of the dense block's `L D L^T`.
     l: [[f64; 4]; 4],
+    /// `1 / D`.
+    d_inverse: [f64; 4],
     /// The dense block's coupling to (x, y), solved: `K^-1 [B_x, B_y]`.
     coupling: [[f64; 2]; 4],
     /// The dense block's raw coupling `[B_x, B_y]`.
@@ -304,60 +354,81 @@ const DENSE: [usize; 4] = [
 const XI: usize = Coordinate::X1.index();
 const YI: usize = Coordinate::Y1.index();
 
+/// The factored diagonal blocks: the rear block's pivots and the dense
+/// block's `L D L^T`.
+struct Pivots {
+    rear: [(f64, f64, f64); 2],
+    rear_inverse: [f64; 2],
+    l: [[f64; 4]; 4],
+    d_inverse: [f64; 4],
+}
+
 impl ArrowFactor {
     /// Factors `m`; `None` when it is not positive definite (or holds NaN).
     pub fn new(m: &[[f64; DOF]; DOF]) -> Option<ArrowFactor> {
-        let (rear, l) = ArrowFactor::pivots(m)?;
+        let p = ArrowFactor::pivots(m)?;
         let border = ArrowFactor::border(m);
-        let coupling = cholesky_solve4_columns(&l, border);
-        ArrowFactor::complete(m, rear, l, border, coupling)
+        let coupling = ldl_solve4_columns(&p.l, &p.d_inverse, border);
+        ArrowFactor::complete(m, p, border, coupling)
     }
 
     /// Factors `m` and solves it for `b`, see [`solve`].
     fn factor_and_solve(m: &[[f64; DOF]; DOF], b: &[f64; DOF]) -> Option<[f64; DOF]> {
-        let (rear, l) = ArrowFactor::pivots(m)?;
+        let p = ArrowFactor::pivots(m)?;
         let border = ArrowFactor::border(m);
-        let columns = cholesky_solve4_columns(
-            &l,
+        let columns = ldl_solve4_columns(
+            &p.l,
+            &p.d_inverse,
             core::array::from_fn(|i| [border[i][0], border[i][1], b[DENSE[i]]]),
         );
         let coupling = core::array::from_fn(|i| [columns[i][0], columns[i][1]]);
-        let factor = ArrowFactor::complete(m, rear, l, border, coupling)?;
+        let factor = ArrowFactor::complete(m, p, border, coupling)?;
         Some(factor.finish(b, core::array::from_fn(|i| columns[i][2])))
     }
 
-    /// The rear block and the dense block's Cholesky factor; `None` at a
-    /// pivot that is not positive.
+    /// The rear block and the dense block's `L D L^T`; `None` at a pivot
+    /// that is not positive.
     #[inline]
-    #[allow(clippy::type_complexity)]
-    fn pivots(m: &[[f64; DOF]; DOF]) -> Option<([(f64, f64, f64); 2], [[f64; 4]; 4])> {
+    fn pivots(m: &[[f64; DOF]; DOF]) -> Option<Pivots> {
         let mut rear = [(0.0, 0.0, 0.0); 2];
+        let mut rear_inverse = [0.0; 2];
         for (k, &i) in REAR.iter().enumerate() {
             if !positive(m[i][i]) {
                 return None;
             }
             rear[k] = (m[i][i], m[i][XI], m[i][YI]);
+            rear_inverse[k] = 1.0 / m[i][i];
         }
         let mut l = [[0.0; 4]; 4];
+        // t[i][k] = L[i][k] D[k].
+        let mut t = [[0.0; 4]; 4];
+        let mut d_inverse = [0.0; 4];
         for j in 0..4 {
             let mut d = m[DENSE[j]][DENSE[j]];
             for k in 0..j {
-                d -= l[j][k] * l[j][k];
+                d -= l[j][k] * t[j][k];
             }
             if !positive(d) {
                 return None;
             }
-            let d = d.sqrt();
-            l[j][j] = d;
+            let di = 1.0 / d;
+            d_inverse[j] = di;
+            l[j][j] = 1.0;
             for i in j + 1..4 {
                 let mut s = m[DENSE[i]][DENSE[j]];
                 for k in 0..j {
-                    s -= l[i][k] * l[j][k];
+                    s -= t[i][k] * l[j][k];
                 }
-                l[i][j] = s / d;
+                t[i][j] = s;
+                l[i][j] = s * di;
             }
         }
-        Some((rear, l))
+        Some(Pivots {
+            rear,
+            rear_inverse,
+            l,
+            d_inverse,
+        })
     }
 
     /// The dense block's coupling to (x, y), `[B_x, B_y]`.
@@ -371,16 +442,16 @@ impl ArrowFactor {
     #[inline]
     fn complete(
         m: &[[f64; DOF]; DOF],
-        rear: [(f64, f64, f64); 2],
-        l: [[f64; 4]; 4],
+        p: Pivots,
         border: [[f64; 2]; 4],
         coupling: [[f64; 2]; 4],
     ) -> Option<ArrowFactor> {
         let mut schur = [[m[XI][XI], m[XI][YI]], [m[YI][XI], m[YI][YI]]];
-        for &(d, bx, by) in &rear {
-            schur[0][0] -= bx * bx / d;
-            schur[0][1] -= bx * by / d;
-            schur[1][1] -= by * by / d;
+        for (k, &(_, bx, by)) in p.rear.iter().enumerate() {
+            let r = p.rear_inverse[k];
+            schur[0][0] -= bx * bx * r;
+            schur[0][1] -= bx * by * r;
+            schur[1][1] -= by * by * r;
         }
         for i in 0..4 {
             let (bx, by) = (border[i][0], border[i][1]);
@@ -392,13 +463,16 @@ impl ArrowFactor {
         if !(positive(schur[0][0]) && positive(det)) {
             return None;
         }
+        let inv = 1.0 / det;
         let schur_inverse = [
-            [schur[1][1] / det, -schur[0][1] / det],
-            [-schur[0][1] / det, schur[0][0] / det],
+            [schur[1][1] * inv, -schur[0][1] * inv],
+            [-schur[0][1] * inv, schur[0][0] * inv],
         ];
         Some(ArrowFactor {
-            rear,
-            l,
+            rear: p.rear,
+            rear_inverse: p.rear_inverse,
+            l: p.l,
+            d_inverse: p.d_inverse,
             coupling,
             border,
             schur_inverse,
@@ -407,7 +481,11 @@ impl ArrowFactor {
 
     /// Solves the factored system for `b`.
     pub fn solve(&self, b: &[f64; DOF]) -> [f64; DOF] {
-        let dense = cholesky_solve4(&self.l, core::array::from_fn(|i| b[DENSE[i]]));
+        let dense = ldl_solve4(
+            &self.l,
+            &self.d_inverse,
+            core::array::from_fn(|i| b[DENSE[i]]),
+        );
         self.finish(b, dense)
     }
 
@@ -415,10 +493,12 @@ impl ArrowFactor {
     #[inline]
     fn finish(&self, b: &[f64; DOF], dense: [f64; 4]) -> [f64; DOF] {
         let mut rhs = [b[XI], b[YI]];
-        for (k, &(d, bx, by)) in self.rear.iter().enumerate() {
-            let bi = b[REAR[k]];
-            rhs[0] -= bx * bi / d;
-            rhs[1] -= by * bi / d;
+        let mut scaled = [0.0; 2];
+        for (k, &(_, bx, by)) in self.rear.iter().enumerate() {
+            let bi = b[REAR[k]] * self.rear_inverse[k];
+            scaled[k] = bi;
+            rhs[0] -= bx * bi;
+            rhs[1] -= by * bi;
         }
         for i in 0..4 {
             rhs[0] -= self.border[i][0] * dense[i];
@@ -430,8 +510,9 @@ impl ArrowFactor {
         let mut x = [0.0; DOF];
         x[XI] = zx;
         x[YI] = zy;
-        for (k, &(d, bx, by)) in self.rear.iter().enumerate() {
-            x[REAR[k]] = (b[REAR[k]] - bx * zx - by * zy) / d;
+        for (k, &(_, bx, by)) in self.rear.iter().enumerate() {
+            let r = self.rear_inverse[k];
+            x[REAR[k]] = scaled[k] - (bx * zx + by * zy) * r;
         }
         for i in 0..4 {
             x[DENSE[i]] = dense[i] - self.coupling[i][0] * zx - self.coupling[i][1] * zy;
@@ -445,29 +526,33 @@ fn positive(x: f64) -> bool {
     x > 0.0
 }
 
-/// `L L^T x = b` for a 4x4 Cholesky factor.
-fn cholesky_solve4(l: &[[f64; 4]; 4], mut v: [f64; 4]) -> [f64; 4] {
+/// `L D L^T x = b` for the dense block, `D` given as its reciprocals.
+fn ldl_solve4(l: &[[f64; 4]; 4], d_inverse: &[f64; 4], mut v: [f64; 4]) -> [f64; 4] {
     for i in 0..4 {
         let mut s = v[i];
         for k in 0..i {
             s -= l[i][k] * v[k];
         }
-        v[i] = s / l[i][i];
+        v[i] = s;
+    }
+    for i in 0..4 {
+        v[i] *= d_inverse[i];
     }
     for i in (0..4).rev() {
         let mut s = v[i];
         for k in i + 1..4 {
             s -= l[k][i] * v[k];
         }
-        v[i] = s / l[i][i];
+        v[i] = s;
     }
     v
 }
 
-/// [`cholesky_solve4`] for `N` right-hand sides at once (the columns of
-/// `v`), each with the operations of a solve of its own.
-fn cholesky_solve4_columns<const N: usize>(
+/// [`ldl_solve4`] for `N` right-hand sides at once (the columns of `v`),
+/// each with the operations of a solve of its own.
+fn ldl_solve4_columns<const N: usize>(
     l: &[[f64; 4]; 4],
+    d_inverse: &[f64; 4],
     mut v: [[f64; N]; 4],
 ) -> [[f64; N]; 4] {
     for i in 0..4 {
@@ -476,7 +561,12 @@ fn cholesky_solve4_columns<const N: usize>(
             for k in 0..i {
                 s -= l[i][k] * v[k][c];
             }
-            v[i][c] = s / l[i][i];
+            v[i][c] = s;
+        }
+    }
+    for i in 0..4 {
+        for c in 0..N {
+            v[i][c] *= d_inverse[i];
         }
     }
     for i in (0..4).rev() {
@@ -485,7 +575,7 @@ fn cholesky_solve4_columns<const N: usize>(
             for k in i + 1..4 {
                 s -= l[k][i] * v[k][c];
             }
-            v[i][c] = s / l[i][i];
+            v[i][c] = s;
         }
     }
     v
@@ -498,8 +588,78 @@ fn cholesky_solve4_columns<const N: usize>(
 /// The same numbers as `ArrowFactor::new(m)?.solve(b)`, with the dense
 /// block's solve for `b` done alongside those for the couplings instead of
 /// after the whole factorization: the three triangular solves are
-/// independent chains of divisions, and interleaved they overlap where in
-/// sequence each waited for the last (6% of a closed-loop stride).
+/// independent chains, and interleaved they overlap where in sequence each
+/// waited for the last.
 pub fn solve(m: &[[f64; DOF]; DOF], b: &[f64; DOF]) -> Option<[f64; DOF]> {
     ArrowFactor::factor_and_solve(m, b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A xorshift in [-1, 1): no dependency for a test.
+    fn uniform(state: &mut u64) -> f64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        (*state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    #[test]
+    fn the_angle_addition_is_within_two_ulp_of_sin_cos_and_falls_back_beyond_its_range() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let memo = TrigMemo::default();
+        let mut worst: f64 = 0.0;
+        for _ in 0..20_000 {
+            let mut base = [0.0; DOF];
+            for angle in base.iter_mut().take(4) {
+                *angle = 4.0 * uniform(&mut state);
+            }
+            memo.trig(&base);
+            let mut q = base;
+            for angle in q.iter_mut().take(4) {
+                *angle += NEAR_ANGLE * uniform(&mut state);
+            }
+            let (near, exact) = (memo.near(&q), Trig::new(&q));
+            for i in 0..4 {
+                // Two ulp of a value of magnitude up to one.
+                let ulp = |x: f64| f64::EPSILON * x.abs().max(0.5);
+                worst = worst
+                    .max((near.s[i] - exact.s[i]).abs() / ulp(exact.s[i]))
+                    .max((near.c[i] - exact.c[i]).abs() / ulp(exact.c[i]));
+            }
+        }
+        assert!(worst <= 2.0, "{worst} ulp");
+        // Beyond the range: exactly Trig::new, and the kept angles stay.
+        let base = [0.3, -1.0, 0.2, -2.0, 0.0, 0.0, 0.0, 0.0];
+        memo.trig(&base);
+        let far = [0.3 + 2.0 * NEAR_ANGLE, -1.0, 0.2, -2.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(memo.near(&far), Trig::new(&far));
+        assert_eq!(memo.trig(&base), Trig::new(&base));
+    }
+
+    #[test]
+    fn the_fused_solve_gives_the_factors_numbers_to_the_bit() {
+        let constants = ChainConstants::new(&canid_shared::ModelParams::CANID);
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        for _ in 0..2_000 {
+            let mut q = [0.0; DOF];
+            for (i, v) in q.iter_mut().enumerate() {
+                *v = match i {
+                    4 | 5 => 0.3 + 0.05 * uniform(&mut state),
+                    _ => 3.0 * uniform(&mut state),
+                };
+            }
+            let qd = [0.0; DOF];
+            let mut m = [[0.0; DOF]; DOF];
+            assemble(&constants, &q, &qd, &Trig::new(&q), &mut m);
+            let b: [f64; DOF] = core::array::from_fn(|_| 10.0 * uniform(&mut state));
+            let fused = solve(&m, &b).expect("M is positive definite");
+            let factored = ArrowFactor::new(&m)
+                .expect("M is positive definite")
+                .solve(&b);
+            assert_eq!(fused.map(f64::to_bits), factored.map(f64::to_bits));
+        }
+    }
 }

@@ -366,9 +366,16 @@ impl StiffMechanics for Mechanics<'_> {
 
     fn acceleration(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
         let mut m = [[0.0; DOF]; DOF];
-        let (h, _) =
-            self.model
-                .forces_into(q, qd, &Trig::new(q), self.actuation, self.discrete, &mut m);
+        // A stage is a fraction of a step from the step's start, whose
+        // trigonometry the memo holds.
+        let (h, _) = self.model.forces_into(
+            q,
+            qd,
+            &self.trig.near(q),
+            self.actuation,
+            self.discrete,
+            &mut m,
+        );
         equations::solve(&m, &h)
     }
 
@@ -422,11 +429,14 @@ impl StiffMechanics for Mechanics<'_> {
         rho_q: &[f64; DOF],
         rho_v: &[f64; DOF],
     ) -> [f64; DOF] {
-        let rhs: [f64; DOF] = core::array::from_fn(|r| {
-            (0..DOF)
-                .map(|col| lin.m[r][col] * rho_v[col] - s * lin.k[r][col] * rho_q[col])
-                .sum()
-        });
+        // M and K are symmetric: summing their rows scaled by rho keeps each
+        // entry's terms in column order and lets the rows go in parallel.
+        let mut rhs = [0.0; DOF];
+        for col in 0..DOF {
+            for r in 0..DOF {
+                rhs[r] += lin.m[col][r] * rho_v[col] - s * lin.k[col][r] * rho_q[col];
+            }
+        }
         stage.solve(&rhs)
     }
 }
