@@ -55,5 +55,8 @@ pub use navigator::{
     ApexObservation, ApexPlanner, Found, Navigator, NavigatorPolicy, NoPlanner, PlanMode,
 };
 pub use plan_graph::PlanGraph;
-pub use planner::{CostTerms, Gap, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig};
+pub use planner::{
+    CostTerms, Gap, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, SequenceRule,
+    FL5_AFTER_FL10,
+};
 pub use schedule::ControllerSchedule;

@@ -8,6 +8,10 @@
 //! node, and runs on the plan in hand when no search finds one
 //! ([`NavigatorPolicy::replan_radius`],
 //! [`NavigatorPolicy::keep_plan_when_search_fails`]).
+//! Beyond the paper, the navigator tells the planner the controllers of
+//! the last two steps, so the default planner's sequence rule
+//! ([`crate::planner::FL5_AFTER_FL10`]) counts them in a plan's first
+//! steps.
 //! Beyond the paper, the default policy plans for a gap only once it is
 //! within [`PLAN_WITHIN`] of the rear hip ([`NavigatorPolicy::plan_within`]).
 //! Open loop plans once per gap: when a gap the plan in hand does not
@@ -30,11 +34,12 @@
 //! not verified, and its steps beyond the crossing are not needed.
 
 use crate::planner::{
-    GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, MAX_GAPS, MAX_PLAN_STEPS,
+    GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, FL5_AFTER_FL10, MAX_GAPS, MAX_PLAN_STEPS,
 };
 use crate::schedule::ControllerSchedule;
 use canid_shared::apex::APEX_DIM;
 use canid_shared::mesh_table::MeshTable;
+use canid_shared::ControllerId;
 
 /// What the firmware knows at an apex.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -311,7 +316,12 @@ impl Default for NavigatorPolicy {
             recover_replan: false,
             recover_open_loop: true,
             plan_within: Some(PLAN_WITHIN),
-            fallback: Some(PlannerConfig::paper()),
+            // The paper's rules with the default's sequence rule: the
+            // fall it avoids is no less likely in a fallback plan.
+            fallback: Some(PlannerConfig {
+                sequence_rule: Some(FL5_AFTER_FL10),
+                ..PlannerConfig::paper()
+            }),
             keep_plan_when_search_fails: true,
             replan_radius: Some(REPLAN_RADIUS),
         }
@@ -338,6 +348,12 @@ pub struct Navigator<'t, const N: usize> {
     last_near_edge: Option<f32>,
     /// Counters.
     pub stats: NavigatorStats,
+    /// The controllers of the last two steps, the last first (`u8::MAX`:
+    /// none yet), for the planner's [`crate::planner::SequenceRule`].
+    recent: [u8; 2],
+    /// The controller the schedule held next after the last apex: the one
+    /// the step that follows it ran (u1 when the schedule was empty).
+    next_up: u8,
 }
 
 impl<'t, const N: usize> Navigator<'t, N> {
@@ -346,6 +362,8 @@ impl<'t, const N: usize> Navigator<'t, N> {
         Navigator {
             table,
             planner: Planner::new(),
+            recent: [u8::MAX; 2],
+            next_up: u8::MAX,
             policy,
             mode,
             planned: false,
@@ -398,6 +416,25 @@ impl<const N: usize> Navigator<'_, N> {
 
 impl<const N: usize> ApexPlanner for Navigator<'_, N> {
     fn at_apex(
+        &mut self,
+        observation: &ApexObservation,
+        schedule: &mut ControllerSchedule,
+    ) -> bool {
+        // The step that just ended ran what the schedule held next at the
+        // last apex.
+        self.recent = [self.next_up, self.recent[0]];
+        self.planner.set_recent_controllers(self.recent);
+        let replaced = self.at_apex_inner(observation, schedule);
+        self.next_up = schedule
+            .iter()
+            .next()
+            .map_or(ControllerId::PRIMARY.index() as u8, |c| c.index() as u8);
+        replaced
+    }
+}
+
+impl<const N: usize> Navigator<'_, N> {
+    fn at_apex_inner(
         &mut self,
         observation: &ApexObservation,
         schedule: &mut ControllerSchedule,

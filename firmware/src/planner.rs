@@ -108,6 +108,55 @@ pub struct PlannerConfig {
     pub hip_spread_weight: f32,
     /// The cost terms.
     pub costs: CostTerms,
+    /// A controller not planned soon after another (beyond the paper;
+    /// `None`: any sequence). See [`FL5_AFTER_FL10`].
+    pub sequence_rule: Option<SequenceRule>,
+}
+
+/// A controller the planner does not put within `within` steps after
+/// another, counting the steps that ran before the search (the
+/// navigator tells the planner those, [`Planner::set_recent_controllers`]).
+/// Controllers are the table's indices, which are the [`ControllerId`]
+/// indices for both of our sets.
+///
+/// [`ControllerId`]: canid_shared::ControllerId
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SequenceRule {
+    /// The earlier controller.
+    pub after: u8,
+    /// The later one.
+    pub then: u8,
+    /// 1: not right after `after`; 2: nor with one step between.
+    pub within: u8,
+}
+
+/// The default rule: `fl-5` (index 4) not within two steps after `fl+10`
+/// (index 7). The table cannot see this fall: its transitions are one step
+/// long, sampled from a node's cell, and the fall comes a step or two
+/// after `fl-5`. The primary gait's basin study shows it from the limit
+/// cycle (`fl+10, fl-5` is the one maneuver pair that falls;
+/// `fl+10, fl+10, fl-5` and `fl+10, fl+5, fl-5` fall among the triples),
+/// and the sweeps' falls show it in plans: on nine tables, 74 of 161
+/// replanning runs that fell other than into a gap ran `fl-5` within two
+/// steps after `fl+10` (60 of them `fl+10, rl+5, fl-5`). Measured over
+/// those nine tables (README): every small gap crossed on each, 6126 ->
+/// 6151 crossed; the rule with `within` 1 (the pair alone) crossed 6091.
+pub const FL5_AFTER_FL10: SequenceRule = SequenceRule {
+    after: 7,
+    then: 4,
+    within: 2,
+};
+
+impl SequenceRule {
+    /// True when controller `u` may not follow the steps `recent` (the
+    /// last first).
+    pub fn forbids(&self, u: usize, recent: &[u8; 2]) -> bool {
+        u == self.then as usize
+            && recent
+                .iter()
+                .take(self.within as usize)
+                .any(|&c| c == self.after)
+    }
 }
 
 /// The risk-aware planner's extra clearance around every foothold, m.
@@ -129,6 +178,7 @@ impl Default for PlannerConfig {
             margin: MARGIN,
             hip_spread_weight: 50.0,
             goal: Goal::Verified,
+            sequence_rule: Some(FL5_AFTER_FL10),
             ..PlannerConfig::paper()
         }
     }
@@ -151,6 +201,7 @@ impl PlannerConfig {
             margin: 0.0,
             hip_spread_weight: 0.0,
             costs: CostTerms::Eq29And30,
+            sequence_rule: None,
         }
     }
 
@@ -231,6 +282,9 @@ struct OpenEntry {
 
 /// The A* planner with room for `N` search nodes (`N` a power of two).
 pub struct Planner<const N: usize> {
+    /// The controllers of the last two steps run before the search, the
+    /// last first (`u8::MAX`: none known).
+    recent: [u8; 2],
     pool: Vec<SearchNode, N>,
     open: BinaryHeap<OpenEntry, Min, N>,
     closed: FnvIndexSet<(u16, i32), N>,
@@ -302,9 +356,31 @@ impl<const N: usize> Planner<N> {
     /// An empty planner.
     pub const fn new() -> Self {
         Planner {
+            recent: [u8::MAX; 2],
             pool: Vec::new(),
             open: BinaryHeap::new(),
             closed: FnvIndexSet::new(),
+        }
+    }
+
+    /// Tells the next searches which controllers ran in the last two steps
+    /// (the last first; `u8::MAX` where none is known), for
+    /// [`PlannerConfig::sequence_rule`].
+    pub fn set_recent_controllers(&mut self, recent: [u8; 2]) {
+        self.recent = recent;
+    }
+
+    /// The controllers of the two steps before search node `n`, the last
+    /// first: its own path's, then those run before the search.
+    fn recent_at(&self, n: &SearchNode) -> [u8; 2] {
+        if n.parent == ROOT {
+            return self.recent;
+        }
+        let parent = self.pool[n.parent as usize];
+        if parent.parent == ROOT {
+            [n.controller, self.recent[0]]
+        } else {
+            [n.controller, parent.controller]
         }
     }
 
@@ -415,7 +491,11 @@ impl<const N: usize> Planner<N> {
             if current.steps as usize >= config.max_steps.min(MAX_PLAN_STEPS) {
                 continue;
             }
+            let recent = self.recent_at(&current);
             for u in 0..controllers {
+                if config.sequence_rule.is_some_and(|r| r.forbids(u, &recent)) {
+                    continue;
+                }
                 let t = table.transition(current.node as usize, u);
                 let Successor::Node(next) = t.successor else {
                     continue;

@@ -216,8 +216,8 @@ fn a_plan_over_a_gap_runs_as_given() {
             words.nth(1)
         })
         .collect();
-    // Replanning's steps here are f+2, fl+10, rl-5; open loop's fourth is
-    // fl-5.
+    // The planner's own steps here differ (open loop's plan is f+2, fl+10,
+    // f-2, rl+5 under the sequence rule; its fourth was fl-5 before).
     assert_eq!(controllers, ["f+2", "fl+10", "f-2", "u1"], "{stdout}");
 }
 

@@ -19,10 +19,10 @@ fn verify(mode: PlanMode, x_near: f64, width: f64) -> Verification {
 
 #[test]
 fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not() {
-    // Committed sweep cases (results/sweep): open loop lands the 0.60 m leap
-    // with the hip 10 cm past the far edge and falls; the 0.55 m case falls
-    // with the hip short of it; 1.2 m / 0.4 m crosses.
-    let after = verify(PlanMode::OpenLoop, 0.85, 0.6);
+    // Committed sweep cases (results/sweep): replanning crosses 1.6 m /
+    // 0.50 m and falls in the step after; open loop's 1.15 m / 0.55 m
+    // falls with the hip short of the far edge; 1.2 m / 0.4 m crosses.
+    let after = verify(PlanMode::Replan, 1.6, 0.5);
     assert_eq!(after.fell_after_gap, Some(true), "{after:?}");
     let at = verify(PlanMode::OpenLoop, 1.15, 0.55);
     assert_eq!(at.fell_after_gap, Some(false), "{at:?}");
@@ -33,9 +33,9 @@ fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not
 
 #[test]
 fn a_verification_lists_its_steps_controllers_with_the_failing_one_last() {
-    // 0.85 m / 0.60 m open loop (committed): the fallback plan's four
-    // steps after two of u1 (README: f+2, fl+10, f-2, fl-5), the front
-    // body down in the step after.
+    // 1.6 m / 0.50 m replanning (committed): rl-5, fl+10, f+2, rl+5, fl-5,
+    // the front body down in the step after (README: fl-5 three steps
+    // after fl+10, beyond the sequence rule's two).
     let count = |listed: &str| -> usize {
         listed
             .split(' ')
@@ -45,11 +45,11 @@ fn a_verification_lists_its_steps_controllers_with_the_failing_one_last() {
             })
             .sum()
     };
-    let fell = verify(PlanMode::OpenLoop, 0.85, 0.6);
+    let fell = verify(PlanMode::Replan, 1.6, 0.5);
     let listed = fell.controllers.as_deref().expect("8-DOF runs list them");
     // One entry per completed step and one for the step that fell.
     assert_eq!(count(listed), fell.steps + 1, "{listed}");
-    assert!(listed.contains("f+2 fl+10 f-2 fl-5"), "{listed}");
+    assert!(listed.contains("rl-5 fl+10 f+2 rl+5 fl-5"), "{listed}");
     // A crossing: its plan, then u1 for the 20 steps past the far edge.
     let crossed = verify(PlanMode::Replan, 1.2, 0.4);
     let listed = crossed.controllers.as_deref().expect("listed");
