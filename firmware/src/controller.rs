@@ -156,6 +156,8 @@ pub struct Firmware<P = NoPlanner> {
     phase: PhaseMachine,
     schedule: ControllerSchedule,
     active: ControllerId,
+    /// The controllers of the last two steps, the last first.
+    recent: [Option<ControllerId>; 2],
     status: FirmwareStatus,
     planner: P,
     plan_at_next_tick: bool,
@@ -220,6 +222,7 @@ impl<P: ApexPlanner> Firmware<P> {
             phase: PhaseMachine::at_apex(),
             schedule: ControllerSchedule::new(),
             active: ControllerId::PRIMARY,
+            recent: [None; 2],
             status: FirmwareStatus {
                 controller: ControllerId::PRIMARY,
                 phase: GaitPhase::Descending,
@@ -285,6 +288,7 @@ impl<P: ApexPlanner> Firmware<P> {
                 s.terrain.map(|t| t.gap_number),
                 beyond.map(|b| b.gap_number),
             ],
+            recent_controllers: self.recent,
         }
     }
 
@@ -294,6 +298,7 @@ impl<P: ApexPlanner> Firmware<P> {
         self.plan_at_next_tick = true;
         self.phase = PhaseMachine::at_apex();
         self.active = controller;
+        self.recent = [None; 2];
         self.status.controller = controller;
         self.status.phase = self.phase.phase();
     }
@@ -401,6 +406,8 @@ impl<P: ApexPlanner> Firmware<P> {
         let qd = rates(s);
         let com_vy = self.kinematics.com_velocity(&q, &qd)[1];
         if self.phase.update(s.contact.rear, s.contact.front, com_vy) {
+            // The step that ends here ran the active controller.
+            self.recent = [Some(self.active), self.recent[0]];
             let observation = self.observe(s);
             self.planner.at_apex(&observation, &mut self.schedule);
             self.active = self.schedule.next_step();

@@ -8,8 +8,9 @@
 //! node, and runs on the plan in hand when no search finds one
 //! ([`NavigatorPolicy::replan_radius`],
 //! [`NavigatorPolicy::keep_plan_when_search_fails`]).
-//! Beyond the paper, the navigator tells the planner the controllers of
-//! the last two steps, so the default planner's sequence rule
+//! Beyond the paper, the navigator passes on to the planner the
+//! controllers of the last two steps as the firmware reports them in the
+//! observation, so the default planner's sequence rule
 //! ([`crate::planner::FL5_AFTER_FL10`]) counts them in a plan's first
 //! steps.
 //! Beyond the paper, the default policy plans for a gap only once it is
@@ -25,7 +26,7 @@
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
-//! paper's planner) may find a riskier plan: that beats walking into the
+//! paper's planner, with the default's sequence rule) may find a riskier plan: that beats walking into the
 //! gap under u1. When neither search finds a plan while replanning, the
 //! default policy runs on the plan in hand rather than u1
 //! ([`NavigatorPolicy::keep_plan_when_search_fails`]). Where the navigator
@@ -55,6 +56,10 @@ pub struct ApexObservation {
     /// where there is no number (a caller without the sensor's numbers:
     /// open loop then tells a new gap by its near edge jumping forward).
     pub gap_numbers: [Option<u8>; MAX_GAPS],
+    /// The controllers of the last two steps as the firmware ran them, the
+    /// last first (`None`: no step yet since the start), for the planner's
+    /// [`crate::planner::SequenceRule`].
+    pub recent_controllers: [Option<ControllerId>; 2],
 }
 
 /// A planner the firmware consults at each apex.
@@ -348,12 +353,6 @@ pub struct Navigator<'t, const N: usize> {
     last_near_edge: Option<f32>,
     /// Counters.
     pub stats: NavigatorStats,
-    /// The controllers of the last two steps, the last first (`u8::MAX`:
-    /// none yet), for the planner's [`crate::planner::SequenceRule`].
-    recent: [u8; 2],
-    /// The controller the schedule held next after the last apex: the one
-    /// the step that follows it ran (u1 when the schedule was empty).
-    next_up: u8,
 }
 
 impl<'t, const N: usize> Navigator<'t, N> {
@@ -362,8 +361,6 @@ impl<'t, const N: usize> Navigator<'t, N> {
         Navigator {
             table,
             planner: Planner::new(),
-            recent: [u8::MAX; 2],
-            next_up: u8::MAX,
             policy,
             mode,
             planned: false,
@@ -420,16 +417,15 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
         observation: &ApexObservation,
         schedule: &mut ControllerSchedule,
     ) -> bool {
-        // The step that just ended ran what the schedule held next at the
-        // last apex.
-        self.recent = [self.next_up, self.recent[0]];
-        self.planner.set_recent_controllers(self.recent);
-        let replaced = self.at_apex_inner(observation, schedule);
-        self.next_up = schedule
-            .iter()
-            .next()
-            .map_or(ControllerId::PRIMARY.index() as u8, |c| c.index() as u8);
-        replaced
+        // The firmware says which controllers ran: it knows, where the
+        // schedule handed over here need not be what runs (a board adopts
+        // a plan later, or drops a late one).
+        self.planner.set_recent_controllers(
+            observation
+                .recent_controllers
+                .map(|c| c.map_or(u8::MAX, |c| c.index() as u8)),
+        );
+        self.at_apex_inner(observation, schedule)
     }
 }
 

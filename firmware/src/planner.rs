@@ -31,7 +31,14 @@
 //!   either, and `x_far` is the last one's far edge.
 //!
 //! CLOSED holds (node, hip position in 1 cm bins): two sequences that reach
-//! the same node at the same place are one.
+//! the same node at the same place are one. With a
+//! [`PlannerConfig::sequence_rule`] that is no longer exact: a (node, hip)
+//! first closed by a path ending in the rule's `after` stays closed to a
+//! later path that would allow its `then`, so a search may miss a plan
+//! ([`NoPlan::Infeasible`]) or return a costlier one. Keying CLOSED by the
+//! rule's state too would be exact, and enlarges the search (measured in
+//! review on the committed table: 6 more plans found, and 27 more searches
+//! out of memory at 16384 nodes, 70 at the board's 2048).
 //!
 //! The search runs over any [`PlanGraph`]: the firmware's mesh table and
 //! the offline 4-DOF mesh. [`CostTerms`] picks the cost: eqs. (29-30) of
@@ -115,9 +122,11 @@ pub struct PlannerConfig {
 
 /// A controller the planner does not put within `within` steps after
 /// another, counting the steps that ran before the search (the
-/// navigator tells the planner those, [`Planner::set_recent_controllers`]).
-/// Controllers are the table's indices, which are the [`ControllerId`]
-/// indices for both of our sets.
+/// firmware reports them in its apex observation, the navigator passes them
+/// on with [`Planner::set_recent_controllers`]). Controllers are the mesh
+/// table's indices, which are the [`ControllerId`] indices for both of our
+/// sets; they mean other controllers on the 4-DOF mesh, so the rule stays
+/// off there ([`PlannerConfig::four_dof`]).
 ///
 /// [`ControllerId`]: canid_shared::ControllerId
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -126,7 +135,9 @@ pub struct SequenceRule {
     pub after: u8,
     /// The later one.
     pub then: u8,
-    /// 1: not right after `after`; 2: nor with one step between.
+    /// 1: not right after `after`; 2: nor with one step between (the
+    /// planner knows two steps back: larger values act as 2, 0 forbids
+    /// nothing).
     pub within: u8,
 }
 
@@ -220,7 +231,8 @@ impl PlannerConfig {
 /// Why there is no plan.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NoPlan {
-    /// Every sequence within the step limit fails or lands in the gap.
+    /// Every sequence within the step limit fails or lands in the gap (or,
+    /// with a sequence rule, none the search tried: see the module docs).
     Infeasible,
     /// The search ran out of its bounded memory first.
     SearchMemoryExhausted,
@@ -365,7 +377,8 @@ impl<const N: usize> Planner<N> {
 
     /// Tells the next searches which controllers ran in the last two steps
     /// (the last first; `u8::MAX` where none is known), for
-    /// [`PlannerConfig::sequence_rule`].
+    /// [`PlannerConfig::sequence_rule`]. It holds until set again: every
+    /// [`Planner::plan`] reads it.
     pub fn set_recent_controllers(&mut self, recent: [u8; 2]) {
         self.recent = recent;
     }

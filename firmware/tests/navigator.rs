@@ -103,6 +103,7 @@ fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {
         state,
         gap,
         gap_numbers: [None; 2],
+        recent_controllers: [None; 2],
     }
 }
 
@@ -112,6 +113,7 @@ fn numbered(gap: GapTask, state0: f32, number: u8) -> ApexObservation {
     let beyond = (gap.gaps().len() > 1).then_some((number + 1) % 8);
     ApexObservation {
         gap_numbers: [Some(number), beyond],
+        recent_controllers: [None; 2],
         ..observation(Some(gap), state0)
     }
 }
