@@ -594,6 +594,52 @@ mod tests {
         assert!((task.far_edge() - task.near_edge() - 0.3).abs() < 1e-6);
     }
 
+    /// A planner that keeps the controllers each observation reports.
+    #[derive(Default)]
+    struct SeenRecent(Vec<[Option<ControllerId>; 2]>);
+
+    impl ApexPlanner for SeenRecent {
+        fn at_apex(&mut self, o: &ApexObservation, _: &mut ControllerSchedule) -> bool {
+            self.0.push(o.recent_controllers);
+            false
+        }
+    }
+
+    #[test]
+    fn an_observation_reports_the_controllers_the_last_two_steps_ran() {
+        let mut fw = Firmware::with_planner(&FirmwareConfig::default(), SeenRecent::default());
+        let (a, b) = (ControllerId::new(2).unwrap(), ControllerId::new(7).unwrap());
+        fw.schedule_mut().push(a).unwrap();
+        fw.schedule_mut().push(b).unwrap();
+        // One step: down, a rear touchdown and liftoff, up, then the apex.
+        let step = |fw: &mut Firmware<SeenRecent>| {
+            let mut s = flight_sample();
+            s.hip_velocity_y = -0.5;
+            fw.tick(&s);
+            s.contact.rear = true;
+            fw.tick(&s);
+            s.contact.rear = false;
+            s.hip_velocity_y = 0.5;
+            fw.tick(&s);
+            s.hip_velocity_y = -0.1;
+            fw.tick(&s);
+        };
+        step(&mut fw);
+        step(&mut fw);
+        step(&mut fw);
+        // The start (no step yet), then each apex: the step that just ended
+        // first (u1 from the start, then the schedule's a and b).
+        assert_eq!(
+            fw.planner().0,
+            vec![
+                [None, None],
+                [Some(ControllerId::PRIMARY), None],
+                [Some(a), Some(ControllerId::PRIMARY)],
+                [Some(b), Some(a)],
+            ]
+        );
+    }
+
     #[test]
     fn switches_controller_at_the_apex_only() {
         let mut fw = Firmware::new(&FirmwareConfig::default());
