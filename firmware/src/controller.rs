@@ -527,20 +527,20 @@ mod tests {
         assert!(ok.rear_hip_torque != 0.0);
     }
 
-    /// A planner that keeps the gap of every observation it is given.
+    /// A planner that keeps every observation it is given.
     #[derive(Default)]
-    struct SeenGaps(Vec<Option<GapTask>>);
+    struct Seen(Vec<ApexObservation>);
 
-    impl ApexPlanner for SeenGaps {
+    impl ApexPlanner for Seen {
         fn at_apex(&mut self, o: &ApexObservation, _: &mut ControllerSchedule) -> bool {
-            self.0.push(o.gap);
+            self.0.push(*o);
             false
         }
     }
 
     #[test]
     fn a_non_finite_terrain_report_is_no_gap_in_view() {
-        let mut fw = Firmware::with_planner(&FirmwareConfig::default(), SeenGaps::default());
+        let mut fw = Firmware::with_planner(&FirmwareConfig::default(), Seen::default());
         let mut s = flight_sample();
         s.terrain = Some(canid_shared::TerrainAhead {
             distance_to_near_edge: 1.0,
@@ -549,7 +549,8 @@ mod tests {
         });
         let c = fw.tick(&s);
         assert!(c.rear_hip_torque != 0.0 && !fw.status().safe_state, "{c:?}");
-        assert_eq!(fw.planner().0, vec![None]);
+        let gaps: Vec<_> = fw.planner().0.iter().map(|o| o.gap).collect();
+        assert_eq!(gaps, vec![None]);
         assert_eq!(
             (fw.status().bad_terrain, fw.status().rejected_samples),
             (1, 0)
@@ -564,12 +565,12 @@ mod tests {
             gap_number,
         };
         let observe = |beyond| {
-            let mut fw = Firmware::with_planner(&FirmwareConfig::default(), SeenGaps::default());
+            let mut fw = Firmware::with_planner(&FirmwareConfig::default(), Seen::default());
             let mut s = flight_sample();
             s.terrain = Some(gap(1.0, 7));
             s.terrain_beyond = Some(beyond);
             fw.tick(&s);
-            let task = fw.planner().0[0].expect("a gap in view");
+            let task = fw.planner().0[0].gap.expect("a gap in view");
             (task, fw.status().unpaired_terrain)
         };
         // Gap 7's successor is gap 0 (numbers wrap at 8).
@@ -594,25 +595,14 @@ mod tests {
         assert!((task.far_edge() - task.near_edge() - 0.3).abs() < 1e-6);
     }
 
-    /// A planner that keeps the controllers each observation reports.
-    #[derive(Default)]
-    struct SeenRecent(Vec<[Option<ControllerId>; 2]>);
-
-    impl ApexPlanner for SeenRecent {
-        fn at_apex(&mut self, o: &ApexObservation, _: &mut ControllerSchedule) -> bool {
-            self.0.push(o.recent_controllers);
-            false
-        }
-    }
-
     #[test]
     fn an_observation_reports_the_controllers_the_last_two_steps_ran() {
-        let mut fw = Firmware::with_planner(&FirmwareConfig::default(), SeenRecent::default());
+        let mut fw = Firmware::with_planner(&FirmwareConfig::default(), Seen::default());
         let (a, b) = (ControllerId::new(2).unwrap(), ControllerId::new(7).unwrap());
         fw.schedule_mut().push(a).unwrap();
         fw.schedule_mut().push(b).unwrap();
         // One step: down, a rear touchdown and liftoff, up, then the apex.
-        let step = |fw: &mut Firmware<SeenRecent>| {
+        let step = |fw: &mut Firmware<Seen>| {
             let mut s = flight_sample();
             s.hip_velocity_y = -0.5;
             fw.tick(&s);
@@ -629,8 +619,14 @@ mod tests {
         step(&mut fw);
         // The start (no step yet), then each apex: the step that just ended
         // first (u1 from the start, then the schedule's a and b).
+        let recent: Vec<_> = fw
+            .planner()
+            .0
+            .iter()
+            .map(|o| o.recent_controllers)
+            .collect();
         assert_eq!(
-            fw.planner().0,
+            recent,
             vec![
                 [None, None],
                 [Some(ControllerId::PRIMARY), None],

@@ -26,8 +26,8 @@
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
-//! paper's planner, with the default's sequence rule) may find a riskier plan: that beats walking into the
-//! gap under u1. When neither search finds a plan while replanning, the
+//! paper's planner, with the default's sequence rule) may find a riskier
+//! plan: that beats walking into the gap under u1. When neither search finds a plan while replanning, the
 //! default policy runs on the plan in hand rather than u1
 //! ([`NavigatorPolicy::keep_plan_when_search_fails`]). Where the navigator
 //! steers back after a gap, a fallback plan ends with the step that takes
@@ -425,16 +425,6 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
                 .recent_controllers
                 .map(|c| c.map_or(u8::MAX, |c| c.index() as u8)),
         );
-        self.at_apex_inner(observation, schedule)
-    }
-}
-
-impl<const N: usize> Navigator<'_, N> {
-    fn at_apex_inner(
-        &mut self,
-        observation: &ApexObservation,
-        schedule: &mut ControllerSchedule,
-    ) -> bool {
         // A gap further ahead than plan_within is not planned for yet.
         let within = self.policy.plan_within.unwrap_or(f32::INFINITY);
         let observed = observation
