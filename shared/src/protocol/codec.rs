@@ -2,7 +2,7 @@
 //! the simulator's nodes and the tools use.
 
 use super::frame::CanFrame;
-use super::messages::MessageKind;
+use super::messages::{MessageKind, MessageSpec};
 use super::signal::load_word;
 use crate::e2e;
 use crate::frames::{Contact, TerrainAhead};
@@ -117,6 +117,65 @@ pub struct Received {
 }
 
 const MAX_SIGNALS: usize = 7;
+
+/// Runs `$body` with `$spec` bound to the constant [`MessageSpec`] of
+/// `$kind`, one match arm per message. Why: with the spec a constant, the
+/// compiler unrolls [`pack`]'s and [`unpack`]'s signal loops and folds each
+/// signal's shifts, masks, ranges and factor into the code, a codec
+/// specialised per message from the one table (the table walked at run
+/// time was a sixth of a closed-loop stride); the operations, and so the
+/// bytes and values, are the same.
+macro_rules! with_spec {
+    ($kind:expr, |$spec:ident| $body:expr) => {
+        match $kind {
+            MessageKind::MotorCommand => {
+                const SPEC: &MessageSpec = MessageKind::MotorCommand.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::LegTargets => {
+                const SPEC: &MessageSpec = MessageKind::LegTargets.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::LegSensors => {
+                const SPEC: &MessageSpec = MessageKind::LegSensors.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::Imu => {
+                const SPEC: &MessageSpec = MessageKind::Imu.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::RearHipEncoder => {
+                const SPEC: &MessageSpec = MessageKind::RearHipEncoder.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::FrontHipEncoder => {
+                const SPEC: &MessageSpec = MessageKind::FrontHipEncoder.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::StateEstimate => {
+                const SPEC: &MessageSpec = MessageKind::StateEstimate.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::TerrainAhead => {
+                const SPEC: &MessageSpec = MessageKind::TerrainAhead.spec();
+                let $spec = SPEC;
+                $body
+            }
+            MessageKind::TerrainBeyond => {
+                const SPEC: &MessageSpec = MessageKind::TerrainBeyond.spec();
+                let $spec = SPEC;
+                $body
+            }
+        }
+    };
+}
 
 /// The MotorCommand phase value of the safe state (zero torque, stale data).
 pub const SAFE_STATE_PHASE: u8 = 3;
@@ -280,17 +339,8 @@ impl Message {
     /// The protected frame of this message with rolling counter `counter`
     /// (mod 16): signals quantized and packed, counter and CRC-8 written.
     pub fn encode(&self, counter: u8) -> CanFrame {
-        let spec = self.kind().spec();
         let values = self.values();
-        let mut word = 0;
-        for (signal, value) in spec.signals.iter().zip(values) {
-            word = signal.insert_raw(word, signal.quantize(value));
-        }
-        // Lengths in the table are 2..=8 and ids 11-bit (tested), so
-        // neither protection nor the frame can fail (protect_word checks the
-        // length in debug builds).
-        let word = e2e::protect_word(spec.data_id, counter, word, spec.len as usize);
-        CanFrame::from_parts(spec.id, spec.len, word.to_le_bytes())
+        with_spec!(self.kind(), |spec| pack(spec, &values, counter))
     }
 
     /// The message a received frame carries, after the length and CRC
@@ -300,32 +350,52 @@ impl Message {
     pub fn decode(frame: &CanFrame) -> Result<Received, SharedError> {
         let id = frame.standard_id();
         let kind = MessageKind::from_id(id).ok_or(SharedError::UnknownMessage(id))?;
-        let spec = kind.spec();
-        let data = frame.bytes();
-        if data.len() != spec.len as usize {
-            return Err(SharedError::MessageLength {
+        with_spec!(kind, |spec| unpack(spec, frame))
+    }
+}
+
+/// The protected frame of a message of `spec` with signal values `values`.
+#[inline(always)]
+fn pack(spec: &MessageSpec, values: &[f32; MAX_SIGNALS], counter: u8) -> CanFrame {
+    let mut word = 0;
+    for (signal, &value) in spec.signals.iter().zip(values) {
+        word = signal.insert_raw(word, signal.quantize(value));
+    }
+    // Lengths in the table are 2..=8 and ids 11-bit (tested), so
+    // neither protection nor the frame can fail (protect_word checks the
+    // length in debug builds).
+    let word = e2e::protect_word(spec.data_id, counter, word, spec.len as usize);
+    CanFrame::from_parts(spec.id, spec.len, word.to_le_bytes())
+}
+
+/// [`Message::decode`] of a frame whose id is `spec`'s.
+#[inline(always)]
+fn unpack(spec: &MessageSpec, frame: &CanFrame) -> Result<Received, SharedError> {
+    let id = spec.id;
+    let data = frame.bytes();
+    if data.len() != spec.len as usize {
+        return Err(SharedError::MessageLength {
+            id,
+            expected: spec.len,
+            found: data.len() as u8,
+        });
+    }
+    let counter = e2e::check(spec.data_id, data)?;
+    let word = load_word(data);
+    let mut values = [0.0; MAX_SIGNALS];
+    for (signal, value) in spec.signals.iter().zip(values.iter_mut()) {
+        let raw = signal.extract_raw(word);
+        if !signal.defines(raw) {
+            return Err(SharedError::UndefinedValue {
                 id,
-                expected: spec.len,
-                found: data.len() as u8,
+                signal: signal.name,
+                raw,
             });
         }
-        let counter = e2e::check(spec.data_id, data)?;
-        let word = load_word(data);
-        let mut values = [0.0; MAX_SIGNALS];
-        for (signal, value) in spec.signals.iter().zip(values.iter_mut()) {
-            let raw = signal.extract_raw(word);
-            if !signal.defines(raw) {
-                return Err(SharedError::UndefinedValue {
-                    id,
-                    signal: signal.name,
-                    raw,
-                });
-            }
-            *value = signal.physical(raw);
-        }
-        Ok(Received {
-            message: Message::from_values(kind, &values),
-            counter,
-        })
+        *value = signal.physical(raw);
     }
+    Ok(Received {
+        message: Message::from_values(spec.kind, &values),
+        counter,
+    })
 }

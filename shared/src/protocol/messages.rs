@@ -419,7 +419,7 @@ pub const MESSAGES: [MessageSpec; 9] = [
 
 impl MessageKind {
     /// The message's definition.
-    pub fn spec(self) -> &'static MessageSpec {
+    pub const fn spec(self) -> &'static MessageSpec {
         &MESSAGES[self.index()]
     }
 
