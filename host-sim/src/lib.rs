@@ -28,6 +28,7 @@ pub mod apex;
 pub mod can;
 pub mod closed_loop;
 pub mod cycles;
+pub mod decimal;
 pub mod equations;
 pub mod error;
 pub mod faults;

@@ -5,6 +5,7 @@
 //! the same run gives the same bytes and the values read back exactly.
 
 use crate::closed_loop::{StepRecord, TickSample};
+use crate::decimal::push_display;
 use crate::model::{split, Leg, Model};
 use crate::terrain::Terrain;
 use crate::SimError;
@@ -31,23 +32,27 @@ pub fn trajectory_csv(samples: &[TickSample]) -> String {
 
 /// Appends one CSV row per sample to `out`.
 pub fn csv_rows(out: &mut String, samples: &[TickSample]) {
+    // Each float as `{}` writes it (see `decimal`), at a fraction of the cost.
+    let field = |out: &mut String, v: f64| {
+        out.push(',');
+        push_display(out, v);
+    };
     for s in samples {
-        let _ = write!(out, "{}", s.time);
+        push_display(out, s.time);
         for v in s.x {
-            let _ = write!(out, ",{v}");
+            field(out, v);
         }
         let c = s.command;
-        let _ = write!(
-            out,
-            ",{},{},{},{},{}",
-            c.rear_hip_torque,
-            c.front_hip_torque,
-            c.spine_torque,
-            s.contact[0] as u8,
-            s.contact[1] as u8
-        );
+        for torque in [c.rear_hip_torque, c.front_hip_torque, c.spine_torque] {
+            out.push(',');
+            push_display(out, torque);
+        }
+        for contact in s.contact {
+            out.push_str(if contact { ",1" } else { ",0" });
+        }
         for f in s.ground_forces {
-            let _ = write!(out, ",{},{}", f[0], f[1]);
+            field(out, f[0]);
+            field(out, f[1]);
         }
         let _ = writeln!(out, ",{},{}", s.controller.name(), s.phase);
     }
