@@ -366,45 +366,56 @@ struct Pivots {
 impl ArrowFactor {
     /// Factors `m`; `None` when it is not positive definite (or holds NaN).
     pub fn new(m: &[[f64; DOF]; DOF]) -> Option<ArrowFactor> {
-        let p = ArrowFactor::pivots(m)?;
-        let border = ArrowFactor::border(m);
+        ArrowFactor::from_entries(|r, c| m[r][c])
+    }
+
+    /// [`ArrowFactor::new`] of the matrix whose entry `(r, c)` is
+    /// `entry(r, c)`, asked only for the entries the arrow structure has
+    /// (28 of 64): the stage matrix `M + s C + s^2 K`
+    /// is built entry by entry here, where a whole one was built and then
+    /// mostly not read.
+    #[inline(always)]
+    pub fn from_entries(entry: impl Fn(usize, usize) -> f64) -> Option<ArrowFactor> {
+        let p = ArrowFactor::pivots(&entry)?;
+        let border = ArrowFactor::border(&entry);
         let coupling = ldl_solve4_columns(&p.l, &p.d_inverse, border);
-        ArrowFactor::complete(m, p, border, coupling)
+        ArrowFactor::complete(&entry, p, border, coupling)
     }
 
     /// Factors `m` and solves it for `b`, see [`solve`].
     fn factor_and_solve(m: &[[f64; DOF]; DOF], b: &[f64; DOF]) -> Option<[f64; DOF]> {
-        let p = ArrowFactor::pivots(m)?;
-        let border = ArrowFactor::border(m);
+        let entry = |r: usize, c: usize| m[r][c];
+        let p = ArrowFactor::pivots(&entry)?;
+        let border = ArrowFactor::border(&entry);
         let columns = ldl_solve4_columns(
             &p.l,
             &p.d_inverse,
             core::array::from_fn(|i| [border[i][0], border[i][1], b[DENSE[i]]]),
         );
         let coupling = core::array::from_fn(|i| [columns[i][0], columns[i][1]]);
-        let factor = ArrowFactor::complete(m, p, border, coupling)?;
+        let factor = ArrowFactor::complete(&entry, p, border, coupling)?;
         Some(factor.finish(b, core::array::from_fn(|i| columns[i][2])))
     }
 
     /// The rear block and the dense block's `L D L^T`; `None` at a pivot
     /// that is not positive.
     #[inline]
-    fn pivots(m: &[[f64; DOF]; DOF]) -> Option<Pivots> {
+    fn pivots(m: &impl Fn(usize, usize) -> f64) -> Option<Pivots> {
         let mut rear = [(0.0, 0.0, 0.0); 2];
         let mut rear_inverse = [0.0; 2];
         for (k, &i) in REAR.iter().enumerate() {
-            if !positive(m[i][i]) {
+            if !positive(m(i, i)) {
                 return None;
             }
-            rear[k] = (m[i][i], m[i][XI], m[i][YI]);
-            rear_inverse[k] = 1.0 / m[i][i];
+            rear[k] = (m(i, i), m(i, XI), m(i, YI));
+            rear_inverse[k] = 1.0 / m(i, i);
         }
         let mut l = [[0.0; 4]; 4];
         // t[i][k] = L[i][k] D[k].
         let mut t = [[0.0; 4]; 4];
         let mut d_inverse = [0.0; 4];
         for j in 0..4 {
-            let mut d = m[DENSE[j]][DENSE[j]];
+            let mut d = m(DENSE[j], DENSE[j]);
             for k in 0..j {
                 d -= l[j][k] * t[j][k];
             }
@@ -415,7 +426,7 @@ impl ArrowFactor {
             d_inverse[j] = di;
             l[j][j] = 1.0;
             for i in j + 1..4 {
-                let mut s = m[DENSE[i]][DENSE[j]];
+                let mut s = m(DENSE[i], DENSE[j]);
                 for k in 0..j {
                     s -= t[i][k] * l[j][k];
                 }
@@ -433,20 +444,20 @@ impl ArrowFactor {
 
     /// The dense block's coupling to (x, y), `[B_x, B_y]`.
     #[inline]
-    fn border(m: &[[f64; DOF]; DOF]) -> [[f64; 2]; 4] {
-        core::array::from_fn(|i| [m[DENSE[i]][XI], m[DENSE[i]][YI]])
+    fn border(m: &impl Fn(usize, usize) -> f64) -> [[f64; 2]; 4] {
+        core::array::from_fn(|i| [m(DENSE[i], XI), m(DENSE[i], YI)])
     }
 
     /// The factor from its blocks and the solved coupling: the Schur
     /// complement on (x, y); `None` when it is not positive definite.
     #[inline]
     fn complete(
-        m: &[[f64; DOF]; DOF],
+        m: &impl Fn(usize, usize) -> f64,
         p: Pivots,
         border: [[f64; 2]; 4],
         coupling: [[f64; 2]; 4],
     ) -> Option<ArrowFactor> {
-        let mut schur = [[m[XI][XI], m[XI][YI]], [m[YI][XI], m[YI][YI]]];
+        let mut schur = [[m(XI, XI), m(XI, YI)], [m(YI, XI), m(YI, YI)]];
         for (k, &(_, bx, by)) in p.rear.iter().enumerate() {
             let r = p.rear_inverse[k];
             schur[0][0] -= bx * bx * r;

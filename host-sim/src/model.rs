@@ -318,7 +318,7 @@ pub struct Mechanics<'a> {
 }
 
 /// M, K and C at a step's start.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Linearization {
     m: Matrix8,
     k: Matrix8,
@@ -379,19 +379,26 @@ impl StiffMechanics for Mechanics<'_> {
         equations::solve(&m, &h)
     }
 
-    fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<(Linearization, [f64; DOF])> {
+    fn linearize(
+        &self,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        out: &mut Linearization,
+    ) -> Option<[f64; DOF]> {
         use Coordinate::*;
         // One trigonometry for M and the toe Jacobians, the guards' at the
         // end of the last step.
         let trig = self.trig.trig(q);
-        let mut m = [[0.0; DOF]; DOF];
+        let Linearization { m, k, c } = out;
+        // assemble writes only M's entries with a term; the rest must be 0.
+        *m = [[0.0; DOF]; DOF];
         let (h, _) = self
             .model
-            .forces_into(q, qd, &trig, self.actuation, self.discrete, &mut m);
-        let acceleration = equations::solve(&m, &h)?;
+            .forces_into(q, qd, &trig, self.actuation, self.discrete, m);
+        let acceleration = equations::solve(m, &h)?;
         let p = &self.model.params;
-        let mut k = [[0.0; DOF]; DOF];
-        let mut c = [[0.0; DOF]; DOF];
+        *k = [[0.0; DOF]; DOF];
+        *c = [[0.0; DOF]; DOF];
         k[R1.index()][R1.index()] = p.k1;
         k[R4.index()][R4.index()] = p.k4;
         c[R1.index()][R1.index()] = p.c1;
@@ -411,14 +418,13 @@ impl StiffMechanics for Mechanics<'_> {
                 }
             }
         }
-        Some((Linearization { m, k, c }, acceleration))
+        Some(acceleration)
     }
 
     fn stage(&self, lin: &Linearization, s: f64) -> Option<ArrowFactor> {
-        let w: Matrix8 = core::array::from_fn(|r| {
-            core::array::from_fn(|col| lin.m[r][col] + s * lin.c[r][col] + s * s * lin.k[r][col])
-        });
-        ArrowFactor::new(&w)
+        ArrowFactor::from_entries(|r, col| {
+            lin.m[r][col] + s * lin.c[r][col] + s * s * lin.k[r][col]
+        })
     }
 
     fn solve(

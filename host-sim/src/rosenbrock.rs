@@ -34,18 +34,23 @@ pub type Vector = [f64; 2 * DOF];
 /// A mechanical system `M(q) q'' = Q(q, q')` whose stiff forces are linear
 /// springs `K` and dampers `C`, seen by the integrator.
 pub trait StiffMechanics {
-    /// The system linearized at a step's start: M, K, C there.
-    type Linearization;
+    /// The system linearized at a step's start: M, K, C there. `Default`
+    /// gives the integrator's buffer, which [`StiffMechanics::linearize`]
+    /// overwrites.
+    type Linearization: Default;
     /// The stage matrix `W = M + s C + s^2 K`, factored.
     type Stage;
     /// `q''` at `(q, qd)`, or `None` where the equations cannot be solved.
     fn acceleration(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]>;
-    /// The linearization at `(q, qd)` and `q''` there (one assembly for both).
+    /// Writes the linearization at `(q, qd)` into `out` and returns `q''`
+    /// there (one assembly for both). In place: M, K and C are 1.5 KB,
+    /// which a returned value copied once more every step.
     fn linearize(
         &self,
         q: &[f64; DOF],
         qd: &[f64; DOF],
-    ) -> Option<(Self::Linearization, [f64; DOF])>;
+        out: &mut Self::Linearization,
+    ) -> Option<[f64; DOF]>;
     /// Factors `W` for the shift `s = h gamma`.
     fn stage(&self, linearization: &Self::Linearization, s: f64) -> Option<Self::Stage>;
     /// Solves `W u_v = M rho_v - s K rho_q` for `u_v`.
@@ -255,7 +260,10 @@ impl Ros34pw2 {
             };
         }
         let tol = self.tolerances;
-        let mut start: Option<(S::Linearization, [f64; DOF])> = None;
+        // The linearization at the step's start and q'' there, made when a
+        // step starts from a new state (`start` is then None).
+        let mut linearization = S::Linearization::default();
+        let mut start: Option<[f64; DOF]> = None;
         // The stages of the last attempt, kept here rather than returned
         // (a 512-byte copy per step).
         let mut u = [[0.0; 2 * DOF]; STAGES];
@@ -263,9 +271,9 @@ impl Ros34pw2 {
             let (q0, v0) = split(y);
             if start.is_none() {
                 self.evaluations += 1;
-                start = system.linearize(&q0, &v0);
+                start = system.linearize(&q0, &v0, &mut linearization);
             }
-            let Some((linearization, a0)) = start.as_ref() else {
+            let Some(a0) = start.as_ref() else {
                 return Stop::Failed;
             };
             let remaining = t_end - *t;
@@ -273,7 +281,7 @@ impl Ros34pw2 {
             if h >= remaining || remaining - h < 1e-3 * h {
                 h = remaining;
             }
-            let attempt = self.attempt(system, linearization, a0, y, h, &mut u);
+            let attempt = self.attempt(system, &linearization, a0, y, h, &mut u);
             let Some((y1, err)) = attempt.filter(|a| a.1.is_finite()) else {
                 if h <= tol.min_step {
                     return Stop::Failed;
@@ -442,8 +450,8 @@ mod tests {
                 -self.k[i] * (q[i] - self.dragged[i] * q[0]) - self.c[i] * qd[i] + self.g
             }))
         }
-        fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<((), [f64; DOF])> {
-            Some(((), self.acceleration(q, qd)?))
+        fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF], _: &mut ()) -> Option<[f64; DOF]> {
+            self.acceleration(q, qd)
         }
         fn stage(&self, _: &(), s: f64) -> Option<Self::Stage> {
             let c = nalgebra::SMatrix::<f64, DOF, DOF>::from_diagonal(&self.c.into());
