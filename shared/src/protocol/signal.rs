@@ -83,7 +83,7 @@ impl SignalSpec {
             SignalKind::Code { .. } => (0, ((1u64 << self.bits) - 1) as i32),
             _ => self.raw_range(),
         };
-        let raw = libm::roundf(value / self.factor);
+        let raw = round_half_away(value / self.factor);
         if raw <= lo as f32 {
             lo
         } else if raw >= hi as f32 {
@@ -163,6 +163,23 @@ impl SignalSpec {
     }
 }
 
+/// `x` rounded to the nearest integer, ties away from zero: libm's `roundf`
+/// (`trunc(x + copysign(0.5 - 0.25 eps, x))`, the same sum) with the
+/// truncation done by the integer conversion where the sum has a fraction
+/// (below 2^23; from there on every f32 is an integer). The codec rounded
+/// four times a frame through libm's bit-level `trunc`, a tenth of an
+/// encode. Equal to `libm::roundf` up to the sign of a zero (tested), which
+/// the codec's integer conversion drops.
+#[inline]
+fn round_half_away(x: f32) -> f32 {
+    let sum = x + (0.5 - 0.25 * f32::EPSILON).copysign(x);
+    if sum.abs() < 8_388_608.0 {
+        (sum as i32) as f32
+    } else {
+        sum
+    }
+}
+
 /// A frame's bytes as a little-endian word (missing bytes zero).
 pub(crate) fn load_word(data: &[u8]) -> u64 {
     let mut bytes = [0u8; 8];
@@ -180,6 +197,40 @@ fn store_word(data: &mut [u8], word: u64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rounding_is_libms_roundf() {
+        let same = |x: f32| {
+            let (ours, libm) = (round_half_away(x), libm::roundf(x));
+            assert!(
+                ours == libm || (ours.is_nan() && libm.is_nan()),
+                "{x:e} ({:#010x}): {ours} vs {libm}",
+                x.to_bits()
+            );
+        };
+        // Every 61st bit pattern: all magnitudes, NaN and infinities.
+        for bits in (0..=u32::MAX).step_by(61) {
+            same(f32::from_bits(bits));
+        }
+        // The ties and their neighbours, where rounding can go wrong.
+        for k in -(1 << 23)..(1 << 23) {
+            let tie = k as f32 + 0.5;
+            same(tie);
+            same(f32::from_bits(tie.to_bits() + 1));
+            same(f32::from_bits(tie.to_bits() - 1));
+        }
+        for x in [
+            0.0,
+            -0.0,
+            0.49999997,
+            -0.49999997,
+            8_388_607.5,
+            16_777_216.0,
+            f32::MAX,
+        ] {
+            same(x);
+        }
+    }
 
     const ANGLE: SignalSpec = SignalSpec {
         name: "a",
