@@ -3,7 +3,7 @@
 use crate::feedback::ApexFeedback;
 use crate::leg::SwingControl;
 use crate::navigator::{ApexObservation, ApexPlanner, NoPlanner};
-use crate::planner::{Gap, GapTask};
+use crate::planner::{Gap, GapTask, RECENT_STEPS};
 use crate::schedule::ControllerSchedule;
 use crate::spine::SpineControl;
 use crate::stance::force_direction_torque;
@@ -156,8 +156,8 @@ pub struct Firmware<P = NoPlanner> {
     phase: PhaseMachine,
     schedule: ControllerSchedule,
     active: ControllerId,
-    /// The controllers of the last two steps, the last first.
-    recent: [Option<ControllerId>; 2],
+    /// The controllers of the last [`RECENT_STEPS`] steps, the last first.
+    recent: [Option<ControllerId>; RECENT_STEPS],
     status: FirmwareStatus,
     planner: P,
     plan_at_next_tick: bool,
@@ -222,7 +222,7 @@ impl<P: ApexPlanner> Firmware<P> {
             phase: PhaseMachine::at_apex(),
             schedule: ControllerSchedule::new(),
             active: ControllerId::PRIMARY,
-            recent: [None; 2],
+            recent: [None; RECENT_STEPS],
             status: FirmwareStatus {
                 controller: ControllerId::PRIMARY,
                 phase: GaitPhase::Descending,
@@ -298,7 +298,7 @@ impl<P: ApexPlanner> Firmware<P> {
         self.plan_at_next_tick = true;
         self.phase = PhaseMachine::at_apex();
         self.active = controller;
-        self.recent = [None; 2];
+        self.recent = [None; RECENT_STEPS];
         self.status.controller = controller;
         self.status.phase = self.phase.phase();
     }
@@ -407,7 +407,8 @@ impl<P: ApexPlanner> Firmware<P> {
         let com_vy = self.kinematics.com_velocity(&q, &qd)[1];
         if self.phase.update(s.contact.rear, s.contact.front, com_vy) {
             // The step that ends here ran the active controller.
-            self.recent = [Some(self.active), self.recent[0]];
+            self.recent.rotate_right(1);
+            self.recent[0] = Some(self.active);
             let observation = self.observe(s);
             self.planner.at_apex(&observation, &mut self.schedule);
             self.active = self.schedule.next_step();
@@ -596,7 +597,7 @@ mod tests {
     }
 
     #[test]
-    fn an_observation_reports_the_controllers_the_last_two_steps_ran() {
+    fn an_observation_reports_the_controllers_the_last_three_steps_ran() {
         let mut fw = Firmware::with_planner(&FirmwareConfig::default(), Seen::default());
         let (a, b) = (ControllerId::new(2).unwrap(), ControllerId::new(7).unwrap());
         fw.schedule_mut().push(a).unwrap();
@@ -617,8 +618,10 @@ mod tests {
         step(&mut fw);
         step(&mut fw);
         step(&mut fw);
+        step(&mut fw);
         // The start (no step yet), then each apex: the step that just ended
-        // first (u1 from the start, then the schedule's a and b).
+        // first (u1 from the start, then the schedule's a and b, then u1
+        // with the schedule empty; the oldest drops out).
         let recent: Vec<_> = fw
             .planner()
             .0
@@ -628,10 +631,11 @@ mod tests {
         assert_eq!(
             recent,
             vec![
-                [None, None],
-                [Some(ControllerId::PRIMARY), None],
-                [Some(a), Some(ControllerId::PRIMARY)],
-                [Some(b), Some(a)],
+                [None, None, None],
+                [Some(ControllerId::PRIMARY), None, None],
+                [Some(a), Some(ControllerId::PRIMARY), None],
+                [Some(b), Some(a), Some(ControllerId::PRIMARY)],
+                [Some(ControllerId::PRIMARY), Some(b), Some(a)],
             ]
         );
     }

@@ -57,6 +57,6 @@ pub use navigator::{
 pub use plan_graph::PlanGraph;
 pub use planner::{
     CostTerms, Gap, GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, SequenceRule,
-    FL5_AFTER_FL10,
+    FL5_AFTER_FL10, RECENT_STEPS,
 };
 pub use schedule::ControllerSchedule;

@@ -9,7 +9,7 @@
 //! ([`NavigatorPolicy::replan_radius`],
 //! [`NavigatorPolicy::keep_plan_when_search_fails`]).
 //! Beyond the paper, the navigator passes on to the planner the
-//! controllers of the last two steps as the firmware reports them in the
+//! controllers of the last three steps as the firmware reports them in the
 //! observation, so the default planner's sequence rule
 //! ([`crate::planner::FL5_AFTER_FL10`]) counts them in a plan's first
 //! steps.
@@ -36,6 +36,7 @@
 
 use crate::planner::{
     GapTask, Goal, NoPlan, Plan, Planner, PlannerConfig, FL5_AFTER_FL10, MAX_GAPS, MAX_PLAN_STEPS,
+    RECENT_STEPS,
 };
 use crate::schedule::ControllerSchedule;
 use canid_shared::apex::APEX_DIM;
@@ -56,10 +57,10 @@ pub struct ApexObservation {
     /// where there is no number (a caller without the sensor's numbers:
     /// open loop then tells a new gap by its near edge jumping forward).
     pub gap_numbers: [Option<u8>; MAX_GAPS],
-    /// The controllers of the last two steps as the firmware ran them, the
-    /// last first (`None`: no step yet since the start), for the planner's
-    /// [`crate::planner::SequenceRule`].
-    pub recent_controllers: [Option<ControllerId>; 2],
+    /// The controllers of the last [`RECENT_STEPS`] steps as the firmware
+    /// ran them, the last first (`None`: no such step yet since the
+    /// start), for the planner's [`crate::planner::SequenceRule`].
+    pub recent_controllers: [Option<ControllerId>; RECENT_STEPS],
 }
 
 /// A planner the firmware consults at each apex.

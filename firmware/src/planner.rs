@@ -33,7 +33,7 @@
 //! CLOSED holds (node, hip position in 1 cm bins): two sequences that reach
 //! the same node at the same place are one. With a
 //! [`PlannerConfig::sequence_rule`] that is no longer exact: a (node, hip)
-//! first closed by a path ending in the rule's `after` stays closed to a
+//! first closed by a path with the rule's `after` among its last steps stays closed to a
 //! later path that would allow its `then`, so a search may miss a plan
 //! ([`NoPlan::Infeasible`]) or return a costlier one. Keying CLOSED by the
 //! rule's state too would be exact, and enlarges the search (measured in
@@ -120,6 +120,11 @@ pub struct PlannerConfig {
     pub sequence_rule: Option<SequenceRule>,
 }
 
+/// How many steps back a [`SequenceRule`] looks: the firmware reports the
+/// controllers of this many steps in its apex observation, and the planner
+/// counts them with its own path's.
+pub const RECENT_STEPS: usize = 3;
+
 /// A controller the planner does not put within `within` steps after
 /// another, counting the steps that ran before the search (the
 /// firmware reports them in its apex observation, the navigator passes them
@@ -135,33 +140,36 @@ pub struct SequenceRule {
     pub after: u8,
     /// The later one.
     pub then: u8,
-    /// 1: not right after `after`; 2: nor with one step between (the
-    /// planner knows two steps back: larger values act as 2, 0 forbids
-    /// nothing).
+    /// 1: not right after `after`; 2: nor with one step between; 3: nor
+    /// with two (the planner knows [`RECENT_STEPS`] steps back: larger
+    /// values act as 3, 0 forbids nothing).
     pub within: u8,
 }
 
-/// The default rule: `fl-5` (index 4) not within two steps after `fl+10`
-/// (index 7). The table cannot see this fall: its transitions are one step
-/// long, sampled from a node's cell, and the fall comes a step or two
-/// after `fl-5`. The primary gait's basin study shows it from the limit
-/// cycle (`fl+10, fl-5` is the one maneuver pair that falls;
-/// `fl+10, fl+10, fl-5` and `fl+10, fl+5, fl-5` fall among the triples),
-/// and the sweeps' falls show it in plans: on nine tables, 74 of 161
-/// replanning runs that fell other than into a gap ran `fl-5` within two
-/// steps after `fl+10` (60 of them `fl+10, rl+5, fl-5`). Measured over
-/// those nine tables (README): every small gap crossed on each, 6126 ->
-/// 6151 crossed; the rule with `within` 1 (the pair alone) crossed 6091.
+/// The default rule: `fl-5` (index 4) not within three steps after
+/// `fl+10` (index 7). The table cannot see this fall: its transitions are
+/// one step long, sampled from a node's cell, and the fall comes a step or
+/// more after `fl-5`. The primary gait's basin study shows it from the
+/// limit cycle: `fl+10, fl-5` is the one maneuver pair that falls, and
+/// among the 4096 sequences of four steps, of those that end with `fl-5`
+/// 16, 13 and 18 of 64 fall with `fl+10` one, two and three steps before
+/// it, against 11 of 343 with no `fl+10` in those three steps (and at
+/// most 12 of 64 for any other earlier controller at any of the three
+/// places). The window is where the basin study stops telling `fl+10` from
+/// the rest, not a fit to the gap sweep: the sweeps' falls showed it too
+/// (with a window of two, the committed table's replanning fell after the
+/// gap with `fl+10, f+2, rl+5, fl-5`, and steering back after the gap
+/// chose `fl-5` three steps after `fl+10` in each of its 29 new falls).
 pub const FL5_AFTER_FL10: SequenceRule = SequenceRule {
     after: 7,
     then: 4,
-    within: 2,
+    within: 3,
 };
 
 impl SequenceRule {
     /// True when controller `u` may not follow the steps `recent` (the
     /// last first).
-    pub fn forbids(&self, u: usize, recent: &[u8; 2]) -> bool {
+    pub fn forbids(&self, u: usize, recent: &[u8; RECENT_STEPS]) -> bool {
         u == self.then as usize
             && recent
                 .iter()
@@ -294,9 +302,9 @@ struct OpenEntry {
 
 /// The A* planner with room for `N` search nodes (`N` a power of two).
 pub struct Planner<const N: usize> {
-    /// The controllers of the last two steps run before the search, the
-    /// last first (`u8::MAX`: none known).
-    recent: [u8; 2],
+    /// The controllers of the last [`RECENT_STEPS`] steps run before the
+    /// search, the last first (`u8::MAX`: none known).
+    recent: [u8; RECENT_STEPS],
     pool: Vec<SearchNode, N>,
     open: BinaryHeap<OpenEntry, Min, N>,
     closed: FnvIndexSet<(u16, i32), N>,
@@ -368,33 +376,36 @@ impl<const N: usize> Planner<N> {
     /// An empty planner.
     pub const fn new() -> Self {
         Planner {
-            recent: [u8::MAX; 2],
+            recent: [u8::MAX; RECENT_STEPS],
             pool: Vec::new(),
             open: BinaryHeap::new(),
             closed: FnvIndexSet::new(),
         }
     }
 
-    /// Tells the next searches which controllers ran in the last two steps
-    /// (the last first; `u8::MAX` where none is known), for
-    /// [`PlannerConfig::sequence_rule`]. It holds until set again: every
-    /// [`Planner::plan`] reads it.
-    pub fn set_recent_controllers(&mut self, recent: [u8; 2]) {
+    /// Tells the next searches which controllers ran in the last
+    /// [`RECENT_STEPS`] steps (the last first; `u8::MAX` where none is
+    /// known), for [`PlannerConfig::sequence_rule`]. It holds until set
+    /// again: every [`Planner::plan`] reads it.
+    pub fn set_recent_controllers(&mut self, recent: [u8; RECENT_STEPS]) {
         self.recent = recent;
     }
 
-    /// The controllers of the two steps before search node `n`, the last
-    /// first: its own path's, then those run before the search.
-    fn recent_at(&self, n: &SearchNode) -> [u8; 2] {
-        if n.parent == ROOT {
-            return self.recent;
+    /// The controllers of the [`RECENT_STEPS`] steps before search node
+    /// `n`, the last first: its own path's, then those run before the
+    /// search.
+    fn recent_at(&self, n: &SearchNode) -> [u8; RECENT_STEPS] {
+        let mut recent = [u8::MAX; RECENT_STEPS];
+        let mut node = *n;
+        let mut own = 0;
+        // The root's controller field is no step.
+        while own < RECENT_STEPS && node.parent != ROOT {
+            recent[own] = node.controller;
+            node = self.pool[node.parent as usize];
+            own += 1;
         }
-        let parent = self.pool[n.parent as usize];
-        if parent.parent == ROOT {
-            [n.controller, self.recent[0]]
-        } else {
-            [n.controller, parent.controller]
-        }
+        recent[own..].copy_from_slice(&self.recent[..RECENT_STEPS - own]);
+        recent
     }
 
     /// Eq. (30) (`Eq29And30`) or eq. (12) (`Eq10To13`) at a search node.

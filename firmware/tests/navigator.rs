@@ -4,7 +4,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used)]
 
-use canid_firmware::planner::{Gap, GapTask};
+use canid_firmware::planner::{Gap, GapTask, RECENT_STEPS};
 use canid_firmware::{
     ApexObservation, ApexPlanner, ControllerSchedule, Navigator, NavigatorPolicy, PlanMode,
 };
@@ -103,7 +103,7 @@ fn observation(gap: Option<GapTask>, state0: f32) -> ApexObservation {
         state,
         gap,
         gap_numbers: [None; 2],
-        recent_controllers: [None; 2],
+        recent_controllers: [None; RECENT_STEPS],
     }
 }
 
@@ -113,7 +113,7 @@ fn numbered(gap: GapTask, state0: f32, number: u8) -> ApexObservation {
     let beyond = (gap.gaps().len() > 1).then_some((number + 1) % 8);
     ApexObservation {
         gap_numbers: [Some(number), beyond],
-        recent_controllers: [None; 2],
+        recent_controllers: [None; RECENT_STEPS],
         ..observation(Some(gap), state0)
     }
 }

@@ -320,34 +320,39 @@ fn bounded_memory_runs_out_cleanly() {
 /// The committed extended table (eight controllers: fl-5 is 4, fl+10 is 7).
 const COMMITTED: &[u8] = include_bytes!("../../mesh-tables/tables/canid8.mesh");
 
-/// Whether `controllers` (with the two that ran before it, the last
-/// first) put fl-5 within two steps after fl+10.
-fn fl5_soon_after_fl10(recent: [u8; 2], controllers: &[u8]) -> bool {
-    let mut history = vec![recent[1], recent[0]];
+/// Whether `controllers` (with the three that ran before it, the last
+/// first) put fl-5 within three steps after fl+10.
+fn fl5_soon_after_fl10(recent: [u8; 3], controllers: &[u8]) -> bool {
+    let mut history = vec![recent[2], recent[1], recent[0]];
     history.extend_from_slice(controllers);
-    (2..history.len()).any(|i| history[i] == 4 && history[i - 2..i].contains(&7))
+    (3..history.len()).any(|i| history[i] == 4 && history[i - 3..i].contains(&7))
 }
 
 #[test]
-fn the_sequence_rule_keeps_fl5_out_of_the_two_steps_after_fl10() {
+fn the_sequence_rule_keeps_fl5_out_of_the_three_steps_after_fl10() {
     use canid_firmware::planner::{SequenceRule, FL5_AFTER_FL10};
     // The rule itself: the later controller only, within its reach only.
     let rule = SequenceRule {
         after: 7,
         then: 4,
-        within: 2,
+        within: 3,
     };
     assert_eq!(rule, FL5_AFTER_FL10);
-    assert!(rule.forbids(4, &[7, 0]));
-    assert!(rule.forbids(4, &[0, 7]));
-    assert!(!rule.forbids(4, &[0, 0]));
-    assert!(!rule.forbids(3, &[7, 7]));
-    assert!(!SequenceRule { within: 1, ..rule }.forbids(4, &[0, 7]));
+    assert!(rule.forbids(4, &[7, 0, 0]));
+    assert!(rule.forbids(4, &[0, 7, 0]));
+    assert!(rule.forbids(4, &[0, 0, 7]));
+    assert!(!rule.forbids(4, &[0, 0, 0]));
+    assert!(!rule.forbids(3, &[7, 7, 7]));
+    assert!(!SequenceRule { within: 2, ..rule }.forbids(4, &[0, 0, 7]));
+    assert!(!SequenceRule { within: 1, ..rule }.forbids(4, &[0, 7, 0]));
 
     // On the committed table, from every 97th node after each history
     // the navigator can hand over, across a grid of gaps: with the rule no
-    // plan has fl-5 within two steps after fl+10; without it some do (so
-    // the rule decides plans here, and the check above can fail).
+    // plan has fl-5 within three steps after fl+10, counting the steps
+    // before the search (fl+10 three steps back forbids fl-5 in the
+    // plan's first step only: the planner must carry the history through
+    // its own path); without it some do (so the rule decides plans here,
+    // and the check above can fail).
     let table = MeshTable::parse(COMMITTED).expect("committed table");
     let with_rule = PlannerConfig::default();
     let without = PlannerConfig {
@@ -356,10 +361,16 @@ fn the_sequence_rule_keeps_fl5_out_of_the_two_steps_after_fl10() {
     };
     let mut planner: Box<Planner<16384>> = Box::default();
     let (mut planned, mut violations_without) = (0, 0);
-    for (start, recent) in (0..table.node_count())
-        .step_by(97)
-        .flat_map(|n| [[u8::MAX, u8::MAX], [7, 0], [0, 7], [7, 7]].map(|r| (n, r)))
-    {
+    for (start, recent) in (0..table.node_count()).step_by(97).flat_map(|n| {
+        [
+            [u8::MAX; 3],
+            [7, 0, 0],
+            [0, 7, 0],
+            [0, 0, 7],
+            [7, 7, u8::MAX],
+        ]
+        .map(|r| (n, r))
+    }) {
         planner.set_recent_controllers(recent);
         for near in [0.3f32, 0.6, 0.9, 1.2, 1.5] {
             for width in [0.2f32, 0.3, 0.4, 0.5] {

@@ -179,6 +179,19 @@ fn replanning_runs_on_its_plan_in_hand_when_no_search_finds_one() {
 }
 
 #[test]
+fn replanning_runs_no_fl_minus_5_within_three_steps_after_fl_plus_10() {
+    // 1.6 m / 0.50 m: with the sequence rule's window at two steps the
+    // plan ran rl-5, fl+10, f+2, rl+5, fl-5, and the front body reached
+    // the ground in the step after fl-5, past the gap (fl-5 from that
+    // apex falls in a fresh apex map too; every other controller bounds
+    // on). The basin study's four-step sequences fall as often with fl+10
+    // three steps before fl-5 as one or two.
+    let crossing = cross_gaps(PlanMode::Replan, &[(1.6, 0.5)]);
+    assert_eq!(&crossing.controllers[..4], ["rl-5", "fl+10", "f+2", "rl+5"]);
+    assert_ne!(crossing.controllers[4], "fl-5");
+}
+
+#[test]
 fn two_touching_gaps_are_crossed_as_the_one_hole_they_make() {
     // Given as two gaps, the hole used to be reported one half at a time:
     // the planner aimed at the ground the second half takes away.
