@@ -17,12 +17,14 @@
 //! within [`PLAN_WITHIN`] of the rear hip ([`NavigatorPolicy::plan_within`]).
 //! Open loop plans once per gap: when a gap the plan in hand does not
 //! cross comes into view (told by the terrain sensor's gap numbers), and
-//! when the plan ran out with a gap still ahead. After the gap, once its
-//! plan has run out, the default policy steers open loop back to a goal
-//! (at every apex until the measured state is at one); replanning stops
-//! searching once the gap is behind: the rest of its last plan runs (a
-//! risk-aware plan ends at a verified goal, a fallback plan near the limit
-//! cycle), then u1 (see [`NavigatorPolicy::default`] for why).
+//! when the plan ran out with a gap still ahead. After the gap, the
+//! default policy runs the rest of the last plan (a risk-aware plan ends
+//! at a verified goal, a fallback plan near the limit cycle) and, once it
+//! has run out, steers back to a goal from the measured state, in both
+//! modes (at every apex until the measured state is at one; u1 from a
+//! state off the mesh): the plan ends at a goal the robot reaches only as
+//! well as the mesh predicts it (see [`NavigatorPolicy::default`] for
+//! why replanning does not search while the plan runs).
 //!
 //! Beyond the paper, when the risk-aware search finds nothing, a second
 //! search with [`NavigatorPolicy::fallback`]'s rules (by default the
@@ -165,9 +167,14 @@ pub struct NavigatorPolicy {
     /// verified node, or the limit cycle's neighbourhood: the planner's
     /// [`crate::planner::Goal`]) until the measured state's node is one.
     /// Off the mesh (beyond d_thr of every node) it runs u1 instead.
-    /// Otherwise replanning searches no more once the gap is behind: the
-    /// rest of its last plan runs, then u1.
+    /// Otherwise replanning searches no more while the rest of its last
+    /// plan runs (then as `recover_replan_after_plan` says).
     pub recover_replan: bool,
+    /// In replanning mode, after the gap, once the plan in hand has run
+    /// out, steer back to a goal as open loop does
+    /// (`recover_open_loop`); otherwise, and without `recover_replan`,
+    /// u1 runs then.
+    pub recover_replan_after_plan: bool,
     /// The same after the gap in open loop, once its plan has run out;
     /// otherwise open loop runs u1 then (the paper's way).
     pub recover_open_loop: bool,
@@ -212,6 +219,7 @@ impl NavigatorPolicy {
         NavigatorPolicy {
             config: PlannerConfig::paper(),
             recover_replan: true,
+            recover_replan_after_plan: false,
             recover_open_loop: false,
             fallback: None,
             plan_within: None,
@@ -303,9 +311,9 @@ impl Default for NavigatorPolicy {
     /// planning for a gap from [`PLAN_WITHIN`] on. Replanning does not
     /// search from a state beyond [`REPLAN_RADIUS`] d_thr of every node,
     /// and runs on the plan in hand when no search finds one. After the
-    /// gap, open loop steers back to a goal once its plan has run out;
-    /// replanning searches no more: the rest of its last plan (a risk-aware one ends at a
-    /// verified goal) runs, then u1.
+    /// gap, both modes run the rest of the last plan (a risk-aware one
+    /// ends at a verified goal) and steer back to a goal once it has run
+    /// out.
     ///
     /// Why the modes differ, measured over five tables made by the same
     /// code from u1's fixed point moved far below a bus quantum (the README's
@@ -316,10 +324,25 @@ impl Default for NavigatorPolicy {
     /// where u1 bounds on); finishing the last plan, in 0, 0, 2, 0 and 2;
     /// dropping it for u1 at once, in 4, 0, 5, 2 and 4. Open loop fell in 1
     /// on every table steering back, and in 4-6 running u1 after its plan.
+    ///
+    /// Why replanning steers back once its plan has run out, like open
+    /// loop: the plan's last step is predicted to end at a verified goal,
+    /// and need not (1.1 m / 0.45 m on the committed table: rl-5 from 0.50
+    /// d_thr off its node ended 0.99 d_thr off a node that is no goal, 3.1
+    /// d_thr from the limit cycle at 1.5 m/s, and u1 from there pitched
+    /// the rear body past 60 deg eleven steps later; u1 from that apex
+    /// alone falls in a fresh apex map too, in its 20th step). Measured over the committed
+    /// table and four tables a bus quantum or two apart in seed (README),
+    /// with the sequence rule's window of three steps, replanning's falls
+    /// after the gap went from 1, 1, 2, 5 and 4 to none, its guaranteed
+    /// width from 0.5 m to 0.45 m on each, and 3418 -> 3431 of 3990
+    /// crossed; with the window of two, the same rule chose fl-5 three
+    /// steps after fl+10 and fell 31 times on the committed table alone.
     fn default() -> Self {
         NavigatorPolicy {
             config: PlannerConfig::default(),
             recover_replan: false,
+            recover_replan_after_plan: true,
             recover_open_loop: true,
             plan_within: Some(PLAN_WITHIN),
             // The paper's rules with the default's sequence rule: the
@@ -386,7 +409,7 @@ impl<const N: usize> Navigator<'_, N> {
     /// True when the policy steers back to a goal after a gap in this mode.
     fn recovers(&self) -> bool {
         match self.mode {
-            PlanMode::Replan => self.policy.recover_replan,
+            PlanMode::Replan => self.policy.recover_replan || self.policy.recover_replan_after_plan,
             PlanMode::OpenLoop => self.policy.recover_open_loop,
         }
     }
@@ -455,12 +478,14 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
             Some(gap) => gap,
             None if self.planned && self.recovers() => {
                 // Beyond the paper: after a gap, steer back to a goal
-                // through the mesh until the measured state is at one. Open
-                // loop too, once its plan has run out: the plan ends at a
+                // through the mesh until the measured state is at one,
+                // once the plan has run out (unless replanning's
+                // recover_replan steers at once): the plan ends at a
                 // goal the robot reaches only as well as the mesh predicts
                 // it. A plan still running crosses a gap beyond plan_within
                 // it was made for: it is not cut short.
-                if self.mode == PlanMode::OpenLoop && !schedule.is_empty() {
+                let waits = self.mode == PlanMode::OpenLoop || !self.policy.recover_replan;
+                if waits && !schedule.is_empty() {
                     return false;
                 }
                 let (node, distance) = self.table.nearest(&observation.state);

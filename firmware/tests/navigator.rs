@@ -249,30 +249,53 @@ fn a_plan_is_not_kept_for_a_gap_it_was_not_made_for() {
 }
 
 #[test]
-fn replanning_plans_every_apex_then_finishes_its_last_plan_after_the_gap() {
+fn replanning_finishes_its_last_plan_after_the_gap_then_steers_back() {
     let bytes = table_bytes();
-    let mut nav = navigator(&bytes, searching_policy(), PlanMode::Replan);
-    let mut schedule = ControllerSchedule::new();
-    let gap = GapTask::new(0.56, 0.69);
-    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
-    assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
-    assert_eq!(nav.stats.plans, 2);
-    let queued = schedule.len();
-    assert!(queued > 1, "the plan has steps beyond this one: {queued}");
-    schedule.next_step();
-    // Past the gap, measured on node 1 (off the limit cycle, not a goal):
-    // no search, no goal check; the rest of the last plan stays queued.
-    assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
-    assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
-    assert_eq!(nav.stats.goal_checks, 0, "{:?}", nav.stats);
-    assert_eq!(schedule.len(), queued - 1);
-    // Once it has run out, u1: still no search.
-    while !schedule.is_empty() {
+    for steers_back in [true, false] {
+        let policy = NavigatorPolicy {
+            recover_replan_after_plan: steers_back,
+            ..searching_policy()
+        };
+        let mut nav = navigator(&bytes, policy, PlanMode::Replan);
+        let mut schedule = ControllerSchedule::new();
+        let gap = GapTask::new(0.56, 0.69);
+        assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+        assert!(nav.at_apex(&observation(Some(gap), 0.0), &mut schedule));
+        assert_eq!(nav.stats.plans, 2);
+        let queued = schedule.len();
+        assert!(queued > 1, "the plan has steps beyond this one: {queued}");
         schedule.next_step();
+        // Past the gap, measured on node 1 (off the limit cycle, not a
+        // goal): no search, no goal check; the rest of the last plan stays
+        // queued.
+        assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
+        assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
+        assert_eq!(nav.stats.goal_checks, 0, "{:?}", nav.stats);
+        assert_eq!(schedule.len(), queued - 1);
+        while !schedule.is_empty() {
+            schedule.next_step();
+        }
+        if steers_back {
+            // Once it has run out, still on node 1, which is no goal: a
+            // plan back to one (u1 takes node 1 to node 0).
+            assert!(nav.at_apex(&observation(None, 3.0), &mut schedule));
+            assert_eq!((nav.stats.plans, nav.stats.goal_checks), (3, 1));
+            assert_eq!(schedule.iter().collect::<Vec<_>>(), [ControllerId::PRIMARY]);
+            // That step runs and ends at the goal: the navigator lets go
+            // (true: it set the schedule, to nothing), u1 from here, and
+            // no more goal checks.
+            schedule.next_step();
+            assert!(nav.at_apex(&observation(None, 0.0), &mut schedule));
+            assert!(schedule.is_empty());
+            assert!(!nav.at_apex(&observation(None, 0.0), &mut schedule));
+            assert_eq!((nav.stats.plans, nav.stats.goal_checks), (3, 2));
+        } else {
+            // Without the rule: u1, still no search.
+            assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
+            assert!(schedule.is_empty());
+            assert_eq!((nav.stats.plans, nav.stats.goal_checks), (2, 0));
+        }
     }
-    assert!(!nav.at_apex(&observation(None, 3.0), &mut schedule));
-    assert!(schedule.is_empty());
-    assert_eq!(nav.stats.plans, 2, "{:?}", nav.stats);
 }
 
 #[test]

@@ -171,8 +171,10 @@ enum Command {
         limit_cycles: PathBuf,
         /// In which modes the runs steer back to a goal through the mesh
         /// once the gap is behind (`policy`: as the planner's policy has
-        /// it: the default one steers back in open loop only, the paper's
-        /// planner, `--paper-planner`, in replanning only).
+        /// it: the default one steers back in both modes once the plan has
+        /// run out, the paper's planner, `--paper-planner`, in replanning
+        /// only, at every apex; `open-loop`: the default's rule before
+        /// replanning steered back too).
         #[arg(long, value_enum, default_value_t = canid_mesh_tables::sweep::Recovery::Policy)]
         recovery: canid_mesh_tables::sweep::Recovery,
         /// The same as `--recovery none`: no steering back in either mode.

@@ -122,35 +122,41 @@ pub struct SweepPlanner {
 
 /// In which modes the navigators steer back to a goal through the mesh
 /// after the gap ([`NavigatorPolicy::recover_replan`],
+/// [`NavigatorPolicy::recover_replan_after_plan`],
 /// [`NavigatorPolicy::recover_open_loop`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Recovery {
-    /// As the policy has it (the default policy: open loop only; the
-    /// paper's: replanning only).
+    /// As the policy has it (the default policy: in both modes once the
+    /// plan has run out; the paper's: replanning only, at every apex).
     #[default]
     Policy,
     /// In neither mode.
     None,
-    /// In open loop only.
+    /// In open loop only (once its plan has run out).
     OpenLoop,
-    /// In replanning only.
+    /// In replanning only, at every apex after the gap.
     Replan,
-    /// In both modes.
+    /// In both modes, replanning at every apex after the gap.
     Both,
 }
 
 impl Recovery {
     /// `policy` with this choice of recovery.
     pub fn apply(self, policy: NavigatorPolicy) -> NavigatorPolicy {
-        let (recover_replan, recover_open_loop) = match self {
-            Recovery::Policy => (policy.recover_replan, policy.recover_open_loop),
-            Recovery::None => (false, false),
-            Recovery::OpenLoop => (false, true),
-            Recovery::Replan => (true, false),
-            Recovery::Both => (true, true),
+        let (recover_replan, recover_replan_after_plan, recover_open_loop) = match self {
+            Recovery::Policy => (
+                policy.recover_replan,
+                policy.recover_replan_after_plan,
+                policy.recover_open_loop,
+            ),
+            Recovery::None => (false, false, false),
+            Recovery::OpenLoop => (false, false, true),
+            Recovery::Replan => (true, false, false),
+            Recovery::Both => (true, false, true),
         };
         NavigatorPolicy {
             recover_replan,
+            recover_replan_after_plan,
             recover_open_loop,
             ..policy
         }

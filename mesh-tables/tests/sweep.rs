@@ -9,20 +9,27 @@ use canid_host_sim::{cycles, files::load_table};
 use canid_mesh_tables::sweep::{case_ground, verify_logged, Recovery, SweepPlanner, Verification};
 
 fn verify(mode: PlanMode, x_near: f64, width: f64) -> Verification {
+    verify_with(Recovery::Policy, mode, x_near, width)
+}
+
+/// The same, steering back after the gap as `recovery` says.
+fn verify_with(recovery: Recovery, mode: PlanMode, x_near: f64, width: f64) -> Verification {
     let table = load_table(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/canid8.mesh").as_ref())
         .expect("committed table");
     let start = cycles::committed_u1().expect("committed limit cycle");
     let (_, _, far, terrain) = case_ground(&start, &[(x_near, width)]);
-    let planner = SweepPlanner::new(false, Recovery::Policy, PlannerCapacity::N16384);
+    let planner = SweepPlanner::new(false, recovery, PlannerCapacity::N16384);
     verify_logged(table, &start, &terrain, far, mode, &planner, false).0
 }
 
 #[test]
 fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not() {
-    // Committed sweep cases (results/sweep): replanning crosses 1.6 m /
-    // 0.50 m and falls in the step after; open loop's 1.15 m / 0.55 m
-    // falls with the hip short of the far edge; 1.2 m / 0.4 m crosses.
-    let after = verify(PlanMode::Replan, 1.6, 0.5);
+    // Replanning that runs u1 once its plan has run out (`--recovery
+    // open-loop`, the default's rule before it steered back in both modes)
+    // crosses 1.1 m / 0.45 m and falls eleven steps later; open loop's
+    // 1.15 m / 0.55 m falls with the hip short of the far edge; 1.2 m /
+    // 0.4 m crosses.
+    let after = verify_with(Recovery::OpenLoop, PlanMode::Replan, 1.1, 0.45);
     assert_eq!(after.fell_after_gap, Some(true), "{after:?}");
     let at = verify(PlanMode::OpenLoop, 1.15, 0.55);
     assert_eq!(at.fell_after_gap, Some(false), "{at:?}");
@@ -33,9 +40,9 @@ fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not
 
 #[test]
 fn a_verification_lists_its_steps_controllers_with_the_failing_one_last() {
-    // 1.6 m / 0.50 m replanning (committed): rl-5, fl+10, f+2, rl+5, fl-5,
-    // the front body down in the step after (README: fl-5 three steps
-    // after fl+10, beyond the sequence rule's two).
+    // 1.1 m / 0.45 m replanning, u1 once the plan has run out: rl+5,
+    // fl+5, fl+10, fl+10, rl-5, then u1 until the rear body pitches past
+    // 60 deg.
     let count = |listed: &str| -> usize {
         listed
             .split(' ')
@@ -45,11 +52,11 @@ fn a_verification_lists_its_steps_controllers_with_the_failing_one_last() {
             })
             .sum()
     };
-    let fell = verify(PlanMode::Replan, 1.6, 0.5);
+    let fell = verify_with(Recovery::OpenLoop, PlanMode::Replan, 1.1, 0.45);
     let listed = fell.controllers.as_deref().expect("8-DOF runs list them");
     // One entry per completed step and one for the step that fell.
     assert_eq!(count(listed), fell.steps + 1, "{listed}");
-    assert!(listed.contains("rl-5 fl+10 f+2 rl+5 fl-5"), "{listed}");
+    assert!(listed.starts_with("rl+5 fl+5 fl+10*2 rl-5 u1*"), "{listed}");
     // A crossing: its plan, then u1 for the 20 steps past the far edge.
     let crossed = verify(PlanMode::Replan, 1.2, 0.4);
     let listed = crossed.controllers.as_deref().expect("listed");

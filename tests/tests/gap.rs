@@ -141,20 +141,38 @@ fn crosses_a_0_4_m_gap_and_returns_to_bounding() {
 }
 
 #[test]
-fn replanning_searches_no_more_once_the_gap_is_behind_unless_told_to_steer_back() {
-    // The default: the rest of the last plan, then u1; no goal check after
-    // the gap (README: over eight tables this cut the falls after the gap
-    // from 110 to 8).
-    let plain = cross_gaps(PlanMode::Replan, &[(1.2, 0.4)]).stats;
-    assert_eq!(plain.goal_checks, 0, "{plain:?}");
-    assert_eq!(plain.off_mesh_recoveries, 0, "{plain:?}");
-    // Last round's rule searches back to a verified goal after the gap.
-    let steering = NavigatorPolicy {
-        recover_replan: true,
+fn replanning_steers_back_to_a_goal_once_its_plan_has_run_out() {
+    // 1.1 m / 0.45 m on the committed table: the plan's last step, rl-5,
+    // is predicted to end at a verified goal and ends 0.99 d_thr off a
+    // node that is none, 3.1 d_thr from the limit cycle at 1.5 m/s. Run
+    // on with u1 from there (the rule before), the rear body pitched past
+    // 60 deg eleven steps later; steering back from the measured state
+    // crosses and keeps bounding.
+    let gaps = [(1.1, 0.45)];
+    let steered = cross_gaps(PlanMode::Replan, &gaps);
+    assert!(steered.stats.goal_checks > 0, "{:?}", steered.stats);
+    assert_eq!(
+        &steered.controllers[..5],
+        ["rl+5", "fl+5", "fl+10", "fl+10", "rl-5"]
+    );
+    let plan_then_u1 = NavigatorPolicy {
+        recover_replan_after_plan: false,
         ..NavigatorPolicy::default()
     };
-    let steered = cross_gaps_with(TABLE, steering, PlanMode::Replan, &[(1.2, 0.4)]).stats;
-    assert!(steered.goal_checks > 0, "{steered:?}");
+    let mut cl = over_gaps(TABLE, plan_then_u1, PlanMode::Replan, &gaps);
+    let fell = (0..STEPS).find_map(|_| cl.run_step().err());
+    let why = fell.expect("u1 after the plan falls").to_string();
+    assert!(why.contains("rear body pitch"), "{why}");
+}
+
+#[test]
+fn replanning_checks_for_a_goal_once_after_a_plan_that_ends_at_one() {
+    // 1.2 m / 0.4 m: the plan ends at a verified goal, and the measured
+    // state is at one when it has run out: one goal check, no search and
+    // no off-mesh step after the gap.
+    let plain = cross_gaps(PlanMode::Replan, &[(1.2, 0.4)]).stats;
+    assert_eq!(plain.goal_checks, 1, "{plain:?}");
+    assert_eq!(plain.off_mesh_recoveries, 0, "{plain:?}");
 }
 
 #[test]
