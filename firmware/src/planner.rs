@@ -37,8 +37,9 @@
 //! later path that would allow its `then`, so a search may miss a plan
 //! ([`NoPlan::Infeasible`]) or return a costlier one. Keying CLOSED by the
 //! rule's state too would be exact, and enlarges the search (measured in
-//! review on the committed table: 6 more plans found, and 27 more searches
-//! out of memory at 16384 nodes, 70 at the board's 2048).
+//! review on the committed table, with the rule's window at two steps: 6
+//! more plans found, and 27 more searches out of memory at 16384 nodes, 70
+//! at the board's 2048; a window of three has more states to key).
 //!
 //! The search runs over any [`PlanGraph`]: the firmware's mesh table and
 //! the offline 4-DOF mesh. [`CostTerms`] picks the cost: eqs. (29-30) of
