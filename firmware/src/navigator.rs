@@ -345,10 +345,12 @@ impl Default for NavigatorPolicy {
             recover_replan_after_plan: true,
             recover_open_loop: true,
             plan_within: Some(PLAN_WITHIN),
-            // The paper's rules with the default's sequence rule: the
-            // fall it avoids is no less likely in a fallback plan.
+            // The paper's rules with the default's sequence rule and
+            // basin list: the falls they avoid are no less likely in a
+            // fallback plan.
             fallback: Some(PlannerConfig {
                 sequence_rule: Some(FL5_AFTER_FL10),
+                forbidden_sequences: crate::planner::BASIN_FALLS,
                 ..PlannerConfig::paper()
             }),
             keep_plan_when_search_fails: true,

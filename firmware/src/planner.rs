@@ -119,6 +119,11 @@ pub struct PlannerConfig {
     /// A controller not planned soon after another (beyond the paper;
     /// `None`: any sequence). See [`FL5_AFTER_FL10`].
     pub sequence_rule: Option<SequenceRule>,
+    /// Controller sequences (mesh-table indices, at most
+    /// [`RECENT_STEPS`] + 1 long) the planner does not complete, counting
+    /// the steps run before the search (beyond the paper; empty: any).
+    /// See [`BASIN_FALLS`].
+    pub forbidden_sequences: &'static [&'static [u8]],
 }
 
 /// How many steps back a [`SequenceRule`] looks: the firmware reports the
@@ -179,6 +184,69 @@ impl SequenceRule {
     }
 }
 
+/// The maneuver sequences of two to four steps after which the primary
+/// gait's basin study (from the limit cycle, then 20 steps of u1, flat
+/// ground) saw the robot fall, leaving out those with a shorter such
+/// sequence among their first or their last steps (made by `cargo run
+/// --release -p canid-mesh-tables --example basin_sequences -- 4`: the
+/// one pair, 2 more of the 511 triples, 23 more of the 4095 four-step
+/// sequences), as mesh-table indices of the extended set (on a table of
+/// the paper's set, whose indices are the same seven, the sequences with
+/// `fl+10` never match). The default planner does not complete one of
+/// them ([`PlannerConfig::forbidden_sequences`]). The table cannot see
+/// these falls: its transitions are one step long, each from its node's
+/// cell, and the fall comes a step or more after the sequence's last. The
+/// sweeps' falls show them from other starts too: on the committed
+/// table, four of the five off-grid cases replanning lost ran `rl-5, rl-5,
+/// fl+10, fl+10` and the front body reached the ground in the next step
+/// (`fl+10` from the apex before falls in a fresh apex map too, and the
+/// table's `fl+10` from that node failed from none of its samples).
+/// [`FL5_AFTER_FL10`] stays: with this list alone, replanning fell after
+/// the gap 24, 23, 23, 0 and 24 times on the five tables of the README's
+/// issue 8 study (`fl+10, f-2, rl+5, fl-5`, which does not fall from the
+/// limit cycle, among them).
+pub const BASIN_FALLS: &[&[u8]] = &[
+    &[7, 4],       // fl+10, fl-5
+    &[7, 3, 4],    // fl+10, fl+5, fl-5
+    &[1, 3, 4],    // rl+5, fl+5, fl-5
+    &[5, 7, 6, 4], // f+2, fl+10, f-2, fl-5
+    &[6, 3, 6, 7], // f-2, fl+5, f-2, fl+10
+    &[6, 1, 3, 7], // f-2, rl+5, fl+5, fl+10
+    &[6, 2, 7, 7], // f-2, rl-5, fl+10, fl+10
+    &[7, 5, 3, 4], // fl+10, f+2, fl+5, fl-5
+    &[7, 6, 3, 4], // fl+10, f-2, fl+5, fl-5
+    &[7, 7, 1, 4], // fl+10, fl+10, rl+5, fl-5
+    &[7, 1, 1, 4], // fl+10, rl+5, rl+5, fl-5
+    &[7, 2, 3, 4], // fl+10, rl-5, fl+5, fl-5
+    &[7, 0, 3, 4], // fl+10, u1, fl+5, fl-5
+    &[3, 6, 4, 7], // fl+5, f-2, fl-5, fl+10
+    &[4, 6, 6, 7], // fl-5, f-2, f-2, fl+10
+    &[4, 6, 1, 4], // fl-5, f-2, rl+5, fl-5
+    &[4, 3, 1, 4], // fl-5, fl+5, rl+5, fl-5
+    &[4, 4, 7, 7], // fl-5, fl-5, fl+10, fl+10
+    &[4, 1, 1, 4], // fl-5, rl+5, rl+5, fl-5
+    &[1, 6, 1, 4], // rl+5, f-2, rl+5, fl-5
+    &[1, 7, 6, 4], // rl+5, fl+10, f-2, fl-5
+    &[1, 7, 0, 4], // rl+5, fl+10, u1, fl-5
+    &[1, 4, 1, 4], // rl+5, fl-5, rl+5, fl-5
+    &[2, 3, 6, 7], // rl-5, fl+5, f-2, fl+10
+    &[2, 4, 3, 4], // rl-5, fl-5, fl+5, fl-5
+    &[2, 2, 7, 7], // rl-5, rl-5, fl+10, fl+10
+];
+
+/// True when `u` after the steps `recent` (the last first) completes one
+/// of `sequences`.
+fn completes_any(sequences: &[&[u8]], recent: &[u8; RECENT_STEPS], u: usize) -> bool {
+    sequences.iter().any(|s| match s.split_last() {
+        Some((&last, before)) => {
+            last as usize == u
+                && before.len() <= RECENT_STEPS
+                && before.iter().rev().zip(recent).all(|(a, b)| a == b)
+        }
+        None => false,
+    })
+}
+
 /// The risk-aware planner's extra clearance around every foothold, m.
 ///
 /// Why 2 cm: with `fl+10` in the table, replanning at 1 cm lands a rear toe
@@ -199,6 +267,7 @@ impl Default for PlannerConfig {
             hip_spread_weight: 50.0,
             goal: Goal::Verified,
             sequence_rule: Some(FL5_AFTER_FL10),
+            forbidden_sequences: BASIN_FALLS,
             ..PlannerConfig::paper()
         }
     }
@@ -222,6 +291,7 @@ impl PlannerConfig {
             hip_spread_weight: 0.0,
             costs: CostTerms::Eq29And30,
             sequence_rule: None,
+            forbidden_sequences: &[],
         }
     }
 
@@ -518,7 +588,9 @@ impl<const N: usize> Planner<N> {
             }
             let recent = self.recent_at(&current);
             for u in 0..controllers {
-                if config.sequence_rule.is_some_and(|r| r.forbids(u, &recent)) {
+                if config.sequence_rule.is_some_and(|r| r.forbids(u, &recent))
+                    || completes_any(config.forbidden_sequences, &recent, u)
+                {
                     continue;
                 }
                 let t = table.transition(current.node as usize, u);

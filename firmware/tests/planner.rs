@@ -399,3 +399,70 @@ fn the_sequence_rule_keeps_fl5_out_of_the_three_steps_after_fl10() {
     assert!(planned >= 300, "{planned} plans");
     assert!(violations_without > 0, "the rule changed no plan");
 }
+
+/// Whether `controllers` (with the three that ran before it, the last
+/// first) complete one of the basin study's falling sequences.
+fn completes_a_basin_fall(recent: [u8; 3], controllers: &[u8]) -> bool {
+    use canid_firmware::planner::BASIN_FALLS;
+    let mut history = vec![recent[2], recent[1], recent[0]];
+    history.extend_from_slice(controllers);
+    (3..history.len()).any(|i| {
+        BASIN_FALLS
+            .iter()
+            .any(|s| s.len() <= i + 1 && history[i + 1 - s.len()..=i] == **s)
+    })
+}
+
+#[test]
+fn the_default_planner_completes_no_sequence_the_basin_study_saw_fall() {
+    use canid_firmware::planner::BASIN_FALLS;
+    // The list: the one falling pair, and sequences of at most four steps.
+    assert_eq!(BASIN_FALLS[0], &[7, 4]);
+    assert!(BASIN_FALLS.iter().all(|s| (2..=4).contains(&s.len())));
+    // On the committed table, from every 97th node after histories that
+    // begin one of the listed sequences, across a grid of gaps: with the
+    // list no plan completes one, counting the steps before the search;
+    // without it some do.
+    let table = MeshTable::parse(COMMITTED).expect("committed table");
+    let with_list = PlannerConfig::default();
+    let without = PlannerConfig {
+        forbidden_sequences: &[],
+        ..PlannerConfig::default()
+    };
+    let mut planner: Box<Planner<16384>> = Box::default();
+    let (mut planned, mut completed_without) = (0, 0);
+    // rl-5, rl-5 (then fl+10, fl+10 falls); f-2, rl+5, fl+5 (then fl+10);
+    // rl+5, fl+10 (then f-2 or u1, fl-5).
+    let histories = [[u8::MAX; 3], [2, 2, u8::MAX], [3, 1, 6], [7, 1, u8::MAX]];
+    for (start, recent) in (0..table.node_count())
+        .step_by(97)
+        .flat_map(|n| histories.map(|r| (n, r)))
+    {
+        planner.set_recent_controllers(recent);
+        for near in [0.3f32, 0.6, 0.9, 1.2, 1.5] {
+            for width in [0.2f32, 0.3, 0.4, 0.5] {
+                let gap = GapTask::new(near, near + width);
+                let steps = |config: &PlannerConfig, planner: &mut Planner<16384>| {
+                    planner.plan(&table, start, &gap, config).ok().map(|p| {
+                        p.steps
+                            .iter()
+                            .map(|s| s.controller.index() as u8)
+                            .collect::<Vec<u8>>()
+                    })
+                };
+                if let Some(plan) = steps(&with_list, &mut planner) {
+                    planned += 1;
+                    assert!(
+                        !completes_a_basin_fall(recent, &plan),
+                        "node {start}: {recent:?} then {plan:?} at {near} m / {width} m"
+                    );
+                }
+                if let Some(plan) = steps(&without, &mut planner) {
+                    completed_without += usize::from(completes_a_basin_fall(recent, &plan));
+                }
+            }
+        }
+    }
+    assert!(planned >= 300, "{planned} plans");
+    assert!(completed_without > 0, "the list changed no plan");
+}

@@ -27,11 +27,11 @@ fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not
     // Replanning that runs u1 once its plan has run out (`--recovery
     // open-loop`, the default's rule before it steered back in both modes)
     // crosses 1.1 m / 0.45 m and falls eleven steps later; open loop's
-    // 1.15 m / 0.55 m falls with the hip short of the far edge; 1.2 m /
-    // 0.4 m crosses.
+    // 0.65 m / 0.50 m puts the front toe in the gap, the hip short of the
+    // far edge; 1.2 m / 0.4 m crosses.
     let after = verify_with(Recovery::OpenLoop, PlanMode::Replan, 1.1, 0.45);
     assert_eq!(after.fell_after_gap, Some(true), "{after:?}");
-    let at = verify(PlanMode::OpenLoop, 1.15, 0.55);
+    let at = verify(PlanMode::OpenLoop, 0.65, 0.5);
     assert_eq!(at.fell_after_gap, Some(false), "{at:?}");
     let crossed = verify(PlanMode::Replan, 1.2, 0.4);
     assert!(crossed.success, "{crossed:?}");

@@ -210,6 +210,23 @@ fn replanning_runs_no_fl_minus_5_within_three_steps_after_fl_plus_10() {
 }
 
 #[test]
+fn replanning_completes_no_sequence_the_basin_study_saw_fall() {
+    // An off-grid case (0.192 m gap 1.297 m ahead, 0.23 m 2.206 m
+    // ahead): the plan ran rl-5, rl-5, fl+10, fl+10, which falls from the
+    // limit cycle too, and the front body reached the ground in the next
+    // step (fl+10 from the third apex falls in a fresh apex map; the
+    // table's fl+10 from its node failed from none of its samples).
+    let crossing = cross_gaps(PlanMode::Replan, &[(1.297, 0.192), (2.206, 0.23)]);
+    assert!(
+        !crossing
+            .controllers
+            .starts_with(&["rl-5", "rl-5", "fl+10", "fl+10"]),
+        "{:?}",
+        crossing.controllers
+    );
+}
+
+#[test]
 fn two_touching_gaps_are_crossed_as_the_one_hole_they_make() {
     // Given as two gaps, the hole used to be reported one half at a time:
     // the planner aimed at the ground the second half takes away.
