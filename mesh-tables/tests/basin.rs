@@ -87,3 +87,51 @@ fn u1_carries_every_perturbation_and_every_pair_but_fl10_then_fl5_back() {
     assert!(back > plain_back, "{back} against {plain_back}");
     assert_eq!(fallen(&with_feedback.of_length(2)), ["fl+10,fl-5"]);
 }
+
+/// The planner's `BASIN_FALLS` is a copy of what the basin study finds
+/// (example `basin_sequences`): every listed sequence falls from the limit
+/// cycle under u1, and none of its shorter first or last steps does. A
+/// change to the simulator or the controllers that moves these outcomes
+/// fails here, and the list is to be printed again with the example.
+#[test]
+fn the_planners_basin_falls_fall_and_their_shorter_parts_stand() {
+    use canid_mesh_tables::basin::run;
+    use canid_shared::ControllerId;
+    let table = MeshTable::parse(TABLE).expect("committed table");
+    let fixed_point = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let firmware = FirmwareConfig::default();
+    let stands = |indices: &[u8]| {
+        let sequence: Vec<ControllerId> = indices
+            .iter()
+            .map(|&i| ControllerId::new(i).expect("a mesh-table index"))
+            .collect();
+        run(
+            &firmware,
+            &table,
+            &fixed_point,
+            &fixed_point,
+            &sequence,
+            format!("{indices:?}"),
+        )
+        .stood
+    };
+    let falls = canid_firmware::planner::BASIN_FALLS;
+    assert!(!falls.is_empty());
+    for s in falls {
+        assert!(!stands(s), "{s:?} stands: print BASIN_FALLS again");
+        for k in 2..s.len() {
+            assert!(
+                stands(&s[..k]),
+                "{:?}, the first steps of {s:?}, falls",
+                &s[..k]
+            );
+        }
+        for k in 1..s.len() - 1 {
+            assert!(
+                stands(&s[k..]),
+                "{:?}, the last steps of {s:?}, falls",
+                &s[k..]
+            );
+        }
+    }
+}
