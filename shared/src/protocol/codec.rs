@@ -127,52 +127,17 @@ const MAX_SIGNALS: usize = 7;
 /// bytes and values, are the same.
 macro_rules! with_spec {
     ($kind:expr, |$spec:ident| $body:expr) => {
+        with_spec!(@arms $kind, $spec, $body;
+            MotorCommand, LegTargets, LegSensors, Imu, RearHipEncoder,
+            FrontHipEncoder, StateEstimate, TerrainAhead, TerrainBeyond)
+    };
+    (@arms $kind:expr, $spec:ident, $body:expr; $($name:ident),*) => {
         match $kind {
-            MessageKind::MotorCommand => {
-                const SPEC: &MessageSpec = MessageKind::MotorCommand.spec();
+            $(MessageKind::$name => {
+                const SPEC: &MessageSpec = MessageKind::$name.spec();
                 let $spec = SPEC;
                 $body
-            }
-            MessageKind::LegTargets => {
-                const SPEC: &MessageSpec = MessageKind::LegTargets.spec();
-                let $spec = SPEC;
-                $body
-            }
-            MessageKind::LegSensors => {
-                const SPEC: &MessageSpec = MessageKind::LegSensors.spec();
-                let $spec = SPEC;
-                $body
-            }
-            MessageKind::Imu => {
-                const SPEC: &MessageSpec = MessageKind::Imu.spec();
-                let $spec = SPEC;
-                $body
-            }
-            MessageKind::RearHipEncoder => {
-                const SPEC: &MessageSpec = MessageKind::RearHipEncoder.spec();
-                let $spec = SPEC;
-                $body
-            }
-            MessageKind::FrontHipEncoder => {
-                const SPEC: &MessageSpec = MessageKind::FrontHipEncoder.spec();
-                let $spec = SPEC;
-                $body
-            }
-            MessageKind::StateEstimate => {
-                const SPEC: &MessageSpec = MessageKind::StateEstimate.spec();
-                let $spec = SPEC;
-                $body
-            }
-            MessageKind::TerrainAhead => {
-                const SPEC: &MessageSpec = MessageKind::TerrainAhead.spec();
-                let $spec = SPEC;
-                $body
-            }
-            MessageKind::TerrainBeyond => {
-                const SPEC: &MessageSpec = MessageKind::TerrainBeyond.spec();
-                let $spec = SPEC;
-                $body
-            }
+            })*
         }
     };
 }
