@@ -359,45 +359,67 @@ fn the_sequence_rule_keeps_fl5_out_of_the_three_steps_after_fl10() {
         sequence_rule: None,
         ..PlannerConfig::default()
     };
+    let histories = [
+        [u8::MAX; 3],
+        [7, 0, 0],
+        [0, 7, 0],
+        [0, 0, 7],
+        [7, 7, u8::MAX],
+    ];
+    let (planned, violations_without) = plans_keep(
+        &table,
+        &with_rule,
+        &without,
+        &histories,
+        fl5_soon_after_fl10,
+    );
+    assert!(planned >= 300, "{planned} plans");
+    assert!(violations_without > 0, "the rule changed no plan");
+}
+
+/// Plans on `table` from every 97th node after each of `histories` (the
+/// last step first), across a grid of gaps, with `with` and with
+/// `without`: asserts that no plan of `with` `breaks` the rule, counting
+/// the history, and returns how many plans `with` made and how many of
+/// `without`'s break it.
+fn plans_keep(
+    table: &MeshTable<'_>,
+    with: &PlannerConfig,
+    without: &PlannerConfig,
+    histories: &[[u8; 3]],
+    breaks: impl Fn([u8; 3], &[u8]) -> bool,
+) -> (usize, usize) {
     let mut planner: Box<Planner<16384>> = Box::default();
-    let (mut planned, mut violations_without) = (0, 0);
-    for (start, recent) in (0..table.node_count()).step_by(97).flat_map(|n| {
-        [
-            [u8::MAX; 3],
-            [7, 0, 0],
-            [0, 7, 0],
-            [0, 0, 7],
-            [7, 7, u8::MAX],
-        ]
-        .map(|r| (n, r))
-    }) {
-        planner.set_recent_controllers(recent);
-        for near in [0.3f32, 0.6, 0.9, 1.2, 1.5] {
-            for width in [0.2f32, 0.3, 0.4, 0.5] {
-                let gap = GapTask::new(near, near + width);
-                let steps = |config: &PlannerConfig, planner: &mut Planner<16384>| {
-                    planner.plan(&table, start, &gap, config).ok().map(|p| {
-                        p.steps
-                            .iter()
-                            .map(|s| s.controller.index() as u8)
-                            .collect::<Vec<u8>>()
-                    })
-                };
-                if let Some(plan) = steps(&with_rule, &mut planner) {
-                    planned += 1;
-                    assert!(
-                        !fl5_soon_after_fl10(recent, &plan),
-                        "node {start}: {recent:?} then {plan:?} at {near} m / {width} m"
-                    );
-                }
-                if let Some(plan) = steps(&without, &mut planner) {
-                    violations_without += usize::from(fl5_soon_after_fl10(recent, &plan));
+    let (mut planned, mut broken_without) = (0, 0);
+    for start in (0..table.node_count()).step_by(97) {
+        for &recent in histories {
+            planner.set_recent_controllers(recent);
+            for near in [0.3f32, 0.6, 0.9, 1.2, 1.5] {
+                for width in [0.2f32, 0.3, 0.4, 0.5] {
+                    let gap = GapTask::new(near, near + width);
+                    let mut steps = |config: &PlannerConfig| {
+                        planner.plan(table, start, &gap, config).ok().map(|p| {
+                            p.steps
+                                .iter()
+                                .map(|s| s.controller.index() as u8)
+                                .collect::<Vec<u8>>()
+                        })
+                    };
+                    if let Some(plan) = steps(with) {
+                        planned += 1;
+                        assert!(
+                            !breaks(recent, &plan),
+                            "node {start}: {recent:?} then {plan:?} at {near} m / {width} m"
+                        );
+                    }
+                    if let Some(plan) = steps(without) {
+                        broken_without += usize::from(breaks(recent, &plan));
+                    }
                 }
             }
         }
     }
-    assert!(planned >= 300, "{planned} plans");
-    assert!(violations_without > 0, "the rule changed no plan");
+    (planned, broken_without)
 }
 
 /// Whether `controllers` (with the three that ran before it, the last
@@ -429,40 +451,16 @@ fn the_default_planner_completes_no_sequence_the_basin_study_saw_fall() {
         forbidden_sequences: &[],
         ..PlannerConfig::default()
     };
-    let mut planner: Box<Planner<16384>> = Box::default();
-    let (mut planned, mut completed_without) = (0, 0);
     // rl-5, rl-5 (then fl+10, fl+10 falls); f-2, rl+5, fl+5 (then fl+10);
     // rl+5, fl+10 (then f-2 or u1, fl-5).
     let histories = [[u8::MAX; 3], [2, 2, u8::MAX], [3, 1, 6], [7, 1, u8::MAX]];
-    for (start, recent) in (0..table.node_count())
-        .step_by(97)
-        .flat_map(|n| histories.map(|r| (n, r)))
-    {
-        planner.set_recent_controllers(recent);
-        for near in [0.3f32, 0.6, 0.9, 1.2, 1.5] {
-            for width in [0.2f32, 0.3, 0.4, 0.5] {
-                let gap = GapTask::new(near, near + width);
-                let steps = |config: &PlannerConfig, planner: &mut Planner<16384>| {
-                    planner.plan(&table, start, &gap, config).ok().map(|p| {
-                        p.steps
-                            .iter()
-                            .map(|s| s.controller.index() as u8)
-                            .collect::<Vec<u8>>()
-                    })
-                };
-                if let Some(plan) = steps(&with_list, &mut planner) {
-                    planned += 1;
-                    assert!(
-                        !completes_a_basin_fall(recent, &plan),
-                        "node {start}: {recent:?} then {plan:?} at {near} m / {width} m"
-                    );
-                }
-                if let Some(plan) = steps(&without, &mut planner) {
-                    completed_without += usize::from(completes_a_basin_fall(recent, &plan));
-                }
-            }
-        }
-    }
+    let (planned, completed_without) = plans_keep(
+        &table,
+        &with_list,
+        &without,
+        &histories,
+        completes_a_basin_fall,
+    );
     assert!(planned >= 300, "{planned} plans");
     assert!(completed_without > 0, "the list changed no plan");
 }
