@@ -5,7 +5,7 @@
 //! the same run gives the same bytes and the values read back exactly.
 
 use crate::closed_loop::{StepRecord, TickSample};
-use crate::decimal::push_display;
+use crate::decimal::{push_display, DisplayFloat};
 use crate::model::{split, Leg, Model};
 use crate::terrain::Terrain;
 use crate::SimError;
@@ -32,11 +32,6 @@ pub fn trajectory_csv(samples: &[TickSample]) -> String {
 
 /// Appends one CSV row per sample to `out`.
 pub fn csv_rows(out: &mut String, samples: &[TickSample]) {
-    // Each float as `{}` writes it (see `decimal`), at a fraction of the cost.
-    let field = |out: &mut String, v: f64| {
-        out.push(',');
-        push_display(out, v);
-    };
     for s in samples {
         push_display(out, s.time);
         for v in s.x {
@@ -44,8 +39,7 @@ pub fn csv_rows(out: &mut String, samples: &[TickSample]) {
         }
         let c = s.command;
         for torque in [c.rear_hip_torque, c.front_hip_torque, c.spine_torque] {
-            out.push(',');
-            push_display(out, torque);
+            field(out, torque);
         }
         for contact in s.contact {
             out.push_str(if contact { ",1" } else { ",0" });
@@ -56,6 +50,13 @@ pub fn csv_rows(out: &mut String, samples: &[TickSample]) {
         }
         let _ = writeln!(out, ",{},{}", s.controller.name(), s.phase);
     }
+}
+
+/// A comma and the float as `{}` writes it (see `decimal`), at a fraction
+/// of the cost.
+fn field<F: DisplayFloat>(out: &mut String, v: F) {
+    out.push(',');
+    push_display(out, v);
 }
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
