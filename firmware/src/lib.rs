@@ -15,6 +15,7 @@
 //! * [`gap_task`]: the gaps a plan crosses (the next, and the one after it).
 //! * [`planner`]: A* over the mesh table (Alg. 2, eqs. 29-30; or the 4-DOF eqs. 10-13), bounded memory.
 //! * [`plan_graph`]: what A* needs of a mesh (the table implements it).
+//! * [`sequences`]: the controller sequences the planner does not plan.
 //! * [`capacity`]: the planner's search memory on a host and on the board.
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
@@ -39,6 +40,7 @@ pub mod plan_graph;
 pub mod planner;
 pub mod replay;
 pub mod schedule;
+pub mod sequences;
 pub mod spine;
 pub mod stance;
 

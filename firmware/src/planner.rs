@@ -48,6 +48,8 @@
 
 pub use crate::gap_task::{Gap, GapTask, MAX_GAPS};
 use crate::plan_graph::PlanGraph;
+use crate::sequences::ControllerMask;
+pub use crate::sequences::{SequenceRule, BASIN_FALLS, FL5_AFTER_FL10, RECENT_STEPS};
 use canid_shared::mesh_table::{Successor, Transition};
 use canid_shared::ControllerId;
 use core::fmt;
@@ -124,127 +126,6 @@ pub struct PlannerConfig {
     /// the steps run before the search (beyond the paper; empty: any).
     /// See [`BASIN_FALLS`].
     pub forbidden_sequences: &'static [&'static [u8]],
-}
-
-/// How many steps back a [`SequenceRule`] looks: the firmware reports the
-/// controllers of this many steps in its apex observation, and the planner
-/// counts them with its own path's.
-pub const RECENT_STEPS: usize = 3;
-
-/// A controller the planner does not put within `within` steps after
-/// another, counting the steps that ran before the search (the
-/// firmware reports them in its apex observation, the navigator passes them
-/// on with [`Planner::set_recent_controllers`]). Controllers are the mesh
-/// table's indices, which are the [`ControllerId`] indices for both of our
-/// sets; they mean other controllers on the 4-DOF mesh, so the rule stays
-/// off there ([`PlannerConfig::four_dof`]).
-///
-/// [`ControllerId`]: canid_shared::ControllerId
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SequenceRule {
-    /// The earlier controller.
-    pub after: u8,
-    /// The later one.
-    pub then: u8,
-    /// 1: not right after `after`; 2: nor with one step between; 3: nor
-    /// with two (the planner knows [`RECENT_STEPS`] steps back: larger
-    /// values act as 3, 0 forbids nothing).
-    pub within: u8,
-}
-
-/// The default rule: `fl-5` (index 4) not within three steps after
-/// `fl+10` (index 7). The table cannot see this fall: its transitions are
-/// one step long, sampled from a node's cell, and the fall comes a step or
-/// more after `fl-5`. The primary gait's basin study shows it from the
-/// limit cycle: `fl+10, fl-5` is the one maneuver pair that falls, and
-/// among the 4096 sequences of four steps, of those that end with `fl-5`
-/// 16, 13 and 18 of 64 fall with `fl+10` one, two and three steps before
-/// it, against 11 of 343 with no `fl+10` in those three steps (and at
-/// most 12 of 64 for any other earlier controller at any of the three
-/// places). The window is where the basin study stops telling `fl+10` from
-/// the rest, not a fit to the gap sweep: the sweeps' falls showed it too
-/// (with a window of two, the committed table's replanning fell after the
-/// gap with `fl+10, f+2, rl+5, fl-5`, and steering back after the gap
-/// chose `fl-5` three steps after `fl+10` in each of its 29 new falls).
-pub const FL5_AFTER_FL10: SequenceRule = SequenceRule {
-    after: 7,
-    then: 4,
-    within: 3,
-};
-
-impl SequenceRule {
-    /// True when controller `u` may not follow the steps `recent` (the
-    /// last first).
-    pub fn forbids(&self, u: usize, recent: &[u8; RECENT_STEPS]) -> bool {
-        u == self.then as usize
-            && recent
-                .iter()
-                .take(self.within as usize)
-                .any(|&c| c == self.after)
-    }
-}
-
-/// The maneuver sequences of two to four steps after which the primary
-/// gait's basin study (from the limit cycle, then 20 steps of u1, flat
-/// ground) saw the robot fall, leaving out those with a shorter such
-/// sequence among their first or their last steps (made by `cargo run
-/// --release -p canid-mesh-tables --example basin_sequences -- 4`: the
-/// one pair, 2 more of the 511 triples, 23 more of the 4095 four-step
-/// sequences), as mesh-table indices of the extended set (on a table of
-/// the paper's set, whose indices are the same seven, the sequences with
-/// `fl+10` never match). The default planner does not complete one of
-/// them ([`PlannerConfig::forbidden_sequences`]). The table cannot see
-/// these falls: its transitions are one step long, each from its node's
-/// cell, and the fall comes a step or more after the sequence's last. The
-/// sweeps' falls show them from other starts too: on the committed
-/// table, four of the five off-grid cases replanning lost ran `rl-5, rl-5,
-/// fl+10, fl+10` and the front body reached the ground in the next step
-/// (`fl+10` from the apex before falls in a fresh apex map too, and the
-/// table's `fl+10` from that node failed from none of its samples).
-/// [`FL5_AFTER_FL10`] stays: with this list alone, replanning fell after
-/// the gap 24, 23, 23, 0 and 24 times on the five tables of the README's
-/// issue 8 study (`fl+10, f-2, rl+5, fl-5`, which does not fall from the
-/// limit cycle, among them).
-pub const BASIN_FALLS: &[&[u8]] = &[
-    &[7, 4],       // fl+10, fl-5
-    &[7, 3, 4],    // fl+10, fl+5, fl-5
-    &[1, 3, 4],    // rl+5, fl+5, fl-5
-    &[5, 7, 6, 4], // f+2, fl+10, f-2, fl-5
-    &[6, 3, 6, 7], // f-2, fl+5, f-2, fl+10
-    &[6, 1, 3, 7], // f-2, rl+5, fl+5, fl+10
-    &[6, 2, 7, 7], // f-2, rl-5, fl+10, fl+10
-    &[7, 5, 3, 4], // fl+10, f+2, fl+5, fl-5
-    &[7, 6, 3, 4], // fl+10, f-2, fl+5, fl-5
-    &[7, 7, 1, 4], // fl+10, fl+10, rl+5, fl-5
-    &[7, 1, 1, 4], // fl+10, rl+5, rl+5, fl-5
-    &[7, 2, 3, 4], // fl+10, rl-5, fl+5, fl-5
-    &[7, 0, 3, 4], // fl+10, u1, fl+5, fl-5
-    &[3, 6, 4, 7], // fl+5, f-2, fl-5, fl+10
-    &[4, 6, 6, 7], // fl-5, f-2, f-2, fl+10
-    &[4, 6, 1, 4], // fl-5, f-2, rl+5, fl-5
-    &[4, 3, 1, 4], // fl-5, fl+5, rl+5, fl-5
-    &[4, 4, 7, 7], // fl-5, fl-5, fl+10, fl+10
-    &[4, 1, 1, 4], // fl-5, rl+5, rl+5, fl-5
-    &[1, 6, 1, 4], // rl+5, f-2, rl+5, fl-5
-    &[1, 7, 6, 4], // rl+5, fl+10, f-2, fl-5
-    &[1, 7, 0, 4], // rl+5, fl+10, u1, fl-5
-    &[1, 4, 1, 4], // rl+5, fl-5, rl+5, fl-5
-    &[2, 3, 6, 7], // rl-5, fl+5, f-2, fl+10
-    &[2, 4, 3, 4], // rl-5, fl-5, fl+5, fl-5
-    &[2, 2, 7, 7], // rl-5, rl-5, fl+10, fl+10
-];
-
-/// True when `u` after the steps `recent` (the last first) completes one
-/// of `sequences`.
-fn completes_any(sequences: &[&[u8]], recent: &[u8; RECENT_STEPS], u: usize) -> bool {
-    sequences.iter().any(|s| match s.split_last() {
-        Some((&last, before)) => {
-            last as usize == u
-                && before.len() <= RECENT_STEPS
-                && before.iter().rev().zip(recent).all(|(a, b)| a == b)
-        }
-        None => false,
-    })
 }
 
 /// The risk-aware planner's extra clearance around every foothold, m.
@@ -586,11 +467,16 @@ impl<const N: usize> Planner<N> {
             if current.steps as usize >= config.max_steps.min(MAX_PLAN_STEPS) {
                 continue;
             }
-            let recent = self.recent_at(&current);
+            // What the recent steps rule out, worked out once per expansion
+            // rather than once per controller (the basin list's 26
+            // sequences made that 208 checks an expansion).
+            let excluded = ControllerMask::excluded(
+                config.sequence_rule,
+                config.forbidden_sequences,
+                &self.recent_at(&current),
+            );
             for u in 0..controllers {
-                if config.sequence_rule.is_some_and(|r| r.forbids(u, &recent))
-                    || completes_any(config.forbidden_sequences, &recent, u)
-                {
+                if excluded.contains(u) {
                     continue;
                 }
                 let t = table.transition(current.node as usize, u);
