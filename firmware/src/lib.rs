@@ -55,6 +55,7 @@ pub use link::RobotLink;
 pub use navigator::NavigatorStats;
 pub use navigator::{
     ApexObservation, ApexPlanner, Found, Navigator, NavigatorPolicy, NoPlanner, PlanMode,
+    ReplanRecovery,
 };
 pub use plan_graph::PlanGraph;
 pub use planner::{

@@ -105,8 +105,7 @@ pub enum PlanMode {
     OpenLoop,
     /// Plan again at every apex from the measured state (the default
     /// policy: from a state near a node, [`NavigatorPolicy::replan_radius`]),
-    /// and, with [`NavigatorPolicy::recover_replan`], after the gap too,
-    /// back to a goal.
+    /// and after the gap as [`NavigatorPolicy::recover_replan`] says.
     Replan,
 }
 
@@ -158,23 +157,31 @@ impl NavigatorStats {
     }
 }
 
+/// What replanning does after the gap, until the measured state's node is
+/// a goal (a verified node, or the limit cycle's neighbourhood: the
+/// planner's [`crate::planner::Goal`]). One setting, where two flags had
+/// one override the other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplanRecovery {
+    /// Search no more while the rest of the last plan runs, then run u1.
+    Off,
+    /// Search no more while the rest of the last plan runs, then steer back
+    /// to a goal through the mesh as open loop does
+    /// ([`NavigatorPolicy::recover_open_loop`]; the default policy).
+    AfterPlan,
+    /// Keep planning back to a goal at every apex after the gap, the last
+    /// plan cut short (the paper's replanning). Off the mesh (beyond d_thr
+    /// of every node) it runs u1 instead.
+    AtEveryApex,
+}
+
 /// How a navigator plans: the planner's rules and what it does with plans.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavigatorPolicy {
     /// Planner weights and rules.
     pub config: PlannerConfig,
-    /// In replanning mode, after the gap, keep planning back to a goal (a
-    /// verified node, or the limit cycle's neighbourhood: the planner's
-    /// [`crate::planner::Goal`]) until the measured state's node is one.
-    /// Off the mesh (beyond d_thr of every node) it runs u1 instead.
-    /// Otherwise replanning searches no more while the rest of its last
-    /// plan runs (then as `recover_replan_after_plan` says).
-    pub recover_replan: bool,
-    /// In replanning mode, after the gap, once the plan in hand has run
-    /// out, steer back to a goal as open loop does
-    /// (`recover_open_loop`); otherwise, and without `recover_replan`,
-    /// u1 runs then.
-    pub recover_replan_after_plan: bool,
+    /// What replanning does after the gap: see [`ReplanRecovery`].
+    pub recover_replan: ReplanRecovery,
     /// The same after the gap in open loop, once its plan has run out;
     /// otherwise open loop runs u1 then (the paper's way).
     pub recover_open_loop: bool,
@@ -218,8 +225,7 @@ impl NavigatorPolicy {
     pub const fn paper() -> NavigatorPolicy {
         NavigatorPolicy {
             config: PlannerConfig::paper(),
-            recover_replan: true,
-            recover_replan_after_plan: false,
+            recover_replan: ReplanRecovery::AtEveryApex,
             recover_open_loop: false,
             fallback: None,
             plan_within: None,
@@ -341,8 +347,7 @@ impl Default for NavigatorPolicy {
     fn default() -> Self {
         NavigatorPolicy {
             config: PlannerConfig::default(),
-            recover_replan: false,
-            recover_replan_after_plan: true,
+            recover_replan: ReplanRecovery::AfterPlan,
             recover_open_loop: true,
             plan_within: Some(PLAN_WITHIN),
             // The paper's rules with the default's sequence rule and
@@ -411,7 +416,7 @@ impl<const N: usize> Navigator<'_, N> {
     /// True when the policy steers back to a goal after a gap in this mode.
     fn recovers(&self) -> bool {
         match self.mode {
-            PlanMode::Replan => self.policy.recover_replan || self.policy.recover_replan_after_plan,
+            PlanMode::Replan => self.policy.recover_replan != ReplanRecovery::Off,
             PlanMode::OpenLoop => self.policy.recover_open_loop,
         }
     }
@@ -481,12 +486,13 @@ impl<const N: usize> ApexPlanner for Navigator<'_, N> {
             None if self.planned && self.recovers() => {
                 // Beyond the paper: after a gap, steer back to a goal
                 // through the mesh until the measured state is at one,
-                // once the plan has run out (unless replanning's
-                // recover_replan steers at once): the plan ends at a
+                // once the plan has run out (unless replanning steers at
+                // every apex, ReplanRecovery::AtEveryApex): the plan ends at a
                 // goal the robot reaches only as well as the mesh predicts
                 // it. A plan still running crosses a gap beyond plan_within
                 // it was made for: it is not cut short.
-                let waits = self.mode == PlanMode::OpenLoop || !self.policy.recover_replan;
+                let waits = self.mode == PlanMode::OpenLoop
+                    || self.policy.recover_replan != ReplanRecovery::AtEveryApex;
                 if waits && !schedule.is_empty() {
                     return false;
                 }

@@ -7,6 +7,7 @@
 use canid_firmware::planner::{Gap, GapTask, RECENT_STEPS};
 use canid_firmware::{
     ApexObservation, ApexPlanner, ControllerSchedule, Navigator, NavigatorPolicy, PlanMode,
+    ReplanRecovery,
 };
 use canid_shared::mesh_table::{
     encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM,
@@ -90,7 +91,7 @@ fn searching_policy() -> NavigatorPolicy {
 /// The same, steering back to a goal after the gap in replanning too.
 fn steering_navigator(bytes: &[u8], mode: PlanMode) -> Navigator<'_, 256> {
     let policy = NavigatorPolicy {
-        recover_replan: true,
+        recover_replan: ReplanRecovery::AtEveryApex,
         ..searching_policy()
     };
     navigator(bytes, policy, mode)
@@ -253,7 +254,11 @@ fn replanning_finishes_its_last_plan_after_the_gap_then_steers_back() {
     let bytes = table_bytes();
     for steers_back in [true, false] {
         let policy = NavigatorPolicy {
-            recover_replan_after_plan: steers_back,
+            recover_replan: if steers_back {
+                ReplanRecovery::AfterPlan
+            } else {
+                ReplanRecovery::Off
+            },
             ..searching_policy()
         };
         let mut nav = navigator(&bytes, policy, PlanMode::Replan);

@@ -7,7 +7,7 @@ use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::host::{navigator_with, plan_with};
 use canid_firmware::planner::{GapTask, MAX_GAPS};
 use canid_firmware::FirmwareConfig;
-use canid_firmware::{NavigatorPolicy, PlanMode};
+use canid_firmware::{NavigatorPolicy, PlanMode, ReplanRecovery};
 use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
 use canid_host_sim::model::split;
 use canid_host_sim::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
@@ -122,7 +122,6 @@ pub struct SweepPlanner {
 
 /// In which modes the navigators steer back to a goal through the mesh
 /// after the gap ([`NavigatorPolicy::recover_replan`],
-/// [`NavigatorPolicy::recover_replan_after_plan`],
 /// [`NavigatorPolicy::recover_open_loop`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Recovery {
@@ -143,20 +142,15 @@ pub enum Recovery {
 impl Recovery {
     /// `policy` with this choice of recovery.
     pub fn apply(self, policy: NavigatorPolicy) -> NavigatorPolicy {
-        let (recover_replan, recover_replan_after_plan, recover_open_loop) = match self {
-            Recovery::Policy => (
-                policy.recover_replan,
-                policy.recover_replan_after_plan,
-                policy.recover_open_loop,
-            ),
-            Recovery::None => (false, false, false),
-            Recovery::OpenLoop => (false, false, true),
-            Recovery::Replan => (true, false, false),
-            Recovery::Both => (true, false, true),
+        let (recover_replan, recover_open_loop) = match self {
+            Recovery::Policy => (policy.recover_replan, policy.recover_open_loop),
+            Recovery::None => (ReplanRecovery::Off, false),
+            Recovery::OpenLoop => (ReplanRecovery::Off, true),
+            Recovery::Replan => (ReplanRecovery::AtEveryApex, false),
+            Recovery::Both => (ReplanRecovery::AtEveryApex, true),
         };
         NavigatorPolicy {
             recover_replan,
-            recover_replan_after_plan,
             recover_open_loop,
             ..policy
         }

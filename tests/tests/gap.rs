@@ -4,7 +4,9 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic)]
 
-use canid_firmware::{Navigator, NavigatorPolicy, NavigatorStats, PlanMode, HOST_PLANNER_NODES};
+use canid_firmware::{
+    Navigator, NavigatorPolicy, NavigatorStats, PlanMode, ReplanRecovery, HOST_PLANNER_NODES,
+};
 use canid_host_sim::files::load_table;
 use canid_host_sim::model::split;
 use canid_host_sim::{ClosedLoop, Gap, Leg, Terrain};
@@ -156,7 +158,7 @@ fn replanning_steers_back_to_a_goal_once_its_plan_has_run_out() {
         ["rl+5", "fl+5", "fl+10", "fl+10", "rl-5"]
     );
     let plan_then_u1 = NavigatorPolicy {
-        recover_replan_after_plan: false,
+        recover_replan: ReplanRecovery::Off,
         ..NavigatorPolicy::default()
     };
     let mut cl = over_gaps(TABLE, plan_then_u1, PlanMode::Replan, &gaps);
