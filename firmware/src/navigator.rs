@@ -157,21 +157,22 @@ impl NavigatorStats {
     }
 }
 
-/// What replanning does after the gap, until the measured state's node is
-/// a goal (a verified node, or the limit cycle's neighbourhood: the
-/// planner's [`crate::planner::Goal`]). One setting, where two flags had
-/// one override the other.
+/// What replanning does after the gap. Steering back means planning, at
+/// each apex, a way from the measured state's node to a goal (a verified
+/// node, or the limit cycle's neighbourhood: the planner's
+/// [`crate::planner::Goal`]) until that node is one; from a state off the
+/// mesh (beyond d_thr of every node) u1 runs instead, until the state is
+/// back within a cell.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ReplanRecovery {
     /// Search no more while the rest of the last plan runs, then run u1.
     Off,
-    /// Search no more while the rest of the last plan runs, then steer back
-    /// to a goal through the mesh as open loop does
-    /// ([`NavigatorPolicy::recover_open_loop`]; the default policy).
+    /// Search no more while the rest of the last plan runs, then steer
+    /// back (the default policy; open loop's
+    /// [`NavigatorPolicy::recover_open_loop`] does the same).
     AfterPlan,
-    /// Keep planning back to a goal at every apex after the gap, the last
-    /// plan cut short (the paper's replanning). Off the mesh (beyond d_thr
-    /// of every node) it runs u1 instead.
+    /// Steer back at every apex after the gap, the last plan cut short
+    /// (the paper's replanning).
     AtEveryApex,
 }
 
@@ -182,8 +183,9 @@ pub struct NavigatorPolicy {
     pub config: PlannerConfig,
     /// What replanning does after the gap: see [`ReplanRecovery`].
     pub recover_replan: ReplanRecovery,
-    /// The same after the gap in open loop, once its plan has run out;
-    /// otherwise open loop runs u1 then (the paper's way).
+    /// In open loop, once its plan has run out after the gap, steer back
+    /// to a goal as [`ReplanRecovery`] describes; otherwise open loop runs
+    /// u1 then (the paper's way).
     pub recover_open_loop: bool,
     /// A second search's rules when the first finds no plan (`None`: u1).
     pub fallback: Option<PlannerConfig>,

@@ -13,12 +13,14 @@ pub const RECENT_STEPS: usize = 3;
 /// A controller the planner does not put within `within` steps after
 /// another, counting the steps that ran before the search (the
 /// firmware reports them in its apex observation, the navigator passes them
-/// on with [`Planner::set_recent_controllers`](crate::planner::Planner::set_recent_controllers)). Controllers are the mesh
+/// on with [`Planner::set_recent_controllers`]). Controllers are the mesh
 /// table's indices, which are the [`ControllerId`] indices for both of our
 /// sets; they mean other controllers on the 4-DOF mesh, so the rule stays
-/// off there ([`PlannerConfig::four_dof`](crate::planner::PlannerConfig::four_dof)).
+/// off there ([`PlannerConfig::four_dof`]).
 ///
 /// [`ControllerId`]: canid_shared::ControllerId
+/// [`Planner::set_recent_controllers`]: crate::planner::Planner::set_recent_controllers
+/// [`PlannerConfig::four_dof`]: crate::planner::PlannerConfig::four_dof
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SequenceRule {
     /// The earlier controller.
@@ -72,7 +74,7 @@ impl SequenceRule {
 /// sequences), as mesh-table indices of the extended set (on a table of
 /// the paper's set, whose indices are the same seven, the sequences with
 /// `fl+10` never match). The default planner does not complete one of
-/// them ([`PlannerConfig::forbidden_sequences`](crate::planner::PlannerConfig::forbidden_sequences)). The table cannot see
+/// them ([`PlannerConfig::forbidden_sequences`]). The table cannot see
 /// these falls: its transitions are one step long, each from its node's
 /// cell, and the fall comes a step or more after the sequence's last. The
 /// sweeps' falls show them from other starts too: on the committed
@@ -84,6 +86,8 @@ impl SequenceRule {
 /// the gap 24, 23, 23, 0 and 24 times on the five tables of the README's
 /// issue 8 study (`fl+10, f-2, rl+5, fl-5`, which does not fall from the
 /// limit cycle, among them).
+///
+/// [`PlannerConfig::forbidden_sequences`]: crate::planner::PlannerConfig::forbidden_sequences
 pub const BASIN_FALLS: &[&[u8]] = &[
     &[7, 4],       // fl+10, fl-5
     &[7, 3, 4],    // fl+10, fl+5, fl-5
@@ -113,15 +117,17 @@ pub const BASIN_FALLS: &[&[u8]] = &[
     &[2, 2, 7, 7], // rl-5, rl-5, fl+10, fl+10
 ];
 
-// A listed sequence longer than the planner's memory plus the step it
-// completes could never match: say so when the crate builds.
+// Each BASIN_FALLS entry is 2 to RECENT_STEPS + 1 steps long: a longer one
+// could never match (the planner remembers RECENT_STEPS steps), and one of
+// a single step would forbid its controller outright. Checked when the
+// crate builds (a caller's own forbidden_sequences is not).
 const _: () = {
     let mut i = 0;
     while i < BASIN_FALLS.len() {
         let n = BASIN_FALLS[i].len();
         assert!(
             n >= 2 && n <= RECENT_STEPS + 1,
-            "a BASIN_FALLS entry of a length the planner cannot see"
+            "a BASIN_FALLS entry is not 2 to RECENT_STEPS + 1 steps long"
         );
         i += 1;
     }
@@ -132,12 +138,13 @@ const _: () = {
 pub struct ControllerMask([u64; 4]);
 
 impl ControllerMask {
-    /// Adds controller `u`.
+    /// Adds controller `u` (a `u8`, as sequences and rules hold them).
     pub fn insert(&mut self, u: u8) {
         self.0[usize::from(u / 64)] |= 1 << (u % 64);
     }
 
-    /// True when controller `u` is in the set.
+    /// True when controller `u` is in the set (a `usize`, as the planner
+    /// counts controllers; none from 256 on is).
     pub fn contains(&self, u: usize) -> bool {
         u < 256 && self.0[u / 64] >> (u % 64) & 1 == 1
     }
@@ -147,7 +154,8 @@ impl ControllerMask {
     /// `after` is among the last `within` steps, and the last step of each
     /// of `sequences` whose earlier steps are the last ones run. A
     /// sequence longer than [`RECENT_STEPS`] + 1 never matches, an empty
-    /// one never does either.
+    /// one never does either, and one of a single step always excludes its
+    /// controller.
     pub fn excluded(
         rule: Option<SequenceRule>,
         sequences: &[&[u8]],
@@ -194,28 +202,43 @@ mod tests {
 
     #[test]
     fn the_mask_rules_out_what_the_per_controller_checks_did() {
-        // Every history of three steps over the extended set and "none
-        // known", every controller, with and without the rule.
-        let values: [u8; 9] = [0, 1, 2, 3, 4, 5, 6, 7, u8::MAX];
+        // Every history of three steps over the extended set, an index
+        // beyond the first word and "none known"; every controller; rules
+        // of every window; the basin list and one with odd entries (one
+        // step, too long, empty, high indices).
+        let values: [u8; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 70, u8::MAX];
+        let odd: &[&[u8]] = &[&[70], &[3, 200], &[70, 7, 1, 4, 2], &[], &[u8::MAX, 5]];
+        let mut rules = vec![None];
+        for within in 0..=4 {
+            for (after, then) in [(7, 4), (70, 200), (u8::MAX, 1)] {
+                rules.push(Some(SequenceRule {
+                    after,
+                    then,
+                    within,
+                }));
+            }
+        }
         let mut excluded = 0;
-        for rule in [None, Some(FL5_AFTER_FL10)] {
-            for &a in &values {
-                for &b in &values {
-                    for &c in &values {
-                        let recent = [a, b, c];
-                        let mask = ControllerMask::excluded(rule, BASIN_FALLS, &recent);
-                        for u in 0..256 {
-                            let old = rule.is_some_and(|r| r.forbids(u, &recent))
-                                || completes_any(BASIN_FALLS, &recent, u);
-                            assert_eq!(mask.contains(u), old, "{recent:?} then {u}");
-                            excluded += usize::from(old);
+        for sequences in [BASIN_FALLS, odd] {
+            for &rule in &rules {
+                for &a in &values {
+                    for &b in &values {
+                        for &c in &values {
+                            let recent = [a, b, c];
+                            let mask = ControllerMask::excluded(rule, sequences, &recent);
+                            for u in 0..260 {
+                                let old = rule.is_some_and(|r| r.forbids(u, &recent))
+                                    || completes_any(sequences, &recent, u);
+                                assert_eq!(mask.contains(u), old, "{rule:?} {recent:?} then {u}");
+                                excluded += usize::from(old);
+                            }
                         }
                     }
                 }
             }
         }
         // The comparison saw exclusions, not only empty masks.
-        assert!(excluded > 100, "{excluded}");
+        assert!(excluded > 1000, "{excluded}");
     }
 
     #[test]
