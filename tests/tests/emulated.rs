@@ -257,6 +257,21 @@ fn the_emulated_firmware_replays_a_gap_log_bit_for_bit_within_its_time() {
         .lines()
         .find(|l| l.starts_with("ram "))
         .expect("ram");
+    // The log lines that only fed the inbox (a sensor frame checked and
+    // stored, no tick): `frames n=N max=M sum=S` in SysTick counts.
+    let frame_field = |name: &str| -> f64 {
+        run.stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("frames "))
+            .and_then(|l| {
+                l.split_whitespace()
+                    .find_map(|f| f.strip_prefix(name)?.strip_prefix('='))
+            })
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no frames {name}= in the replay's output"))
+    };
+    let (frames, frame_max, frame_sum) = (frame_field("n"), frame_field("max"), frame_field("sum"));
+    assert!(frames > 1000.0, "{frames} frames fed the inbox alone");
     println!(
         "emulated STM32F405 (QEMU netduinoplus2, -icount shift=0), {} control ticks, {} apex plannings:",
         ticks.len(),
@@ -271,6 +286,11 @@ fn the_emulated_firmware_replays_a_gap_log_bit_for_bit_within_its_time() {
         "  apex work (a tick with an A* search or a table scan alone): p50 {plan_p50:.0} instructions ({:.2} ms at 168 MHz), max {plan_max:.0} ({:.2} ms)",
         plan_p50 / PERIOD_INSTRUCTIONS,
         plan_max / PERIOD_INSTRUCTIONS
+    );
+    println!(
+        "  one received frame (inbox only): mean {:.0} instructions, max {:.0}, over {frames:.0}",
+        frame_sum / frames * INSTRUCTIONS_PER_COUNT,
+        frame_max * INSTRUCTIONS_PER_COUNT
     );
     println!("  {ram}");
     // A regression bound, not the goal: the goal of 5% of the period is not
