@@ -25,6 +25,20 @@ pub struct Tolerances {
     pub min_step: f64,
 }
 
+/// The step-size controllers' safety factor: a new step is this share of
+/// the one the error estimate asks for. Below 1 it also bounds every
+/// rejection's shrink: an error just over 1 asks for a step just under the
+/// last, so a factor of 1 would let rejections creep on (measured: a
+/// `bound` run with ROS34PW2's controller at 1.0 did not finish in ten
+/// minutes),
+/// where with this one each rejection cuts the step by a tenth at least and
+/// a run of them reaches `min_step` and fails.
+pub(crate) const SAFETY: f64 = 0.9;
+const _: () = assert!(
+    SAFETY > 0.0 && SAFETY < 1.0,
+    "rejections must shrink the step"
+);
+
 impl Tolerances {
     /// The reference: tight enough that the apex map is smooth far below
     /// the codec's quantization (the limit-cycle search, the tests' oracle).
@@ -230,11 +244,11 @@ impl<const N: usize> Dopri5<N> {
                 self.rejected_steps += 1;
                 continue;
             }
-            // Standard controller: safety 0.9, growth within [0.2, 5].
+            // Standard controller: safety SAFETY, growth within [0.2, 5].
             let factor = if err == 0.0 {
                 5.0
             } else {
-                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                (SAFETY * err.powf(-0.2)).clamp(0.2, 5.0)
             };
             if err > 1.0 {
                 self.rejected_steps += 1;

@@ -25,7 +25,7 @@
 // PETSc's TSROSWRA34PW2), more than an f64 holds.
 #![allow(clippy::excessive_precision)]
 
-use crate::integrator::{locate_on, Dense, Stop, Tolerances};
+use crate::integrator::{locate_on, Dense, Stop, Tolerances, SAFETY};
 use canid_shared::DOF;
 
 /// The full state y = [q, qdot].
@@ -294,7 +294,7 @@ impl Ros34pw2 {
             let factor = if err == 0.0 {
                 5.0
             } else {
-                (0.9 * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
+                (SAFETY * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
             };
             if err > 1.0 {
                 self.rejected_steps += 1;
