@@ -54,14 +54,19 @@ pub const FL5_AFTER_FL10: SequenceRule = SequenceRule {
 };
 
 impl SequenceRule {
+    /// True when `after` is among the last `within` of the steps `recent`
+    /// (the last first): `then` may not come next.
+    pub fn holds_after(&self, recent: &[u8; RECENT_STEPS]) -> bool {
+        recent
+            .iter()
+            .take(usize::from(self.within))
+            .any(|&c| c == self.after)
+    }
+
     /// True when controller `u` may not follow the steps `recent` (the
     /// last first).
     pub fn forbids(&self, u: usize, recent: &[u8; RECENT_STEPS]) -> bool {
-        u == self.then as usize
-            && recent
-                .iter()
-                .take(self.within as usize)
-                .any(|&c| c == self.after)
+        u == usize::from(self.then) && self.holds_after(recent)
     }
 }
 
@@ -162,14 +167,8 @@ impl ControllerMask {
         recent: &[u8; RECENT_STEPS],
     ) -> ControllerMask {
         let mut mask = ControllerMask::default();
-        if let Some(rule) = rule {
-            if recent
-                .iter()
-                .take(usize::from(rule.within))
-                .any(|&c| c == rule.after)
-            {
-                mask.insert(rule.then);
-            }
+        if let Some(rule) = rule.filter(|r| r.holds_after(recent)) {
+            mask.insert(rule.then);
         }
         for sequence in sequences {
             if let Some((&last, before)) = sequence.split_last() {
@@ -239,6 +238,27 @@ mod tests {
         }
         // The comparison saw exclusions, not only empty masks.
         assert!(excluded > 1000, "{excluded}");
+    }
+
+    #[test]
+    fn a_rule_holds_within_its_window_only() {
+        // fl+10 (7) at each place of the history, every window.
+        for within in 0..=4u8 {
+            let rule = SequenceRule {
+                after: 7,
+                then: 4,
+                within,
+            };
+            for place in 0..RECENT_STEPS {
+                let mut recent = [0; RECENT_STEPS];
+                recent[place] = 7;
+                let inside = place < usize::from(within);
+                assert_eq!(rule.holds_after(&recent), inside, "{within} {place}");
+                assert_eq!(rule.forbids(4, &recent), inside, "{within} {place}");
+                assert!(!rule.forbids(3, &recent));
+            }
+            assert!(!rule.holds_after(&[0; RECENT_STEPS]));
+        }
     }
 
     #[test]
