@@ -30,9 +30,8 @@ pub struct Tolerances {
 /// rejection's shrink: an error just over 1 asks for a step just under the
 /// last, so a factor of 1 would let rejections creep on (measured: a
 /// `bound` run with ROS34PW2's controller at 1.0 did not finish in ten
-/// minutes),
-/// where with this one each rejection cuts the step by a tenth at least and
-/// a run of them reaches `min_step` and fails.
+/// minutes), where with this one each rejection cuts the step by a tenth
+/// at least and a run of them reaches `min_step` and fails.
 pub(crate) const SAFETY: f64 = 0.9;
 const _: () = assert!(
     SAFETY > 0.0 && SAFETY < 1.0,

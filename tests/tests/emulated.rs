@@ -259,16 +259,17 @@ fn the_emulated_firmware_replays_a_gap_log_bit_for_bit_within_its_time() {
         .expect("ram");
     // The log lines that only fed the inbox (a sensor frame checked and
     // stored, no tick): `frames n=N max=M sum=S` in SysTick counts.
+    let frames_line = run
+        .stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("frames "))
+        .expect("the replay's frames line");
     let frame_field = |name: &str| -> f64 {
-        run.stdout
-            .lines()
-            .find_map(|l| l.strip_prefix("frames "))
-            .and_then(|l| {
-                l.split_whitespace()
-                    .find_map(|f| f.strip_prefix(name)?.strip_prefix('='))
-            })
+        frames_line
+            .split_whitespace()
+            .find_map(|f| f.strip_prefix(name)?.strip_prefix('='))
             .and_then(|v| v.parse().ok())
-            .unwrap_or_else(|| panic!("no frames {name}= in the replay's output"))
+            .unwrap_or_else(|| panic!("no {name}= in the frames line: {frames_line}"))
     };
     let (frames, frame_max, frame_sum) = (frame_field("n"), frame_field("max"), frame_field("sum"));
     assert!(frames > 1000.0, "{frames} frames fed the inbox alone");
