@@ -12,10 +12,10 @@
 //!   runs the 1 kHz control tick, a contact event an extra one) and SysTick
 //!   (every 250 us: the fallback timer's ticks when frames stop) share the
 //!   highest priority. Apex planning runs in the EXTI0 interrupt at the
-//!   lowest priority, pended by the apex tick: the A* search (about 5 M
-//!   instructions, 30 ms at 168 MHz, measured on the emulated STM32F405)
-//!   never delays a tick; its plan is adopted in the flight after its apex
-//!   ([`planning`]).
+//!   lowest priority, pended by the apex tick: the A* search (millions of
+//!   instructions, milliseconds at 168 MHz: docs/board.md has the
+//!   measurements) never delays a tick; its plan is adopted in the flight
+//!   after its apex (module `planning`).
 #![cfg_attr(target_os = "none", no_std, no_main)]
 
 #[cfg(target_os = "none")]

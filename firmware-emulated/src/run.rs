@@ -95,7 +95,7 @@ fn replay(out: &mut Out) -> bool {
             ReplayClock::Lockstep,
         )
     });
-    // As every host run starts it (`canid_firmware::host::started_firmware`).
+    // As every host run starts it (`canid_firmware_host::started_firmware`).
     replay.node.firmware.start_at_apex(ControllerId::PRIMARY);
 
     let Some(file) = HostFile::open(c"bus.log") else {

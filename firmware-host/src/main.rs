@@ -1,4 +1,4 @@
-//! `canid-firmware`: the firmware's CAN node as a host process on a
+//! `canid-firmware-host`: the firmware's CAN node as a host process on a
 //! SocketCAN interface, through the same `embedded_can::nb::Can` trait a
 //! board's CAN peripheral implements.
 //!
@@ -9,16 +9,16 @@
 //! watchdog) when sensor frames stop.
 //!
 //! The process ends after `--idle-exit` seconds without a received frame
-//! and prints its counters as one `canid-firmware:` line. Exit status 0, 2
+//! and prints its counters as one `canid-firmware-host:` line. Exit status 0, 2
 //! for bad arguments, 1 when the interface or the mesh cannot be opened.
 
 use canid_firmware::capacity::PlannerCapacity;
-use canid_firmware::host::{
-    configured_firmware, keep_table, navigator_with, parse_controller, parse_planner_nodes,
-    parse_time_scale, plan_mode, read_table_file, HostPlanner,
-};
 use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
+use canid_firmware_host::arguments::{parse_controller, parse_planner_nodes, parse_time_scale};
+use canid_firmware_host::{
+    configured_firmware, keep_table, navigator_with, plan_mode, read_table_file, HostPlanner,
+};
 use canid_shared::ControllerId;
 use clap::{Parser, ValueEnum};
 use embedded_can::nb::Can;
@@ -37,7 +37,7 @@ enum Timing {
 
 #[derive(Parser)]
 #[command(
-    name = "canid-firmware",
+    name = "canid-firmware-host",
     about = "canid firmware as a host process on a SocketCAN interface"
 )]
 struct Cli {
@@ -138,7 +138,7 @@ fn run(cli: Cli) -> Result<(), String> {
         .set_read_timeout(poll)
         .map_err(|e| format!("{}: {e}", cli.can))?;
     eprintln!(
-        "canid-firmware: on {} ({:?}), {}",
+        "canid-firmware-host: on {} ({:?}), {}",
         cli.can,
         cli.timing,
         if !cli.plan.is_empty() {
@@ -183,7 +183,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = node.stats();
     let f = node.firmware.status();
     println!(
-        "canid-firmware: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} max_safe_after_stale_us={} transport_errors={} saturated_ticks={} bad_terrain={} unpaired_terrain={} apexes={} stale_by_message={}",
+        "canid-firmware-host: cycle_ticks={} event_ticks={} timer_ticks={} safe_ticks={} safe_entries={} accepted={} rejected={} unknown_id={} foreign={} bad_length={} bad_crc={} repeated={} early={} out_of_sequence={} lost={} resyncs={} transmit_failures={} stale_commands={} max_safe_latency_us={} max_safe_after_stale_us={} transport_errors={} saturated_ticks={} bad_terrain={} unpaired_terrain={} apexes={} stale_by_message={}",
         n.cycle_ticks,
         n.event_ticks,
         n.timer_ticks,

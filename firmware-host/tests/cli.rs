@@ -8,7 +8,7 @@ fn a_mesh_larger_than_its_budget_is_refused_not_read_for_ever() {
     let mut child = Command::new("sh")
         .arg("-c")
         .arg("ulimit -v 4000000; exec \"$0\" \"$@\"")
-        .arg(env!("CARGO_BIN_EXE_canid-firmware"))
+        .arg(env!("CARGO_BIN_EXE_canid-firmware-host"))
         .args(["--can", "vcan0", "--mesh", "/dev/zero"])
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -41,7 +41,7 @@ fn bad_arguments_exit_with_status_2() {
         vec!["--can", "vcan0", "--plan", "u1", "--open-loop"],
         vec!["--can", "vcan0", "--plan", "u1", "--mesh", "x.mesh"],
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_canid-firmware"))
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-firmware-host"))
             .args(&args)
             .output()
             .expect("runs");

@@ -16,7 +16,7 @@
 //! 1.5 ms for the 1 kHz messages, so one lost frame is bridged by the previous
 //! one; 2.5 ms for the 500 Hz state estimate). If any of the Imu, hip
 //! encoder, leg sensor or state estimate messages is stale the tick sends
-//! [`SAFE_COMMAND`](crate::controller::SAFE_COMMAND) — zero torque on all three
+//! [`SAFE_COMMAND`] — zero torque on all three
 //! motors, the legs and spine left to their springs — and clears the planned
 //! controller sequence; no command is ever built from stale data. The
 //! firmware has one path into this safe state: a sample refused for a

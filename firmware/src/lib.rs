@@ -31,8 +31,6 @@ pub mod controller;
 pub mod error;
 pub mod feedback;
 pub mod gap_task;
-#[cfg(feature = "std")]
-pub mod host;
 pub mod leg;
 pub mod link;
 pub mod navigator;

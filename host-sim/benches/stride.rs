@@ -3,7 +3,8 @@
 //! is the stride's simulated period (printed) over the measured time.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{apex_map, cycles, Model, SimConfig};
+use canid_host_sim::{apex_map, cycles};
+use canid_plant::{Model, SimConfig};
 use canid_shared::{ControllerId, ModelParams};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -24,8 +25,8 @@ fn stride(c: &mut Criterion) {
         b.iter(|| black_box(step(black_box(&model))))
     });
     let x = start.to_state(0.0);
-    let flight = canid_host_sim::model::DiscreteState::flight(&model.params);
-    let act = canid_host_sim::Actuation::default();
+    let flight = canid_plant::model::DiscreteState::flight(&model.params);
+    let act = canid_plant::Actuation::default();
     c.bench_function("model_derivative", |b| {
         b.iter(|| black_box(model.derivative(black_box(&x), &act, &flight)))
     });

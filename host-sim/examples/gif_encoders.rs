@@ -19,7 +19,8 @@ use canid_host_sim::animation::{
     write_animation_on, Frames, Run, HEIGHT, MAX_THREADS, PALETTE, WIDTH,
 };
 use canid_host_sim::gif_writer::{CodedFrame, FrameCoder, GifWriter};
-use canid_host_sim::{cycles, ClosedLoop, Model, SimConfig, Terrain};
+use canid_host_sim::{cycles, ClosedLoop};
+use canid_plant::{Model, SimConfig, Terrain};
 use canid_shared::{ControllerId, ModelParams};
 use plotters::prelude::*;
 use std::process::ExitCode;

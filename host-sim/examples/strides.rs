@@ -9,7 +9,8 @@
 //! ```
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{apex_map, cycles, Model, SimConfig};
+use canid_host_sim::{apex_map, cycles};
+use canid_plant::{Model, SimConfig};
 use canid_shared::{ControllerId, ModelParams};
 
 fn main() {

@@ -1,5 +1,5 @@
 //! The closed loop over SocketCAN: the simulator is the sensor nodes and the
-//! motor drivers, the firmware is another process (`canid-firmware`) on the
+//! motor drivers, the firmware is another process (`canid-firmware-host`) on the
 //! same interface.
 //!
 //! * Lockstep: after a tick's sensor frames the simulator waits for the

@@ -13,17 +13,17 @@
 //! apex map would jump whenever an event crossed a tick, and Newton's method
 //! could not settle on a fixed point.
 
-use crate::apex::ApexState;
 use crate::link::{FirmwareLink, InProcess, LinkError, TickKind};
-use crate::model::{split, Actuation, Leg, Model, State};
 use crate::nodes::{Applied, MotorDrivers, SensorNodes};
 pub use crate::planner_state::PlannerSnapshot;
-use crate::sensing::sense;
-use crate::simulation::{Advance, ContactEvent, Failure, SimConfig, Simulator};
-use crate::terrain::Terrain;
-use canid_firmware::host::started_firmware;
-pub use canid_firmware::host::{HostNavigator, HostPlanner};
 use canid_firmware::{Firmware, FirmwareConfig, FirmwareNode};
+use canid_firmware_host::started_firmware;
+pub use canid_firmware_host::{HostNavigator, HostPlanner};
+use canid_plant::apex::ApexState;
+use canid_plant::model::{split, Actuation, Leg, Model, State};
+use canid_plant::sensing::sense;
+use canid_plant::simulation::{Advance, ContactEvent, Failure, SimConfig, Simulator};
+use canid_plant::terrain::Terrain;
 use canid_shared::kinematics::Pose;
 use canid_shared::protocol::{CanFrame, CONTROL_PERIOD_US};
 use canid_shared::{CommandFrame, ControllerId, DOF};

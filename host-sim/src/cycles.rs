@@ -1,8 +1,9 @@
 //! Reading the limit cycles that `canid-mesh-tables limit-cycle` writes
 //! (`results/limit-cycles.json`).
 
-use crate::{ApexState, SimError};
-use canid_firmware::host::read_bounded;
+use crate::SimError;
+use canid_firmware_host::read_bounded;
+use canid_plant::ApexState;
 use serde::Deserialize;
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! The crate's one error type (failures of the robot are [`crate::Failure`]
+//! The crate's one error type (failures of the robot are [`canid_plant::Failure`]
 //! values, not errors).
 
 use crate::link::LinkError;

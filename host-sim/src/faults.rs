@@ -4,8 +4,8 @@
 //! corrupts, replays or adds frames, or silences the bus, in one direction.
 
 use crate::link::{FirmwareLink, LinkError, TickKind};
-use canid_firmware::host::HostPlanner;
 use canid_firmware::FirmwareNode;
+use canid_firmware_host::HostPlanner;
 use canid_shared::protocol::{CanFrame, MessageKind, Node};
 use std::collections::VecDeque;
 

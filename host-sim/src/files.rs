@@ -2,7 +2,7 @@
 //! limit cycles are read in [`crate::cycles`]).
 
 use crate::SimError;
-use canid_firmware::host::{keep_table, read_table_file};
+use canid_firmware_host::{keep_table, read_table_file};
 use canid_shared::mesh_table::MeshTable;
 use std::path::Path;
 

@@ -4,8 +4,8 @@
 //! process (see `can.rs`). Both carry exactly the same frames.
 
 use crate::loopback::{LoopbackBus, Side};
-use canid_firmware::host::HostPlanner;
 use canid_firmware::{Firmware, FirmwareNode, Trigger};
+use canid_firmware_host::HostPlanner;
 use canid_shared::protocol::CanFrame;
 use embedded_can::nb::Can;
 
@@ -26,7 +26,7 @@ impl std::fmt::Display for LinkError {
         match self {
             LinkError::NoAnswer { waited_ms } => write!(
                 f,
-                "the firmware did not answer within {waited_ms} ms (is canid-firmware running on this interface, in the same timing mode?)"
+                "the firmware did not answer within {waited_ms} ms (is canid-firmware-host running on this interface, in the same timing mode?)"
             ),
             LinkError::Transport(e) => write!(f, "CAN transport: {e}"),
         }
@@ -71,7 +71,7 @@ pub trait FirmwareLink {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FirmwareClock {
     /// The lockstep clock: one control period per sensor cycle served, as
-    /// `canid-firmware --timing lockstep` keeps it (the default: the
+    /// `canid-firmware-host --timing lockstep` keeps it (the default: the
     /// in-process run is then the lockstep CAN run, frame for frame).
     Cycles,
     /// Simulated time, with the real-time fallback timer checked at every

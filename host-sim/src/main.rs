@@ -5,13 +5,12 @@
 //! I/O and input-file errors, 4 when `replay`'s frames differ from the log's.
 
 use canid_firmware::capacity::PlannerCapacity;
-use canid_firmware::host::{
-    configured_firmware, navigator_with, parse_controller, parse_planner_nodes, parse_time_scale,
-    plan_mode,
-};
 use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::FirmwareConfig;
+use canid_firmware_host::arguments::{parse_controller, parse_planner_nodes, parse_time_scale};
+use canid_firmware_host::{configured_firmware, navigator_with, plan_mode};
 use canid_host_sim::animation::{parse_speed, unfinished_touchdowns, write_animation, Fall, Run};
+use canid_host_sim::arguments::parse_gap;
 use canid_host_sim::can::{CanLink, Timing};
 use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
@@ -20,9 +19,8 @@ use canid_host_sim::files::load_table;
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::plot_run;
 use canid_host_sim::run_files::RunFiles;
-use canid_host_sim::terrain::parse_gap;
-use canid_host_sim::{cycles, Gap, Leg, Model, SimConfig, Terrain};
-use canid_host_sim::{Failure, SimError};
+use canid_host_sim::{cycles, SimError};
+use canid_plant::{Failure, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::protocol::CONTROL_PERIOD_US;
 use canid_shared::{ControllerId, ModelParams};
 use clap::{Parser, Subcommand};
@@ -164,19 +162,19 @@ struct BoundArgs {
     /// Controllers for the first steps, comma separated (u1, rl+5, rl-5,
     /// fl+5, fl-5, f+2, f-2, fl+10; at most 65); u1 afterwards. With --gap,
     /// the firmware does not plan: the run shows what this sequence does at
-    /// the gap. In-process only (with --can, give it to canid-firmware).
+    /// the gap. In-process only (with --can, give it to canid-firmware-host).
     #[arg(long, value_delimiter = ',', value_parser = parse_controller, conflicts_with = "can")]
     plan: Vec<ControllerId>,
     /// The limit-cycle file to start from.
     #[arg(long, default_value = cycles::DEFAULT_PATH)]
     limit_cycles: PathBuf,
     /// The mesh table the firmware plans with when a gap is ahead.
-    /// In-process only (with --can, give it to canid-firmware).
+    /// In-process only (with --can, give it to canid-firmware-host).
     #[arg(long, default_value = DEFAULT_MESH, conflicts_with_all = ["can", "plan"])]
     mesh: PathBuf,
     /// Plan once when the gap comes into view and run the plan open loop
     /// (the paper's way) instead of replanning at the apexes. In-process
-    /// only (with --can, give it to canid-firmware).
+    /// only (with --can, give it to canid-firmware-host).
     #[arg(long, conflicts_with_all = ["can", "plan"])]
     open_loop: bool,
     /// The firmware planner's search memory, nodes (256 .. 16384, a power
@@ -185,7 +183,7 @@ struct BoundArgs {
     #[arg(long, default_value = "16384", value_parser = parse_planner_nodes, conflicts_with_all = ["can", "plan"])]
     planner_nodes: PlannerCapacity,
     /// Run the firmware as another process over this SocketCAN interface
-    /// (start `canid-firmware --can IFACE` first) instead of in-process.
+    /// (start `canid-firmware-host --can IFACE` first) instead of in-process.
     #[arg(long, value_name = "IFACE")]
     can: Option<String>,
     /// Timing over CAN: lockstep (deterministic, the in-process run
@@ -329,8 +327,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let start = cycles::load_fixed_point(&limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
-    let front_toe_x =
-        model.toe_position(Leg::Front, &canid_host_sim::model::split(&start_state).0)[0];
+    let front_toe_x = model.toe_position(Leg::Front, &canid_plant::model::split(&start_state).0)[0];
     let terrain = Terrain::with_gaps(
         gaps.iter()
             .map(|(x_near, width)| Gap {
@@ -342,7 +339,7 @@ fn bound(a: BoundArgs) -> Result<Outcome, SimError> {
     let link: Box<dyn FirmwareLink> = match &can {
         Some(interface) => {
             canid_host_sim::say!(
-                "firmware over CAN on {interface}, {} timing (canid-firmware runs there with its own --plan, --mesh and --open-loop)",
+                "firmware over CAN on {interface}, {} timing (canid-firmware-host runs there with its own --plan, --mesh and --open-loop)",
                 match timing {
                     Timing::Lockstep => "lockstep",
                     Timing::Realtime => "real-time",

@@ -3,7 +3,7 @@
 //! into frames, and the motor drivers that turn received commands into
 //! torques, with the same checks and watchdog the firmware has.
 
-use crate::model::Actuation;
+use canid_plant::model::Actuation;
 use canid_shared::protocol::sensor::{sensor_message, SENSOR_CYCLE_ORDER};
 use canid_shared::protocol::stream::SendCounter;
 use canid_shared::protocol::{

@@ -6,9 +6,9 @@
 
 use crate::closed_loop::{StepRecord, TickSample};
 use crate::decimal::{push_display, DisplayFloat};
-use crate::model::{split, Leg, Model};
-use crate::terrain::Terrain;
 use crate::SimError;
+use canid_plant::model::{split, Leg, Model};
+use canid_plant::terrain::Terrain;
 use canid_shared::kinematics::Pose;
 use canid_shared::Coordinate;
 use plotters::prelude::*;

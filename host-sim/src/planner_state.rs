@@ -1,8 +1,8 @@
 //! What the in-process firmware's planner shows at a tick, logged beside
 //! each [`TickSample`](crate::closed_loop::TickSample) for the animation.
 
-use canid_firmware::host::HostPlanner;
 use canid_firmware::{Firmware, NavigatorStats};
+use canid_firmware_host::HostPlanner;
 
 /// What the in-process firmware's planner showed at a tick: only what the
 /// firmware exposes (its schedule and its navigator's counters).

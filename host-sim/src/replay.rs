@@ -5,9 +5,9 @@
 //! [`canid_firmware::replay`], the code the emulated Cortex-M runs too.
 
 use crate::SimError;
-use canid_firmware::host::{HostNavigator, HostPlanner};
 use canid_firmware::replay::{Difference, Produced, Replay, ReplayClock, ReplaySummary};
 use canid_firmware::{FirmwareConfig, FirmwareError, FirmwareNode};
+use canid_firmware_host::{HostNavigator, HostPlanner};
 use canid_shared::protocol::candump::{parse_line, write_line};
 use canid_shared::protocol::{CanFrame, Message};
 use canid_shared::ControllerId;
@@ -31,7 +31,7 @@ pub struct ReplayFirmware {
 pub fn replay_node(
     firmware: ReplayFirmware,
 ) -> Result<(FirmwareNode<HostPlanner>, ReplayClock), FirmwareError> {
-    let fw = canid_firmware::host::configured_firmware(
+    let fw = canid_firmware_host::configured_firmware(
         &FirmwareConfig::default(),
         &firmware.plan,
         firmware.navigator,

@@ -146,7 +146,7 @@ impl RunFiles {
     }
 
     /// Hands ticks (for the CSV) and frames (for the log) to the writer.
-    /// Waits while the writer is [`QUEUE_STEPS`] steps behind. An error
+    /// Waits while the writer is `QUEUE_STEPS` steps behind. An error
     /// is the writer's first failed write, at this hand-over or an earlier
     /// one; after it, nothing more is written.
     pub fn append(

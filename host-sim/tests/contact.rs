@@ -10,7 +10,7 @@
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::closed_loop::{ClosedLoop, TickSample};
-use canid_host_sim::{Leg, Model, SimConfig, Terrain};
+use canid_plant::{Leg, Model, SimConfig, Terrain};
 use canid_shared::{ControllerId, ModelParams, DOF};
 
 /// How far below y = 0 the relaxing dent may hold a toe out of contact, m:
@@ -197,7 +197,7 @@ fn the_apex_map_restarted_at_an_apex_steps_like_the_continuing_run() {
         }
         for _ in 0..sequence.len() {
             let Ok(step) = cl.run_step() else { break };
-            let apex = canid_host_sim::ApexState::from_state(&step.start);
+            let apex = canid_plant::ApexState::from_state(&step.start);
             let x0 = step.start[canid_shared::Coordinate::X1.index()];
             let Ok(again) = canid_host_sim::apex_map(
                 &model,

@@ -15,7 +15,8 @@
 //! cases as that spread (ten and five points below it at most).
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{apex_map, cycles, ApexState, Model, SimConfig};
+use canid_host_sim::{apex_map, cycles};
+use canid_plant::{ApexState, Model, SimConfig};
 use canid_shared::{ControllerId, ModelParams};
 
 /// The quantum of each apex component as the firmware sees it

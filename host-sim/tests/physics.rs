@@ -2,10 +2,10 @@
 //! momentum conservation in flight, the equations of motion against a
 //! finite-difference Lagrangian, and the sign conventions of eq. (27).
 
-use canid_host_sim::integrator::Tolerances;
-use canid_host_sim::model::{split, Actuation, DiscreteState, State};
-use canid_host_sim::simulation::Advance;
-use canid_host_sim::{IntegratorKind, Model, SimConfig, Simulator, Terrain};
+use canid_plant::integrator::Tolerances;
+use canid_plant::model::{split, Actuation, DiscreteState, State};
+use canid_plant::simulation::Advance;
+use canid_plant::{IntegratorKind, Model, SimConfig, Simulator, Terrain};
 use canid_shared::{ModelParams, DOF};
 
 fn conservative_params() -> ModelParams {
@@ -388,7 +388,7 @@ fn toe_forces_do_the_virtual_work_of_the_toe_velocities() {
         let (_, with, forces) = model.forces(&q, &qd, &off, &anchored);
         let (_, without, _) = model.forces(&q, &qd, &off, &flight);
         let power: f64 = (0..DOF).map(|k| qd[k] * (with[k] - without[k])).sum();
-        let expected: f64 = canid_host_sim::Leg::BOTH
+        let expected: f64 = canid_plant::Leg::BOTH
             .iter()
             .map(|&leg| {
                 let v = model.toe_velocity(leg, &q, &qd);

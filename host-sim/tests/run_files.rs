@@ -6,9 +6,10 @@
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::closed_loop::{ClosedLoop, LoggedFrame, TickSample};
+use canid_host_sim::cycles;
 use canid_host_sim::output::{candump_lines, csv_rows, CSV_HEADER};
 use canid_host_sim::run_files::RunFiles;
-use canid_host_sim::{cycles, Model, SimConfig, Terrain};
+use canid_plant::{Model, SimConfig, Terrain};
 use canid_shared::{ControllerId, ModelParams};
 use std::path::PathBuf;
 

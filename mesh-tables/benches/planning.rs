@@ -2,9 +2,10 @@
 
 use canid_firmware::planner::GapTask;
 use canid_firmware::{Planner, PlannerConfig};
-use canid_host_sim::{cycles, Model, SimConfig};
+use canid_host_sim::cycles;
 use canid_mesh_tables::mesh::canid8::{reachable_scaling, StepContext};
 use canid_mesh_tables::mesh::{generate, MAX_NODES};
+use canid_plant::{Model, SimConfig};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::ModelParams;
 use criterion::{criterion_group, criterion_main, Criterion};

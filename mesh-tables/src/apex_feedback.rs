@@ -13,7 +13,7 @@
 use crate::limit_cycle::{eigenvalue_abs, MapContext};
 use canid_firmware::feedback::ApexFeedback;
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{ApexState, Model, SimConfig};
+use canid_plant::{ApexState, Model, SimConfig};
 use canid_shared::{ControllerId, ModelParams, APEX_DIM};
 use nalgebra::{SMatrix, SVector};
 use serde::Serialize;

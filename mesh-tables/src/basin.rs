@@ -8,8 +8,9 @@
 //! in the closed loop the sweep uses, flat ground.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::model::split;
-use canid_host_sim::{apex_map, ApexState, Leg, Model, SimConfig};
+use canid_host_sim::apex_map;
+use canid_plant::model::split;
+use canid_plant::{ApexState, Leg, Model, SimConfig};
 use canid_shared::mesh_table::{scaled_distance, MeshTable};
 use canid_shared::{ControllerId, ControllerSet, ModelParams};
 use rayon::prelude::*;

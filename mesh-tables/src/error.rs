@@ -1,6 +1,7 @@
 //! The crate's one error type.
 
-use canid_host_sim::{Failure, SimError};
+use canid_host_sim::SimError;
+use canid_plant::Failure;
 use canid_shared::SharedError;
 use std::fmt;
 use std::path::PathBuf;

@@ -18,9 +18,10 @@
 //! that scale.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::apex::APEX_DIM;
 use canid_host_sim::closed_loop::{apex_map, com_velocity};
-use canid_host_sim::{ApexState, Failure, Leg, Model, SimConfig, StepRecord};
+use canid_host_sim::StepRecord;
+use canid_plant::apex::APEX_DIM;
+use canid_plant::{ApexState, Failure, Leg, Model, SimConfig};
 use canid_shared::ControllerId;
 use nalgebra::SMatrix;
 use serde::Serialize;

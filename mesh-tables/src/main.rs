@@ -1,9 +1,9 @@
 //! `canid-mesh-tables`: offline tools.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{Model, SimConfig};
 use canid_mesh_tables::limit_cycle::{crude_apex, settle_guess};
 use canid_mesh_tables::{find_limit_cycle, LimitCycle, MeshToolError, NewtonSettings};
+use canid_plant::{Model, SimConfig};
 use canid_shared::{ControllerId, ControllerSet, ModelParams};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -89,7 +89,7 @@ enum Command {
     Reach {
         /// A gap as X_NEAR:WIDTH, m, X_NEAR ahead of the front toe at the
         /// start apex, as in the sweep (repeatable).
-        #[arg(long, value_name = "X_NEAR:WIDTH", required = true, value_parser = canid_host_sim::terrain::parse_gap)]
+        #[arg(long, value_name = "X_NEAR:WIDTH", required = true, value_parser = canid_host_sim::arguments::parse_gap)]
         gap: Vec<(f64, f64)>,
         /// The controllers: `paper` or `extended`.
         #[arg(long, default_value = "extended", value_parser = parse_controller_set)]
@@ -194,7 +194,7 @@ enum Command {
         seed: u64,
         /// The planner's search memory, nodes (256 .. 16384, a power of
         /// two): 16384 as the host firmware, 2048 as the board's.
-        #[arg(long, default_value = "16384", value_parser = canid_firmware::host::parse_planner_nodes)]
+        #[arg(long, default_value = "16384", value_parser = canid_firmware_host::arguments::parse_planner_nodes)]
         planner_nodes: canid_firmware::capacity::PlannerCapacity,
         /// 8-DOF, an experiment: run the firmware under the step-to-step
         /// apex feedback designed with this effort weight (for a table
@@ -206,7 +206,7 @@ enum Command {
         /// the animation of each of its runs, as bound's bound.gif, to
         /// --animation-dir: gap-X_NEAR-WIDTH-open-loop.gif (when A*
         /// planned) and gap-X_NEAR-WIDTH-replan.gif.
-        #[arg(long, value_name = "X_NEAR:WIDTH", value_parser = canid_host_sim::terrain::parse_gap)]
+        #[arg(long, value_name = "X_NEAR:WIDTH", value_parser = canid_host_sim::arguments::parse_gap)]
         animate: Vec<(f64, f64)>,
         /// Where --animate writes.
         #[arg(long, default_value = "runs/sweep", requires = "animate")]
@@ -862,7 +862,7 @@ fn mesh(
     );
     let own = mesh.own_sigma();
     canid_host_sim::say!("{:<8} {:>12} {:>12}", "", "sigma walks", "sigma mesh");
-    for (k, name) in canid_host_sim::ApexState::NAMES.iter().enumerate() {
+    for (k, name) in canid_plant::ApexState::NAMES.iter().enumerate() {
         canid_host_sim::say!("{name:<8} {:>12.4e} {:>12.4e}", mesh.sigma[k], own[k]);
     }
     Ok(())
@@ -1221,7 +1221,7 @@ const FEEDBACK_LIMIT_DEG: f32 = 5.0;
 /// The firmware under the apex feedback of `effort` and `limit` (deg) at
 /// the u1 fixed point `seed`, and its design, said on the terminal.
 fn feedback_firmware(
-    seed: &canid_host_sim::ApexState,
+    seed: &canid_plant::ApexState,
     effort: f64,
     limit: f32,
 ) -> Result<(FirmwareConfig, canid_mesh_tables::apex_feedback::Design), MeshToolError> {

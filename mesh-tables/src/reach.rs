@@ -11,7 +11,8 @@
 
 use crate::sweep::edge_distance;
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{apex_map, ApexState, Gap, Model, SimConfig};
+use canid_host_sim::apex_map;
+use canid_plant::{ApexState, Gap, Model, SimConfig};
 use canid_shared::{ControllerId, ControllerSet, Coordinate, ModelParams};
 
 /// u1 steps a crossing must still take without a fall or a foothold in a

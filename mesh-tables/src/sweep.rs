@@ -4,13 +4,13 @@
 //! loop (the paper's way: plan once) and replanning at the apexes.
 
 use canid_firmware::capacity::PlannerCapacity;
-use canid_firmware::host::{navigator_with, plan_with};
 use canid_firmware::planner::{GapTask, MAX_GAPS};
 use canid_firmware::FirmwareConfig;
 use canid_firmware::{NavigatorPolicy, PlanMode, ReplanRecovery};
+use canid_firmware_host::{navigator_with, plan_with};
 use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
-use canid_host_sim::model::split;
-use canid_host_sim::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
+use canid_plant::model::split;
+use canid_plant::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::{ControllerId, ModelParams};
 use rayon::prelude::*;

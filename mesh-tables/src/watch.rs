@@ -12,7 +12,7 @@ use crate::sweep::{case_ground, run_case, verify_logged, SweepCase, SweepPlanner
 use crate::MeshToolError;
 use canid_firmware::PlanMode;
 use canid_host_sim::animation::{unfinished_touchdowns, write_animation, Fall, Run, Written};
-use canid_host_sim::ApexState;
+use canid_plant::ApexState;
 use canid_shared::mesh_table::MeshTable;
 use std::path::{Path, PathBuf};
 

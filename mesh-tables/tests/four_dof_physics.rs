@@ -4,8 +4,6 @@
 //! stance toe, the equations of motion against a finite-difference
 //! Lagrangian, the paper's coordinates, and the signs of the servo.
 
-use canid_host_sim::integrator::Tolerances;
-use canid_host_sim::Terrain;
 use canid_mesh_tables::four_dof::control::{Controller, PitchServo};
 use canid_mesh_tables::four_dof::model::{
     from_paper_coordinates, join, paper_coordinates, paper_state, split, Anchors, BodyPoint,
@@ -14,6 +12,8 @@ use canid_mesh_tables::four_dof::model::{
 use canid_mesh_tables::four_dof::nominal::{NOMINAL, NOMINAL_GUESS};
 use canid_mesh_tables::four_dof::section::{from_section, StepMap};
 use canid_mesh_tables::four_dof::simulation::{Advance, Failure, SimConfig, Simulator};
+use canid_plant::integrator::Tolerances;
+use canid_plant::Terrain;
 
 /// The paper's robot under the nominal controller at the nominal apex.
 fn nominal_sim(servo: PitchServo, config: SimConfig) -> Simulator {

@@ -5,8 +5,9 @@
 //! iterating the map.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{cycles, Model, SimConfig};
+use canid_host_sim::cycles;
 use canid_mesh_tables::{find_limit_cycle, NewtonSettings};
+use canid_plant::{Model, SimConfig};
 use canid_shared::{ControllerId, ModelParams};
 
 fn tight() -> SimConfig {
@@ -62,7 +63,7 @@ fn a_perturbed_u1_bound_returns_to_its_fixed_point() {
     let mut x = fixed;
     x.x1_dot += 0.08;
     x.th2_dot += 0.2;
-    let distance = |a: &canid_host_sim::ApexState| {
+    let distance = |a: &canid_plant::ApexState| {
         let (u, v) = (a.to_vector(), fixed.to_vector());
         u.iter()
             .zip(v)

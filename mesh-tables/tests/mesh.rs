@@ -1,10 +1,11 @@
 //! Meshing is deterministic, and the committed tables are sound.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{cycles, Model, SimConfig};
+use canid_host_sim::cycles;
 use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
 use canid_mesh_tables::mesh::samples::{sample_transitions, verify_goals};
 use canid_mesh_tables::mesh::{generate, MAX_NODES};
+use canid_plant::{Model, SimConfig};
 use canid_shared::mesh_table::{encode, MeshTable, Successor};
 use canid_shared::{ControllerSet, ModelParams};
 

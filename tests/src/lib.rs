@@ -1,7 +1,8 @@
 //! Host-in-the-loop test helpers. The tests themselves live in `tests/`.
 
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{cycles, ClosedLoop, Model, SimConfig, Terrain};
+use canid_host_sim::{cycles, ClosedLoop};
+use canid_plant::{Model, SimConfig, Terrain};
 use canid_shared::{ControllerId, ModelParams};
 
 /// A closed loop on the committed u1 limit cycle, flat ground, 1 kHz.
@@ -19,14 +20,14 @@ pub fn u1_closed_loop() -> Result<ClosedLoop, canid_host_sim::SimError> {
 
 /// A u1 closed loop (flat ground) whose link carries `fault`, the firmware
 /// in-process on the simulated clock with its real-time watchdog timer (as
-/// `canid-firmware --timing realtime` runs it), deterministic.
+/// `canid-firmware-host --timing realtime` runs it), deterministic.
 pub fn faulty_u1_closed_loop(
     fault: canid_host_sim::faults::Fault,
 ) -> Result<ClosedLoop, canid_host_sim::SimError> {
     use canid_host_sim::faults::FaultyLink;
     use canid_host_sim::link::{FirmwareClock, InProcess};
     let start = cycles::committed_u1()?;
-    let firmware = canid_firmware::host::started_firmware(
+    let firmware = canid_firmware_host::started_firmware(
         &FirmwareConfig::default(),
         ControllerId::PRIMARY,
         None,
@@ -55,15 +56,15 @@ pub fn faulty_two_gap_closed_loop(
     use canid_firmware::{NavigatorPolicy, PlanMode};
     use canid_host_sim::faults::FaultyLink;
     use canid_host_sim::link::{FirmwareClock, InProcess};
-    use canid_host_sim::{model::split, Gap, Leg};
+    use canid_plant::{model::split, Gap, Leg};
     let start = cycles::committed_u1()?;
-    let navigator = canid_firmware::host::navigator_with(
+    let navigator = canid_firmware_host::navigator_with(
         committed_table()?,
         NavigatorPolicy::default(),
         PlanMode::Replan,
         PlannerCapacity::N16384,
     );
-    let firmware = canid_firmware::host::started_firmware(
+    let firmware = canid_firmware_host::started_firmware(
         &FirmwareConfig::default(),
         ControllerId::PRIMARY,
         Some(navigator),
@@ -109,14 +110,14 @@ pub fn committed_table(
 pub fn gap_closed_loop(x_near: f64, width: f64) -> Result<ClosedLoop, canid_host_sim::SimError> {
     let mut cl = u1_closed_loop()?;
     let front_toe = cl.sim.model.toe_position(
-        canid_host_sim::Leg::Front,
-        &canid_host_sim::model::split(&cl.sim.state.x).0,
+        canid_plant::Leg::Front,
+        &canid_plant::model::split(&cl.sim.state.x).0,
     )[0];
-    cl.sim.terrain = Terrain::with_gaps(vec![canid_host_sim::Gap {
+    cl.sim.terrain = Terrain::with_gaps(vec![canid_plant::Gap {
         start: front_toe + x_near,
         width,
     }]);
-    Ok(cl.with_navigator(canid_firmware::host::navigator(committed_table()?, false)))
+    Ok(cl.with_navigator(canid_firmware_host::navigator(committed_table()?, false)))
 }
 
 /// Where the tests that need a real SocketCAN interface run.
@@ -124,7 +125,7 @@ pub fn gap_closed_loop(x_near: f64, width: f64) -> Result<ClosedLoop, canid_host
 pub struct Vcan {
     /// The interface (e.g. vcan0).
     pub interface: String,
-    /// Where `canid-host-sim` and `canid-firmware` are.
+    /// Where `canid-host-sim` and `canid-firmware-host` are.
     pub bin_dir: std::path::PathBuf,
     /// The working directory with `results/` and `mesh-tables/tables/`.
     pub work_dir: std::path::PathBuf,
@@ -154,7 +155,7 @@ pub fn vcan() -> Result<Option<Vcan>, String> {
     let bin_dir = std::env::var_os("CANID_BIN_DIR")
         .map(Into::into)
         .unwrap_or_else(|| workspace.join("target/release"));
-    for bin in ["canid-host-sim", "canid-firmware"] {
+    for bin in ["canid-host-sim", "canid-firmware-host"] {
         if !bin_dir.join(bin).exists() {
             return Err(format!(
                 "{} missing: cargo build --release -p canid-host-sim -p canid-firmware-host (or set CANID_BIN_DIR)",

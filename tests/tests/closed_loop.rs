@@ -21,8 +21,8 @@ fn u1_bounds_on_its_limit_cycle_for_twenty_steps() {
     // (the rear leg is mid-swing at the apex, so its rate is the most
     // sensitive: it comes back within 7 quanta of 12 mrad/s).
     let (q, qd) = (
-        canid_host_sim::ApexState::from_state(&start),
-        canid_host_sim::ApexState::from_state(&end),
+        canid_plant::ApexState::from_state(&start),
+        canid_plant::ApexState::from_state(&end),
     );
     let quanta = [
         8e-4, 4e-4, 4e-4, 8e-4, 1e-4, 1e-4, 2e-5, 1.2e-2, 4e-3, 4e-3, 1.2e-2, 2e-3, 2e-3, 2e-4,
@@ -34,7 +34,7 @@ fn u1_bounds_on_its_limit_cycle_for_twenty_steps() {
         assert!(
             apart <= 10.0 || (a[i] - b[i]).abs() < 5e-3 * a[i].abs().max(1.0),
             "{}: {} vs {} ({apart:.1} quanta)",
-            canid_host_sim::ApexState::NAMES[i],
+            canid_plant::ApexState::NAMES[i],
             b[i],
             a[i]
         );
@@ -96,7 +96,7 @@ impl RobotLink for FaultyLink {
 #[test]
 fn missing_and_non_finite_samples_give_the_safe_command_and_are_counted() {
     let cl = u1_closed_loop().expect("limit cycle");
-    let sample = canid_host_sim::sensing::sense(&cl.sim);
+    let sample = canid_plant::sensing::sense(&cl.sim);
     let mut fw = Firmware::new(&FirmwareConfig::default());
     let mut link = FaultyLink {
         sample,

@@ -17,12 +17,12 @@
 #![allow(clippy::expect_used, clippy::panic, clippy::unwrap_used)]
 
 use canid_firmware::capacity::PlannerCapacity;
-use canid_firmware::host::navigator_with;
 use canid_firmware::replay::{sent_by_firmware, ReplayClock};
 use canid_firmware::PlanMode;
+use canid_firmware_host::navigator_with;
 use canid_host_sim::output::candump_lines;
 use canid_host_sim::replay::{replay_log, replay_node, ReplayFirmware};
-use canid_host_sim::{Gap, Terrain};
+use canid_plant::{Gap, Terrain};
 use canid_shared::protocol::candump::parse_line;
 use canid_tests::{committed_table, gap_closed_loop};
 use std::path::{Path, PathBuf};

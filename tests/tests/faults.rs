@@ -1,6 +1,6 @@
 //! Link faults between the nodes, in-process and deterministic: the firmware
 //! on the simulated clock with its real-time watchdog timer (as
-//! `canid-firmware --timing realtime` runs), every frame through the codec.
+//! `canid-firmware-host --timing realtime` runs), every frame through the codec.
 //! For each fault: nothing panics, the refused frames are counted, the safe
 //! state is on the bus within its documented bound (2.5 ms after the last
 //! valid frame) and ends when the link is back, and the robot bounds on.

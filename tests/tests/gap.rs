@@ -8,8 +8,9 @@ use canid_firmware::{
     Navigator, NavigatorPolicy, NavigatorStats, PlanMode, ReplanRecovery, HOST_PLANNER_NODES,
 };
 use canid_host_sim::files::load_table;
-use canid_host_sim::model::split;
-use canid_host_sim::{ClosedLoop, Gap, Leg, Terrain};
+use canid_host_sim::ClosedLoop;
+use canid_plant::model::split;
+use canid_plant::{Gap, Leg, Terrain};
 use canid_shared::Coordinate;
 use canid_tests::u1_closed_loop;
 

@@ -1,5 +1,5 @@
 //! The closed loop over a real SocketCAN interface: the firmware and the
-//! simulator as two processes (`canid-firmware`, `canid-host-sim bound
+//! simulator as two processes (`canid-firmware-host`, `canid-host-sim bound
 //! --can`). Lockstep must be the in-process run byte for byte; real time
 //! must bound for over 2 s; faults injected between the nodes must be
 //! refused, counted, answered by the safe state within its bound, and
@@ -67,20 +67,20 @@ fn time_scale() -> String {
 
 /// Starts the firmware process and waits until its socket is open.
 fn firmware(v: &Vcan, args: &[&str]) -> FirmwareProcess {
-    let mut child = Command::new(v.bin_dir.join("canid-firmware"))
+    let mut child = Command::new(v.bin_dir.join("canid-firmware-host"))
         .current_dir(&v.work_dir)
         .args(["--can", &v.interface, "--idle-exit", "2"])
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("canid-firmware starts");
+        .expect("canid-firmware-host starts");
     let mut line = String::new();
     BufReader::new(child.stderr.as_mut().unwrap())
         .read_line(&mut line)
         .unwrap();
     assert!(
-        line.starts_with("canid-firmware: on"),
+        line.starts_with("canid-firmware-host: on"),
         "firmware said: {line}"
     );
     FirmwareProcess(Some(child))
@@ -89,11 +89,15 @@ fn firmware(v: &Vcan, args: &[&str]) -> FirmwareProcess {
 /// The firmware's final counters, `name=value`.
 fn firmware_stats(mut process: FirmwareProcess) -> std::collections::HashMap<String, u64> {
     let out = process.0.take().unwrap().wait_with_output().unwrap();
-    assert!(out.status.success(), "canid-firmware failed: {:?}", out);
+    assert!(
+        out.status.success(),
+        "canid-firmware-host failed: {:?}",
+        out
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let line = text
         .lines()
-        .find(|l| l.starts_with("canid-firmware:"))
+        .find(|l| l.starts_with("canid-firmware-host:"))
         .unwrap_or_else(|| panic!("no stats line in {text}"));
     eprintln!("{line}");
     line.split_whitespace()

@@ -21,10 +21,10 @@ pub use scene::PALETTE;
 
 use crate::closed_loop::{ClosedLoop, StepRecord, TickSample};
 use crate::gif_writer::{CodedFrame, FrameCoder, GifWriter};
-use crate::model::{Model, State};
-use crate::simulation::ContactEvent;
-use crate::terrain::Terrain;
 use crate::SimError;
+use canid_plant::model::{Model, State};
+use canid_plant::simulation::ContactEvent;
+use canid_plant::terrain::Terrain;
 use plotters::prelude::{DrawingArea, DrawingBackend};
 use scene::Scene;
 use std::path::Path;
@@ -310,15 +310,16 @@ fn code_part(frames: &Frames, range: std::ops::Range<usize>) -> Result<Vec<Coded
 mod tests {
     use super::*;
     use crate::gif_writer::read_gif;
-    use crate::{ClosedLoop, SimConfig};
+    use crate::ClosedLoop;
     use canid_firmware::FirmwareConfig;
+    use canid_plant::SimConfig;
     use canid_shared::{ControllerId, ModelParams};
 
     #[test]
     fn the_bytes_do_not_depend_on_the_threads_and_the_frames_play_in_real_time() {
         let model = Model::new(ModelParams::CANID);
         let start = crate::cycles::committed_u1().expect("committed limit cycle");
-        let terrain = Terrain::with_gaps(vec![crate::Gap {
+        let terrain = Terrain::with_gaps(vec![canid_plant::Gap {
             start: 1.5,
             width: 0.2,
         }]);

@@ -3,8 +3,8 @@
 
 use super::{Run, HEADER, HEIGHT, WIDTH};
 use crate::closed_loop::{PlannerSnapshot, TickSample};
-use crate::model::{split, Leg, State};
-use crate::simulation::ContactEvent;
+use canid_plant::model::{split, Leg, State};
+use canid_plant::simulation::ContactEvent;
 use canid_shared::kinematics::Pose;
 use canid_shared::Coordinate;
 use plotters::prelude::*;

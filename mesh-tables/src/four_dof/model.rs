@@ -18,7 +18,7 @@
 //! per stance leg, `k (l - l0)^2 / 2`. Lagrange's equations give eq. (4) as
 //! `M(z) z'' = Q(z, z', ...)`, assembled from the hips' Jacobians.
 
-pub use canid_host_sim::Leg;
+pub use canid_plant::Leg;
 use serde::Serialize;
 
 /// Generalized coordinates.

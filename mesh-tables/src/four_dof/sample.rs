@@ -8,7 +8,7 @@ use super::fixed_point::{find_fixed_point, FixedPointSettings};
 use super::model::{split, Leg};
 use super::section::{Section, StepMap};
 use super::study::SectionRecord;
-use canid_host_sim::integrator::Tolerances;
+use canid_plant::integrator::Tolerances;
 use rayon::prelude::*;
 use serde::Serialize;
 

@@ -9,7 +9,7 @@
 use super::control::{Controller, PitchServo};
 use super::model::{Model, Params, State, STATE_DIM};
 use super::simulation::{Failure, SimConfig, Simulator, StepRecord};
-use canid_host_sim::Terrain;
+use canid_plant::Terrain;
 
 /// Dimension of the section coordinates.
 pub const SECTION_DIM: usize = STATE_DIM - 1;

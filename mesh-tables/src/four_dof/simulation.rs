@@ -25,8 +25,8 @@
 
 use super::control::{body_angle, Controller, PitchServo};
 use super::model::{split, Anchors, BodyPoint, Leg, Model, State, DOF, STATE_DIM, TH2, TH3};
-use canid_host_sim::integrator::{Dopri5, Stop, Tolerances};
-use canid_host_sim::Terrain;
+use canid_plant::integrator::{Dopri5, Stop, Tolerances};
+use canid_plant::Terrain;
 use canid_shared::phase::{GaitPhase, PhaseMachine};
 use core::fmt;
 

@@ -14,7 +14,7 @@ use crate::mesh::{scaled, Mesh};
 use crate::sweep::{SweepCase, Verification};
 use canid_firmware::planner::GapTask;
 use canid_firmware::{PlanGraph, Planner, PlannerConfig};
-use canid_host_sim::{Gap, Terrain};
+use canid_plant::{Gap, Terrain};
 use canid_shared::mesh_table::{Successor, Transition};
 use rayon::prelude::*;
 
@@ -33,7 +33,7 @@ pub const STEPS_AFTER_PLAN: usize = 5;
 /// predicts [`STEPS_AFTER_PLAN`] steps of the nominal controller without a
 /// failure: a plan must end where the robot can go on bounding (the paper
 /// builds "only the reachable nodes ... where no failure of the system
-/// [was] observed", Sec. III-C). Without this rule most plans ended on
+/// \[was\] observed", Sec. III-C). Without this rule most plans ended on
 /// nodes whose every transition fails.
 ///
 /// [`Goal::Crossed`]: canid_firmware::Goal::Crossed

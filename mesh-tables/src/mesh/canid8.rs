@@ -13,8 +13,9 @@
 use super::{Mesh, SectionMap, Step};
 use crate::MeshToolError;
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::apex::APEX_DIM;
-use canid_host_sim::{apex_map, ApexState, Failure, Leg, Model, SimConfig, StepRecord};
+use canid_host_sim::{apex_map, StepRecord};
+use canid_plant::apex::APEX_DIM;
+use canid_plant::{ApexState, Failure, Leg, Model, SimConfig};
 use canid_shared::mesh_table::{FailureCode, TableContents};
 use canid_shared::{ControllerId, ControllerSet};
 use rayon::prelude::*;

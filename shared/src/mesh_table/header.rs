@@ -36,7 +36,7 @@ impl TableHeader {
     /// Checks that the header describes a table this build can use: its
     /// version, the counts, and every number the planner divides by or
     /// compares with. The one place these rules live: the reader
-    /// ([`MeshTable::parse`]) and the writer ([`encode`]) both call it, and a
+    /// ([`MeshTable::parse`](super::MeshTable::parse)) and the writer (`encode`) both call it, and a
     /// later format version extends it here.
     pub fn validate(&self) -> Result<(), SharedError> {
         if self.magic != MAGIC {

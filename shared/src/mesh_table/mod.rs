@@ -25,7 +25,7 @@
 //! access without a heap: [`MeshTable::parse`] checks the table once and
 //! then borrows it.
 //!
-//! * [`header`]: the header and its checks.
+//! * `header`: the header and its checks.
 //! * `encode` (host): the writer.
 
 use crate::SharedError;

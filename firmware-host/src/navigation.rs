@@ -1,17 +1,15 @@
-//! Host-side helpers (with the `std` feature): the boxed navigator the
-//! simulator and the firmware host process both put into the firmware.
+//! The boxed navigator the simulator and the firmware host process both
+//! put into the firmware, and the firmware as every host run starts it.
 
-use crate::capacity::{PlannerCapacity, HOST_PLANNER_NODES};
-use crate::navigator::{
+use canid_firmware::capacity::{PlannerCapacity, HOST_PLANNER_NODES};
+use canid_firmware::navigator::{
     ApexObservation, ApexPlanner, Found, Navigator, NavigatorPolicy, NavigatorStats, PlanMode,
 };
-use crate::planner::{GapTask, NoPlan, Planner};
-use crate::schedule::ControllerSchedule;
-use crate::{Firmware, FirmwareConfig, FirmwareError};
-use canid_shared::mesh_table::{MeshTable, MAX_TABLE_BYTES};
-use canid_shared::{ControllerId, SharedError};
-use std::boxed::Box;
-use std::vec::Vec;
+use canid_firmware::planner::{GapTask, NoPlan, Planner};
+use canid_firmware::schedule::ControllerSchedule;
+use canid_firmware::{Firmware, FirmwareConfig, FirmwareError};
+use canid_shared::mesh_table::MeshTable;
+use canid_shared::ControllerId;
 
 /// A navigator of any planner capacity, as a host holds it.
 pub trait HostNavigation: ApexPlanner + Send {
@@ -71,38 +69,6 @@ impl core::fmt::Debug for HostPlanner {
             None => write!(f, "HostPlanner(none)"),
         }
     }
-}
-
-/// Reads the file at `path`, refusing one longer than `budget` bytes
-/// (`ErrorKind::FileTooLarge`) after reading at most one byte past it: an
-/// input file is never read beyond its budget, whatever it is (a device
-/// such as /dev/zero, a huge file).
-pub fn read_bounded(path: &std::path::Path, budget: usize) -> std::io::Result<Vec<u8>> {
-    use std::io::Read as _;
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)?
-        .take(budget as u64 + 1)
-        .read_to_end(&mut bytes)?;
-    if bytes.len() > budget {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::FileTooLarge,
-            format!("larger than its budget of {budget} bytes"),
-        ));
-    }
-    Ok(bytes)
-}
-
-/// Reads a mesh table file, no longer than the longest valid table
-/// ([`MAX_TABLE_BYTES`]).
-pub fn read_table_file(path: &std::path::Path) -> std::io::Result<Vec<u8>> {
-    read_bounded(path, MAX_TABLE_BYTES)
-}
-
-/// Parses a mesh table kept for the rest of the process (a host loads one
-/// table and keeps it, as a board keeps it in flash).
-pub fn keep_table(bytes: Vec<u8>) -> Result<MeshTable<'static>, SharedError> {
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    MeshTable::parse(bytes)
 }
 
 /// The navigator over `table`: replanning at the apexes, or planning once
@@ -182,16 +148,6 @@ pub fn plan_with(
     with_capacity!(capacity, plan_once(table, start, gap, policy))
 }
 
-/// A planner capacity from a command line (search nodes, one of
-/// [`PLANNER_CAPACITIES`](crate::capacity::PLANNER_CAPACITIES)).
-pub fn parse_planner_nodes(s: &str) -> Result<PlannerCapacity, String> {
-    let n: usize = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{s}': not a number"))?;
-    PlannerCapacity::from_nodes(n).map_err(|e| e.to_string())
-}
-
 /// A host firmware at a flight apex with `first` for the step that begins,
 /// and the navigator if one is given.
 pub fn started_firmware(
@@ -219,21 +175,4 @@ pub fn configured_firmware(
         firmware.schedule_mut().set(&plan[1..])?;
     }
     Ok(firmware)
-}
-
-/// A controller name from a command line (`u1`, `rl+5`, ...), for the
-/// host programs' argument parsers.
-pub fn parse_controller(s: &str) -> Result<ControllerId, String> {
-    ControllerId::from_name(s.trim()).map_err(|e| format!("'{s}': {e}"))
-}
-
-/// A real-time slow-down factor from a command line (0 < S <= 1), shared by
-/// the simulator and the firmware host process, which must agree on it.
-pub fn parse_time_scale(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("'{s}': not a number"))?;
-    if v.is_finite() && v > 0.0 && v <= 1.0 {
-        Ok(v)
-    } else {
-        Err(format!("{v}: the time scale must be above 0 and at most 1"))
-    }
 }

@@ -17,7 +17,8 @@ use nalgebra::SMatrix;
 pub type State = [f64; 2 * DOF];
 
 /// Which leg.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum Leg {
     /// Rear leg (th1, r1, toe m0).
     Rear,

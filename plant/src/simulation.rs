@@ -39,7 +39,8 @@ use canid_shared::{Coordinate, DOF};
 use core::fmt;
 
 /// Why the robot failed: the mesh's absorbing state.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub enum Failure {
     /// A toe touched down inside a gap.
     ToeInGap {
@@ -201,7 +202,8 @@ impl GroundDent {
 }
 
 /// A contact event, for footholds and logs.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ContactEvent {
     /// When, s.
     pub time: f64,
