@@ -6,9 +6,11 @@
 //!   firmware as every host run starts it.
 //! * [`files`]: input files read within a budget; the mesh table kept for
 //!   the process; default paths resolved in the workspace.
+//! * [`can`]: opening a SocketCAN interface, with advice that fits the failure.
 //! * [`arguments`]: value parsers for the command lines' firmware settings.
 
 pub mod arguments;
+pub mod can;
 pub mod files;
 pub mod navigation;
 

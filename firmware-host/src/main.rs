@@ -17,12 +17,13 @@ use canid_firmware::schedule::SCHEDULE_CAPACITY;
 use canid_firmware::{FirmwareConfig, FirmwareNode, Trigger};
 use canid_firmware_host::arguments::{parse_controller, parse_planner_nodes, parse_time_scale};
 use canid_firmware_host::{
-    configured_firmware, keep_table, navigator_with, plan_mode, read_table_file, HostPlanner,
+    configured_firmware, keep_table, navigator_with, plan_mode, read_table_file, workspace_file,
+    HostPlanner,
 };
 use canid_shared::ControllerId;
 use clap::{Parser, ValueEnum};
 use embedded_can::nb::Can;
-use socketcan::{CanSocket, Socket};
+use socketcan::Socket;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -35,10 +36,19 @@ enum Timing {
     Realtime,
 }
 
+/// What the exit status says, for `--help`.
+const EXIT_STATUS: &str = "\
+Exit status:
+  0  the bus was idle for --idle-exit seconds (the counters are printed)
+  1  the interface or the mesh table could not be opened
+  2  bad arguments";
+
 #[derive(Parser)]
 #[command(
     name = "canid-firmware-host",
-    about = "canid firmware as a host process on a SocketCAN interface"
+    version,
+    about = "canid firmware as a host process on a SocketCAN interface",
+    after_help = EXIT_STATUS
 )]
 struct Cli {
     /// The SocketCAN interface (e.g. vcan0).
@@ -55,7 +65,7 @@ struct Cli {
     /// The mesh table to plan with when the terrain sensor reports a gap.
     #[arg(
         long,
-        default_value = "mesh-tables/tables/canid8.mesh",
+        default_value_os_t = workspace_file("mesh-tables/tables/canid8.mesh"),
         conflicts_with = "plan"
     )]
     mesh: PathBuf,
@@ -122,12 +132,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Timing::Lockstep => FirmwareNode::new(firmware),
         Timing::Realtime => FirmwareNode::new(firmware).with_min_spacing(REALTIME_MIN_SPACING_US),
     };
-    let mut socket = CanSocket::open(&cli.can).map_err(|e| {
-        format!(
-            "cannot open CAN interface {}: {e} (on Linux: modprobe vcan; ip link add dev {0} type vcan; ip link set up {0})",
-            cli.can
-        )
-    })?;
+    let mut socket = canid_firmware_host::can::open_can(&cli.can)?;
     // Receives wait at most this long, so the timer and the idle exit are
     // checked between frames.
     let poll = match cli.timing {

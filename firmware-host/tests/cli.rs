@@ -49,3 +49,19 @@ fn bad_arguments_exit_with_status_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn it_tells_its_version_and_its_exit_codes() {
+    let bin = env!("CARGO_BIN_EXE_canid-firmware-host");
+    let out = Command::new(bin).arg("--version").output().expect("runs");
+    assert!(out.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        concat!("canid-firmware-host ", env!("CARGO_PKG_VERSION"))
+    );
+    let out = Command::new(bin).arg("--help").output().expect("runs");
+    let help = String::from_utf8_lossy(&out.stdout);
+    for code in ["0  ", "1  the interface", "2  bad arguments"] {
+        assert!(help.contains(code), "no '{code}' in\n{help}");
+    }
+}

@@ -117,11 +117,7 @@ impl CanLink {
         answer_timeout: Duration,
         time_scale: f64,
     ) -> Result<CanLink, LinkError> {
-        let socket = CanSocket::open(interface).map_err(|e| {
-            LinkError::Transport(format!(
-                "cannot open CAN interface {interface}: {e} (on Linux: modprobe vcan; ip link add dev {interface} type vcan; ip link set up {interface})"
-            ))
-        })?;
+        let socket = canid_firmware_host::can::open_can(interface).map_err(LinkError::Transport)?;
         Ok(CanLink {
             socket,
             timing,

@@ -504,3 +504,54 @@ fn bound_writes_an_animation_of_the_expected_frames_and_duration() {
         "--no-animation wrote a GIF"
     );
 }
+
+#[test]
+fn every_binary_tells_its_version_and_its_exit_codes() {
+    let out = bin().arg("--version").output().expect("runs");
+    assert!(out.status.success());
+    let version = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        version.trim(),
+        concat!("canid-host-sim ", env!("CARGO_PKG_VERSION"))
+    );
+    for args in [&["--help"][..], &["bound", "--help"], &["replay", "--help"]] {
+        let out = bin().args(args).output().expect("runs");
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{args:?}");
+        for code in ["0  ", "1  ", "2  ", "3  the robot fell", "4  the replayed"] {
+            assert!(help.contains(code), "{args:?}: no '{code}' in\n{help}");
+        }
+    }
+}
+
+#[test]
+fn bound_from_another_folder_reads_the_committed_inputs() {
+    // The default limit cycles and mesh table are the workspace's, not
+    // paths relative to wherever the user stands.
+    let dir = scratch("elsewhere");
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    let out = Command::new(env!("CARGO_BIN_EXE_canid-host-sim"))
+        .current_dir(&dir)
+        .args([
+            "bound",
+            "--steps",
+            "2",
+            "--gap",
+            "2.0:0.1",
+            "--no-animation",
+            "--out",
+            "run",
+        ])
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("canid8.mesh"), "{stdout}");
+    // The output stays where the user asked, in the current folder.
+    assert!(dir.join("run/trajectory.csv").is_file());
+    let _ = std::fs::remove_dir_all(dir);
+}
