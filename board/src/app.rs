@@ -2,9 +2,10 @@
 //! control tick, highest priority), EXTI0 (apex planning, lowest).
 
 use crate::clock;
-use crate::planning::{self, DeferredPlanner};
+use crate::planning::{self, DeferredPlanner, PLANNING_INTERRUPT};
 use bxcan::filter::Mask32;
 use bxcan::{Fifo, Interrupt as CanInterrupt};
+use canid_firmware::panel::{EmergencyStop, Panel, StatusLed};
 use canid_firmware::{
     BoardNavigator, Firmware, FirmwareConfig, FirmwareNode, GaitPhase, NavigatorPolicy, PlanMode,
     Trigger,
@@ -20,9 +21,6 @@ use stm32f4xx_hal::pac::{self, interrupt, Interrupt};
 use stm32f4xx_hal::prelude::*;
 use stm32f4xx_hal::rcc::Config;
 
-/// The interrupt apex planning runs in (pended by the apex tick).
-pub const PLANNING_INTERRUPT: Interrupt = Interrupt::EXTI0;
-
 /// NVIC priorities (upper four bits; lower is more urgent).
 const CONTROL_PRIORITY: u8 = 0x20;
 const PLANNING_PRIORITY: u8 = 0xE0;
@@ -37,10 +35,20 @@ static TABLE: &[u8] = include_bytes!("../../mesh-tables/tables/canid8.mesh");
 /// The CAN peripheral, through `embedded_can::nb::Can`.
 type Bus = bxcan::Can<stm32f4xx_hal::can::Can<pac::CAN1>>;
 
+/// The emergency stop (the Discovery's user button B1 on PA0, high while
+/// pressed; a robot wires a normally closed switch active low instead) and
+/// the status LED (the green LD4 on PD12), through embedded-hal's pin
+/// traits.
+type BoardPanel = Panel<
+    stm32f4xx_hal::gpio::PA0<stm32f4xx_hal::gpio::Input>,
+    stm32f4xx_hal::gpio::PD12<stm32f4xx_hal::gpio::Output>,
+>;
+
 /// What the control priority owns.
 struct Control {
     node: FirmwareNode<DeferredPlanner>,
     bus: Bus,
+    panel: BoardPanel,
     /// The apex the last tick was after, and whether a stance began since.
     apex: u32,
     stance_since_apex: bool,
@@ -102,7 +110,12 @@ fn main() -> ! {
     let mut rcc = dp
         .RCC
         .freeze(Config::hse(8.MHz()).sysclk(168.MHz()).pclk1(42.MHz()));
+    let gpioa = dp.GPIOA.split(&mut rcc);
     let gpiod = dp.GPIOD.split(&mut rcc);
+    let panel = Panel::new(
+        EmergencyStop::active_high(gpioa.pa0.into_input()),
+        StatusLed::new(gpiod.pd12.into_push_pull_output()),
+    );
     let can = dp.CAN1.can((gpiod.pd1, gpiod.pd0), &mut rcc);
     let mut bus = bxcan::Can::builder(can)
         .set_bit_timing(BIT_TIMING_1MBIT)
@@ -123,6 +136,7 @@ fn main() -> ! {
     let control = Control {
         node: FirmwareNode::new(firmware),
         bus,
+        panel,
         apex: 0,
         stance_since_apex: false,
         overruns: 0,
@@ -159,6 +173,7 @@ fn CAN1_RX0() {
         match c.bus.receive() {
             Ok(frame) => {
                 c.adopt_ready_plan();
+                c.panel.before_tick(&mut c.node);
                 c.node.handle_frame(&frame, clock::now_us(), &mut c.bus);
                 c.after_tick();
             }
@@ -168,7 +183,8 @@ fn CAN1_RX0() {
     });
 }
 
-/// The clock, and the fallback timer's ticks when no Imu frame came.
+/// The clock, the fallback timer's ticks when no Imu frame came, and the
+/// status LED (here, so it blinks when no frame comes).
 #[exception]
 fn SysTick() {
     clock::period_elapsed();
@@ -176,9 +192,11 @@ fn SysTick() {
         let now = clock::now_us();
         if c.node.cycles() > 0 && c.node.timer_due_at().is_some_and(|due| due <= now) {
             c.adopt_ready_plan();
+            c.panel.before_tick(&mut c.node);
             c.node.control_tick(Trigger::Timer, now, &mut c.bus);
             c.after_tick();
         }
+        c.panel.show(&c.node, now);
     });
 }
 

@@ -7,8 +7,9 @@
 //! plan; the next control tick adopts it if the robot is still in the
 //! flight after that apex (no stance since), so the step's touchdown uses
 //! it; otherwise it is dropped and counted. Unlike a host run, where the
-//! plan is made inside the apex tick, the first ~30 ms of the step's flight
-//! run the previous controller: the swing controllers then retarget.
+//! plan is made inside the apex tick, the first milliseconds of the step's
+//! flight (the search's time: docs/board.md) run the previous controller:
+//! the swing controllers then retarget.
 
 use canid_firmware::navigator::{ApexObservation, ApexPlanner};
 use canid_firmware::planner::MAX_PLAN_STEPS;
@@ -17,6 +18,7 @@ use canid_firmware::BoardNavigator;
 use canid_shared::ControllerId;
 use core::cell::RefCell;
 use critical_section::Mutex;
+use stm32f4xx_hal::pac::Interrupt;
 
 /// An apex to plan for: its number and what the firmware saw.
 #[derive(Clone, Copy)]
@@ -33,6 +35,9 @@ pub struct Posted {
     /// The controllers, one a step, from the step of that apex on.
     pub steps: heapless::Vec<ControllerId, MAX_PLAN_STEPS>,
 }
+
+/// The interrupt apex planning runs in (pended by the apex tick).
+pub const PLANNING_INTERRUPT: Interrupt = Interrupt::EXTI0;
 
 static APEX: Mutex<RefCell<Option<Apex>>> = Mutex::new(RefCell::new(None));
 static PLAN: Mutex<RefCell<Option<Posted>>> = Mutex::new(RefCell::new(None));
@@ -54,7 +59,7 @@ impl ApexPlanner for DeferredPlanner {
             observation: *observation,
         };
         critical_section::with(|cs| *APEX.borrow_ref_mut(cs) = Some(apex));
-        cortex_m::peripheral::NVIC::pend(crate::app::PLANNING_INTERRUPT);
+        cortex_m::peripheral::NVIC::pend(PLANNING_INTERRUPT);
         false
     }
 }

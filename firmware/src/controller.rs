@@ -50,8 +50,14 @@ pub struct FirmwareStatus {
     pub saturated_ticks: u32,
     /// True while the last tick commanded the safe state.
     pub safe_state: bool,
-    /// Ticks that commanded the safe state (no sample, or a refused one).
+    /// Ticks that commanded the safe state (no sample, a refused one, or
+    /// the emergency stop).
     pub safe_ticks: u32,
+    /// True while the emergency stop is asserted
+    /// ([`Firmware::set_emergency_stop`]).
+    pub emergency_stop: bool,
+    /// Ticks that commanded the safe state for the emergency stop.
+    pub emergency_stop_ticks: u32,
     /// Times the safe state was entered.
     pub safe_entries: u32,
     /// Terrain reports with a non-finite number, taken as no gap in view.
@@ -233,6 +239,8 @@ impl<P: ApexPlanner> Firmware<P> {
                 saturated_ticks: 0,
                 safe_state: false,
                 safe_ticks: 0,
+                emergency_stop: false,
+                emergency_stop_ticks: 0,
                 safe_entries: 0,
                 bad_terrain: 0,
                 unpaired_terrain: 0,
@@ -339,23 +347,38 @@ impl<P: ApexPlanner> Firmware<P> {
         self.status
     }
 
+    /// The emergency stop input, asserted or released
+    /// ([`crate::panel::EmergencyStop`] reads it from a pin). While it is
+    /// asserted every tick commands the safe state; the first tick after
+    /// its release with a good sample controls again.
+    pub fn set_emergency_stop(&mut self, asserted: bool) {
+        self.status.emergency_stop = asserted;
+    }
+
     /// One control tick through the link: read, compute, send. With no valid
-    /// sample the safe state is commanded (never a command built from old
-    /// data).
+    /// sample, or while the emergency stop is asserted, the safe state is
+    /// commanded (never a command built from old data).
     pub fn service<L: RobotLink>(&mut self, link: &mut L) {
-        let command = match link.receive_sensors() {
-            Some(sample) => self.tick(&sample),
-            None => {
-                self.status.ticks = self.status.ticks.wrapping_add(1);
-                self.status.missing_samples = self.status.missing_samples.wrapping_add(1);
-                self.safe_state()
+        let command = if self.status.emergency_stop {
+            self.status.ticks = self.status.ticks.wrapping_add(1);
+            self.status.emergency_stop_ticks = self.status.emergency_stop_ticks.saturating_add(1);
+            self.safe_state()
+        } else {
+            match link.receive_sensors() {
+                Some(sample) => self.tick(&sample),
+                None => {
+                    self.status.ticks = self.status.ticks.wrapping_add(1);
+                    self.status.missing_samples = self.status.missing_samples.wrapping_add(1);
+                    self.safe_state()
+                }
             }
         };
         link.send_command(&command);
     }
 
     /// The one way into the safe state, for every reason (no sample, a
-    /// refused sample, a command that is not a number): zero torque, the
+    /// refused sample, a command that is not a number, the emergency
+    /// stop): zero torque, the
     /// planned controller sequence cleared on entry (the plan was made for
     /// a state the robot may have left), and counted. The next tick with a
     /// good sample leaves it.

@@ -21,6 +21,7 @@
 //! * [`schedule`]: which controller runs in each step.
 //! * [`feedback`]: the step-to-step apex feedback of the stabilized controller set.
 //! * [`replay`]: a recorded bus log replayed through the node, compared frame by frame.
+//! * [`panel`]: the emergency-stop input and the status LED (embedded-hal pins).
 //! * [`bus`]: the firmware as a CAN node: checked frames in, watchdog, commands out.
 //! * [`controller`]: the [`Firmware`] that ties them together once per control tick.
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
@@ -34,6 +35,7 @@ pub mod gap_task;
 pub mod leg;
 pub mod link;
 pub mod navigator;
+pub mod panel;
 pub mod plan_graph;
 pub mod planner;
 pub mod replay;

@@ -211,6 +211,11 @@ impl ClosedLoop {
         self.link.report()
     }
 
+    /// The in-process firmware's operator panel, if it has one.
+    pub fn panel(&self) -> Option<&crate::panel::HostPanel> {
+        self.link.panel()
+    }
+
     fn tick_time(&self, k: u64) -> f64 {
         k as f64 * CONTROL_PERIOD
     }

@@ -73,12 +73,10 @@ impl Fault {
         let (what, when) = text.split_once('@').ok_or_else(usage)?;
         let (start, duration) = when.split_once('+').ok_or_else(usage)?;
         let ms = |s: &str| -> Result<u64, String> {
-            let v: f64 = s.trim().parse().map_err(|_| usage())?;
-            if v.is_finite() && (0.0..=3.6e6).contains(&v) {
-                Ok((v * 1000.0).round() as u64)
-            } else {
-                Err(format!("{v} ms: must be between 0 and 3600000"))
+            if s.trim().parse::<f64>().is_err() {
+                return Err(usage());
             }
+            crate::arguments::milliseconds_as_us(s)
         };
         let (kind, message) = match what.split_once(':') {
             Some((k, m)) => (k, Some(m)),
@@ -301,6 +299,10 @@ impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {
 
     fn local_firmware(&mut self) -> Option<&mut FirmwareNode<HostPlanner>> {
         self.inner.local_firmware()
+    }
+
+    fn panel(&self) -> Option<&crate::panel::HostPanel> {
+        self.inner.panel()
     }
 
     fn report(&self) -> Option<String> {

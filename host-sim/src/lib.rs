@@ -11,6 +11,7 @@
 //! * [`loopback`]: the in-memory CAN bus.
 //! * [`cycles`]: the committed limit cycles.
 //! * [`files`]: the mesh table file.
+//! * [`panel`]: the board's emergency stop and status LED as simulated pins.
 //! * [`output`]: trajectory CSV and plot.
 //! * [`replay`]: a recorded bus log through the firmware, diffed against its commands.
 //! * [`animation`]: the animated side view (`bound.gif`).
@@ -30,6 +31,7 @@ pub mod link;
 pub mod loopback;
 pub mod nodes;
 pub mod output;
+pub mod panel;
 pub mod planner_state;
 pub mod replay;
 pub mod run_files;

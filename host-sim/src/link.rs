@@ -4,6 +4,7 @@
 //! process (see `can.rs`). Both carry exactly the same frames.
 
 use crate::loopback::{LoopbackBus, Side};
+use crate::panel::{self, HostPanel};
 use canid_firmware::{Firmware, FirmwareNode, Trigger};
 use canid_firmware_host::HostPlanner;
 use canid_shared::protocol::CanFrame;
@@ -65,6 +66,11 @@ pub trait FirmwareLink {
     fn report(&self) -> Option<String> {
         None
     }
+
+    /// The in-process firmware's operator panel, if it has one.
+    fn panel(&self) -> Option<&HostPanel> {
+        None
+    }
 }
 
 /// The in-process firmware's clock.
@@ -87,6 +93,7 @@ pub struct InProcess {
     pub node: FirmwareNode<HostPlanner>,
     bus: LoopbackBus,
     clock: FirmwareClock,
+    panel: Option<HostPanel>,
 }
 
 impl InProcess {
@@ -101,7 +108,16 @@ impl InProcess {
             node: FirmwareNode::new(firmware),
             bus: LoopbackBus::default(),
             clock,
+            panel: None,
         }
+    }
+
+    /// The same link with the board's operator panel: its emergency stop
+    /// is read before each exchange's ticks, its LED set after them, both
+    /// at the exchange's simulated time.
+    pub fn with_panel(mut self, panel: HostPanel) -> InProcess {
+        self.panel = Some(panel);
+        self
     }
 }
 
@@ -133,6 +149,10 @@ impl FirmwareLink for InProcess {
                 let _ = sim.transmit(f);
             }
         }
+        if let Some(p) = self.panel.as_mut() {
+            panel::set_time(p, sim_time_us);
+            p.before_tick(&mut self.node);
+        }
         let mut end = self.bus.end(Side::Firmware);
         match self.clock {
             FirmwareClock::Cycles => serve(&mut self.node, &mut end, |n| n.lockstep_time_us()),
@@ -151,6 +171,9 @@ impl FirmwareLink for InProcess {
                 serve(&mut self.node, &mut end, |_| sim_time_us);
             }
         }
+        if let Some(p) = self.panel.as_mut() {
+            p.show(&self.node, sim_time_us);
+        }
         let mut sim = self.bus.end(Side::Simulator);
         while let Ok(f) = sim.receive() {
             answer.push(f);
@@ -160,5 +183,9 @@ impl FirmwareLink for InProcess {
 
     fn local_firmware(&mut self) -> Option<&mut FirmwareNode<HostPlanner>> {
         Some(&mut self.node)
+    }
+
+    fn panel(&self) -> Option<&HostPanel> {
+        self.panel.as_ref()
     }
 }

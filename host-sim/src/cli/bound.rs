@@ -8,7 +8,7 @@ use canid_firmware::FirmwareConfig;
 use canid_firmware_host::arguments::{parse_controller, parse_planner_nodes, parse_time_scale};
 use canid_firmware_host::{configured_firmware, navigator_with, plan_mode, workspace_file};
 use canid_host_sim::animation::{parse_speed, unfinished_touchdowns, write_animation, Fall, Run};
-use canid_host_sim::arguments::parse_gap;
+use canid_host_sim::arguments::{parse_gap, parse_window};
 use canid_host_sim::can::{CanLink, Timing};
 use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
@@ -16,6 +16,7 @@ use canid_host_sim::faults::{Direction, Fault, FaultyLink};
 use canid_host_sim::files::load_table;
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::plot_run;
+use canid_host_sim::panel::host_panel;
 use canid_host_sim::run_files::RunFiles;
 use canid_host_sim::{cycles, SimError};
 use canid_plant::{Failure, Gap, Leg, Model, SimConfig, Terrain};
@@ -90,6 +91,12 @@ pub struct BoundArgs {
     /// Which way the fault acts.
     #[arg(long, value_enum, default_value_t = Direction::ToFirmware, requires = "fault")]
     fault_direction: Direction,
+    /// Press the board's emergency stop during START_MS+DURATION_MS of
+    /// simulated time (repeatable; e.g. 1000+50): the firmware commands
+    /// the safe state (zero torque) while it is pressed and controls again
+    /// after. In-process only.
+    #[arg(long, value_name = "START_MS+DURATION_MS", value_parser = parse_window, conflicts_with = "can")]
+    estop: Vec<(u64, u64)>,
     /// Do not write the animation bound.gif.
     #[arg(long)]
     no_animation: bool,
@@ -202,6 +209,9 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
     };
     let wall_s = wall.elapsed().as_secs_f64();
     report(&mut cl, wall_s);
+    if !a.estop.is_empty() {
+        report_panel(&mut cl);
+    }
     let unfinished = match stepped.fell {
         Some(_) => unfinished_touchdowns(&cl),
         None => Vec::new(),
@@ -305,12 +315,13 @@ fn firmware_link(a: &BoundArgs, fault: Option<Fault>) -> Result<Box<dyn Firmware
         Ok(f) => f,
         Err(e) => usage_error(format!("--plan: {} controllers: {e}", a.plan.len())),
     };
+    let panel = host_panel(a.estop.clone());
     Ok(match fault {
         Some(f) => Box::new(FaultyLink::new(
-            InProcess::with_clock(firmware, FirmwareClock::Simulated),
+            InProcess::with_clock(firmware, FirmwareClock::Simulated).with_panel(panel),
             f,
         )),
-        None => Box::new(InProcess::new(firmware)),
+        None => Box::new(InProcess::new(firmware).with_panel(panel)),
     })
 }
 
@@ -394,6 +405,19 @@ fn run_steps(
         }
     }
     Ok(out)
+}
+
+/// What the emergency stop did, and what the status LED showed.
+fn report_panel(cl: &mut ClosedLoop) {
+    let changes = cl.panel().map_or(0, |p| p.led.pin().levels.len());
+    if let Some(f) = cl.firmware() {
+        let status = f.status();
+        canid_host_sim::say!(
+            "emergency stop: {} ticks in the safe state for it ({} safe-state ticks in all); status LED: {changes} changes",
+            status.emergency_stop_ticks,
+            status.safe_ticks
+        );
+    }
 }
 
 /// The run's summary lines: the link's counters, the navigator's, and the
