@@ -1,36 +1,19 @@
 //! The crate's one error type.
 
-use core::fmt;
+use crate::capacity::PLANNER_CAPACITIES;
+use crate::schedule::SCHEDULE_CAPACITY;
 
 /// Errors the firmware reports.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum FirmwareError {
     /// The controller schedule is full; the controller was not queued.
+    #[error("controller schedule full ({SCHEDULE_CAPACITY} steps)")]
     ScheduleFull,
     /// The link to the robot failed to deliver sensors or accept a command.
+    #[error("robot link failed")]
     Link,
     /// A planner capacity (search nodes) this build has no planner for.
+    #[error("no planner with room for {0} search nodes (one of {PLANNER_CAPACITIES:?})")]
     PlannerCapacity(usize),
 }
-
-impl fmt::Display for FirmwareError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            FirmwareError::ScheduleFull => write!(
-                f,
-                "controller schedule full ({} steps)",
-                crate::schedule::SCHEDULE_CAPACITY
-            ),
-            FirmwareError::Link => write!(f, "robot link failed"),
-            FirmwareError::PlannerCapacity(n) => write!(
-                f,
-                "no planner with room for {n} search nodes (one of {:?})",
-                crate::capacity::PLANNER_CAPACITIES
-            ),
-        }
-    }
-}
-
-#[cfg(any(test, feature = "std"))]
-impl std::error::Error for FirmwareError {}

@@ -3,15 +3,15 @@
 
 use crate::link::LinkError;
 use canid_shared::SharedError;
-use std::fmt;
 use std::path::PathBuf;
 
 /// What can go wrong around a simulation: its input files, its outputs and
 /// the link to a firmware in another process.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
     /// A file could not be read (or is larger than its budget).
+    #[error("cannot read {}: {source}{}", path.display(), hint_suffix(hint))]
     Read {
         /// The file.
         path: PathBuf,
@@ -21,6 +21,7 @@ pub enum SimError {
         hint: &'static str,
     },
     /// A file or directory could not be written.
+    #[error("cannot write {}: {source}", path.display())]
     Write {
         /// The file.
         path: PathBuf,
@@ -28,6 +29,7 @@ pub enum SimError {
         source: std::io::Error,
     },
     /// A file was read but its contents are not what they should be.
+    #[error("{}: {message}", path.display())]
     Format {
         /// The file.
         path: PathBuf,
@@ -35,6 +37,7 @@ pub enum SimError {
         message: String,
     },
     /// A mesh table was refused by its reader.
+    #[error("{}: {source}", path.display())]
     Table {
         /// The file.
         path: PathBuf,
@@ -42,6 +45,7 @@ pub enum SimError {
         source: SharedError,
     },
     /// Drawing a plot failed.
+    #[error("plot {}: {message}", path.display())]
     Plot {
         /// The image.
         path: PathBuf,
@@ -49,43 +53,15 @@ pub enum SimError {
         message: String,
     },
     /// The link to the firmware failed (another process over CAN).
-    Link(LinkError),
+    #[error("{0}")]
+    Link(#[from] LinkError),
 }
 
-impl fmt::Display for SimError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SimError::Read { path, source, hint } => {
-                write!(f, "cannot read {}: {source}", path.display())?;
-                if !hint.is_empty() {
-                    write!(f, " ({hint})")?;
-                }
-                Ok(())
-            }
-            SimError::Write { path, source } => {
-                write!(f, "cannot write {}: {source}", path.display())
-            }
-            SimError::Format { path, message } => write!(f, "{}: {message}", path.display()),
-            SimError::Table { path, source } => write!(f, "{}: {source}", path.display()),
-            SimError::Plot { path, message } => write!(f, "plot {}: {message}", path.display()),
-            SimError::Link(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for SimError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            SimError::Read { source, .. } | SimError::Write { source, .. } => Some(source),
-            SimError::Table { source, .. } => Some(source),
-            SimError::Link(e) => Some(e),
-            SimError::Format { .. } | SimError::Plot { .. } => None,
-        }
-    }
-}
-
-impl From<LinkError> for SimError {
-    fn from(e: LinkError) -> SimError {
-        SimError::Link(e)
+/// ` (hint)`, or nothing for an empty hint.
+fn hint_suffix(hint: &str) -> String {
+    if hint.is_empty() {
+        String::new()
+    } else {
+        format!(" ({hint})")
     }
 }

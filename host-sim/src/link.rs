@@ -11,30 +11,18 @@ use canid_shared::protocol::CanFrame;
 use embedded_can::nb::Can;
 
 /// Why an exchange failed.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum LinkError {
     /// The firmware did not answer a sensor cycle in time (lockstep).
+    #[error("the firmware did not answer within {waited_ms} ms (is canid-firmware-host running on this interface, in the same timing mode?)")]
     NoAnswer {
         /// How long the simulator waited, ms.
         waited_ms: u64,
     },
     /// The transport failed.
+    #[error("CAN transport: {0}")]
     Transport(String),
 }
-
-impl std::fmt::Display for LinkError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            LinkError::NoAnswer { waited_ms } => write!(
-                f,
-                "the firmware did not answer within {waited_ms} ms (is canid-firmware-host running on this interface, in the same timing mode?)"
-            ),
-            LinkError::Transport(e) => write!(f, "CAN transport: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for LinkError {}
 
 /// What kind of tick an exchange is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -12,6 +12,7 @@ use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
 use canid_plant::model::split;
 use canid_plant::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::mesh_table::MeshTable;
+use canid_shared::random::Random;
 use canid_shared::{ControllerId, ModelParams};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -413,18 +414,10 @@ pub const OFF_GRID_SEED: u64 = 20_261_214;
 /// 0.5-1.5 m ahead and the second 0.6-1.5 m beyond its far edge. Values
 /// in whole millimetres, so the JSON is exact.
 pub fn off_grid(seed: u64, singles: usize, doubles: usize) -> Vec<CaseGaps> {
-    // splitmix64: a fixed, documented generator, so the set never depends
-    // on a crate's version.
-    let mut state = seed;
-    let mut uniform = |low: f64, high: f64| {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        let u = (z >> 11) as f64 / (1u64 << 53) as f64;
-        ((low + (high - low) * u) * 1000.0).round() / 1000.0
-    };
+    // The project's one generator (canid_shared::random): the set never
+    // depends on a crate's version.
+    let mut draws = Random::new(seed);
+    let mut uniform = |low: f64, high: f64| (draws.uniform(low, high) * 1000.0).round() / 1000.0;
     let mut cases = Vec::with_capacity(singles + doubles);
     for _ in 0..singles {
         let x = uniform(0.5, 2.2);

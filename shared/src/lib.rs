@@ -15,6 +15,7 @@
 //! * [`mesh_table`]: the compact mesh table the planner reads in place.
 //! * [`phase`]: the gait phase machine and the apex detector, which the
 //!   firmware and the simulators both drive.
+//! * [`random`]: the one seeded random number generator (xorshift64).
 //! * [`frames`]: what crosses between the robot and the firmware: the
 //!   [`SensorFrame`] and the [`CommandFrame`].
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
@@ -29,6 +30,7 @@ pub mod mesh_table;
 pub mod params;
 pub mod phase;
 pub mod protocol;
+pub mod random;
 
 pub use apex::{ApexState, APEX_DIM, APEX_NAMES};
 pub use controller::{Controller, ControllerId, ControllerSet, CONTROLLERS};

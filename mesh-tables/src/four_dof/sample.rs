@@ -9,6 +9,7 @@ use super::model::{split, Leg};
 use super::section::{Section, StepMap};
 use super::study::SectionRecord;
 use canid_plant::integrator::Tolerances;
+use canid_shared::random::Random;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -98,20 +99,6 @@ pub struct Sample {
     pub candidates: Vec<Candidate>,
 }
 
-/// A 64-bit linear congruential generator (Knuth's MMIX constants): the
-/// sample is reproducible from its seed alone.
-struct Lcg(u64);
-
-impl Lcg {
-    fn uniform(&mut self, range: [f64; 2]) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        range[0] + (range[1] - range[0]) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
-
 fn try_one(
     map: &StepMap,
     coarse: &StepMap,
@@ -161,11 +148,13 @@ pub fn sample_nominal(
     seed: u64,
     settle_steps: usize,
 ) -> Sample {
-    let mut rng = Lcg(seed);
+    let mut rng = Random::new(seed);
     let draws: Vec<(Controller, Section)> = (0..samples)
         .map(|_| {
-            let u: [f64; 6] = core::array::from_fn(|k| rng.uniform(sample_box.controller[k]));
-            let [h, v, pitch] = sample_box.start.map(|r| rng.uniform(r));
+            let u: [f64; 6] = core::array::from_fn(|k| {
+                rng.uniform(sample_box.controller[k][0], sample_box.controller[k][1])
+            });
+            let [h, v, pitch] = sample_box.start.map(|r| rng.uniform(r[0], r[1]));
             (
                 Controller::from_vector(&u),
                 [h, pitch, pitch, v, 0.0, 0.0, 0.0],

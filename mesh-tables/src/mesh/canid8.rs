@@ -17,6 +17,7 @@ use canid_host_sim::{apex_map, StepRecord};
 use canid_plant::apex::APEX_DIM;
 use canid_plant::{ApexState, Failure, Leg, Model, SimConfig};
 use canid_shared::mesh_table::{FailureCode, TableContents};
+use canid_shared::random::Random;
 use canid_shared::{ControllerId, ControllerSet};
 use rayon::prelude::*;
 
@@ -122,21 +123,15 @@ pub fn reachable_scaling(
         .collect::<Vec<_>>()
         .par_iter()
         .map(|&w| {
-            // xorshift64, seeded per walk: the same walks on any thread.
-            let mut state = 0x9E37_79B9_7F4A_7C15u64 ^ (w + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
-            let mut draw = move || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                state
-            };
+            // One stream per walk: the same walks on any thread.
+            let mut draws = Random::new(w);
             let mut x = *seed;
             let mut visited = Vec::with_capacity(SCALING_WALK_STEPS);
             for _ in 0..SCALING_WALK_STEPS {
                 // The paper's seven for either set: both tables measure
                 // eq. (1) with the same sigma, so their d_thr compare.
                 const PAPER: u64 = ControllerSet::Paper.len() as u64;
-                let Some(u) = ControllerId::new((draw() % PAPER) as u8).ok() else {
+                let Some(u) = ControllerId::new(draws.below(PAPER) as u8).ok() else {
                     break;
                 };
                 match ctx.step(&x, u) {

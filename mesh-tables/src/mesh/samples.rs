@@ -16,6 +16,7 @@
 use super::{scaled, Mesh, SectionMap};
 use crate::MeshToolError;
 use canid_shared::mesh_table::Successor;
+use canid_shared::random::Random;
 use rayon::prelude::*;
 
 /// Starts per transition (the node's own state and seven more).
@@ -27,38 +28,11 @@ pub const GOAL_RADIUS: f64 = 2.0;
 /// u1 steps a goal is verified for.
 pub const GOAL_STEPS: usize = 20;
 
-/// A seeded xorshift64 generator.
-struct Draws(u64);
-
-impl Draws {
-    fn new(seed: u64) -> Draws {
-        Draws(0x9E37_79B9_7F4A_7C15 ^ seed.wrapping_add(1).wrapping_mul(0xD1B5_4A32_D192_ED03))
-    }
-
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    /// Uniform in (0, 1).
-    fn uniform(&mut self) -> f64 {
-        ((self.next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-
-    /// Standard normal (Box-Muller).
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (self.uniform(), self.uniform());
-        (-2.0 * a.ln()).sqrt() * (core::f64::consts::TAU * b).cos()
-    }
-}
-
 /// The `samples` starts node `i` stands for (its own state first).
 pub fn starts<const N: usize>(mesh: &Mesh<N>, i: usize, samples: usize) -> Vec<[f64; N]> {
     let mut out = vec![mesh.nodes[i]];
     out.extend(mesh.mapped[i].iter().take(samples.saturating_sub(1)));
-    let mut draws = Draws::new(i as u64);
+    let mut draws = Random::new(i as u64);
     let radius = 0.5 * mesh.distance_threshold;
     while out.len() < samples {
         let direction: [f64; N] = core::array::from_fn(|_| draws.normal());

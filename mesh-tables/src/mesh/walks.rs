@@ -5,11 +5,12 @@
 
 use super::SectionMap;
 use crate::MeshToolError;
+use canid_shared::random::Random;
 use rayon::prelude::*;
 
 /// Mean and sigma of the states `walks` random walks of `steps` steps reach,
 /// walk `w` starting from `seeds[w % seeds.len()]`, each step under a
-/// controller drawn uniformly (xorshift64 seeded per walk, so the same walks
+/// controller drawn uniformly (one stream of [`Random`] per walk, so the same walks
 /// on any thread); a walk ends where it fails. With no state reached, the
 /// seeds themselves. A component that never varies gets sigma 1e-9.
 pub fn random_walk_scaling<const N: usize, M: SectionMap<N>>(
@@ -26,14 +27,11 @@ pub fn random_walk_scaling<const N: usize, M: SectionMap<N>>(
         .collect::<Vec<_>>()
         .par_iter()
         .map(|&w| {
-            let mut state = 0x9E37_79B9_7F4A_7C15u64 ^ (w + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
+            let mut draws = Random::new(w);
             let mut x = seeds[w as usize % seeds.len()];
             let mut visited = Vec::with_capacity(steps);
             for _ in 0..steps {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                match map.step(&x, (state % c) as usize)? {
+                match map.step(&x, draws.below(c) as usize)? {
                     Ok(step) => {
                         x = step.end;
                         visited.push(x);

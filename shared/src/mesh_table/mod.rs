@@ -164,32 +164,11 @@ pub struct MeshTable<'a> {
     transitions: &'a [u8],
 }
 
-/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320).
+/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320): the `crc`
+/// crate's `CRC_32_ISO_HDLC`, table-driven, the table built at compile time.
 pub fn crc32(bytes: &[u8]) -> u32 {
-    const TABLE: [u32; 256] = {
-        let mut t = [0u32; 256];
-        let mut i = 0;
-        while i < 256 {
-            let mut c = i as u32;
-            let mut k = 0;
-            while k < 8 {
-                c = if c & 1 != 0 {
-                    0xEDB8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-                k += 1;
-            }
-            t[i] = c;
-            i += 1;
-        }
-        t
-    };
-    let mut c = !0u32;
-    for b in bytes {
-        c = TABLE[((c ^ *b as u32) & 0xFF) as usize] ^ (c >> 8);
-    }
-    !c
+    const IEEE: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+    IEEE.checksum(bytes)
 }
 
 fn i16_at(bytes: &[u8], at: usize) -> i16 {
