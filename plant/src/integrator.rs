@@ -38,6 +38,159 @@ const _: () = assert!(
     "rejections must shrink the step"
 );
 
+/// What the step-size controller makes of a trial step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Verdict {
+    /// Take the step; the next one is sized from its error.
+    Accept,
+    /// Try again with the shorter step now set.
+    Retry,
+    /// The step would fall below the smallest: give up.
+    Fail,
+}
+
+/// The step-size control both integrators share: the next trial step, and
+/// what a trial's scaled error norm makes of it (the standard controller,
+/// Hairer, Norsett, Wanner I, II.4: safety [`SAFETY`], growth within
+/// [0.2, 5]).
+#[derive(Debug, Clone)]
+pub(crate) struct StepSizeController {
+    /// Tolerances in use.
+    pub tolerances: Tolerances,
+    step: f64,
+    /// Accepted steps so far.
+    pub accepted: u64,
+    /// Rejected steps so far.
+    pub rejected: u64,
+}
+
+impl StepSizeController {
+    /// A controller whose first trial step is `first_step` seconds.
+    pub fn new(tolerances: Tolerances, first_step: f64) -> Self {
+        StepSizeController {
+            tolerances,
+            step: first_step,
+            accepted: 0,
+            rejected: 0,
+        }
+    }
+
+    /// The next trial step from `t` towards `t_end`, and the time that
+    /// remains: it lands exactly on `t_end` rather than leave a sliver.
+    pub fn trial(&self, t: f64, t_end: f64) -> (f64, f64) {
+        let remaining = t_end - t;
+        let mut h = self.step.min(self.tolerances.max_step);
+        if h >= remaining || remaining - h < 1e-3 * h {
+            h = remaining;
+        }
+        (h, remaining)
+    }
+
+    /// A trial of `h` whose state or error is not a number: retry with a
+    /// tenth of it, unless it is already the smallest step.
+    pub fn not_a_number(&mut self, h: f64) -> Verdict {
+        if h <= self.tolerances.min_step {
+            return Verdict::Fail;
+        }
+        self.step = h * 0.1;
+        self.rejected += 1;
+        Verdict::Retry
+    }
+
+    /// A trial of `h` (of the `remaining` time) with scaled error norm
+    /// `err`, for an embedded pair whose error goes as `h^p`:
+    /// `exponent = -1/p`.
+    pub fn judge(&mut self, err: f64, h: f64, remaining: f64, exponent: f64) -> Verdict {
+        let factor = if err == 0.0 {
+            5.0
+        } else {
+            (SAFETY * err.powf(exponent)).clamp(0.2, 5.0)
+        };
+        if err > 1.0 {
+            self.rejected += 1;
+            self.step = h * factor.min(1.0);
+            return if self.step < self.tolerances.min_step {
+                Verdict::Fail
+            } else {
+                Verdict::Retry
+            };
+        }
+        self.accepted += 1;
+        // Keep the step-size estimate if this step was shortened to hit t_end.
+        if h == remaining && h < self.step {
+            self.step = self.step.max(h * factor);
+        } else {
+            self.step = h * factor;
+        }
+        Verdict::Accept
+    }
+}
+
+/// The guards at the start of an integration, or the stop of the first
+/// that is already negative there (it fires at the start).
+pub(crate) fn guards_at_start<const N: usize, const G: usize>(
+    guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
+    t: f64,
+    y: &[f64; N],
+) -> Result<[f64; G], Stop<N>> {
+    let g0 = guards(t, y);
+    match (0..G).find(|&i| g0[i] < 0.0) {
+        Some(index) => Err(Stop::Guard {
+            index,
+            time: t,
+            state: *y,
+        }),
+        None => Ok(g0),
+    }
+}
+
+/// The earliest crossing in an accepted step from `t0` (guards `g0`) to
+/// `t1` (guards `g1`), located on the step's continuous extension, as the
+/// stop it makes; `None` when no guard went negative.
+pub(crate) fn earliest_crossing<const N: usize, const G: usize>(
+    dense: &impl Dense<N>,
+    guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
+    (t0, g0): (f64, &[f64; G]),
+    (t1, g1): (f64, &[f64; G]),
+) -> Option<Stop<N>> {
+    let mut earliest: Option<(f64, usize)> = None;
+    for i in 0..G {
+        if g1[i] < 0.0 {
+            let te = locate_on(dense, guards, i, t0, g0[i], t1, g1[i]);
+            if earliest.is_none_or(|(tb, _)| te < tb) {
+                earliest = Some((te, i));
+            }
+        }
+    }
+    earliest.map(|(time, index)| Stop::Guard {
+        index,
+        time,
+        state: dense.at(time),
+    })
+}
+
+/// The scaled RMS norm of a step's error estimate (`error(i)` of
+/// component `i`) from `y` to `y1`, NaN when `y1` is not finite.
+pub(crate) fn error_norm<const N: usize>(
+    tolerances: &Tolerances,
+    y: &[f64; N],
+    y1: &[f64; N],
+    error: impl Fn(usize) -> f64,
+) -> f64 {
+    let mut sum = 0.0;
+    for i in 0..N {
+        let scale = tolerances.absolute + tolerances.relative * y[i].abs().max(y1[i].abs());
+        let r = error(i) / scale;
+        sum += r * r;
+    }
+    let norm = (sum / N as f64).sqrt();
+    if y1.iter().all(|v| v.is_finite()) {
+        norm
+    } else {
+        f64::NAN
+    }
+}
+
 impl Tolerances {
     /// The reference: tight enough that the apex map is smooth far below
     /// the codec's quantization (the limit-cycle search, the tests' oracle).
@@ -82,13 +235,7 @@ pub enum Stop<const N: usize> {
 /// The integrator: remembers its step size and the FSAL derivative.
 #[derive(Debug, Clone)]
 pub struct Dopri5<const N: usize> {
-    /// Tolerances in use.
-    pub tolerances: Tolerances,
-    step: f64,
-    /// Accepted steps so far.
-    pub accepted_steps: u64,
-    /// Rejected steps so far.
-    pub rejected_steps: u64,
+    control: StepSizeController,
     /// Derivative evaluations so far.
     pub evaluations: u64,
 }
@@ -193,12 +340,19 @@ impl<const N: usize> Dopri5<N> {
     /// A new integrator with a first step guess of `first_step` seconds.
     pub fn new(tolerances: Tolerances, first_step: f64) -> Self {
         Dopri5 {
-            tolerances,
-            step: first_step,
-            accepted_steps: 0,
-            rejected_steps: 0,
+            control: StepSizeController::new(tolerances, first_step),
             evaluations: 0,
         }
+    }
+
+    /// Accepted steps so far.
+    pub fn accepted_steps(&self) -> u64 {
+        self.control.accepted
+    }
+
+    /// Rejected steps so far.
+    pub fn rejected_steps(&self) -> u64 {
+        self.control.rejected
     }
 
     /// Integrates the autonomous system `y' = f(y)` from `(t, y)` towards
@@ -214,75 +368,35 @@ impl<const N: usize> Dopri5<N> {
         y: &mut [f64; N],
         t_end: f64,
     ) -> Stop<N> {
-        let mut g0 = guards(*t, y);
-        if let Some(index) = (0..G).find(|&i| g0[i] < 0.0) {
-            return Stop::Guard {
-                index,
-                time: *t,
-                state: *y,
-            };
-        }
+        let mut g0 = match guards_at_start(guards, *t, y) {
+            Ok(g0) => g0,
+            Err(stop) => return stop,
+        };
         let mut k = [[0.0; N]; 7];
         k[0] = f(y);
         self.evaluations += 1;
-        let tol = self.tolerances;
         while *t < t_end {
-            let remaining = t_end - *t;
-            let mut h = self.step.min(tol.max_step);
-            // Land exactly on t_end rather than leave a sliver.
-            if h >= remaining || remaining - h < 1e-3 * h {
-                h = remaining;
-            }
+            let (h, remaining) = self.control.trial(*t, t_end);
             let mut y1 = [0.0; N];
             let err = self.attempt(f, y, h, &mut k, &mut y1);
-            if !err.is_finite() {
-                if h <= tol.min_step {
-                    return Stop::Failed;
-                }
-                self.step = h * 0.1;
-                self.rejected_steps += 1;
-                continue;
-            }
-            // Standard controller: safety SAFETY, growth within [0.2, 5].
-            let factor = if err == 0.0 {
-                5.0
+            let verdict = if err.is_finite() {
+                // The embedded solution is of order 4: the error goes as h^5.
+                self.control.judge(err, h, remaining, -0.2)
             } else {
-                (SAFETY * err.powf(-0.2)).clamp(0.2, 5.0)
+                self.control.not_a_number(h)
             };
-            if err > 1.0 {
-                self.rejected_steps += 1;
-                self.step = h * factor.min(1.0);
-                if self.step < tol.min_step {
-                    return Stop::Failed;
-                }
-                continue;
-            }
-            self.accepted_steps += 1;
-            // Keep the step-size estimate if this step was shortened to hit t_end.
-            if h == remaining && h < self.step {
-                self.step = self.step.max(h * factor);
-            } else {
-                self.step = h * factor;
+            match verdict {
+                Verdict::Accept => {}
+                Verdict::Retry => continue,
+                Verdict::Fail => return Stop::Failed,
             }
             let t1 = *t + h;
             let g1 = guards(t1, &y1);
-            let mut earliest: Option<(f64, usize)> = None;
-            let mut dense: Option<DenseStep<N>> = None;
-            for i in 0..G {
-                if g1[i] < 0.0 {
-                    let d = dense.get_or_insert_with(|| DenseStep::new(*t, h, y, &y1, &k));
-                    let te = locate_on(d, guards, i, *t, g0[i], t1, g1[i]);
-                    if earliest.is_none_or(|(tb, _)| te < tb) {
-                        earliest = Some((te, i));
-                    }
+            if g1.iter().any(|g| *g < 0.0) {
+                let dense = DenseStep::new(*t, h, y, &y1, &k);
+                if let Some(stop) = earliest_crossing(&dense, guards, (*t, &g0), (t1, &g1)) {
+                    return stop;
                 }
-            }
-            if let (Some((time, index)), Some(d)) = (earliest, dense.as_ref()) {
-                return Stop::Guard {
-                    index,
-                    time,
-                    state: d.at(time),
-                };
             }
             *t = t1;
             *y = y1;
@@ -316,23 +430,13 @@ impl<const N: usize> Dopri5<N> {
             k[s] = f(&ys);
             self.evaluations += 1;
         }
-        let tol = self.tolerances;
-        let mut sum = 0.0;
-        for i in 0..N {
+        error_norm(&self.control.tolerances, y, y1, |i| {
             let mut e = 0.0;
             for s in 0..7 {
                 e += E[s] * k[s][i];
             }
-            let scale = tol.absolute + tol.relative * y[i].abs().max(y1[i].abs());
-            let r = h * e / scale;
-            sum += r * r;
-        }
-        let norm = (sum / N as f64).sqrt();
-        if y1.iter().all(|v| v.is_finite()) {
-            norm
-        } else {
-            f64::NAN
-        }
+            h * e
+        })
     }
 }
 

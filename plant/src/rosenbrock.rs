@@ -25,7 +25,10 @@
 // PETSc's TSROSWRA34PW2), more than an f64 holds.
 #![allow(clippy::excessive_precision)]
 
-use crate::integrator::{locate_on, Dense, Stop, Tolerances, SAFETY};
+use crate::integrator::{
+    earliest_crossing, error_norm, guards_at_start, Dense, StepSizeController, Stop, Tolerances,
+    Verdict,
+};
 use canid_shared::DOF;
 
 /// The full state y = [q, qdot].
@@ -211,13 +214,7 @@ impl Dense<{ 2 * DOF }> for DenseStep {
 /// The integrator: remembers its step size.
 #[derive(Debug, Clone)]
 pub struct Ros34pw2 {
-    /// Tolerances in use.
-    pub tolerances: Tolerances,
-    step: f64,
-    /// Accepted steps so far.
-    pub accepted_steps: u64,
-    /// Rejected steps so far.
-    pub rejected_steps: u64,
+    control: StepSizeController,
     /// Acceleration evaluations (each one assembly and one solve) so far.
     pub evaluations: u64,
 }
@@ -233,12 +230,19 @@ impl Ros34pw2 {
     /// A new integrator with a first step guess of `first_step` seconds.
     pub fn new(tolerances: Tolerances, first_step: f64) -> Self {
         Ros34pw2 {
-            tolerances,
-            step: first_step,
-            accepted_steps: 0,
-            rejected_steps: 0,
+            control: StepSizeController::new(tolerances, first_step),
             evaluations: 0,
         }
+    }
+
+    /// Accepted steps so far.
+    pub fn accepted_steps(&self) -> u64 {
+        self.control.accepted
+    }
+
+    /// Rejected steps so far.
+    pub fn rejected_steps(&self) -> u64 {
+        self.control.rejected
     }
 
     /// Integrates from `(t, y)` towards `t_end`, stopping at the first guard
@@ -251,15 +255,10 @@ impl Ros34pw2 {
         y: &mut Vector,
         t_end: f64,
     ) -> Stop<{ 2 * DOF }> {
-        let mut g0 = guards(*t, y);
-        if let Some(index) = (0..G).find(|&i| g0[i] < 0.0) {
-            return Stop::Guard {
-                index,
-                time: *t,
-                state: *y,
-            };
-        }
-        let tol = self.tolerances;
+        let mut g0 = match guards_at_start(guards, *t, y) {
+            Ok(g0) => g0,
+            Err(stop) => return stop,
+        };
         // The linearization at the step's start and q'' there, made when a
         // step starts from a new state (`start` is then None).
         let mut linearization = S::Linearization::default();
@@ -276,39 +275,17 @@ impl Ros34pw2 {
             let Some(a0) = start.as_ref() else {
                 return Stop::Failed;
             };
-            let remaining = t_end - *t;
-            let mut h = self.step.min(tol.max_step);
-            if h >= remaining || remaining - h < 1e-3 * h {
-                h = remaining;
-            }
+            let (h, remaining) = self.control.trial(*t, t_end);
             let attempt = self.attempt(system, &linearization, a0, y, h, &mut u);
-            let Some((y1, err)) = attempt.filter(|a| a.1.is_finite()) else {
-                if h <= tol.min_step {
-                    return Stop::Failed;
-                }
-                self.step = h * 0.1;
-                self.rejected_steps += 1;
-                continue;
+            let (y1, verdict) = match attempt.filter(|a| a.1.is_finite()) {
+                // The embedded solution is of order 2: the error goes as h^3.
+                Some((y1, err)) => (y1, self.control.judge(err, h, remaining, -1.0 / 3.0)),
+                None => (*y, self.control.not_a_number(h)),
             };
-            // The embedded solution is of order 2: the error goes as h^3.
-            let factor = if err == 0.0 {
-                5.0
-            } else {
-                (SAFETY * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
-            };
-            if err > 1.0 {
-                self.rejected_steps += 1;
-                self.step = h * factor.min(1.0);
-                if self.step < tol.min_step {
-                    return Stop::Failed;
-                }
-                continue;
-            }
-            self.accepted_steps += 1;
-            if h == remaining && h < self.step {
-                self.step = self.step.max(h * factor);
-            } else {
-                self.step = h * factor;
+            match verdict {
+                Verdict::Accept => {}
+                Verdict::Retry => continue,
+                Verdict::Fail => return Stop::Failed,
             }
             let t1 = *t + h;
             let g1 = guards(t1, &y1);
@@ -320,21 +297,8 @@ impl Ros34pw2 {
                     u,
                     gamma_inverse: TABLEAU.gamma_inverse,
                 };
-                let mut earliest: Option<(f64, usize)> = None;
-                for i in 0..G {
-                    if g1[i] < 0.0 {
-                        let te = locate_on(&dense, guards, i, *t, g0[i], t1, g1[i]);
-                        if earliest.is_none_or(|(tb, _)| te < tb) {
-                            earliest = Some((te, i));
-                        }
-                    }
-                }
-                if let Some((time, index)) = earliest {
-                    return Stop::Guard {
-                        index,
-                        time,
-                        state: dense.at(time),
-                    };
+                if let Some(stop) = earliest_crossing(&dense, guards, (*t, &g0), (t1, &g1)) {
+                    return stop;
                 }
             }
             *t = t1;
@@ -401,19 +365,10 @@ impl Ros34pw2 {
                 error[k] += tab.e[i] * ui[k];
             }
         }
-        let tol = self.tolerances;
-        let mut sum = 0.0;
-        for k in 0..2 * DOF {
-            let scale = tol.absolute + tol.relative * y[k].abs().max(y1[k].abs());
-            let r = error[k] / scale;
-            sum += r * r;
-        }
-        let norm = (sum / (2 * DOF) as f64).sqrt();
-        if y1.iter().all(|v| v.is_finite()) {
-            Some((y1, norm))
-        } else {
-            Some((y1, f64::NAN))
-        }
+        Some((
+            y1,
+            error_norm(&self.control.tolerances, y, &y1, |k| error[k]),
+        ))
     }
 }
 
@@ -596,7 +551,7 @@ mod tests {
                 "{}",
                 y[7]
             );
-            int.accepted_steps + int.rejected_steps
+            int.accepted_steps() + int.rejected_steps()
         };
         let (slow, both) = (run(false), run(true));
         assert!(

@@ -447,8 +447,8 @@ impl Simulator {
     /// Integrator statistics: (accepted steps, rejected steps, evaluations).
     pub fn integrator_stats(&self) -> (u64, u64, u64) {
         match &self.integrator {
-            Stepper::Dopri5(i) => (i.accepted_steps, i.rejected_steps, i.evaluations),
-            Stepper::Ros34pw2(i) => (i.accepted_steps, i.rejected_steps, i.evaluations),
+            Stepper::Dopri5(i) => (i.accepted_steps(), i.rejected_steps(), i.evaluations),
+            Stepper::Ros34pw2(i) => (i.accepted_steps(), i.rejected_steps(), i.evaluations),
         }
     }
 
