@@ -13,6 +13,7 @@ use canid_plant::model::split;
 use canid_plant::{ApexState, Leg, Model, SimConfig};
 use canid_shared::mesh_table::{scaled_distance, MeshTable};
 use canid_shared::{ControllerId, ControllerSet, ModelParams};
+use indicatif::ParallelProgressIterator;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -255,6 +256,26 @@ pub fn measure(
     set: ControllerSet,
     max_length: usize,
 ) -> Basin {
+    measure_with_progress(
+        firmware,
+        table,
+        fixed_point,
+        set,
+        max_length,
+        &indicatif::ProgressBar::hidden(),
+    )
+}
+
+/// [`measure`], counting the runs on `progress` (its length set to their
+/// number): the same report.
+pub fn measure_with_progress(
+    firmware: &FirmwareConfig,
+    table: &MeshTable<'_>,
+    fixed_point: &ApexState,
+    set: ControllerSet,
+    max_length: usize,
+    progress: &indicatif::ProgressBar,
+) -> Basin {
     let mut starts = Vec::new();
     for d in &DIRECTIONS {
         for &a in d.amounts {
@@ -266,8 +287,11 @@ pub fn measure(
             }
         }
     }
+    let sequences = sequences(set, max_length);
+    progress.set_length((starts.len() + sequences.len()) as u64);
     let perturbations = starts
         .par_iter()
+        .progress_with(progress.clone())
         .map(|(perturbation, name, s)| {
             let outcome = if toes_above_ground(s) {
                 run(firmware, table, fixed_point, s, &[], name.clone())
@@ -287,8 +311,9 @@ pub fn measure(
             }
         })
         .collect();
-    let sequences = sequences(set, max_length)
+    let sequences = sequences
         .par_iter()
+        .progress_with(progress.clone())
         .map(|seq| {
             let name = seq.iter().map(|u| u.name()).collect::<Vec<_>>().join(",");
             run(firmware, table, fixed_point, fixed_point, seq, name)

@@ -14,6 +14,7 @@ use canid_plant::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::random::Random;
 use canid_shared::{ControllerId, ModelParams};
+use indicatif::ParallelProgressIterator;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -399,8 +400,28 @@ pub fn run_sweep(
     cases: &[CaseGaps],
     planner: &SweepPlanner,
 ) -> Vec<SweepCase> {
+    run_sweep_with_progress(
+        table,
+        start,
+        cases,
+        planner,
+        &indicatif::ProgressBar::hidden(),
+    )
+}
+
+/// [`run_sweep`], counting the cases on `progress` (its length set to
+/// their number): the same results.
+pub fn run_sweep_with_progress(
+    table: MeshTable<'static>,
+    start: &ApexState,
+    cases: &[CaseGaps],
+    planner: &SweepPlanner,
+    progress: &indicatif::ProgressBar,
+) -> Vec<SweepCase> {
+    progress.set_length(cases.len() as u64);
     cases
         .par_iter()
+        .progress_with(progress.clone())
         .map(|gaps| run_case(table, start, gaps, planner))
         .collect()
 }

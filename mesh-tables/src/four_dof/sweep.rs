@@ -16,6 +16,7 @@ use canid_firmware::planner::GapTask;
 use canid_firmware::{PlanGraph, Planner, PlannerConfig};
 use canid_plant::{Gap, Terrain};
 use canid_shared::mesh_table::{Successor, Transition};
+use indicatif::ParallelProgressIterator;
 use rayon::prelude::*;
 
 /// Search nodes the planner has room for (the most its u16 indices allow).
@@ -273,8 +274,22 @@ pub fn run_sweep(
     config: &PlannerConfig,
     cases: &[(f64, f64)],
 ) -> Result<Vec<SweepCase>, crate::MeshToolError> {
+    run_sweep_with_progress(map, graph, config, cases, &indicatif::ProgressBar::hidden())
+}
+
+/// [`run_sweep`], counting the cases on `progress` (its length set to
+/// their number): the same results.
+pub fn run_sweep_with_progress(
+    map: &FourDofMap,
+    graph: &FourDofGraph,
+    config: &PlannerConfig,
+    cases: &[(f64, f64)],
+    progress: &indicatif::ProgressBar,
+) -> Result<Vec<SweepCase>, crate::MeshToolError> {
+    progress.set_length(cases.len() as u64);
     cases
         .par_iter()
+        .progress_with(progress.clone())
         .map(|&(x, w)| run_case(map, graph, config, x, w))
         .collect()
 }
