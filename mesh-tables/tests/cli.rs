@@ -1,25 +1,26 @@
-//! The offline tools refuse bad arguments with status 2 (clap's usage
-//! error), before any work; `sweep --animate` writes a case's animation,
-//! the same bytes every time.
+//! The offline tools' command line: bad arguments refused with status 2
+//! (clap's usage error), before any work; the 4-DOF commands under `four-dof`; `sweep
+//! --animate` writes a case's animation, the same bytes every time.
 
 use std::process::Command;
 
 #[test]
 fn bad_arguments_exit_with_status_2() {
     for args in [
-        ["mesh", "--dthr", "0"],
-        ["mesh", "--dthr", "NaN"],
-        ["mesh", "--dthr", "inf"],
-        ["mesh", "--dthr", "-1"],
-        ["sweep", "--step", "0"],
-        ["sweep", "--step", "nan"],
-        ["limit-cycle", "--tolerance", "2"],
-        ["mesh", "--model", "5dof"],
-        ["sweep", "--width-step", "0"],
-        ["sweep", "--dthr", "-1"],
-        // Commands only the 4-DOF model has refuse the 8-DOF one.
-        ["controllers", "--model", "8dof"],
-        ["nominal-sample", "--model", "8dof"],
+        &["mesh", "--dthr", "0"][..],
+        &["mesh", "--dthr", "NaN"],
+        &["mesh", "--dthr", "inf"],
+        &["mesh", "--dthr", "-1"],
+        &["mesh", "--max-nodes", "0"],
+        &["sweep", "--step", "0"],
+        &["sweep", "--step", "nan"],
+        &["limit-cycle", "--tolerance", "2"],
+        &["four-dof", "sweep", "--width-step", "0"],
+        &["four-dof", "sweep", "--dthr", "-1"],
+        &["four-dof", "mesh", "--max-nodes", "0"],
+        &["four-dof", "controllers", "--continuation-cm", "6"],
+        &["four-dof", "controllers", "--continuation-cm", "NaN"],
+        &["four-dof", "basin"],
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
             .args(args)
@@ -30,6 +31,78 @@ fn bad_arguments_exit_with_status_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(stderr.contains("error"), "{args:?}: {stderr}");
     }
+}
+
+/// The model is the command tree's, not an option: the 4-DOF commands
+/// live under `four-dof`, and an option of the other model's form of a
+/// command is a usage error there (clap's, before any work).
+#[test]
+fn each_model_s_commands_take_only_their_options() {
+    for args in [
+        &["mesh", "--model", "4dof"][..],
+        &["mesh", "--model", "8dof"],
+        &["sweep", "--model", "4dof"],
+        &["mesh", "--controllers", "results/4dof/controllers.json"],
+        &["sweep", "--width-step", "0.02"],
+        &["sweep", "--eight-dof-sweep", "x.json"],
+        &["controllers"],
+        &["nominal-sample"],
+        &["four-dof", "mesh", "--samples", "8"],
+        &["four-dof", "mesh", "--controller-set", "paper"],
+        &["four-dof", "mesh", "--feedback-effort", "1", "--out", "x"],
+        &["four-dof", "sweep", "--mesh", "x.mesh"],
+        &["four-dof", "sweep", "--paper-planner"],
+        &["four-dof", "sweep", "--feedback-effort", "1", "--out", "x"],
+        &["four-dof", "controllers", "--model", "4dof"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
+            .args(args)
+            .current_dir(std::env::temp_dir())
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("unexpected argument") || stderr.contains("unrecognized subcommand"),
+            "{args:?}: {stderr}"
+        );
+    }
+}
+
+#[test]
+fn four_dof_lists_its_commands_and_their_options() {
+    let help = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
+            .args(args)
+            .output()
+            .expect("runs");
+        assert!(out.status.success(), "{args:?}");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let group = help(&["four-dof", "--help"]);
+    for command in ["controllers", "nominal-sample", "mesh", "sweep"] {
+        assert!(group.contains(&format!("  {command} ")), "{group}");
+    }
+    let mesh = help(&["four-dof", "mesh", "--help"]);
+    for option in ["--dthr", "--max-nodes", "--controllers", "--out"] {
+        assert!(mesh.contains(option), "{mesh}");
+    }
+    for option in [
+        "--model",
+        "--samples",
+        "--limit-cycles",
+        "--feedback-effort",
+    ] {
+        assert!(!mesh.contains(option), "{mesh}");
+    }
+    let sweep = help(&["four-dof", "sweep", "--help"]);
+    for option in ["--width-step", "--eight-dof-sweep", "--controllers"] {
+        assert!(sweep.contains(option), "{sweep}");
+    }
+    assert!(!sweep.contains("--paper-planner"), "{sweep}");
+    let top = help(&["--help"]);
+    assert!(top.contains("four-dof"), "{top}");
+    assert!(!top.contains("nominal-sample"), "{top}");
 }
 
 #[test]
@@ -59,18 +132,6 @@ fn bad_animate_arguments_exit_with_status_2_and_say_why() {
         (
             vec!["sweep", "--feedback-effort", "1", "--out", "x"],
             "--mesh",
-        ),
-        (
-            vec![
-                "mesh",
-                "--model",
-                "4dof",
-                "--feedback-effort",
-                "1",
-                "--out",
-                "x",
-            ],
-            "8-DOF",
         ),
         (vec!["basin", "--effort", "2"], "--feedback"),
         (

@@ -208,7 +208,7 @@ impl FourDofMap {
     }
 }
 
-/// What `mesh --model 4dof` reports (results/4dof/mesh.json).
+/// What `four-dof mesh` reports (results/4dof/mesh.json).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MeshSummary {
     /// d_thr used.

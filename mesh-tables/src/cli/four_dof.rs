@@ -1,26 +1,216 @@
-//! The 4-DOF forms of `mesh` and `sweep` (paper Sec. III-C/D).
+//! `four-dof`: the 4-DOF model of paper Sec. III: its controllers
+//! (Sec. III-B), the random sample the nominal bound was chosen from, its
+//! mesh (Sec. III-C) and its gap sweep (Sec. III-D, Figs. 5 and 10).
 
-use canid_mesh_tables::four_dof::mesh::{mesh_four_dof, FourDofMap};
+use super::arguments::{
+    parse_continuation_cm, parse_dthr, parse_grid_step, parse_max_nodes, parse_width_step,
+};
+use canid_mesh_tables::four_dof::mesh::{mesh_four_dof, FourDofMap, DISTANCE_THRESHOLD};
 use canid_mesh_tables::MeshToolError;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The commands of the 4-DOF model (each one's help is its arguments'
+/// doc comment).
+#[derive(clap::Subcommand)]
+pub enum FourDofCommand {
+    Controllers(ControllersArgs),
+    NominalSample(NominalSampleArgs),
+    Mesh(MeshArgs),
+    Sweep(SweepArgs),
+}
+
+/// Runs a `four-dof` command.
+pub fn run(command: FourDofCommand) -> Result<(), MeshToolError> {
+    match command {
+        FourDofCommand::Controllers(args) => controllers(args),
+        FourDofCommand::NominalSample(args) => nominal_sample(args),
+        FourDofCommand::Mesh(args) => mesh(args),
+        FourDofCommand::Sweep(args) => sweep(args),
+    }
+}
+
+/// The committed 4-DOF controllers, the default input of `mesh` and `sweep`.
+const CONTROLLERS: &str = "results/4dof/controllers.json";
+
+/// The step-length controllers of paper Sec. III-B: Newton-Raphson with
+/// the Armijo rule (Alg. 3, Fig. 4) for nine desired step lengths 5 cm
+/// apart around the nominal bound, and each controller's fixed point and
+/// eigenvalues (docs/four-dof-model.md; the 8-DOF controllers are given:
+/// see limit-cycle).
+#[derive(clap::Args)]
+pub struct ControllersArgs {
+    /// Where to write the JSON.
+    #[arg(long, default_value = CONTROLLERS)]
+    out: PathBuf,
+    /// Start every search from the nominal controller instead of from
+    /// the one found for the neighbouring step length.
+    #[arg(long)]
+    from_nominal: bool,
+    /// Take the next round's state as the found controller's fixed point
+    /// (Newton) instead of the end of its step (the paper's Fig. 4).
+    #[arg(long)]
+    fixed_point_update: bool,
+    /// Walk from one offset to the next through targets at most this
+    /// far apart, cm (0.1 to 5; 5: straight from one offset to the next).
+    #[arg(long, default_value_t = 5.0, value_parser = parse_continuation_cm)]
+    continuation_cm: f64,
+}
+
+/// The random sample of 4-DOF controllers the nominal bound was chosen
+/// from: each settles 40 steps, Newton finds its fixed point, and the
+/// stable bounds with a true apex at 1-3 m/s are ranked by spectral radius.
+#[derive(clap::Args)]
+pub struct NominalSampleArgs {
+    /// Where to write the JSON.
+    #[arg(long, default_value = "results/4dof/nominal-sample.json")]
+    out: PathBuf,
+    /// How many (controller, apex) pairs to draw.
+    #[arg(long, default_value_t = 60_000)]
+    samples: usize,
+    /// The generator's seed.
+    #[arg(long, default_value_t = 11)]
+    seed: u64,
+}
+
+/// The 4-DOF mesh of Sec. III-C: Alg. 1 from the controllers' fixed
+/// points; writes its summary.
+#[derive(clap::Args)]
+pub struct MeshArgs {
+    /// Distance threshold d_thr of eq. (1), in units of sigma (the
+    /// paper's 5e-3 does not close, see the README).
+    #[arg(long, default_value_t = DISTANCE_THRESHOLD, value_parser = parse_dthr)]
+    dthr: f64,
+    /// Stop with an error when the mesh grows past this many nodes.
+    #[arg(long, default_value_t = MAX_NODES, value_parser = parse_max_nodes)]
+    max_nodes: usize,
+    /// The controllers (their fixed points seed the mesh).
+    #[arg(long, default_value = CONTROLLERS)]
+    controllers: PathBuf,
+    /// Where to write the summary.
+    #[arg(long, default_value = "results/4dof/mesh.json")]
+    out: PathBuf,
+}
+
+/// The 4-DOF gap sweep (Fig. 5): remesh from the controllers, plan every
+/// case of the grid with the eqs.-(10-13) A*, verify each plan; writes
+/// sweep.json, fig5-feasibility.png and fig10-feasible-set.png.
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// Output directory.
+    #[arg(long, default_value = "results/4dof")]
+    out: PathBuf,
+    /// The controllers.
+    #[arg(long, default_value = CONTROLLERS)]
+    controllers: PathBuf,
+    /// The mesh's d_thr.
+    #[arg(long, default_value_t = DISTANCE_THRESHOLD, value_parser = parse_dthr)]
+    dthr: f64,
+    /// The x_near step of the grid, m (0.01 to 0.7).
+    #[arg(long, default_value_t = 0.05, value_parser = parse_grid_step)]
+    step: f64,
+    /// The w_gap step of the grid, m (0.01 to 0.1; widths up to 0.5 m).
+    #[arg(long, default_value_t = 0.02, value_parser = parse_width_step)]
+    width_step: f64,
+    /// The 8-DOF sweep whose guaranteed width (replanning) Fig. 10 shows.
+    #[arg(long, default_value = "results/sweep/sweep.json")]
+    eight_dof_sweep: PathBuf,
+}
 
 /// The 4-DOF mesh's default node cap (see the README for why it is needed).
 pub const MAX_NODES: usize = 30_000;
 
-/// `mesh --model 4dof`: Alg. 1 from the controllers' fixed points; writes
-/// the summary JSON (no wall times in it, so it regenerates byte for byte).
-pub fn mesh(
-    dthr: f64,
-    max_nodes: usize,
-    controllers: &Path,
-    out: &Path,
-) -> Result<(), MeshToolError> {
-    if max_nodes == 0 {
-        return Err(MeshToolError::Argument(
-            "--max-nodes 0: must be at least 1".into(),
-        ));
+/// `four-dof nominal-sample`.
+fn nominal_sample(args: NominalSampleArgs) -> Result<(), MeshToolError> {
+    use canid_mesh_tables::four_dof::sample::{sample_nominal, SampleBox};
+    use canid_mesh_tables::four_dof::section::StepMap;
+    let NominalSampleArgs { out, samples, seed } = args;
+    let start = std::time::Instant::now();
+    let sample = sample_nominal(&StepMap::paper(), &SampleBox::default(), samples, seed, 40);
+    canid_host_sim::say!(
+        "{samples} samples: {} fixed points, {} stable, {} candidates (stable, true apex, 1-3 m/s)",
+        sample.fixed_points,
+        sample.stable,
+        sample.candidates.len()
+    );
+    for c in sample.candidates.iter().take(5) {
+        canid_host_sim::say!(
+            "#{:<6} |l|max {:.3}  v {:.2} m/s  L {:.3} m  u=[{:.1}, {:.1}, {:.2}, {:.1}, {:.3}, {:.1}]",
+            c.index,
+            c.spectral_radius,
+            c.forward_velocity_mps,
+            c.step_length_m,
+            c.u.rear_touchdown.to_degrees(),
+            c.u.front_touchdown.to_degrees(),
+            c.u.k1,
+            c.u.k2,
+            c.u.t_switch,
+            c.u.delta_theta.to_degrees()
+        );
     }
-    let map = FourDofMap::from_file(controllers)?;
+    super::write_json(&out, &sample)?;
+    canid_host_sim::say!(
+        "wrote {} in {:.1} s",
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `four-dof controllers`.
+fn controllers(args: ControllersArgs) -> Result<(), MeshToolError> {
+    use canid_mesh_tables::four_dof::nominal::{NOMINAL, NOMINAL_GUESS};
+    use canid_mesh_tables::four_dof::search::{SearchSettings, StateUpdate};
+    use canid_mesh_tables::four_dof::section::StepMap;
+    use canid_mesh_tables::four_dof::study::{run_study, StudySettings, WarmStart};
+    let ControllersArgs {
+        out,
+        from_nominal,
+        fixed_point_update,
+        continuation_cm,
+    } = args;
+    let settings = StudySettings {
+        warm_start: if from_nominal {
+            WarmStart::Nominal
+        } else {
+            WarmStart::Neighbour
+        },
+        search: SearchSettings {
+            state_update: if fixed_point_update {
+                StateUpdate::FixedPoint
+            } else {
+                StateUpdate::StepEnd
+            },
+            ..SearchSettings::default()
+        },
+        continuation_step_cm: continuation_cm,
+        ..StudySettings::default()
+    };
+    let start = std::time::Instant::now();
+    let study = run_study(&StepMap::paper(), NOMINAL, &NOMINAL_GUESS, &settings)
+        .map_err(MeshToolError::FourDof)?;
+    let wall = start.elapsed().as_secs_f64();
+    for line in canid_mesh_tables::four_dof::report::table(&study) {
+        canid_host_sim::say!("{line}");
+    }
+    super::write_json(&out, &study)?;
+    canid_host_sim::say!(
+        "wrote {} in {wall:.1} s on {} threads",
+        out.display(),
+        rayon::current_num_threads().min(2)
+    );
+    Ok(())
+}
+
+/// `four-dof mesh`: Alg. 1 from the controllers' fixed points; writes
+/// the summary JSON (no wall times in it, so it regenerates byte for byte).
+fn mesh(args: MeshArgs) -> Result<(), MeshToolError> {
+    let MeshArgs {
+        dthr,
+        max_nodes,
+        controllers,
+        out,
+    } = args;
+    let map = FourDofMap::from_file(&controllers)?;
     let start = std::time::Instant::now();
     let (_, summary) = mesh_four_dof(&map, dthr, max_nodes, &())?;
     let wall = start.elapsed().as_secs_f64();
@@ -34,25 +224,9 @@ pub fn mesh(
         summary.simulated_steps,
         rayon::current_num_threads()
     );
-    super::write_json(out, &summary)?;
+    super::write_json(&out, &summary)?;
     canid_host_sim::say!("wrote {}", out.display());
     Ok(())
-}
-
-/// What `sweep --model 4dof` is given.
-pub struct SweepArgs {
-    /// Output directory.
-    pub out: std::path::PathBuf,
-    /// controllers.json.
-    pub controllers: std::path::PathBuf,
-    /// The mesh's d_thr.
-    pub dthr: f64,
-    /// x_near step, m.
-    pub x_step: f64,
-    /// w_gap step, m.
-    pub width_step: f64,
-    /// The 8-DOF sweep.json for Fig. 10's black line.
-    pub eight_dof_sweep: std::path::PathBuf,
 }
 
 /// The paper's 4-DOF guarantee (Sec. V): any gap up to 0.18 m for a
@@ -132,10 +306,10 @@ fn eight_dof_line(path: &Path) -> Result<Vec<(f64, f64)>, MeshToolError> {
         .collect())
 }
 
-/// `sweep --model 4dof`: remesh, plan every case of the Fig. 5 grid with
-/// the eqs.-(10-13) A*, verify each plan; writes sweep.json (no wall times:
-/// it regenerates byte for byte), Fig. 5 and Fig. 10.
-pub fn sweep(args: &SweepArgs) -> Result<(), MeshToolError> {
+/// `four-dof sweep`: remesh, plan every case of the Fig. 5 grid with the
+/// eqs.-(10-13) A*, verify each plan; writes sweep.json (no wall times: it
+/// regenerates byte for byte), Fig. 5 and Fig. 10.
+fn sweep(args: SweepArgs) -> Result<(), MeshToolError> {
     use canid_mesh_tables::figures::{feasibility_map, feasible_set_plot};
     use canid_mesh_tables::four_dof::sweep::{grid, run_sweep, FourDofGraph, STEPS_AFTER_PLAN};
     use canid_mesh_tables::sweep::guaranteed_width;
@@ -147,7 +321,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), MeshToolError> {
     let meshed = t0.elapsed().as_secs_f64();
     let graph = FourDofGraph::new(mesh, map.nominal_index()?);
     let config = canid_firmware::PlannerConfig::four_dof();
-    let cases = grid(args.x_step, args.width_step, MAX_WIDTH);
+    let cases = grid(args.step, args.width_step, MAX_WIDTH);
     let results = run_sweep(&map, &graph, &config, &cases)?;
     let wall = t0.elapsed().as_secs_f64() - meshed;
     let ok =
@@ -161,7 +335,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), MeshToolError> {
         distance_threshold: args.dthr,
         mesh_nodes: graph.mesh().nodes.len(),
         goal_nodes: graph.goal_count(),
-        x_near_step_m: args.x_step,
+        x_near_step_m: args.step,
         w_gap_step_m: args.width_step,
         w_gap_max_m: MAX_WIDTH,
         steps_after_plan: STEPS_AFTER_PLAN,
@@ -249,7 +423,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), MeshToolError> {
             ),
             (
                 "paper, 8-DOF (0.04 m to 0.5 m, then 0.375 m)",
-                &super::PAPER_GUARANTEED_WIDTH,
+                &super::sweep::PAPER_GUARANTEED_WIDTH,
                 RGBColor(150, 150, 150),
                 false,
             ),

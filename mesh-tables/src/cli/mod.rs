@@ -1,0 +1,87 @@
+//! The commands of `canid-mesh-tables`, one module each, and what they
+//! share: writing results, the mesh's progress bar, the apex feedback.
+
+pub mod arguments;
+pub mod basin;
+pub mod four_dof;
+pub mod limit_cycle;
+pub mod mesh;
+pub mod reach;
+pub mod sweep;
+
+use canid_firmware::FirmwareConfig;
+use canid_mesh_tables::MeshToolError;
+use canid_shared::ControllerSet;
+use std::path::Path;
+
+/// Writes `value` as pretty JSON (and a final newline) to `out`, making its
+/// directory if needed.
+pub fn write_json(out: &Path, value: &impl serde::Serialize) -> Result<(), MeshToolError> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        create_dir_all(dir)?;
+    }
+    let json = serde_json::to_string_pretty(value)?;
+    write(out, json + "\n")
+}
+
+/// Creates `dir` and its parents.
+pub fn create_dir_all(dir: &Path) -> Result<(), MeshToolError> {
+    std::fs::create_dir_all(dir).map_err(|source| MeshToolError::Write {
+        path: dir.into(),
+        source,
+    })
+}
+
+/// Writes `bytes` to `path`.
+pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), MeshToolError> {
+    std::fs::write(path, bytes).map_err(|source| MeshToolError::Write {
+        path: path.into(),
+        source,
+    })
+}
+
+/// A mesh's progress ([`canid_mesh_tables::mesh::Progress`]) on a progress
+/// bar: the simulated steps so far and the nodes.
+pub struct Bar(pub indicatif::ProgressBar);
+
+impl canid_mesh_tables::mesh::Progress for Bar {
+    fn update(&self, done: u64, total: u64, nodes: usize) {
+        self.0.set_length(total);
+        self.0.set_position(done);
+        self.0.set_message(format!("{nodes} nodes"));
+    }
+}
+
+/// The apex feedback's correction limit in `mesh` and `sweep`, deg (the
+/// default of `basin --limit-deg`).
+pub const FEEDBACK_LIMIT_DEG: f32 = 5.0;
+
+/// The firmware under the apex feedback of `effort` and `limit` (deg) at
+/// the u1 fixed point `seed`, and its design, said on the terminal.
+pub fn feedback_firmware(
+    seed: &canid_plant::ApexState,
+    effort: f64,
+    limit: f32,
+) -> Result<(FirmwareConfig, canid_mesh_tables::apex_feedback::Design), MeshToolError> {
+    let (firmware, design) =
+        canid_mesh_tables::apex_feedback::firmware_with_feedback(seed, effort, limit)
+            .map_err(MeshToolError::FeedbackDesign)?;
+    let top = |v: &[f64]| {
+        v.iter()
+            .take(3)
+            .map(|l| format!("{l:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    canid_host_sim::say!(
+        "apex feedback (LQR, effort {effort} per deg^2, limit {limit} deg): largest |eigenvalues| {} on u1 alone, {} under the feedback",
+        top(&design.open_loop_eigenvalue_abs),
+        top(&design.closed_loop_eigenvalue_abs)
+    );
+    Ok((firmware, design))
+}
+
+/// A set's controllers by name, space separated (`u1 rl+5 ...`).
+pub fn controller_names(set: ControllerSet) -> String {
+    set.ids().map(|u| u.name()).collect::<Vec<_>>().join(" ")
+}
