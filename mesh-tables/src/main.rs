@@ -7,10 +7,24 @@ use std::process::ExitCode;
 
 mod cli;
 
+/// The exit statuses, as `--help` lists them (`main` and the `say!`
+/// macro of canid-host-sim give them).
+const EXIT_STATUS: &str = "\
+Exit status:
+  0    success (and --help, --version)
+  1    an input file could not be read or is not what it should be, an
+       output could not be written, or the work failed: limit-cycle and mesh when u1 did not come out stable, a mesh
+       past --max-nodes, a 4-DOF search or a feedback design that fell
+  2    bad arguments (a usage error), before any work
+  101  a bug (a panic)
+  141  the standard output was closed (as by `| head`)";
+
 #[derive(Parser)]
 #[command(
     name = "canid-mesh-tables",
-    about = "canid offline tools: limit cycles, meshing, sweeps, the 4-DOF controller search"
+    version,
+    about = "canid offline tools: limit cycles, meshing, sweeps, the 4-DOF controller search",
+    after_help = EXIT_STATUS
 )]
 struct Cli {
     #[command(subcommand)]

@@ -1,5 +1,6 @@
 //! The offline tools' command line: bad arguments refused with status 2
-//! (clap's usage error), before any work; the 4-DOF commands under `four-dof`; `sweep
+//! (clap's usage error), before any work; the 4-DOF commands under `four-dof`; `--version` and the exit
+//! statuses in `--help`; `sweep
 //! --animate` writes a case's animation, the same bytes every time.
 
 use std::process::Command;
@@ -187,4 +188,28 @@ fn sweep_animate_writes_a_case_s_runs_the_same_bytes_every_time() {
     }
     let _ = std::fs::remove_dir_all(&root);
     assert!(files[0] == files[1], "two runs wrote different bytes");
+}
+
+#[test]
+fn version_and_exit_statuses_are_in_the_help() {
+    let run = |arg: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
+            .arg(arg)
+            .output()
+            .expect("runs");
+        assert!(out.status.success(), "{arg}");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    assert_eq!(
+        run("--version").trim(),
+        concat!("canid-mesh-tables ", env!("CARGO_PKG_VERSION"))
+    );
+    let help = run("--help");
+    let statuses = &help[help.find("Exit status:").expect("an exit status section")..];
+    for status in ["0 ", "1 ", "2 ", "141 "] {
+        assert!(
+            statuses.lines().any(|l| l.trim_start().starts_with(status)),
+            "{status}: {statuses}"
+        );
+    }
 }

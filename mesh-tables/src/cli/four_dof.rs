@@ -289,13 +289,13 @@ fn windowed_width(
 /// The 8-DOF guaranteed width (replanning) of a committed sweep.json.
 fn eight_dof_line(path: &Path) -> Result<Vec<(f64, f64)>, MeshToolError> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| MeshToolError::Argument(format!("{}: {e}", path.display())))?;
+        .map_err(|e| MeshToolError::FourDof(format!("{}: {e}", path.display())))?;
     let json: serde_json::Value = serde_json::from_str(&text)?;
     let line = json
         .pointer("/summary/guaranteed_width_replan")
         .and_then(serde_json::Value::as_array)
         .ok_or_else(|| {
-            MeshToolError::Argument(format!(
+            MeshToolError::FourDof(format!(
                 "{}: no summary.guaranteed_width_replan",
                 path.display()
             ))
