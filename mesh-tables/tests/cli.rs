@@ -1,6 +1,6 @@
 //! The offline tools' command line: bad arguments refused with status 2
 //! (clap's usage error), before any work; the 4-DOF commands under `four-dof`; `--version` and the exit
-//! statuses in `--help`; `sweep
+//! statuses in `--help`; the committed inputs read from any folder; `sweep
 //! --animate` writes a case's animation, the same bytes every time.
 
 use std::process::Command;
@@ -212,4 +212,45 @@ fn version_and_exit_statuses_are_in_the_help() {
             "{status}: {statuses}"
         );
     }
+}
+
+/// A scratch folder of this test process, removed when dropped.
+struct Scratch(std::path::PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The default inputs are the committed files of the workspace, wherever
+/// the tool is started; the outputs stay relative to the current folder.
+#[test]
+fn default_inputs_are_read_from_any_folder() {
+    let dir = std::env::temp_dir().join(format!("canid-cli-defaults-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("a scratch folder");
+    let scratch = Scratch(dir);
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
+            .args(args)
+            .current_dir(&scratch.0)
+            .env_remove("CANID_DATA_DIR")
+            .output()
+            .expect("runs");
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(
+            out.status.success(),
+            "{args:?}: {stdout}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        stdout
+    };
+    // The default limit cycles.
+    let reach = run(&["reach", "--gap", "1.0:0.1", "--depth", "1"]);
+    assert!(reach.contains("crossing sequences"), "{reach}");
+    // The default mesh table and limit cycles; the output in this folder.
+    let sweep = run(&["sweep", "--step", "0.7", "--out", "sweep"]);
+    assert!(sweep.contains("table nodes"), "{sweep}");
+    assert!(scratch.0.join("sweep/sweep.json").is_file());
 }

@@ -2,6 +2,7 @@
 
 use super::arguments::{parse_controller_set, parse_effort, parse_limit_deg};
 use super::{feedback_firmware, FEEDBACK_LIMIT_DEG};
+use canid_firmware_host::workspace_file;
 use canid_mesh_tables::MeshToolError;
 use canid_shared::ControllerSet;
 use std::path::PathBuf;
@@ -29,10 +30,10 @@ pub struct BasinArgs {
     controller_set: ControllerSet,
     /// The mesh table whose sigma and d_thr measure the distance back
     /// to the fixed point.
-    #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
+    #[arg(long, default_value_os_t = workspace_file("mesh-tables/tables/canid8.mesh"))]
     mesh: PathBuf,
     /// The limit-cycle file (the fixed point).
-    #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+    #[arg(long, default_value_os_t = workspace_file(canid_host_sim::cycles::DEFAULT_PATH))]
     limit_cycles: PathBuf,
     /// Where to write the report [default: results/basin.json, or
     /// results/basin-feedback.json with --feedback].

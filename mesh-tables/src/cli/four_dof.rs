@@ -5,6 +5,7 @@
 use super::arguments::{
     parse_continuation_cm, parse_dthr, parse_grid_step, parse_max_nodes, parse_width_step,
 };
+use canid_firmware_host::workspace_file;
 use canid_mesh_tables::four_dof::mesh::{mesh_four_dof, FourDofMap, DISTANCE_THRESHOLD};
 use canid_mesh_tables::MeshToolError;
 use std::path::{Path, PathBuf};
@@ -84,7 +85,7 @@ pub struct MeshArgs {
     #[arg(long, default_value_t = MAX_NODES, value_parser = parse_max_nodes)]
     max_nodes: usize,
     /// The controllers (their fixed points seed the mesh).
-    #[arg(long, default_value = CONTROLLERS)]
+    #[arg(long, default_value_os_t = workspace_file(CONTROLLERS))]
     controllers: PathBuf,
     /// Where to write the summary.
     #[arg(long, default_value = "results/4dof/mesh.json")]
@@ -100,7 +101,7 @@ pub struct SweepArgs {
     #[arg(long, default_value = "results/4dof")]
     out: PathBuf,
     /// The controllers.
-    #[arg(long, default_value = CONTROLLERS)]
+    #[arg(long, default_value_os_t = workspace_file(CONTROLLERS))]
     controllers: PathBuf,
     /// The mesh's d_thr.
     #[arg(long, default_value_t = DISTANCE_THRESHOLD, value_parser = parse_dthr)]
@@ -112,7 +113,7 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 0.02, value_parser = parse_width_step)]
     width_step: f64,
     /// The 8-DOF sweep whose guaranteed width (replanning) Fig. 10 shows.
-    #[arg(long, default_value = "results/sweep/sweep.json")]
+    #[arg(long, default_value_os_t = workspace_file("results/sweep/sweep.json"))]
     eight_dof_sweep: PathBuf,
 }
 

@@ -5,6 +5,7 @@ use super::arguments::{
 };
 use super::{controller_names, feedback_firmware, Bar, FEEDBACK_LIMIT_DEG};
 use canid_firmware::FirmwareConfig;
+use canid_firmware_host::workspace_file;
 use canid_mesh_tables::MeshToolError;
 use canid_plant::{Model, SimConfig};
 use canid_shared::{ControllerSet, ModelParams};
@@ -33,7 +34,7 @@ pub struct MeshArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// The limit-cycle file whose u1 fixed point seeds the mesh.
-    #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+    #[arg(long, default_value_os_t = workspace_file(canid_host_sim::cycles::DEFAULT_PATH))]
     limit_cycles: PathBuf,
     /// The controllers to mesh over: `paper` (the seven of Sec. IV-D) or
     /// `extended` (those and fl+10).

@@ -2,6 +2,7 @@
 
 use super::arguments::parse_controller_set;
 use super::controller_names;
+use canid_firmware_host::workspace_file;
 use canid_mesh_tables::MeshToolError;
 use canid_shared::ControllerSet;
 use std::path::PathBuf;
@@ -27,7 +28,7 @@ pub struct ReachArgs {
     #[arg(long, default_value_t = 5)]
     show: usize,
     /// The limit-cycle file (the start apex).
-    #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+    #[arg(long, default_value_os_t = workspace_file(canid_host_sim::cycles::DEFAULT_PATH))]
     limit_cycles: PathBuf,
 }
 

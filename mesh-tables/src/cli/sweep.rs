@@ -3,6 +3,7 @@
 
 use super::arguments::{parse_effort, parse_grid_step};
 use super::{controller_names, feedback_firmware, FEEDBACK_LIMIT_DEG};
+use canid_firmware_host::workspace_file;
 use canid_mesh_tables::sweep::{Recovery, SweepCase, SweepPlanner, Verification};
 use canid_mesh_tables::MeshToolError;
 use std::path::{Path, PathBuf};
@@ -16,13 +17,13 @@ pub struct SweepArgs {
     #[arg(long, default_value = "results/sweep")]
     out: PathBuf,
     /// The mesh table.
-    #[arg(long, default_value = "mesh-tables/tables/canid8.mesh")]
+    #[arg(long, default_value_os_t = workspace_file("mesh-tables/tables/canid8.mesh"))]
     mesh: PathBuf,
     /// Grid step, m (0.01 to 0.7).
     #[arg(long, default_value_t = 0.05, value_parser = parse_grid_step)]
     step: f64,
     /// The limit-cycle file (the start apex).
-    #[arg(long, default_value = canid_host_sim::cycles::DEFAULT_PATH)]
+    #[arg(long, default_value_os_t = workspace_file(canid_host_sim::cycles::DEFAULT_PATH))]
     limit_cycles: PathBuf,
     /// In which modes the runs steer back to a goal through the mesh
     /// once the gap is behind (`policy`: as the planner's policy has
