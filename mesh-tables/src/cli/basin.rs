@@ -43,7 +43,7 @@ pub struct BasinArgs {
 
 /// Runs `basin`: reports the basin and writes it.
 pub fn run(args: BasinArgs) -> Result<(), MeshToolError> {
-    use canid_mesh_tables::basin::{measure, Basin, DIRECTIONS, STEPS_AFTER};
+    use canid_mesh_tables::basin::{measure_with_progress, Basin, DIRECTIONS, STEPS_AFTER};
     let BasinArgs {
         feedback,
         effort,
@@ -71,7 +71,9 @@ pub fn run(args: BasinArgs) -> Result<(), MeshToolError> {
     } else {
         (canid_firmware::FirmwareConfig::default(), None)
     };
-    let report = measure(&firmware, &table, &fixed_point, set, 3);
+    let bar = super::progress_bar(0, "runs")?;
+    let report = measure_with_progress(&firmware, &table, &fixed_point, set, 3, &bar);
+    bar.finish_and_clear();
     canid_host_sim::say!(
         "{} ({}), then {STEPS_AFTER} steps of u1, {}, in {:.1} s:",
         if design.is_some() {

@@ -5,6 +5,7 @@
 use super::arguments::{
     parse_continuation_cm, parse_dthr, parse_grid_step, parse_max_nodes, parse_width_step,
 };
+use super::Bar;
 use canid_firmware_host::workspace_file;
 use canid_mesh_tables::four_dof::mesh::{mesh_four_dof, FourDofMap, DISTANCE_THRESHOLD};
 use canid_mesh_tables::MeshToolError;
@@ -213,7 +214,9 @@ fn mesh(args: MeshArgs) -> Result<(), MeshToolError> {
     } = args;
     let map = FourDofMap::from_file(&controllers)?;
     let start = std::time::Instant::now();
-    let (_, summary) = mesh_four_dof(&map, dthr, max_nodes, &())?;
+    let bar = super::progress_bar(0, "steps")?;
+    let (_, summary) = mesh_four_dof(&map, dthr, max_nodes, &Bar(bar.clone()))?;
+    bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     canid_host_sim::say!(
         "4-DOF mesh, d_thr {dthr}: {} nodes (paper {}), seeds {:?}, {:.1}% of transitions fail, {} nodes with a successful transition, {} steps in {wall:.1} s on {} threads",
@@ -312,18 +315,24 @@ fn eight_dof_line(path: &Path) -> Result<Vec<(f64, f64)>, MeshToolError> {
 /// regenerates byte for byte), Fig. 5 and Fig. 10.
 fn sweep(args: SweepArgs) -> Result<(), MeshToolError> {
     use canid_mesh_tables::figures::{feasibility_map, feasible_set_plot};
-    use canid_mesh_tables::four_dof::sweep::{grid, run_sweep, FourDofGraph, STEPS_AFTER_PLAN};
+    use canid_mesh_tables::four_dof::sweep::{
+        grid, run_sweep_with_progress, FourDofGraph, STEPS_AFTER_PLAN,
+    };
     use canid_mesh_tables::sweep::guaranteed_width;
     use plotters::style::RGBColor;
     let eight = eight_dof_line(&args.eight_dof_sweep)?;
     let map = FourDofMap::from_file(&args.controllers)?;
     let t0 = std::time::Instant::now();
-    let (mesh, _) = mesh_four_dof(&map, args.dthr, MAX_NODES, &())?;
+    let bar = super::progress_bar(0, "steps")?;
+    let (mesh, _) = mesh_four_dof(&map, args.dthr, MAX_NODES, &Bar(bar.clone()))?;
+    bar.finish_and_clear();
     let meshed = t0.elapsed().as_secs_f64();
     let graph = FourDofGraph::new(mesh, map.nominal_index()?);
     let config = canid_firmware::PlannerConfig::four_dof();
     let cases = grid(args.step, args.width_step, MAX_WIDTH);
-    let results = run_sweep(&map, &graph, &config, &cases)?;
+    let bar = super::progress_bar(0, "cases")?;
+    let results = run_sweep_with_progress(&map, &graph, &config, &cases, &bar)?;
+    bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64() - meshed;
     let ok =
         |c: &canid_mesh_tables::sweep::SweepCase| c.open_loop.as_ref().is_some_and(|v| v.success);

@@ -42,6 +42,7 @@ pub fn run(args: LimitCycleArgs) -> Result<(), MeshToolError> {
         ..NewtonSettings::default()
     };
     let start = std::time::Instant::now();
+    let bar = super::progress_bar(ControllerId::all().count() as u64, "controllers")?;
     let crude = crude_apex(&model, ControllerId::PRIMARY);
     let guess = settle_guess(
         &model,
@@ -60,6 +61,7 @@ pub fn run(args: LimitCycleArgs) -> Result<(), MeshToolError> {
         &guess,
         &settings,
     );
+    bar.inc(1);
     let mut cycles: Vec<LimitCycle> = vec![primary.clone()];
     for id in ControllerId::all().skip(1) {
         // Newton from u1's fixed point, and from where the maneuver
@@ -83,7 +85,9 @@ pub fn run(args: LimitCycleArgs) -> Result<(), MeshToolError> {
             }
         }
         cycles.push(best);
+        bar.inc(1);
     }
+    bar.finish_and_clear();
     canid_host_sim::say!(
         "{:<6} {:>22} {:>5} {:>9} {:>7} {:>7} {:>7} {:>8} {:>6}",
         "name",

@@ -99,13 +99,7 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
     let start = std::time::Instant::now();
     let (mean, sigma) = reachable_scaling(&ctx, &seed);
     let scaling_s = start.elapsed().as_secs_f64();
-    let bar = indicatif::ProgressBar::new(7);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} steps, {msg}",
-        )
-        .map_err(|e| MeshToolError::Progress(e.to_string()))?,
-    );
+    let bar = super::progress_bar(7, "steps")?;
     let seed = seed.to_vector();
     let mut mesh = generate(
         &ctx,

@@ -1,5 +1,5 @@
 //! The commands of `canid-mesh-tables`, one module each, and what they
-//! share: writing results, the mesh's progress bar, the apex feedback.
+//! share: writing results, progress bars, the apex feedback.
 
 pub mod arguments;
 pub mod basin;
@@ -40,15 +40,29 @@ pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), MeshToolError> 
     })
 }
 
-/// A mesh's progress ([`canid_mesh_tables::mesh::Progress`]) on a progress
-/// bar: the simulated steps so far and the nodes.
+/// A progress bar on stderr of `len` steps, `unit` after the count (no
+/// bar when stderr is not a terminal: indicatif draws to a terminal only,
+/// so logs and the outputs stay as they were).
+pub fn progress_bar(len: u64, unit: &str) -> Result<indicatif::ProgressBar, MeshToolError> {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit}{{msg}}"
+        ))
+        .map_err(|e| MeshToolError::Progress(e.to_string()))?,
+    );
+    Ok(bar)
+}
+
+/// A mesh's progress ([`canid_mesh_tables::mesh::Progress`]) on a
+/// [`progress_bar`]: the simulated steps so far and the nodes.
 pub struct Bar(pub indicatif::ProgressBar);
 
 impl canid_mesh_tables::mesh::Progress for Bar {
     fn update(&self, done: u64, total: u64, nodes: usize) {
         self.0.set_length(total);
         self.0.set_position(done);
-        self.0.set_message(format!("{nodes} nodes"));
+        self.0.set_message(format!(", {nodes} nodes"));
     }
 }
 

@@ -157,7 +157,7 @@ fn sweep(
 ) -> Result<(), MeshToolError> {
     let paper_planner = planner.policy.config == canid_firmware::PlannerConfig::paper();
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
-    use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep};
+    use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep_with_progress};
     let table = canid_host_sim::files::load_table(&mesh)?;
     let controllers = table.controller_set().name();
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
@@ -169,7 +169,9 @@ fn sweep(
         None => grid(step),
     };
     let t0 = std::time::Instant::now();
-    let results = run_sweep(table, &start, &cases, &planner);
+    let bar = super::progress_bar(0, "cases")?;
+    let results = run_sweep_with_progress(table, &start, &cases, &planner, &bar);
+    bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
     let ok = |v: &Option<Verification>| v.as_ref().is_some_and(|v| v.success);
