@@ -13,7 +13,8 @@ const EXIT_STATUS: &str = "\
 Exit status:
   0    success (and --help, --version)
   1    an input file could not be read or is not what it should be, an
-       output could not be written, or the work failed: limit-cycle and mesh when u1 did not come out stable, a mesh
+       output could not be written (checked before the work), or the work
+       failed: limit-cycle and mesh when u1 did not come out stable, a mesh
        past --max-nodes, a 4-DOF search or a feedback design that fell
   2    bad arguments (a usage error), before any work
   101  a bug (a panic)

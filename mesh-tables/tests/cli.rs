@@ -1,5 +1,6 @@
 //! The offline tools' command line: bad arguments refused with status 2
-//! (clap's usage error), before any work; the 4-DOF commands under `four-dof`; `--version` and the exit
+//! (clap's usage error) and an unwritable output with status 1, both before
+//! any work; the 4-DOF commands under `four-dof`; `--version` and the exit
 //! statuses in `--help`; the committed inputs read from any folder; `sweep
 //! --animate` writes a case's animation, the same bytes every time.
 
@@ -253,4 +254,45 @@ fn default_inputs_are_read_from_any_folder() {
     let sweep = run(&["sweep", "--step", "0.7", "--out", "sweep"]);
     assert!(sweep.contains("table nodes"), "{sweep}");
     assert!(scratch.0.join("sweep/sweep.json").is_file());
+}
+
+/// A long command given an output it cannot write says so at once, not
+/// after minutes of work.
+#[test]
+fn unwritable_outputs_fail_at_once_with_status_1() {
+    for (args, path) in [
+        (&["mesh", "--out", "/proc/x.mesh"][..], "/proc/x.mesh"),
+        (&["sweep", "--out", "/proc/x"], "/proc/x"),
+        (&["sweep", "--off-grid", "3", "--out", "/proc/x"], "/proc/x"),
+        (&["basin", "--out", "/proc/x.json"], "/proc/x.json"),
+        (&["limit-cycle", "--out", "/proc/x.json"], "/proc/x.json"),
+        (
+            &["four-dof", "controllers", "--out", "/proc/x.json"],
+            "/proc/x.json",
+        ),
+        (
+            &["four-dof", "nominal-sample", "--out", "/proc/x.json"],
+            "/proc/x.json",
+        ),
+        (
+            &["four-dof", "mesh", "--out", "/proc/x.json"],
+            "/proc/x.json",
+        ),
+        (&["four-dof", "sweep", "--out", "/proc/x"], "/proc/x"),
+    ] {
+        let start = std::time::Instant::now();
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
+            .args(args)
+            .current_dir(std::env::temp_dir())
+            .output()
+            .expect("runs");
+        let elapsed = start.elapsed();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(&format!("cannot write {path}")),
+            "{args:?}: {stderr}"
+        );
+        assert!(elapsed.as_secs_f64() < 1.0, "{args:?}: {elapsed:?}");
+    }
 }

@@ -62,6 +62,7 @@ pub fn run(args: BasinArgs) -> Result<(), MeshToolError> {
             "results/basin.json"
         })
     });
+    super::check_output_file(&out)?;
     let table = canid_host_sim::files::load_table(&mesh)?;
     let fixed_point = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let t0 = std::time::Instant::now();

@@ -121,11 +121,19 @@ pub struct SweepArgs {
 /// The 4-DOF mesh's default node cap (see the README for why it is needed).
 pub const MAX_NODES: usize = 30_000;
 
+/// The figures and the JSON the sweep writes to its folder.
+const SWEEP_FILES: [&str; 3] = [
+    "fig5-feasibility.png",
+    "fig10-feasible-set.png",
+    "sweep.json",
+];
+
 /// `four-dof nominal-sample`.
 fn nominal_sample(args: NominalSampleArgs) -> Result<(), MeshToolError> {
     use canid_mesh_tables::four_dof::sample::{sample_nominal, SampleBox};
     use canid_mesh_tables::four_dof::section::StepMap;
     let NominalSampleArgs { out, samples, seed } = args;
+    super::check_output_file(&out)?;
     let start = std::time::Instant::now();
     let sample = sample_nominal(&StepMap::paper(), &SampleBox::default(), samples, seed, 40);
     canid_host_sim::say!(
@@ -170,6 +178,7 @@ fn controllers(args: ControllersArgs) -> Result<(), MeshToolError> {
         fixed_point_update,
         continuation_cm,
     } = args;
+    super::check_output_file(&out)?;
     let settings = StudySettings {
         warm_start: if from_nominal {
             WarmStart::Nominal
@@ -212,6 +221,7 @@ fn mesh(args: MeshArgs) -> Result<(), MeshToolError> {
         controllers,
         out,
     } = args;
+    super::check_output_file(&out)?;
     let map = FourDofMap::from_file(&controllers)?;
     let start = std::time::Instant::now();
     let bar = super::progress_bar(0, "steps")?;
@@ -320,6 +330,7 @@ fn sweep(args: SweepArgs) -> Result<(), MeshToolError> {
     };
     use canid_mesh_tables::sweep::guaranteed_width;
     use plotters::style::RGBColor;
+    super::check_output_dir(&args.out, &SWEEP_FILES)?;
     let eight = eight_dof_line(&args.eight_dof_sweep)?;
     let map = FourDofMap::from_file(&args.controllers)?;
     let t0 = std::time::Instant::now();
@@ -391,7 +402,6 @@ fn sweep(args: SweepArgs) -> Result<(), MeshToolError> {
             l + WINDOW
         );
     }
-    super::create_dir_all(&args.out)?;
     feasibility_map(
         &args.out.join("fig5-feasibility.png"),
         "4-DOF: A* plans (eqs. 10-13) run open loop",

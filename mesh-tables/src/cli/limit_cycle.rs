@@ -31,6 +31,7 @@ pub fn run(args: LimitCycleArgs) -> Result<(), MeshToolError> {
         fd_step,
         tolerance,
     } = args;
+    super::check_output_file(&out)?;
     let model = Model::new(ModelParams::CANID);
     // Newton needs the map smooth well below its tolerance: the
     // reference integrator, far tighter than the closed-loop default.

@@ -85,6 +85,7 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
     } = args;
     let dthr = dthr.unwrap_or(default_dthr(controllers));
     let out = out.unwrap_or_else(|| default_table(controllers).into());
+    super::check_output_file(&out)?;
     let seed = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
     let firmware = match feedback_effort {
         Some(effort) => feedback_firmware(&seed, effort, FEEDBACK_LIMIT_DEG)?.0,

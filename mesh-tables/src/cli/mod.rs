@@ -1,5 +1,5 @@
 //! The commands of `canid-mesh-tables`, one module each, and what they
-//! share: writing results, progress bars, the apex feedback.
+//! share: writing results, checking outputs before the work, progress bars.
 
 pub mod arguments;
 pub mod basin;
@@ -38,6 +38,45 @@ pub fn write(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), MeshToolError> 
         path: path.into(),
         source,
     })
+}
+
+/// Checks, before a long computation, that `out` can be written: makes its
+/// folder, then opens the file for writing without changing it (a file
+/// that was not there is created and removed again), so that a command
+/// given an output it cannot write fails at once, not after the work.
+pub fn check_output_file(out: &Path) -> Result<(), MeshToolError> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        create_dir_all(dir)?;
+    }
+    let error = |source| MeshToolError::Write {
+        path: out.into(),
+        source,
+    };
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(out)
+    {
+        Ok(file) => {
+            drop(file);
+            std::fs::remove_file(out).map_err(error)
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => std::fs::OpenOptions::new()
+            .write(true)
+            .open(out)
+            .map(drop)
+            .map_err(error),
+        Err(e) => Err(error(e)),
+    }
+}
+
+/// [`check_output_file`] for the files `names` in the output folder `dir`,
+/// which it makes.
+pub fn check_output_dir(dir: &Path, names: &[&str]) -> Result<(), MeshToolError> {
+    create_dir_all(dir)?;
+    names
+        .iter()
+        .try_for_each(|name| check_output_file(&dir.join(name)))
 }
 
 /// A progress bar on stderr of `len` steps, `unit` after the count (no
@@ -98,4 +137,28 @@ pub fn feedback_firmware(
 /// A set's controllers by name, space separated (`u1 rl+5 ...`).
 pub fn controller_names(set: ControllerSet) -> String {
     set.ids().map(|u| u.name()).collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checking_an_output_leaves_no_file_and_keeps_an_existing_one() {
+        let dir = std::env::temp_dir().join(format!("canid-check-output-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let new = dir.join("a/b/new.json");
+        check_output_file(&new).expect("writable");
+        assert!(new.parent().is_some_and(Path::is_dir), "its folder made");
+        assert!(!new.exists(), "no file left behind");
+        let old = dir.join("old.json");
+        std::fs::write(&old, b"kept").expect("written");
+        check_output_file(&old).expect("writable");
+        assert_eq!(std::fs::read(&old).expect("read"), b"kept");
+        check_output_dir(&dir.join("c"), &["sweep.json"]).expect("writable");
+        assert!(dir.join("c").is_dir() && !dir.join("c/sweep.json").exists());
+        let e = check_output_file(&dir).expect_err("a folder is not a file");
+        assert!(e.to_string().contains(&dir.display().to_string()), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

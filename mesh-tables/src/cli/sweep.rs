@@ -83,6 +83,14 @@ pub struct SweepArgs {
 /// 0.375 m beyond.
 pub const PAPER_GUARANTEED_WIDTH: [(f64, f64); 3] = [(0.0, 0.04), (0.5, 0.375), (2.8, 0.375)];
 
+/// The figures and the JSON a grid sweep writes to its folder.
+const GRID_FILES: [&str; 4] = [
+    "fig9-open-loop.png",
+    "fig9-replan.png",
+    "fig10-guaranteed-width.png",
+    "sweep.json",
+];
+
 #[derive(serde::Serialize)]
 struct SweepSummary {
     /// "risk-aware" or "paper".
@@ -158,6 +166,10 @@ fn sweep(
     let paper_planner = planner.policy.config == canid_firmware::PlannerConfig::paper();
     use canid_mesh_tables::figures::{feasibility_map, guaranteed_width_plot};
     use canid_mesh_tables::sweep::{grid, guaranteed_width, run_sweep_with_progress};
+    match off_grid {
+        Some(_) => super::check_output_dir(&out, &["offgrid.json"])?,
+        None => super::check_output_dir(&out, &GRID_FILES)?,
+    }
     let table = canid_host_sim::files::load_table(&mesh)?;
     let controllers = table.controller_set().name();
     let start = canid_host_sim::cycles::load_fixed_point(&limit_cycles, "u1")?;
@@ -194,7 +206,6 @@ fn sweep(
         guaranteed_width_open_loop: guaranteed_width(&results, |c| ok(&c.open_loop)),
         guaranteed_width_replan: guaranteed_width(&results, |c| ok(&c.replan)),
     };
-    super::create_dir_all(&out)?;
     canid_host_sim::say!(
         "{} planner, {controllers} controllers ({}): {} table nodes",
         summary.planner,
