@@ -82,15 +82,15 @@ impl SequenceRule {
 /// them ([`PlannerConfig::forbidden_sequences`]). The table cannot see
 /// these falls: its transitions are one step long, each from its node's
 /// cell, and the fall comes a step or more after the sequence's last. The
-/// sweeps' falls show them from other starts too: on the committed
-/// table, four of the five off-grid cases replanning lost ran `rl-5, rl-5,
-/// fl+10, fl+10` and the front body reached the ground in the next step
-/// (`fl+10` from the apex before falls in a fresh apex map too, and the
-/// table's `fl+10` from that node failed from none of its samples).
-/// [`FL5_AFTER_FL10`] stays: with this list alone, replanning fell after
-/// the gap 24, 23, 23, 0 and 24 times on the five tables of the README's
-/// issue 8 study (`fl+10, f-2, rl+5, fl-5`, which does not fall from the
-/// limit cycle, among them).
+/// sweeps' falls show them from other starts too: off-grid cases that
+/// replanning lost ran `rl-5, rl-5, fl+10, fl+10` and the front body
+/// reached the ground in the next step (`fl+10` from the apex before falls
+/// in a fresh apex map too, and the table's `fl+10` from that node failed
+/// from none of its samples). [`FL5_AFTER_FL10`] stays: with this list
+/// alone, replanning fell after the gap again on most tables of the window
+/// study (`fl+10, f-2, rl+5, fl-5`, which does not fall from the limit
+/// cycle, among them). The figures: docs/planner.md, "The basin study's
+/// falling sequences".
 ///
 /// [`PlannerConfig::forbidden_sequences`]: crate::planner::PlannerConfig::forbidden_sequences
 pub const BASIN_FALLS: &[&[u8]] = &[

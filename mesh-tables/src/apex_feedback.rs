@@ -1,5 +1,5 @@
-//! The step-to-step feedback's gain, designed offline (the gap-crossing
-//! issue's item 1): a discrete LQR on the apex map's finite-difference
+//! The step-to-step feedback's gain, designed offline (beyond the paper;
+//! docs/basin.md, "The apex feedback"): a discrete LQR on the apex map's finite-difference
 //! Jacobians at the u1 fixed point x*,
 //! `x_{k+1} - x* = A (x_k - x*) + B du_k`, `du = K (x - x*)` with
 //! `K = -(R + B^T P B)^-1 B^T P A` and P the Riccati equation's fixed point.

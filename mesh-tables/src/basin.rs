@@ -1,4 +1,4 @@
-//! The primary gait's basin (the gap-crossing issue's item 1 asks for it):
+//! The primary gait's basin (beyond the paper; results in docs/basin.md):
 //! which perturbed apex states, and which maneuver sequences from the u1
 //! fixed point, the primary controller carries through 20 more steps, and
 //! how many of those end back near the fixed point.
@@ -33,9 +33,9 @@ pub struct Direction {
     pub apply: fn(&mut ApexState, f64),
 }
 
-/// The five: forward speed, height, body pitch, pitch rate and the
-/// spine. Pitch turns both body halves (the legs' absolute angles kept, as
-/// the swing control holds them); the spine bends them apart. A start
+/// The five directions: forward speed, height, body pitch, pitch rate and
+/// the spine. Pitch turns both body halves (the legs' absolute angles kept,
+/// as the swing control holds them); the spine bends them apart. A start
 /// that puts a toe below the ground (the u1 apex has the front toe 2.8 cm
 /// above it) is no start: it is reported and left out of the counts.
 pub const DIRECTIONS: [Direction; 5] = [

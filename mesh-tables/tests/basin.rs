@@ -60,8 +60,8 @@ fn u1_carries_every_perturbation_and_every_pair_but_fl10_then_fl5_back() {
     // Under the LQR feedback the designed closed loop is stable (what LQR
     // guarantees on the model it is designed on; whether its slowest mode
     // is faster than the open loop's depends on the rough finite-difference
-    // Jacobians through the quantized map: 0.696 -> 0.472 at the previous
-    // solver's fixed point, 0.453 -> 0.489 at this one's, README), more
+    // Jacobians through the quantized map, and has gone either way with a
+    // change of the fixed point: docs/basin.md, "The apex feedback"), more
     // of the pairs end within d_thr of the fixed point, and the same pair
     // falls.
     let law = design(&fixed_point, &design_sigma(&fixed_point), 1.0, 5.0).expect("designs");

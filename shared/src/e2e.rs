@@ -1,7 +1,7 @@
 //! End-to-end protection for CAN frames, after AUTOSAR E2E profile 1: a
 //! CRC-8 (SAE J1850, polynomial 0x1D) over a per-message data id and the
 //! payload, and a 4-bit rolling counter. The building block of the wire
-//! protocol (issue 3); no message layout lives here, and the counter is
+//! protocol (docs/can-protocol.md); no message layout lives here, and the counter is
 //! read with the message's period in [`crate::protocol::stream`].
 //!
 //! Frame layout: byte 0 is the CRC; the low nibble of byte 1 is the counter

@@ -16,7 +16,7 @@ fn u1_bounds_on_its_limit_cycle_for_twenty_steps() {
     let end = last.expect("steps").end;
     // Back on the section near the start (x1 aside): the committed fixed
     // point (found with the reference integrator) is a fixed point of the
-    // fast closed loop too: each component within 0.5% (the old bound) or
+    // fast closed loop too: each component within 0.5% (relative) or
     // within 10 quanta of the fixed-point CAN signals, whichever is wider
     // (the rear leg is mid-swing at the apex, so its rate is the most
     // sensitive: it comes back within 7 quanta of 12 mrad/s).

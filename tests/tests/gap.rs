@@ -134,8 +134,8 @@ const STEPS: usize = 48;
 
 #[test]
 fn crosses_a_0_4_m_gap_and_returns_to_bounding() {
-    // The README's example, 1.2 m ahead, which the sweep reports crossed in
-    // both modes.
+    // The example of README.md and docs/running.md, 1.2 m ahead, which the
+    // sweep reports crossed in both modes.
     for (mode, x_near) in [(PlanMode::Replan, 1.2), (PlanMode::OpenLoop, 1.2)] {
         let (_, dvx) = cross(mode, x_near, 0.4);
         // Back near the limit cycle's hip speed at the apex.
@@ -180,7 +180,8 @@ fn replanning_checks_for_a_goal_once_after_a_plan_that_ends_at_one() {
 
 #[test]
 fn replanning_runs_on_its_plan_in_hand_when_no_search_finds_one() {
-    // 0.75 m / 0.55 m (README): after rl-5 and fl+10, no search from the
+    // 0.75 m / 0.55 m (docs/planner.md, "Replanning keeps its plan where a
+    // new search knows no more"): after rl-5 and fl+10, no search from the
     // measured state finds a plan. The plan in hand (fl+10 once more)
     // crosses; the paper's rule, u1, puts the front toe in the gap.
     let gaps = [(0.75, 0.55)];
@@ -284,10 +285,11 @@ fn a_second_gap_a_step_or_two_behind_the_first_is_planned_for_with_it() {
     // while the terrain sensor reported the next gap only: the second was
     // seen once the rear hip had passed the first, too late. With
     // TerrainBeyond (protocol version 3) one plan crosses both. (The
-    // second such case, 1.434 m / 0.095 m then 2.17 m / 0.242 m, is
-    // crossed with the previous solver's committed table only: with this
-    // table and four others of the README's variance study its plan,
-    // rl-5, rl-5, fl+10, fl+10, rl+5, puts the front body on the ground
+    // second such case, 1.434 m / 0.095 m then 2.17 m / 0.242 m, crossed
+    // on the Cholesky solver's table (2758 nodes) only: when the `L D L^T`
+    // solver came in, on its committed table and four others of its family
+    // (docs/sweep.md, "How much the figures depend on the table"), the
+    // plan rl-5, rl-5, fl+10, fl+10, rl+5 put the front body on the ground
     // past the first gap, a draw of the table, not of the sensor.)
     for gaps in [[(0.66, 0.122), (1.803, 0.204)]] {
         for mode in [PlanMode::Replan, PlanMode::OpenLoop] {

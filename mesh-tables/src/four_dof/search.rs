@@ -319,11 +319,11 @@ pub struct SearchResult {
     pub target_m: f64,
     /// The controller found.
     pub u: Parameters,
-    /// The state x(i) of the last round.
+    /// The state x(i) of the final round.
     pub state: Section,
     /// Every round.
     pub rounds: Vec<OuterRound>,
-    /// The last round's C was below the threshold.
+    /// The final round's C was below the threshold.
     pub converged: bool,
     /// Why it ended without converging, if it did.
     pub failure: Option<String>,
