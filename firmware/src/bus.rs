@@ -235,8 +235,8 @@ impl<P: ApexPlanner> FirmwareNode<P> {
     /// the front hip when the sensor read it (when it sent the frame): up
     /// to 4 cm behind at 2 m/s. Each terrain frame's distance is advanced
     /// to `now_us` by the estimated forward hip velocity times that
-    /// frame's age. Measured on the gap sweep with replanning: 546 of 798
-    /// crossed against 531 without.
+    /// frame's age. What it changed in the gap sweep: docs/planner.md,
+    /// "Terrain distances aged by the hip velocity".
     pub fn sample(&self, now_us: u64) -> Result<SensorFrame, MessageKind> {
         let fresh = |kind| self.inbox.fresh(kind, now_us).ok_or(kind);
         let mut s = SensorFrame::default();

@@ -1,20 +1,22 @@
 //! How much search memory each build gives the planner.
 //!
 //! [`Planner`](crate::Planner) and [`Navigator`] hold their A* memory
-//! inline, sized by a const generic (`N` search nodes, a power of two, about
-//! 56 bytes each). The build chooses `N`: a host keeps a large search, a
-//! board sizes its planner to fit its RAM next to the inbox and the stacks.
+//! inline, sized by a const generic (`N` search nodes, a power of two, a
+//! few tens of bytes each). The build chooses `N`: a host keeps a large
+//! search, a board sizes its planner to fit its RAM next to the inbox and
+//! the stacks.
 
 use crate::navigator::{ApexObservation, ApexPlanner, Navigator};
 use crate::schedule::ControllerSchedule;
 
 /// Search nodes of the host firmware (the simulator, the firmware host
-/// process, the sweep by default): about 0.9 MB.
+/// process, the sweep by default): under 1 MB.
 pub const HOST_PLANNER_NODES: usize = 16384;
 
 /// Search nodes of the board firmware (`canid-board`, the emulated-target
-/// replay): the largest power of two whose planner (about 112 KiB) leaves
-/// room for the rest of the firmware and the stacks in 128 KiB of RAM.
+/// replay): the largest power of two whose planner (most of the board's
+/// RAM statics: docs/board.md) leaves room for the rest of the firmware and
+/// the stacks in 128 KiB of RAM.
 pub const BOARD_PLANNER_NODES: usize = 2048;
 
 /// The capacities a host can choose at run time (`--planner-nodes`).

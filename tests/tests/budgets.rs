@@ -1,12 +1,12 @@
-//! Memory budgets from the linked binaries (issue 11, item 1): the board
-//! firmware (`canid-board`, STM32F407VG) and the emulated one
+//! Memory budgets from the linked binaries: the board firmware
+//! (`canid-board`, STM32F407VG) and the emulated one
 //! (`canid-firmware-replay`) are built for thumbv7em-none-eabihf and their
 //! ELF section headers read: flash (code, read-only data with the mesh
 //! table, the initial values of `.data`) at most 1 MiB; RAM (`.data`,
 //! `.bss`, `.uninit`: the planner pool, the inbox, every static) plus the
-//! stack at most 128 KiB. The stack is the reserve below, which the
-//! emulated replay's measured high-water mark (tests/emulated.rs) must fit.
-//! Prints the size report (`-- --nocapture`).
+//! stack at most 128 KiB. The stack is the reserve below; the emulated
+//! replay measures its stack's high-water mark (tests/emulated.rs). Prints
+//! the size report (`-- --nocapture`); the figures are in docs/board.md.
 
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic, clippy::unwrap_used)]
@@ -16,8 +16,9 @@ use std::process::Command;
 
 const FLASH_BUDGET: u64 = 1024 * 1024;
 const RAM_BUDGET: u64 = 128 * 1024;
-/// The stack kept free of statics: the emulated replay used 10.8 KiB, of
-/// which 6 KiB are its own line and output buffers.
+/// The stack kept free of statics. The emulated replay's measured
+/// high-water mark (docs/board.md) includes 6 KiB of its own line and
+/// output buffers, which the board does not have.
 const STACK_RESERVE: u64 = 8 * 1024;
 
 fn workspace() -> PathBuf {

@@ -1,5 +1,5 @@
-//! The firmware on an emulated Cortex-M4 (issue 11, item 3): a `bound` log
-//! with two gaps ahead (so that the firmware plans) is replayed by
+//! The firmware on an emulated Cortex-M4: a `bound` log with two gaps
+//! ahead (so that the firmware plans) is replayed by
 //! `canid-firmware-replay` under `qemu-system-arm -machine netduinoplus2`
 //! (the STM32F405, 168 MHz, 1 MiB flash, 128 KiB RAM) through the same
 //! `FirmwareNode` and the board's planner. Its frames must be the log's,
@@ -295,8 +295,8 @@ fn the_emulated_firmware_replays_a_gap_log_bit_for_bit_within_its_time() {
     );
     println!("  {ram}");
     // A regression bound, not the goal: the goal of 5% of the period is not
-    // met (p50 8.1%, max 10.9%: libm's sinf/cosf compute in f64, which the
-    // M4F emulates in software; see the README). The longest planning is
+    // met (libm's sinf/cosf compute in f64, which the M4F emulates in
+    // software; the figures are in docs/board.md). The longest planning is
     // under a fifth of a step (0.25 s).
     assert!(tick_max < 0.15 * PERIOD_INSTRUCTIONS, "tick max {tick_max}");
     assert!(
