@@ -3,9 +3,10 @@
 //!
 //! A plan for the next gap alone ends as soon as the rear hip is past its
 //! far edge, wherever that leaves the robot for a gap that follows a step
-//! or two later. Measured on the off-grid set's two-gap cases: 12 of 50
-//! fell, every one in the second gap, seen only once the rear hip had
-//! passed the first (one or two steps too late to set up for it).
+//! or two later. On the off-grid set's two-gap cases, about a quarter fell,
+//! every one in the second gap, seen only once the rear hip had passed the
+//! first (one or two steps too late to set up for it): docs/planner.md,
+//! "Two gaps, once per gap, aged terrain, planning from 2.2 m".
 
 /// Most gaps one plan crosses.
 pub const MAX_GAPS: usize = 2;

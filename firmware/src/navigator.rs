@@ -297,21 +297,22 @@ pub struct Found {
     pub first_gap_only: bool,
 }
 
-/// [`NavigatorPolicy::plan_within`] of the default policy, m. Chosen on
-/// the gap sweep's grid from 1.8, 2.0, 2.2, 2.4 and 2.6 m: small gaps
-/// crossed (of 282, open loop / replanning) 282/282 for 1.8-2.2,
-/// 279/282 for 2.4, 279/281 for 2.6; all 798: 581/566 at 2.2, the most.
-/// The off-grid set played no part in the choice.
+/// [`NavigatorPolicy::plan_within`] of the default policy, m. The mesh
+/// predicts u1's steps best, and every planned maneuver step adds its
+/// cell's error, so a plan made from farther out chains more mispredicted
+/// steps. Chosen on the gap sweep's grid from 1.8, 2.0, 2.2, 2.4 and
+/// 2.6 m: the most cases crossed, every small gap crossed in both modes;
+/// the off-grid set played no part in the choice. The figures:
+/// docs/planner.md, "Planning from 2.2 m".
 pub const PLAN_WITHIN: f32 = 2.2;
 
 /// [`NavigatorPolicy::replan_radius`] of the default policy, in d_thr.
-/// Chosen over the five extended tables of the README's variance study
-/// from 0.5, 0.75 and 1.0 (replanning, the grid's small gaps crossed of
-/// 1410: 1410, 1410, 1408; guaranteed width from 0.5 m 0.45 m on 5, 4
-/// and 4 tables; off-grid of 1000: 968, 980, 980; falls after the gap 10,
-/// 5, 4; all 3990 crossed: 3481, 3447, 3448); without it 1407, on none
-/// (0.20-0.40 m), 980, 4 and 3470: the radius gives up wide gaps for the
-/// small ones.
+/// Beyond it the table knows little of a node's steps, and a new search
+/// from there chains mispredicted maneuvers. Chosen from 0.5, 0.75 and 1.0
+/// over the Cholesky solver's five extended tables (the grid's small gaps
+/// and guaranteed width, the off-grid set as a check): the radius gives up
+/// some wide gaps for the small ones. The figures: docs/planner.md,
+/// "Replanning keeps its plan where a new search knows no more".
 pub const REPLAN_RADIUS: f32 = 0.75;
 
 impl Default for NavigatorPolicy {
@@ -323,29 +324,27 @@ impl Default for NavigatorPolicy {
     /// ends at a verified goal) and steer back to a goal once it has run
     /// out.
     ///
-    /// Why the modes differ, measured over five tables made by the same
-    /// code from u1's fixed point moved far below a bus quantum (the README's
-    /// table-variance study), falls after the gap on the grid, per table:
-    /// replanning that steers back by searching again at every apex fell in
-    /// 0, 22, 30, 25 and 33 cases (its searches chain maneuvers predicted
-    /// from nodes up to d_thr away: fl-5 from 0.5 d_thr off its node falls
-    /// where u1 bounds on); finishing the last plan, in 0, 0, 2, 0 and 2;
-    /// dropping it for u1 at once, in 4, 0, 5, 2 and 4. Open loop fell in 1
-    /// on every table steering back, and in 4-6 running u1 after its plan.
+    /// Why the modes differ, measured over tables made by the same code
+    /// from u1's fixed point moved far below a bus quantum: replanning that
+    /// steers back by searching again at every apex fell after the gap far
+    /// more often than finishing the last plan or dropping it for u1 at
+    /// once (its searches chain maneuvers predicted from nodes up to d_thr
+    /// away: fl-5 from 0.5 d_thr off its node falls where u1 bounds on);
+    /// open loop fell less steering back than running u1 after its plan.
+    /// The figures: docs/planner.md, "Replanning searches no more once the
+    /// gap is behind".
     ///
     /// Why replanning steers back once its plan has run out, like open
     /// loop: the plan's last step is predicted to end at a verified goal,
-    /// and need not (1.1 m / 0.45 m on the committed table: rl-5 from 0.50
-    /// d_thr off its node ended 0.99 d_thr off a node that is no goal, 3.1
-    /// d_thr from the limit cycle at 1.5 m/s, and u1 from there pitched
-    /// the rear body past 60 deg eleven steps later; u1 from that apex
-    /// alone falls in a fresh apex map too, in its 20th step). Measured over the committed
-    /// table and four tables a bus quantum or two apart in seed (README),
-    /// with the sequence rule's window of three steps, replanning's falls
-    /// after the gap went from 1, 1, 2, 5 and 4 to none, its guaranteed
-    /// width from 0.5 m to 0.45 m on each, and 3418 -> 3431 of 3990
-    /// crossed; with the window of two, the same rule chose fl-5 three
-    /// steps after fl+10 and fell 31 times on the committed table alone.
+    /// and need not (at 1.1 m / 0.45 m it ended off the mesh, far from the
+    /// limit cycle, at a node that is no goal, and u1 from there pitched
+    /// the rear body past 60 deg eleven steps later: tests/tests/gap.rs).
+    /// With the sequence rule's window of three steps, that rule took
+    /// replanning's falls after the gap to none on the window study's five
+    /// tables; with the window of two it chose fl-5 three steps after
+    /// fl+10 and fell more often than without it. The figures:
+    /// docs/planner.md, "The sequence rule: no fl-5 within three steps
+    /// after fl+10".
     fn default() -> Self {
         NavigatorPolicy {
             config: PlannerConfig::default(),

@@ -22,8 +22,8 @@
 //! * the step cost adds `hip_spread_weight` times the transition's
 //!   hip-advance spread: a step whose end apex moves over its cell moves
 //!   every later foothold with it, which no single step's foothold
-//!   interval shows (measured: plans through steps with 0.2 m hip spreads
-//!   were the far gaps' falls);
+//!   interval shows (plans through steps with wide hip spreads were the
+//!   far gaps' falls: docs/planner.md, "The hip-spread cost");
 //! * the goal is a node verified offline to keep bounding under u1 from
 //!   every start of its cell ([`canid_shared::mesh_table::NODE_GOAL`]);
 //! * a [`GapTask`] may hold the gap after the next one as well: footholds
@@ -36,10 +36,10 @@
 //! first closed by a path with the rule's `after` among its last steps stays closed to a
 //! later path that would allow its `then`, so a search may miss a plan
 //! ([`NoPlan::Infeasible`]) or return a costlier one. Keying CLOSED by the
-//! rule's state too would be exact, and enlarges the search (measured in
-//! review on the committed table, with the rule's window at two steps: 6
-//! more plans found, and 27 more searches out of memory at 16384 nodes, 70
-//! at the board's 2048; a window of three has more states to key).
+//! rule's state too would be exact, and enlarges the search: measured with
+//! the rule's window at two steps, it found a few more plans and ran out
+//! of search memory in many more searches, more so at the board's 2048
+//! nodes (docs/planner.md, "A*"); a window of three has more states to key.
 //!
 //! The search runs over any [`PlanGraph`]: the firmware's mesh table and
 //! the offline 4-DOF mesh. [`CostTerms`] picks the cost: eqs. (29-30) of
@@ -130,11 +130,12 @@ pub struct PlannerConfig {
 
 /// The risk-aware planner's extra clearance around every foothold, m.
 ///
-/// Why 2 cm: with `fl+10` in the table, replanning at 1 cm lands a rear toe
-/// in the gap from x_near 1.9-2.05 m (a step its cell mispredicts by more
-/// than a centimetre); chosen on the sweep's grid from 1, 1.5, 2, 2.5 and
-/// 3 cm (README). The paper's table crosses the same grid cases at 1 and 2
-/// cm.
+/// Why 2 cm: with `fl+10` in the table, replanning at 1 cm landed a rear
+/// toe in the gap (a step its cell mispredicts by more than a centimetre).
+/// Chosen on the sweep's grid from 1, 1.5, 2, 2.5 and 3 cm: the smallest
+/// with the widest guaranteed width; the paper's table crosses the same grid
+/// cases at 1 and 2 cm. The figures: docs/planner.md, "The foothold
+/// margin: 2 cm".
 pub const MARGIN: f32 = 0.02;
 
 impl Default for PlannerConfig {

@@ -1,7 +1,6 @@
 //! Floats as text, fast: Rust's `{}` (Display) layout of zmij's shortest
 //! round-trip digits, instead of core's Grisu with its Dragon fallback,
-//! which took three quarters of the trajectory writer's time (callgrind on
-//! `bound`).
+//! which took most of the trajectory writer's time (docs/performance.md).
 //!
 //! Display writes the shortest digit string that reads back as the same
 //! float (the one closest to it where several are as short), in plain

@@ -12,21 +12,16 @@
 //! [`GifWriter`] writes the coded frames in order: the bytes are the same
 //! for any number of parts.
 //!
-//! What it costs, from one run of `examples/gif_encoders.rs` (the main
-//! job's 151 frames, one thread, this 2-core machine under a load of ~2):
-//! drawing them with plotters 108.8 ms, indexing 61.6 ms, LZW by the gif
-//! crate (weezl) 164.2 ms for 492052 bytes; all of `write_animation` 278.6
-//! ms on one thread, 149.3 ms on two. plotters' own GIF backend
-//! (`BitMapBackend::gif`: NeuQuant on every whole frame, one delay for
-//! all) took 2691.6 ms for drawing and coding and wrote 1379941 bytes; its
-//! delays cannot add up to 30 frames a second (ours are 3, 4 and 3 cs).
+//! plotters' own GIF backend (`BitMapBackend::gif`: NeuQuant on every
+//! whole frame, one delay for all) is many times slower and its files
+//! larger, and its delays cannot add up to 30 frames a second (ours are 3,
+//! 4 and 3 cs). What each costs, measured by `examples/gif_encoders.rs`:
+//! docs/performance.md.
 //!
-//! An own flat-table LZW coder (commit 82e5321, the same example, one run
-//! under a load of ~7) took 124.0 ms for 492038 bytes where weezl took
-//! 245.6 ms: twice as fast, but it saved only 122 ms of the 503 ms that
-//! drawing, indexing and coding took in that run (24%, about 60 ms of
-//! wall time on two threads), not worth a second LZW implementation to
-//! keep correct.
+//! An own flat-table LZW coder was twice as fast as the gif crate's
+//! (weezl), but saved only about a quarter of the time that drawing,
+//! indexing and coding take: not worth a second LZW implementation to keep
+//! correct (docs/performance.md, "Tried and not kept").
 
 use crate::SimError;
 use std::borrow::Cow;

@@ -144,7 +144,7 @@ impl TrigMemo {
     /// formulas, when every angle is within [`NEAR_ANGLE`] of the kept
     /// angles (the integrator's stages, a fraction of a step from its
     /// start), else `Trig::new(q)`; the kept one is not replaced. Within 2
-    /// ulp of `Trig::new(q)` (tested), at about 60% of its cost (perf).
+    /// ulp of `Trig::new(q)` (tested), and cheaper (docs/performance.md).
     pub fn near(&self, q: &[f64; DOF]) -> Trig {
         if let Some((last, trig)) = self.last.get() {
             let delta: [f64; 4] = core::array::from_fn(|i| q[i] - f64::from_bits(last[i]));

@@ -28,10 +28,10 @@ pub struct Tolerances {
 /// The step-size controllers' safety factor: a new step is this share of
 /// the one the error estimate asks for. Below 1 it also bounds every
 /// rejection's shrink: an error just over 1 asks for a step just under the
-/// last, so a factor of 1 would let rejections creep on (measured: a
-/// `bound` run with ROS34PW2's controller at 1.0 did not finish in ten
-/// minutes), where with this one each rejection cuts the step by a tenth
-/// at least and a run of them reaches `min_step` and fails.
+/// last, so a factor of 1 would let rejections creep on (a `bound` run
+/// with ROS34PW2's controller at 1.0 did not finish: docs/performance.md,
+/// "Tried and not kept"), where with this one each rejection cuts the step
+/// by a tenth at least and a run of them reaches `min_step` and fails.
 pub(crate) const SAFETY: f64 = 0.9;
 const _: () = assert!(
     SAFETY > 0.0 && SAFETY < 1.0,

@@ -7,9 +7,10 @@
 //! Why `fl+10`: a gap 0.35-0.40 m wide whose near edge is 0.5 m ahead of the
 //! front toe has no crossing sequence among the paper's seven, not in the mesh
 //! and not in exact simulation (every sequence of three maneuvers and then
-//! u1). With `fl+10` every gap up to 0.40 m from 0.5 to 0.9 m has one; adding
-//! `fl-10` and `rl+-10` as well changes that at 0.40 m nowhere (README). A
-//! table meshes one [`ControllerSet`]; the paper's seven stay selectable.
+//! u1). With `fl+10` such gaps have one; `fl-10` and `rl+-10` as well add no
+//! 0.40 m gap that `fl+10` does not cross (docs/planner.md, "Beyond the
+//! paper's controllers: fl+10"). A table meshes one [`ControllerSet`]; the
+//! paper's seven stay selectable.
 
 use crate::SharedError;
 use serde::{Deserialize, Serialize};

@@ -60,7 +60,7 @@ impl Drop for FirmwareProcess {
 
 /// Real-time runs slowed by `CANID_RT_TIME_SCALE` (default 1: 1 kHz of
 /// wall time); scripts/vm-test sets 0.05 because the emulated CPU simulates
-/// the robot at ~0.3x real time.
+/// the robot slower than real time (docs/performance.md).
 fn time_scale() -> String {
     std::env::var("CANID_RT_TIME_SCALE").unwrap_or_else(|_| "1".into())
 }

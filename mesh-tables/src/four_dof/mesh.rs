@@ -28,9 +28,9 @@ use std::path::Path;
 /// The paper's d_thr for the 4-DOF mesh (Sec. III-C).
 pub const PAPER_DISTANCE_THRESHOLD: f64 = 5e-3;
 /// Our d_thr: the finest of 0.5, 0.3, 0.2, 0.1 whose mesh closes within
-/// 30000 nodes (0.1 does not; at the paper's 5e-3 the mesh passed 20000
-/// nodes after 110304 steps, and the growth measured from 0.5 to 0.2, about
-/// d_thr^-2.6, puts it near 3e7: see the README).
+/// 30000 nodes (0.1 does not, nor the paper's 5e-3, which the growth from
+/// 0.5 to 0.2 puts at tens of millions of nodes: docs/four-dof.md, "The
+/// mesh").
 pub const DISTANCE_THRESHOLD: f64 = 0.2;
 /// The paper's node count (Sec. III-C).
 pub const PAPER_NODE_COUNT: usize = 1720;
