@@ -29,7 +29,7 @@ mod planning;
 #[cfg(not(target_os = "none"))]
 fn main() {
     eprintln!(
-        "canid-board runs on an STM32F407VG: cargo build -p canid-board --target thumbv7em-none-eabihf --release, then probe-rs (see README)"
+        "canid-board runs on an STM32F407VG: cargo build -p canid-board --target thumbv7em-none-eabihf --release, then probe-rs (see docs/board.md)"
     );
     std::process::exit(2);
 }

@@ -34,7 +34,7 @@ mod stack;
 #[cfg(not(target_os = "none"))]
 fn main() {
     eprintln!(
-        "canid-firmware-replay runs on the emulated Cortex-M4: cargo build -p canid-firmware-emulated --target thumbv7em-none-eabihf --release, then qemu-system-arm (see README)"
+        "canid-firmware-replay runs on the emulated Cortex-M4: cargo build -p canid-firmware-emulated --target thumbv7em-none-eabihf --release, then qemu-system-arm (see docs/board.md)"
     );
     std::process::exit(2);
 }

@@ -1,4 +1,5 @@
-//! Writes one frame of an animation as a PNG (the README's picture):
+//! Writes one frame of an animation as a PNG (the README's picture,
+//! docs/animation-frame.png):
 //!
 //!     cargo run --release -p canid-host-sim --example gif_frame -- GIF FRAME PNG
 

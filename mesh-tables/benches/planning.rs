@@ -22,8 +22,9 @@ fn planning(c: &mut Criterion) {
         return;
     };
     let mut planner: Box<Planner<16384>> = Box::new(Planner::new());
-    // A 0.4 m gap 1.2 m ahead of the front toe (the README's example): the
-    // front toe is about 0.6 m ahead of the rear hip at the apex.
+    // A 0.4 m gap 1.2 m ahead of the front toe (the example of README.md
+    // and docs/running.md): the front toe is about 0.6 m ahead of the rear
+    // hip at the apex.
     let gap = GapTask::new(1.8, 2.2);
     let config = PlannerConfig::default();
     c.bench_function("astar_gap_1.2m_0.4m", |b| {

@@ -12,7 +12,8 @@
 //! quanta), so the map is piecewise constant at that scale and `|P(x) - x|`
 //! has a floor of ~1e-3. Hence the Newton tolerance of 2e-3 and
 //! finite-difference steps of 1e-2 (relative, central), large against the
-//! quanta; the eigenvalues are correspondingly rough (see the README).
+//! quanta; the eigenvalues are correspondingly rough (docs/limit-cycles.md,
+//! "The quantization floor").
 //! Contact changes tick the firmware at once (see
 //! `canid_host_sim::closed_loop`), which keeps the map continuous above
 //! that scale.

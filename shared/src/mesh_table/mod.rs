@@ -66,7 +66,7 @@ pub const MAX_HEADER_LEN: usize = 256;
 /// The longest valid table of this format, bytes (65519 nodes of all eight
 /// controllers, about 10.4 MB): hosts read no more of a table file
 /// than this, so no valid table is refused and nothing else is read for
-/// ever. (A board's flash budget, 512 KiB, is smaller: see the README.)
+/// ever. (A board's table budget, 512 KiB, is smaller: docs/mesh.md.)
 pub const MAX_TABLE_BYTES: usize = 2
     + MAX_HEADER_LEN
     + (FAILED_BASE as usize - 1)
