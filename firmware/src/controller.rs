@@ -18,7 +18,7 @@ use canid_shared::{
 };
 
 /// What the firmware is built from: the model it controls, its gains, and
-/// the apex feedback of the controller set in use (none for the paper's).
+/// the apex feedback, if any (none by default).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FirmwareConfig {
     /// Model parameters (masses, springs, geometry).

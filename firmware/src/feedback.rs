@@ -2,15 +2,25 @@
 //! each step corrected from the measured apex state,
 //! `u = u_k + clamp(K (x - x*))`.
 //!
-//! The paper's primary controller u1 is stable on its own (|lambda| ~ 0.6
-//! to 0.7 per step), and its maneuvers are not: a sequence of maneuvers
-//! leaves the robot in states that u1 pulls back only slowly, so the mesh
-//! of reachable states spreads over many dimensions and its nominal
-//! transitions predict poorly. The feedback gain K comes from the
-//! finite-difference Jacobians of the apex map with respect to the state
-//! and to u at the u1 fixed point x* (a discrete LQR, computed offline by
-//! `canid-mesh-tables limit-cycle` and stored with the table); the
-//! maneuvers become offsets of u1 run under the same feedback.
+//! The paper's primary controller u1 is stable on its own (its largest
+//! |lambda| per step: docs/limit-cycles.md), and its maneuvers are not: a
+//! sequence of maneuvers leaves the robot in states that u1 pulls back only
+//! slowly, so the mesh of reachable states spreads over many dimensions and
+//! its nominal transitions predict poorly. The feedback gain K comes from
+//! the finite-difference Jacobians of the apex map with respect to the
+//! state and to u at the u1 fixed point x* (a discrete LQR, designed
+//! offline by `canid_mesh_tables::apex_feedback` from an effort weight);
+//! the maneuvers become offsets of u1 run under the same feedback.
+//!
+//! The mesh table does not hold the gain: `canid-mesh-tables basin
+//! --feedback`, `mesh --feedback-effort` and `sweep --feedback-effort` each
+//! design it again from the u1 fixed point of their `--limit-cycles` file
+//! and the weight given, so a table meshed under the feedback is swept
+//! with the same `--feedback-effort`. [`FirmwareConfig::feedback`] is
+//! `None` by default, and the board's firmware runs without it
+//! (docs/basin.md, "The apex feedback").
+//!
+//! [`FirmwareConfig::feedback`]: crate::FirmwareConfig::feedback
 
 use canid_shared::apex::APEX_DIM;
 use nalgebra::{SMatrix, SVector};

@@ -19,7 +19,7 @@
 //! * [`capacity`]: the planner's search memory on a host and on the board.
 //! * [`navigator`]: table-driven switching: nearest node, plan, queue, replan.
 //! * [`schedule`]: which controller runs in each step.
-//! * [`feedback`]: the step-to-step apex feedback of the stabilized controller set.
+//! * [`feedback`]: the step-to-step apex feedback (beyond the paper; off by default).
 //! * [`replay`]: a recorded bus log replayed through the node, compared frame by frame.
 //! * [`panel`]: the emergency-stop input and the status LED (embedded-hal pins).
 //! * [`bus`]: the firmware as a CAN node: checked frames in, watchdog, commands out.
