@@ -1,7 +1,7 @@
 //! The board's operator panel in the closed loop: an emergency-stop input
 //! pressed during given windows of simulated time, and a status LED whose
 //! levels are recorded, as embedded-hal pins for the firmware's
-//! [`Panel`](canid_firmware::panel::Panel).
+//! [`Panel`].
 
 use canid_firmware::panel::{EmergencyStop, Panel, StatusLed};
 use core::convert::Infallible;
