@@ -3,15 +3,17 @@
 //! message sent 1..=15 frames earlier is sent again, with its valid CRC and
 //! its old counter, in either direction, from 0, 100, 150 or 1000 ms, for
 //! 1 to 200 ms. A 15-frames-old frame carries a counter one ahead of the
-//! live one. Replay must never cause a fall: either the trajectory is the
-//! clean run's, bit for bit, or the safe state is entered and left and the
-//! robot bounds on. The firmware runs on the simulated clock with its
+//! live one. Every replayed frame is refused (each run's receiver refuses
+//! exactly the frames the fault added, and the runs that can replay do) and
+//! every run's trajectory is the clean run's, bit for bit (README, "Refused
+//! frames, caught"). The firmware runs on the simulated clock with its
 //! real-time watchdog timer, as in `faults.rs`.
 #![allow(clippy::expect_used, clippy::panic, clippy::unwrap_used)]
 
 use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::faults::{Direction, Fault};
 use canid_host_sim::ClosedLoop;
+use canid_shared::protocol::{LinkStats, MESSAGES};
 use canid_tests::{faulty_two_gap_closed_loop, faulty_u1_closed_loop};
 
 /// The closed loop with `fault` (or a fault that never acts): on flat
@@ -55,7 +57,26 @@ const MARGIN_S: f64 = 0.05;
 struct Matrix {
     runs: u32,
     unchanged: u32,
-    safe_and_back: u32,
+    /// Frames the fault added, over all runs.
+    injected: u32,
+    /// Runs in which the fault added a frame.
+    runs_injected: u32,
+}
+
+/// The frames `cl`'s fault added, from its link's report ("..., N added").
+fn injected(cl: &ClosedLoop) -> u32 {
+    let report = cl.link_report().expect("a faulty link reports");
+    let (before, _) = report.rsplit_once(" added").expect("an added count");
+    let (_, n) = before.rsplit_once(", ").expect("an added count");
+    n.parse().expect("a number")
+}
+
+/// What the receiver of `direction` refused in `cl`.
+fn refused(cl: &mut ClosedLoop, direction: Direction) -> LinkStats {
+    match direction {
+        Direction::ToFirmware => cl.firmware_node().unwrap().link_stats(),
+        Direction::ToDrivers => cl.drivers.link_stats(),
+    }
 }
 
 /// Every age, start and duration for `message` (None: every message), on
@@ -69,11 +90,23 @@ fn matrix_over(message: Option<&str>, direction: Direction, gaps: bool) -> Matri
     let mut m = Matrix {
         runs: 0,
         unchanged: 0,
-        safe_and_back: 0,
+        injected: 0,
+        runs_injected: 0,
     };
+    // The replayed message's period (every message: the 1 kHz ones'), ms.
+    let period_ms = message.map_or(1, |name| {
+        let spec = MESSAGES.iter().find(|s| s.name == name).unwrap();
+        u64::from(spec.transmission.period_us()) / 1000
+    });
     let horizon = (STARTS_MS[3] + DURATIONS_MS[3]) as f64 / 1e3 + MARGIN_S;
-    let (clean, fell) = run_until(&mut closed_loop("silence@0+0", direction, gaps), horizon);
+    let mut clean_loop = closed_loop("silence@0+0", direction, gaps);
+    let (clean, fell) = run_until(&mut clean_loop, horizon);
     assert!(!fell);
+    assert_eq!(
+        refused(&mut clean_loop, direction).rejected(),
+        0,
+        "the clean run"
+    );
     for age in 1..=15 {
         for start in STARTS_MS {
             for duration in DURATIONS_MS {
@@ -86,43 +119,42 @@ fn matrix_over(message: Option<&str>, direction: Direction, gaps: bool) -> Matri
                 let (ticks, fell) = run_until(&mut cl, until);
                 assert!(!fell, "{fault} {direction:?}: the robot fell");
                 m.runs += 1;
+                // Every frame the fault added was refused, and only those;
+                // none as a duplicate (an older frame has another counter).
+                let (added, stats) = (injected(&cl), refused(&mut cl, direction));
+                assert!(
+                    stats.rejected() == added && stats.repeated == 0,
+                    "{fault} {direction:?}: {added} frames replayed, refused {stats:?}"
+                );
+                // 200 ms from 1 s hold frames of every period (<= 100 ms),
+                // each with one `age` periods older before it.
+                if start == 1000 && duration == 200 && age * period_ms <= 900 {
+                    assert!(added > 0, "{fault} {direction:?}: nothing replayed");
+                }
+                m.injected += added;
+                m.runs_injected += u32::from(added > 0);
                 let reference: Vec<_> = clean.iter().filter(|t| t.time <= until).collect();
-                if ticks.len() == reference.len()
-                    && ticks.iter().zip(&reference).all(|(a, b)| a == *b)
-                {
-                    m.unchanged += 1;
-                    continue;
-                }
-                // Changed: only through the safe state, entered and left,
-                // and the robot bounds on for 8 more steps.
-                let safe: Vec<_> = ticks.iter().filter(|t| t.phase == 3).collect();
+                let safe = ticks.iter().any(|t| t.phase == 3);
                 assert!(
-                    !safe.is_empty(),
-                    "{fault} {direction:?}: the trajectory changed without the safe state"
+                    ticks.len() == reference.len()
+                        && ticks.iter().zip(&reference).all(|(a, b)| a == *b),
+                    "{fault} {direction:?}: the trajectory is not the clean run's ({} the safe state)",
+                    if safe { "through" } else { "without" }
                 );
-                let last = cl.trajectory.as_ref().unwrap().last().unwrap();
-                assert!(
-                    last.phase != 3,
-                    "{fault} {direction:?}: still safe at {}",
-                    last.time
-                );
-                for _ in 0..8 {
-                    assert!(
-                        cl.run_step().is_ok(),
-                        "{fault} {direction:?}: fell after the safe state"
-                    );
-                }
-                m.safe_and_back += 1;
+                m.unchanged += 1;
             }
         }
     }
     eprintln!(
-        "replay {} {direction:?}: {} runs, {} unchanged, {} through the safe state and back",
+        "replay {} {direction:?}: {} runs, {} unchanged, {} frames replayed in {} runs, all refused",
         message.unwrap_or("every message"),
         m.runs,
         m.unchanged,
-        m.safe_and_back
+        m.injected,
+        m.runs_injected
     );
+    assert_eq!((m.runs, m.unchanged), (240, 240));
+    assert!(m.runs_injected > 0 && m.injected > 0);
     m
 }
 
