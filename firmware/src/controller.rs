@@ -684,6 +684,138 @@ mod tests {
         assert_eq!(fw.status().apex_count, 1);
     }
 
+    /// Eq. (25)'s gains as the paper gives them: `(Kp, Kd) = (wn^2, 2 zeta
+    /// wn)`, zeta = 1 (SPEC section 3).
+    fn paper_pd(wn: f64) -> (f64, f64) {
+        (wn * wn, 2.0 * wn)
+    }
+
+    /// A flight sample (no contact) with these leg angles and rates.
+    fn swinging(rear: (f32, f32), front: (f32, f32)) -> SensorFrame {
+        SensorFrame {
+            rear_body_angle: 0.05,
+            front_body_angle: -0.03,
+            rear_body_rate: 0.4,
+            front_body_rate: -0.2,
+            rear_hip_joint: rear.0 - 0.05,
+            rear_hip_joint_rate: rear.1 - 0.4,
+            front_hip_joint: front.0 + 0.03,
+            front_hip_joint_rate: front.1 + 0.2,
+            ..flight_sample()
+        }
+    }
+
+    #[test]
+    fn each_swing_leg_gets_eq_26_with_the_papers_gains_towards_u1s_angles() {
+        let p = ModelParams::CANID;
+        let (kp, kd) = paper_pd(30.0 * core::f64::consts::PI);
+        // Eq. (26) in f64, the absolute leg angle and rate.
+        let eq26 = |m_leg: f64, d: f64, m_toe: f64, r: f32, th: f32, rate: f32, target: f64| {
+            (m_leg * d * d + m_toe * f64::from(r) * f64::from(r))
+                * (-kp * (f64::from(th) - target) - kd * f64::from(rate))
+        };
+        let (rear_target, front_target) = ((-59.5f64).to_radians(), (-66.5f64).to_radians());
+        let (rt, ft) = (rear_target as f32, front_target as f32);
+        for (rear, front) in [
+            // Behind the targets (clockwise of them), at rest.
+            ((rt - 0.1, 0.0), (ft - 0.05, 0.0)),
+            // Ahead of them, at rest.
+            ((rt + 0.1, 0.0), (ft + 0.05, 0.0)),
+            // On them, swinging forward (counter-clockwise).
+            ((rt, 2.0), (ft, 3.0)),
+            // Behind, swinging forward fast enough to overshoot.
+            ((rt - 0.02, 5.0), (ft - 0.01, 6.0)),
+        ] {
+            let mut fw = Firmware::new(&FirmwareConfig::default());
+            let s = swinging(rear, front);
+            let c = fw.tick(&s);
+            assert_eq!((c.rear_leg_target, c.front_leg_target), (rt, ft));
+            let want = [
+                eq26(
+                    p.m1,
+                    p.d1,
+                    p.m0,
+                    s.rear_leg_length,
+                    rear.0,
+                    rear.1,
+                    rear_target,
+                ),
+                eq26(
+                    p.m4,
+                    p.d4,
+                    p.m5,
+                    s.front_leg_length,
+                    front.0,
+                    front.1,
+                    front_target,
+                ),
+            ];
+            for (got, want) in [c.rear_hip_torque, c.front_hip_torque]
+                .into_iter()
+                .zip(want)
+            {
+                assert!(
+                    (f64::from(got) - want).abs() < 2e-3 * want.abs().max(0.1),
+                    "{rear:?} {front:?}: {c:?}, eq. (26) gives {want:?}"
+                );
+            }
+            // A leg behind its target and at rest is pulled towards it
+            // (counter-clockwise, +), one ahead back (-); one on its target
+            // is braked.
+            for (got, (angle, rate), target) in [
+                (c.rear_hip_torque, rear, rt),
+                (c.front_hip_torque, front, ft),
+            ] {
+                if rate == 0.0 {
+                    assert_eq!(got > 0.0, angle < target, "{rear:?} {front:?}: {c:?}");
+                } else if angle == target {
+                    assert!(got < 0.0, "{rear:?} {front:?}: {c:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_spine_gets_eq_24_with_the_papers_gains_and_settles_as_eq_25() {
+        let p = ModelParams::CANID;
+        let (kp, kd) = paper_pd(25.0);
+        // Eqs. (21)-(23).
+        let j_r = p.j2 + p.m2 * (p.r2 - p.d2) * (p.r2 - p.d2);
+        let j_f = p.j3 + p.m3 * (p.r3 - p.d3) * (p.r3 - p.d3);
+        let j_eff = j_r * j_f / (j_r + j_f);
+        for (th, w) in [(0.1f32, 0.0f32), (-0.05, 0.0), (0.0, 1.5), (0.08, -2.0)] {
+            let mut fw = Firmware::new(&FirmwareConfig::default());
+            let s = SensorFrame {
+                rear_body_angle: -0.02,
+                front_body_angle: -0.02 + th,
+                rear_body_rate: 0.3,
+                front_body_rate: 0.3 + w,
+                ..flight_sample()
+            };
+            let tau = f64::from(fw.tick(&s).spine_torque);
+            let (th, w) = (f64::from(th), f64::from(w));
+            // Eq. (24).
+            let want = p.k3 * th + p.c3 * w + j_eff * (-kp * th - kd * w);
+            assert!(
+                (tau - want).abs() < 1e-3 * want.abs().max(0.1),
+                "{th} {w}: {tau}, eq. (24) gives {want}"
+            );
+            // Eq. (20) under it is eq. (25): restoring and damping.
+            let acceleration = (-p.k3 * th - p.c3 * w + tau) / j_eff;
+            assert!(
+                (acceleration - (-kp * th - kd * w)).abs() < 1e-2 * (kp * th.abs() + kd * w.abs()),
+                "{th} {w}: {acceleration}"
+            );
+            // At rest, bent: it unbends; straight, bending: it brakes.
+            if w == 0.0 {
+                assert!(tau * th < 0.0, "{th}: {tau}");
+            }
+            if th == 0.0 {
+                assert!(tau * w < 0.0, "{w}: {tau}");
+            }
+        }
+    }
+
     #[test]
     fn torques_are_limited_to_the_actuator_range_and_counted() {
         let mut fw = Firmware::new(&FirmwareConfig::default());
