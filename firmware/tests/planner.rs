@@ -10,7 +10,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic)]
 
-use canid_firmware::planner::{Gap, GapTask, Goal, NoPlan, Planner, PlannerConfig};
+use canid_firmware::planner::{Gap, GapTask, Goal, NoPlan, Planner, PlannerConfig, MARGIN};
 use canid_shared::mesh_table::{
     encode, FailureCode, MeshTable, Successor, TableContents, Transition, STATE_DIM,
 };
@@ -261,11 +261,9 @@ fn the_risk_aware_planner_finds_the_same_optimum_as_an_independent_dijkstra() {
     });
 }
 
-#[test]
-fn worst_case_footholds_keep_their_margin_from_the_gap() {
-    // One node: a step whose nominal front foothold clears the gap's near
-    // edge by 2 cm, with a 3 cm spread: the paper's planner takes it, the
-    // risk-aware one refuses it.
+/// One node whose one step (u = 0) advances 0.5 m with its front toe
+/// down 0.5 m ahead, spread by `front_spread`; its other steps fail.
+fn one_step_mesh(front_spread: f32) -> Vec<u8> {
     let mut c = random_mesh(3, 1);
     for (u, t) in c.transitions.iter_mut().enumerate() {
         *t = Transition {
@@ -281,11 +279,19 @@ fn worst_case_footholds_keep_their_margin_from_the_gap() {
             front_last_foothold: None,
             failed_samples: if u == 0 { 0 } else { 4 },
             rear_spread: 0.0,
-            front_spread: 0.03,
+            front_spread,
             hip_spread: 0.0,
         };
     }
-    let bytes = encode(&c).expect("encodes");
+    encode(&c).expect("encodes")
+}
+
+#[test]
+fn worst_case_footholds_keep_their_margin_from_the_gap() {
+    // A step whose nominal front foothold clears the gap's near edge by
+    // 2 cm, with a 3 cm spread: the paper's planner takes it, the
+    // risk-aware one refuses it.
+    let bytes = one_step_mesh(0.03);
     let table = MeshTable::parse(&bytes).expect("parses");
     let gap = GapTask::new(0.52, 0.62);
     let mut planner: Box<Planner<1024>> = Box::new(Planner::new());
@@ -298,6 +304,50 @@ fn worst_case_footholds_keep_their_margin_from_the_gap() {
             .plan(&table, 0, &gap, &PlannerConfig::default())
             .err(),
         Some(NoPlan::Infeasible)
+    );
+
+    // With a 1 cm spread the spread alone leaves 1 cm; the 2 cm margin
+    // on top of it refuses the step.
+    let bytes = one_step_mesh(0.01);
+    let table = MeshTable::parse(&bytes).expect("parses");
+    let no_margin = PlannerConfig {
+        margin: 0.0,
+        ..PlannerConfig::default()
+    };
+    let spread_only = planner
+        .plan(&table, 0, &gap, &no_margin)
+        .expect("the spread alone clears the gap");
+    assert!((spread_only.min_clearance - 0.01).abs() < 1e-6);
+    assert_eq!(MARGIN, 0.02);
+    assert_eq!(
+        planner
+            .plan(&table, 0, &gap, &PlannerConfig::default())
+            .map(|p| p.min_clearance),
+        Err(NoPlan::Infeasible),
+        "the margin did not widen the foothold"
+    );
+    // 6 cm from the edge it clears, by 6 cm less the spread and the
+    // margin (and by 6 less the margin for the paper's planner with one).
+    let gap = GapTask::new(0.56, 0.66);
+    let risk_aware = planner
+        .plan(&table, 0, &gap, &PlannerConfig::default())
+        .expect("clears by 3 cm");
+    assert!(
+        (risk_aware.min_clearance - 0.03).abs() < 1e-6,
+        "{}",
+        risk_aware.min_clearance
+    );
+    let with_margin = PlannerConfig {
+        margin: MARGIN,
+        ..PlannerConfig::paper()
+    };
+    let paper = planner
+        .plan(&table, 0, &gap, &with_margin)
+        .expect("clears by 4 cm");
+    assert!(
+        (paper.min_clearance - 0.04).abs() < 1e-6,
+        "{}",
+        paper.min_clearance
     );
 }
 
