@@ -518,4 +518,61 @@ mod tests {
             assert!(x2 - (x + w) >= 0.6 - 1e-9 && x2 - (x + w) <= 1.5 + 1e-9);
         }
     }
+
+    /// A case at (`x_near`, `w_gap`) that `planned` (the test's success).
+    fn case(x_near: f64, w_gap: f64, planned: bool) -> SweepCase {
+        SweepCase {
+            x_near,
+            w_gap,
+            second_gap: None,
+            planned,
+            planned_by_fallback: false,
+            planned_first_gap_only: false,
+            plan_length: 0,
+            predicted_min_clearance_m: None,
+            no_plan_reason: None,
+            astar_s: 0.0,
+            astar_expanded: 0,
+            open_loop: None,
+            replan: None,
+        }
+    }
+
+    #[test]
+    fn the_guaranteed_width_is_the_widest_that_every_case_from_the_lookahead_crosses() {
+        // x_near 0, 0.5, 1, 1.5 m, w_gap 0.1-0.4 m, widest first (the
+        // function sorts), failing at (0, 0.1), (0.5, 0.3) and (1, 0.4).
+        let fails = [(0.0, 0.1), (0.5, 0.3), (1.0, 0.4)];
+        let mut cases = Vec::new();
+        for w in [0.4, 0.3, 0.2, 0.1] {
+            for x in [1.5, 0.0, 1.0, 0.5] {
+                cases.push(case(x, w, !fails.contains(&(x, w))));
+            }
+        }
+        // From 0 m the narrowest fails; from 0.5 m every case from 0.5 m
+        // on crosses up to 0.2 m, from 1 m up to 0.3 m, from 1.5 m all.
+        assert_eq!(
+            guaranteed_width(&cases, |c| c.planned),
+            vec![(0.0, 0.0), (0.5, 0.2), (1.0, 0.3), (1.5, 0.4)]
+        );
+        // Every case crosses: the widest from every lookahead; none: 0.
+        assert_eq!(
+            guaranteed_width(&cases, |_| true),
+            vec![(0.0, 0.4), (0.5, 0.4), (1.0, 0.4), (1.5, 0.4)]
+        );
+        assert!(guaranteed_width(&cases, |_| false)
+            .iter()
+            .all(|&(_, w)| w == 0.0));
+        // A width missing at one lookahead is guaranteed where every case
+        // up to it crossed.
+        let sparse = vec![
+            case(0.5, 0.1, true),
+            case(1.0, 0.2, true),
+            case(1.0, 0.3, false),
+        ];
+        assert_eq!(
+            guaranteed_width(&sparse, |c| c.planned),
+            vec![(0.5, 0.2), (1.0, 0.2)]
+        );
+    }
 }
