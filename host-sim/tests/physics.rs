@@ -105,14 +105,14 @@ fn energy_is_conserved_through_touchdowns_and_liftoffs() {
         sim.state.released_ground_energy > 0.0,
         "liftoffs released no ground energy"
     );
-    assert!(worst < 1e-6, "relative energy drift {worst:e}");
+    // Measured 2.59e-10 (README); the bound about ten times that.
+    assert!(worst < 3e-9, "relative energy drift {worst:e}");
 }
 
 #[test]
 fn the_linearly_implicit_integrator_conserves_energy_through_contacts_too() {
-    // ROS34PW2 (the fast path's method) on the passive drop: at 1e-9 it
-    // keeps the reference's bound; at the fast path's own tolerance the
-    // drift is reported.
+    // ROS34PW2 (the fast path's method) on the passive drop, at 1e-9 and
+    // at the fast path's own tolerance (what the default trades).
     let mut worst = [0.0; 2];
     for (k, relative) in [1e-9, 1e-4].into_iter().enumerate() {
         let model = Model::new(conservative_params());
@@ -131,7 +131,10 @@ fn the_linearly_implicit_integrator_conserves_energy_through_contacts_too() {
             worst[k]
         );
     }
-    assert!(worst[0] < 1e-6, "relative energy drift {:e}", worst[0]);
+    // Measured 5.62e-8 and 3.92e-3 (README); the bounds about ten times
+    // those.
+    assert!(worst[0] < 6e-7, "relative energy drift {:e}", worst[0]);
+    assert!(worst[1] < 4e-2, "relative energy drift {:e}", worst[1]);
 }
 
 #[test]
@@ -162,7 +165,8 @@ fn energy_balances_with_the_4_bar_retracting_and_extending_the_legs() {
         "the 4-bar never switched (work {:e} J)",
         sim.state.linkage_work
     );
-    assert!(worst < 1e-6, "relative energy drift {worst:e}");
+    // Measured 4.85e-9 (README); the bound about ten times that.
+    assert!(worst < 5e-8, "relative energy drift {worst:e}");
 }
 
 #[test]
@@ -190,7 +194,12 @@ fn horizontal_momentum_is_conserved_in_flight_with_internal_torques() {
         worst = worst.max((momentum(&sim.state.x) - p0).abs());
     }
     assert!(sim.state.legs.iter().all(|m| !m.in_contact()));
-    assert!(worst < 1e-9 * p0.abs(), "momentum drift {worst:e} of {p0}");
+    eprintln!(
+        "momentum in flight: worst relative drift {:.2e}",
+        worst / p0.abs()
+    );
+    // Measured 2.7e-13; the bound about ten times that.
+    assert!(worst < 3e-12 * p0.abs(), "momentum drift {worst:e} of {p0}");
 }
 
 /// Kinetic and potential energy as the Lagrangian sees them.
