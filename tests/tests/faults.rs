@@ -7,6 +7,7 @@
 //! The same faults over a real vcan interface are in `vcan.rs`.
 #![allow(clippy::expect_used, clippy::panic, clippy::unwrap_used)]
 
+use canid_host_sim::closed_loop::{LoggedFrame, TickSample};
 use canid_host_sim::faults::{Direction, Fault};
 use canid_shared::protocol::{Message, SAFE_STATE_PHASE};
 use canid_tests::faulty_u1_closed_loop;
@@ -22,11 +23,21 @@ struct Outcome {
     saturated_ticks: u32,
     stale_commands: u32,
     max_safe_latency_us: u32,
+    /// Frames the firmware accepted.
+    firmware_accepted: u32,
+    /// Every logged tick.
+    trajectory: Vec<TickSample>,
+    /// Every frame on the bus (the sensor frames as sent, before the
+    /// fault; the firmware's as it sent them).
+    bus_log: Vec<LoggedFrame>,
 }
 
 fn run(fault: &str, direction: Direction) -> Outcome {
     let fault = Fault::parse(fault, direction).unwrap();
-    let mut cl = faulty_u1_closed_loop(fault).unwrap().with_bus_log();
+    let mut cl = faulty_u1_closed_loop(fault)
+        .unwrap()
+        .with_bus_log()
+        .with_trajectory();
     let mut steps = 0;
     for _ in 0..10 {
         if cl.run_step().is_err() {
@@ -69,6 +80,9 @@ fn run(fault: &str, direction: Direction) -> Outcome {
         saturated_ticks,
         stale_commands,
         max_safe_latency_us,
+        firmware_accepted: l.accepted,
+        trajectory: cl.trajectory.take().unwrap(),
+        bus_log: cl.bus_log.take().unwrap(),
     }
 }
 
@@ -159,6 +173,23 @@ fn duplicates_and_unknown_ids_are_counted_and_change_nothing() {
         assert!(o.safe_at.is_empty(), "{fault}: safe state");
         assert_eq!(o.steps, 10);
         assert_eq!(clean.safe_at.len(), 0);
+        // Nothing changed: the firmware took the same frames and sent the
+        // same commands at the same times, and the run is the clean one.
+        assert!(
+            o.bus_log == clean.bus_log,
+            "{fault}: the bus log differs from the clean run's ({} frames against {})",
+            o.bus_log.len(),
+            clean.bus_log.len()
+        );
+        assert!(
+            o.trajectory == clean.trajectory,
+            "{fault}: the trajectory differs from the clean run's"
+        );
+        assert_eq!(clean.firmware_refused, 0);
+        assert_eq!(
+            o.firmware_accepted, clean.firmware_accepted,
+            "{fault}: frames accepted"
+        );
     }
 }
 
