@@ -388,4 +388,30 @@ mod tests {
         assert_eq!(link.stats.touched, u32::MAX);
         assert_eq!(link.stats.added, u32::MAX);
     }
+
+    #[test]
+    fn replay_n_sends_the_frame_n_periods_old_after_every_live_one() {
+        // Imu every 1 ms: from the third frame on, the one 3 ms older
+        // follows each live one; the first three have none that old.
+        let fault = Fault::parse("replay=3:Imu@0+100", Direction::ToFirmware).unwrap();
+        let mut link = FaultyLink::new(Mute, fault);
+        let frames: Vec<CanFrame> = (0..10u8)
+            .map(|k| Message::Imu(Imu::default()).encode(k))
+            .collect();
+        for (k, f) in frames.iter().enumerate() {
+            let out = link.distort(&[*f], k as u64 * 1000);
+            let want: Vec<CanFrame> = match k.checked_sub(3) {
+                Some(old) => vec![*f, frames[old]],
+                None => vec![*f],
+            };
+            assert_eq!(out, want, "frame {k}");
+        }
+        assert_eq!(
+            link.stats,
+            FaultStats {
+                touched: 10,
+                added: 7
+            }
+        );
+    }
 }
