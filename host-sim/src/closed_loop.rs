@@ -26,7 +26,7 @@ use canid_plant::simulation::{Advance, ContactEvent, Failure, SimConfig, Simulat
 use canid_plant::terrain::Terrain;
 use canid_shared::kinematics::Pose;
 use canid_shared::protocol::{CanFrame, CONTROL_PERIOD_US};
-use canid_shared::{CommandFrame, ControllerId, DOF};
+use canid_shared::{CommandFrame, ControllerId, SensorFrame, DOF};
 
 /// The control period, s (the bus's 1 kHz cycle).
 pub const CONTROL_PERIOD: f64 = CONTROL_PERIOD_US as f64 * 1e-6;
@@ -125,6 +125,18 @@ pub struct ClosedLoop {
     pub trajectory: Option<Vec<TickSample>>,
     /// Every frame on the bus, when logging is on.
     pub bus_log: Option<Vec<LoggedFrame>>,
+    /// Whether sample and command cross the CAN codec.
+    codec: Codec,
+}
+
+/// Whether the loop's sample and command cross the CAN codec.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Codec {
+    /// As on the robot: every value in the protocol's fixed point.
+    OnTheBus,
+    /// The in-process firmware ticked with the sample in f32 and its
+    /// command applied as computed (analysis only: [`apex_map_without_codec`]).
+    Bypassed,
 }
 
 impl std::fmt::Debug for ClosedLoop {
@@ -173,7 +185,21 @@ impl ClosedLoop {
             link_error: None,
             trajectory: None,
             bus_log: None,
+            codec: Codec::OnTheBus,
         }
+    }
+
+    /// The same loop with the firmware ticked directly, with the sample in
+    /// f32 and its command applied as computed: no CAN codec, so no fixed
+    /// point. The ticks run when they would on the bus (each sensor cycle,
+    /// and the contact events the leg sensors would send), but no frame is
+    /// made, logged or checked. For analysis only: the map the codec
+    /// quantizes, to tell its quantization from the dynamics'
+    /// non-smoothness (the stability estimate's cross-check). Needs the
+    /// firmware in this process: elsewhere every tick is a lost link.
+    pub fn without_codec(mut self) -> ClosedLoop {
+        self.codec = Codec::Bypassed;
+        self
     }
 
     /// The firmware, when it runs in this process.
@@ -239,6 +265,9 @@ impl ClosedLoop {
             }
             TickKind::ContactEvent
         };
+        if self.codec == Codec::Bypassed {
+            return self.tick_without_codec(&sample, periodic);
+        }
         self.answer.clear();
         if let Err(e) = self
             .link
@@ -277,6 +306,36 @@ impl ClosedLoop {
                 planner,
             });
         }
+        if periodic {
+            self.next_tick += 1;
+        }
+        Ok(())
+    }
+
+    /// A tick of [`ClosedLoop::without_codec`]: the firmware's command for
+    /// `sample`, applied as computed until the next tick.
+    fn tick_without_codec(&mut self, sample: &SensorFrame, periodic: bool) -> Result<(), Failure> {
+        let Some(node) = self.link.local_firmware() else {
+            return Err(Failure::LinkLost);
+        };
+        let command = node.firmware.tick(sample);
+        let status = node.firmware.status();
+        let actuation = Actuation {
+            rear_hip: f64::from(command.rear_hip_torque),
+            front_hip: f64::from(command.front_hip_torque),
+            spine: f64::from(command.spine_torque),
+            leg_targets: [
+                f64::from(command.rear_leg_target),
+                f64::from(command.front_leg_target),
+            ],
+        };
+        self.held = actuation;
+        self.applied = Some(Applied {
+            actuation,
+            command,
+            controller: status.controller,
+            phase: status.phase.code(),
+        });
         if periodic {
             self.next_tick += 1;
         }
@@ -390,6 +449,30 @@ pub fn apex_map(
         controller,
     );
     cl.run_step()
+}
+
+/// [`apex_map`] without the CAN codec ([`ClosedLoop::without_codec`]):
+/// the firmware's f32 sample and command, no fixed point. Analysis only.
+pub fn apex_map_without_codec(
+    model: &Model,
+    config: &SimConfig,
+    firmware: &FirmwareConfig,
+    controller: ControllerId,
+    start: &ApexState,
+) -> Result<StepRecord, Failure> {
+    if !start.is_finite() {
+        return Err(Failure::NonFinite);
+    }
+    ClosedLoop::new(
+        model.clone(),
+        Terrain::flat(),
+        *config,
+        firmware,
+        start,
+        controller,
+    )
+    .without_codec()
+    .run_step()
 }
 
 /// Horizontal COM velocity of a state (constant in flight), m/s.
