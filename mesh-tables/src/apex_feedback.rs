@@ -88,6 +88,7 @@ pub fn jacobians(fixed_point: &ApexState) -> Result<(StateMatrix, InputMatrix), 
             config,
             firmware,
             controller: ControllerId::PRIMARY,
+            through_codec: true,
         }
     }
     let x = fixed_point.to_vector();

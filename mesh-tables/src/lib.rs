@@ -2,6 +2,8 @@
 //!
 //! * [`limit_cycle`]: fixed points of the apex-to-apex map by Newton-Raphson
 //!   and their stability (paper Sec. IV-C, SPEC section 4).
+//! * [`stability`]: the fixed points' eigenvalues by least squares over
+//!   clouds of perturbations, with their spread over the clouds' radii.
 //! * [`mesh`]: the reachable apex states (paper Alg. 1).
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
 //! * [`reach`]: what a controller set can cross at all (exhaustive search in
@@ -22,8 +24,9 @@ pub mod four_dof;
 pub mod limit_cycle;
 pub mod mesh;
 pub mod reach;
+pub mod stability;
 pub mod sweep;
 pub mod watch;
 
 pub use error::MeshToolError;
-pub use limit_cycle::{find_limit_cycle, LimitCycle, NewtonSettings};
+pub use limit_cycle::{find_limit_cycle, LimitCycle, NewtonSettings, StabilitySettings};

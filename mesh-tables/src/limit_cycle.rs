@@ -12,14 +12,17 @@
 //! quanta), so the map is piecewise constant at that scale and `|P(x) - x|`
 //! has a floor of ~1e-3. Hence the Newton tolerance of 2e-3 and
 //! finite-difference steps of 1e-2 (relative, central), large against the
-//! quanta; the eigenvalues are correspondingly rough (docs/limit-cycles.md,
-//! "The quantization floor").
+//! quanta. Stability is not judged from Newton's difference Jacobian,
+//! which hangs on its step, but from least-squares fits over clouds of
+//! perturbations at several radii ([`crate::stability`]), through the codec
+//! and, as a cross-check, without it.
 //! Contact changes tick the firmware at once (see
 //! `canid_host_sim::closed_loop`), which keeps the map continuous above
 //! that scale.
 
+use crate::stability::{self, RadiusFit, Stability};
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::closed_loop::{apex_map, com_velocity};
+use canid_host_sim::closed_loop::{apex_map, apex_map_without_codec, com_velocity};
 use canid_host_sim::StepRecord;
 use canid_plant::apex::APEX_DIM;
 use canid_plant::{ApexState, Failure, Leg, Model, SimConfig};
@@ -43,6 +46,28 @@ pub struct NewtonSettings {
     pub tolerance: f64,
     /// Relative finite-difference step.
     pub fd_step: f64,
+    /// How the stability of a converged fixed point is estimated.
+    pub stability: StabilitySettings,
+}
+
+/// How [`find_limit_cycle`] estimates a fixed point's stability
+/// ([`crate::stability`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StabilitySettings {
+    /// Pairs of perturbations per radius of [`stability::RADII`].
+    pub pairs: usize,
+    /// Also estimate it on the map without the CAN codec (the cross-check
+    /// `LimitCycle::without_codec`).
+    pub without_codec: bool,
+}
+
+impl Default for StabilitySettings {
+    fn default() -> Self {
+        StabilitySettings {
+            pairs: stability::PAIRS,
+            without_codec: true,
+        }
+    }
 }
 
 impl Default for NewtonSettings {
@@ -58,6 +83,7 @@ impl Default for NewtonSettings {
             // the Jacobian sees the slope and not the steps.
             tolerance: 2e-3,
             fd_step: 1e-2,
+            stability: StabilitySettings::default(),
         }
     }
 }
@@ -83,12 +109,30 @@ pub struct LimitCycle {
     pub step_length_m: f64,
     /// Apex-to-apex time, s.
     pub period_s: f64,
-    /// |eigenvalues| of dP/dx, sorted descending.
+    /// |eigenvalues| of dP/dx, sorted descending: the best estimate, the
+    /// least-squares fit pooled over the clouds of [`stability::RADII`]
+    /// (empty when Newton did not converge).
     pub eigenvalue_abs: Vec<f64>,
-    /// All |lambda| < 1 (and converged).
+    /// The range of the largest |eigenvalue| over the radii's own fits.
+    pub eigenvalue_abs_interval: Option<[f64; 2]>,
+    /// Each radius's fit.
+    pub stability_fits: Vec<RadiusFit>,
+    /// The same estimate on the map without the CAN codec (the firmware's
+    /// f32 sample and command): its largest |eigenvalue| and interval.
+    pub without_codec: Option<CodecFreeStability>,
+    /// Converged, and the best estimate's largest |lambda| below 1.
     pub stable: bool,
     /// Why the search failed, when it did.
     pub failure: Option<String>,
+}
+
+/// The stability estimate of the map without the CAN codec.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CodecFreeStability {
+    /// The pooled fit's largest |eigenvalue|.
+    pub leading_eigenvalue_abs: f64,
+    /// The range of the largest |eigenvalue| over the radii's own fits.
+    pub eigenvalue_abs_interval: [f64; 2],
 }
 
 /// One controller's apex map in one closed loop (also the apex feedback
@@ -98,6 +142,9 @@ pub(crate) struct MapContext<'a> {
     pub(crate) config: &'a SimConfig,
     pub(crate) firmware: &'a FirmwareConfig,
     pub(crate) controller: ControllerId,
+    /// The map through the CAN codec (as on the robot), or without it
+    /// (analysis only).
+    pub(crate) through_codec: bool,
 }
 
 /// Why the apex map has no value at a state.
@@ -126,7 +173,12 @@ impl core::fmt::Display for MapError {
 impl MapContext<'_> {
     /// The step from `x`, stride or not.
     fn simulate(&self, x: &[f64; APEX_DIM]) -> Result<StepRecord, MapError> {
-        apex_map(
+        let map = if self.through_codec {
+            apex_map
+        } else {
+            apex_map_without_codec
+        };
+        map(
             self.model,
             self.config,
             self.firmware,
@@ -159,6 +211,13 @@ impl MapContext<'_> {
         Ok(self.simulate(x)?.end_apex().to_vector())
     }
 
+    /// The stability of the fixed point `x` ([`stability::estimate`] over
+    /// clouds of `pairs` pairs at each of [`stability::RADII`]).
+    fn stability(&self, x: &[f64; APEX_DIM], pairs: usize) -> Option<Stability> {
+        let map = |y: &[f64; APEX_DIM]| self.difference_point(y).ok();
+        stability::estimate(&map, x, &stability::RADII, pairs)
+    }
+
     /// dP/dx at `x` by central differences of relative step `rel`.
     pub(crate) fn jacobian(&self, x: &[f64; APEX_DIM], rel: f64) -> Result<Jacobian, MapError> {
         let mut j = Jacobian::zeros();
@@ -177,9 +236,24 @@ impl MapContext<'_> {
     }
 }
 
-/// |eigenvalues| of `j`, descending.
+/// |eigenvalues| of `j`, descending; all NaN when `j` is not finite or
+/// its Schur iteration does not settle (nalgebra's own
+/// `complex_eigenvalues` iterates without a bound, for ever on a NaN).
 pub(crate) fn eigenvalue_abs(j: &Jacobian) -> Vec<f64> {
-    let mut v: Vec<f64> = j.complex_eigenvalues().iter().map(|c| c.norm()).collect();
+    const SCHUR_ITERATIONS: usize = 100_000;
+    let schur = j
+        .iter()
+        .all(|v| v.is_finite())
+        .then(|| nalgebra::Schur::try_new(*j, 1e-14, SCHUR_ITERATIONS))
+        .flatten();
+    let Some(schur) = schur else {
+        return vec![f64::NAN; APEX_DIM];
+    };
+    let mut v: Vec<f64> = schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|c| c.norm())
+        .collect();
     v.sort_by(|a, b| b.total_cmp(a));
     v
 }
@@ -207,6 +281,7 @@ pub fn find_limit_cycle(
         config,
         firmware,
         controller,
+        through_codec: true,
     };
     let mut x = guess.to_vector();
     let mut residual = f64::INFINITY;
@@ -288,17 +363,30 @@ pub fn find_limit_cycle(
         residual = residual_of(&x, &s.end_apex().to_vector());
     }
     let converged = failure.is_none() && residual < settings.tolerance;
-    let jacobian = if converged {
-        ctx.jacobian(&x, settings.fd_step).ok()
+    let _ = last_jacobian;
+    // Eigenvalues mean stability only at a fixed point.
+    let pairs = settings.stability.pairs;
+    let estimate = if converged {
+        ctx.stability(&x, pairs)
     } else {
         None
     };
-    let _ = last_jacobian;
-    // Eigenvalues mean stability only at a fixed point.
-    let eigenvalue_abs: Vec<f64> = jacobian
-        .filter(|_| converged)
-        .map(|j| eigenvalue_abs(&j))
-        .unwrap_or_default();
+    let cross_check = settings.stability.without_codec;
+    let without_codec = estimate.as_ref().filter(|_| cross_check).and_then(|_| {
+        MapContext {
+            through_codec: false,
+            ..ctx
+        }
+        .stability(&x, pairs)
+        .map(|s| CodecFreeStability {
+            leading_eigenvalue_abs: s.eigenvalue_abs.first().copied().unwrap_or(0.0),
+            eigenvalue_abs_interval: s.eigenvalue_abs_interval,
+        })
+    });
+    let (eigenvalue_abs, eigenvalue_abs_interval, stability_fits) = match estimate {
+        Some(s) => (s.eigenvalue_abs, Some(s.eigenvalue_abs_interval), s.radii),
+        None => (Vec::new(), None, Vec::new()),
+    };
     let u = controller.controller();
     let (flight_velocity_mps, step_length_m, period_s) = match &step {
         Ok(s) => (com_velocity(model, &s.end)[0], s.hip_advance(), s.period()),
@@ -319,6 +407,9 @@ pub fn find_limit_cycle(
         step_length_m,
         period_s,
         eigenvalue_abs,
+        eigenvalue_abs_interval,
+        stability_fits,
+        without_codec,
         stable,
         failure,
     }
@@ -385,6 +476,7 @@ mod tests {
                 config: &config,
                 firmware: &firmware,
                 controller,
+                through_codec: true,
             }
             .map(&x.to_vector())
         };

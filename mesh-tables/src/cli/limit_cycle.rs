@@ -90,7 +90,7 @@ pub fn run(args: LimitCycleArgs) -> Result<(), MeshToolError> {
     }
     bar.finish_and_clear();
     canid_host_sim::say!(
-        "{:<6} {:>22} {:>5} {:>9} {:>7} {:>7} {:>7} {:>8} {:>6}",
+        "{:<6} {:>22} {:>5} {:>9} {:>7} {:>7} {:>7} {:>8} {:>15} {:>15} {:>6}",
         "name",
         "u_deg",
         "conv",
@@ -99,11 +99,13 @@ pub fn run(args: LimitCycleArgs) -> Result<(), MeshToolError> {
         "step m",
         "T s",
         "|l|max",
+        "over the radii",
+        "without codec",
         "stable"
     );
     for c in &cycles {
         canid_host_sim::say!(
-            "{:<6} {:>22} {:>5} {:>9.1e} {:>7.3} {:>7.3} {:>7.4} {:>8.3} {:>6}{}",
+            "{:<6} {:>22} {:>5} {:>9.1e} {:>7.3} {:>7.3} {:>7.4} {:>8.3} {:>15} {:>15} {:>6}{}",
             c.name,
             format!("{:?}", c.u_deg),
             c.converged,
@@ -112,6 +114,13 @@ pub fn run(args: LimitCycleArgs) -> Result<(), MeshToolError> {
             c.step_length_m,
             c.period_s,
             c.eigenvalue_abs.first().copied().unwrap_or(f64::NAN),
+            c.eigenvalue_abs_interval
+                .map(|[low, high]| format!("[{low:.3}, {high:.3}]"))
+                .unwrap_or_else(|| "-".into()),
+            c.without_codec
+                .as_ref()
+                .map(|w| format!("{:.3}", w.leading_eigenvalue_abs))
+                .unwrap_or_else(|| "-".into()),
             c.stable,
             c.failure
                 .as_deref()
