@@ -1,9 +1,13 @@
 //! The sweep's figures: maps like paper Fig. 9 (success coloured by the
-//! least foothold clearance, failed in simulation, no plan) and the
-//! guaranteed gap width against lookahead (Fig. 10's black line).
+//! least foothold clearance, failed in simulation, no plan, with the
+//! guaranteed-width lines over them) and the guaranteed gap width against
+//! lookahead (Fig. 10's lines). Every legend sits in a strip of its own
+//! under the chart, so it never covers data; the grid is light, so the
+//! markers read over it.
 
 use crate::sweep::{SweepCase, Verification};
 use crate::MeshToolError;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -14,15 +18,133 @@ fn err(path: &Path, e: impl std::fmt::Display) -> MeshToolError {
     }
 }
 
-/// A Fig. 9 map for one verification mode.
+/// The grid's lines: light enough for markers and lines to read over it.
+const GRID_FINE: RGBColor = RGBColor(242, 242, 242);
+const GRID_BOLD: RGBColor = RGBColor(218, 218, 218);
+
+/// A Fig. 10 line with its style: dashed or solid.
+pub type StyledLine<'a> = (&'a str, &'a [(f64, f64)], RGBColor, bool);
+
+/// How a legend entry's key is drawn.
+enum Key {
+    /// A line, dashed or solid.
+    Line(RGBColor, bool),
+    /// A filled dot.
+    Dot(RGBColor),
+}
+
+/// Draws `entries` in rows of `columns` into `area` (a strip under the
+/// chart).
+fn draw_legend(
+    path: &Path,
+    area: &DrawingArea<BitMapBackend, Shift>,
+    entries: &[(&str, Key)],
+    columns: usize,
+) -> Result<(), MeshToolError> {
+    let (width, _) = area.dim_in_pixel();
+    let column_width = (width as i32 - 40) / columns.max(1) as i32;
+    for (k, (label, key)) in entries.iter().enumerate() {
+        let x = 30 + (k % columns) as i32 * column_width;
+        let y = 12 + (k / columns) as i32 * 20;
+        match key {
+            Key::Line(c, dashed) => {
+                let style = c.stroke_width(3);
+                if *dashed {
+                    for dash in 0..3 {
+                        let x0 = x + dash * 10;
+                        area.draw(&PathElement::new(vec![(x0, y), (x0 + 6, y)], style))
+                            .map_err(|e| err(path, e))?;
+                    }
+                } else {
+                    area.draw(&PathElement::new(vec![(x, y), (x + 26, y)], style))
+                        .map_err(|e| err(path, e))?;
+                }
+            }
+            Key::Dot(c) => {
+                area.draw(&Circle::new((x + 13, y), 4, c.filled()))
+                    .map_err(|e| err(path, e))?;
+            }
+        }
+        area.draw(&Text::new(
+            label.to_string(),
+            (x + 34, y - 7),
+            ("sans-serif", 14),
+        ))
+        .map_err(|e| err(path, e))?;
+    }
+    Ok(())
+}
+
+/// The points of `line` as a staircase: the guarantee holds from each
+/// lookahead on, up to the next.
+fn staircase(line: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut pts = Vec::new();
+    for w in line.windows(2) {
+        pts.push(w[0]);
+        pts.push((w[1].0, w[0].1));
+    }
+    if let Some(last) = line.last() {
+        pts.push(*last);
+    }
+    pts
+}
+
+/// Draws `lines` as staircases on `chart`.
+fn draw_lines<DB: DrawingBackend>(
+    path: &Path,
+    chart: &mut ChartContext<
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    lines: &[StyledLine],
+) -> Result<(), MeshToolError>
+where
+    DB::ErrorType: 'static,
+{
+    for (_, line, colour, dashed) in lines {
+        let style = colour.stroke_width(3);
+        let pts = staircase(line);
+        if *dashed {
+            chart
+                .draw_series(DashedLineSeries::new(pts, 10, 6, style))
+                .map_err(|e| err(path, e))?;
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts, style))
+                .map_err(|e| err(path, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// The legend entries of `lines`.
+fn line_keys<'a>(lines: &[StyledLine<'a>]) -> Vec<(&'a str, Key)> {
+    lines
+        .iter()
+        .map(|(name, _, colour, dashed)| (*name, Key::Line(*colour, *dashed)))
+        .collect()
+}
+
+/// Rows a legend of `entries` entries in `columns` columns takes, px.
+fn legend_height(entries: usize, columns: usize) -> u32 {
+    (entries.div_ceil(columns.max(1)) as u32) * 20 + 8
+}
+
+/// A Fig. 9 map for one verification mode, with `lines` (the guaranteed
+/// widths: Fig. 9's black line, "the largest gap w_gap that can be
+/// reliably crossed given a lookahead distance of x_near") over it.
 pub fn feasibility_map(
     path: &Path,
     title: &str,
     cases: &[SweepCase],
     pick: impl Fn(&SweepCase) -> Option<&Verification>,
+    lines: &[StyledLine],
 ) -> Result<(), MeshToolError> {
     canid_host_sim::output::register_font(path)?;
-    let root = BitMapBackend::new(path, (1100, 560)).into_drawing_area();
+    let keys = line_keys(lines);
+    let key_height = legend_height(keys.len(), 2);
+    let height = 540 + key_height;
+    let root = BitMapBackend::new(path, (1100, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
     let (area, legend) = root.split_vertically(520);
     let mut chart = ChartBuilder::on(&area)
@@ -34,6 +156,8 @@ pub fn feasibility_map(
         .map_err(|e| err(path, e))?;
     chart
         .configure_mesh()
+        .light_line_style(GRID_FINE)
+        .bold_line_style(GRID_BOLD)
         .x_desc("x_near: gap ahead of the front toe at the start (m)")
         .y_desc("w_gap (m)")
         .draw()
@@ -68,12 +192,15 @@ pub fn feasibility_map(
             }
         }
     }
-    legend
+    draw_lines(path, &mut chart, lines)?;
+    let (markers, line_legend) = legend.split_vertically(20);
+    markers
         .titled(
             "circles: crossed (yellow 0 m .. green >= 0.25 m foothold clearance); black triangles: failed in simulation; grey x: no plan",
             ("sans-serif", 15),
         )
         .map_err(|e| err(path, e))?;
+    draw_legend(path, &line_legend, &keys, 2)?;
     root.present().map_err(|e| err(path, e))
 }
 
@@ -82,53 +209,18 @@ pub type WidthLine<'a> = (&'a str, &'a [(f64, f64)], RGBColor);
 
 /// Fig. 10's line for both modes.
 pub fn guaranteed_width_plot(path: &Path, lines: &[WidthLine]) -> Result<(), MeshToolError> {
-    canid_host_sim::output::register_font(path)?;
-    let root = BitMapBackend::new(path, (900, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Largest gap guaranteed crossed from a lookahead",
-            ("sans-serif", 22),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(0.0..2.85, 0.0..0.75)
-        .map_err(|e| err(path, e))?;
-    chart
-        .configure_mesh()
-        .x_desc("lookahead x_near (m)")
-        .y_desc("guaranteed w_gap (m)")
-        .draw()
-        .map_err(|e| err(path, e))?;
-    for (name, line, colour) in lines {
-        let c = *colour;
-        // A staircase: the guarantee holds from each lookahead on.
-        let mut pts = Vec::new();
-        for w in line.windows(2) {
-            pts.push(w[0]);
-            pts.push((w[1].0, w[0].1));
-        }
-        if let Some(last) = line.last() {
-            pts.push(*last);
-        }
-        chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(3)))
-            .map_err(|e| err(path, e))?
-            .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(path, e))?;
-    root.present().map_err(|e| err(path, e))
+    let styled: Vec<StyledLine> = lines
+        .iter()
+        .map(|(name, line, colour)| (*name, *line, *colour, false))
+        .collect();
+    lines_plot(
+        path,
+        "Largest gap guaranteed crossed from a lookahead",
+        "guaranteed w_gap (m)",
+        &[],
+        &styled,
+    )
 }
-
-/// A Fig. 10 line with its style: dashed or solid.
-pub type StyledLine<'a> = (&'a str, &'a [(f64, f64)], RGBColor, bool);
 
 /// Fig. 10 as the paper draws it: the feasible cases of the 4-DOF sweep
 /// (green dots) and the guaranteed-width lines, each a staircase (the
@@ -138,57 +230,55 @@ pub fn feasible_set_plot(
     feasible: &[(f64, f64)],
     lines: &[StyledLine],
 ) -> Result<(), MeshToolError> {
+    lines_plot(
+        path,
+        "Feasible cases (4-DOF) and the guaranteed gap width",
+        "w_gap (m)",
+        feasible,
+        lines,
+    )
+}
+
+/// Width lines against lookahead over the `feasible` cases (green dots,
+/// when any). The w axis starts below 0, so a line at 0 m shows above
+/// the axis instead of under it.
+fn lines_plot(
+    path: &Path,
+    title: &str,
+    y_desc: &str,
+    feasible: &[(f64, f64)],
+    lines: &[StyledLine],
+) -> Result<(), MeshToolError> {
     canid_host_sim::output::register_font(path)?;
-    let root = BitMapBackend::new(path, (900, 520)).into_drawing_area();
+    let green = RGBColor(40, 160, 60);
+    let mut keys = Vec::new();
+    if !feasible.is_empty() {
+        keys.push(("4-DOF: crossed in simulation", Key::Dot(green)));
+    }
+    keys.extend(line_keys(lines));
+    let key_height = legend_height(keys.len(), 2);
+    let root = BitMapBackend::new(path, (900, 480 + key_height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path, e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Feasible cases (4-DOF) and the guaranteed gap width",
-            ("sans-serif", 22),
-        )
+    let (area, legend) = root.split_vertically(480);
+    let mut chart = ChartBuilder::on(&area)
+        .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(55)
-        .build_cartesian_2d(0.0..2.85, 0.0..0.75)
+        .build_cartesian_2d(-0.02..2.85, -0.03..0.75)
         .map_err(|e| err(path, e))?;
     chart
         .configure_mesh()
+        .light_line_style(GRID_FINE)
+        .bold_line_style(GRID_BOLD)
         .x_desc("lookahead x_near (m)")
-        .y_desc("w_gap (m)")
+        .y_desc(y_desc)
         .draw()
         .map_err(|e| err(path, e))?;
-    let green = RGBColor(40, 160, 60);
     chart
         .draw_series(feasible.iter().map(|&p| Circle::new(p, 3, green.filled())))
-        .map_err(|e| err(path, e))?
-        .label("4-DOF: crossed in simulation")
-        .legend(move |(x, y)| Circle::new((x + 10, y), 3, green.filled()));
-    for (name, line, colour, dashed) in lines {
-        let c = *colour;
-        let mut pts = Vec::new();
-        for w in line.windows(2) {
-            pts.push(w[0]);
-            pts.push((w[1].0, w[0].1));
-        }
-        if let Some(last) = line.last() {
-            pts.push(*last);
-        }
-        let style = c.stroke_width(3);
-        let drawn = if *dashed {
-            chart.draw_series(DashedLineSeries::new(pts, 10, 6, style))
-        } else {
-            chart.draw_series(LineSeries::new(pts, style))
-        };
-        drawn
-            .map_err(|e| err(path, e))?
-            .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
         .map_err(|e| err(path, e))?;
+    draw_lines(path, &mut chart, lines)?;
+    draw_legend(path, &legend, &keys, 2)?;
     root.present().map_err(|e| err(path, e))
 }

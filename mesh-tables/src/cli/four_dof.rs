@@ -402,11 +402,32 @@ fn sweep(args: SweepArgs) -> Result<(), MeshToolError> {
             l + WINDOW
         );
     }
+    let four_dof_lines = [
+        (
+            "4-DOF, ours: every x_near >= the lookahead",
+            summary.guaranteed_width.as_slice(),
+            RGBColor(210, 30, 30),
+            true,
+        ),
+        (
+            "4-DOF, ours: x_near within 0.5 m of the lookahead",
+            summary.guaranteed_width_within_window.as_slice(),
+            RGBColor(240, 140, 40),
+            true,
+        ),
+        (
+            "paper, 4-DOF (0.18 m to 0.5 m)",
+            PAPER_FOUR_DOF.as_slice(),
+            RGBColor(240, 150, 150),
+            true,
+        ),
+    ];
     feasibility_map(
         &args.out.join("fig5-feasibility.png"),
         "4-DOF: A* plans (eqs. 10-13) run open loop",
         &results,
         |c| c.open_loop.as_ref(),
+        &four_dof_lines,
     )?;
     let feasible: Vec<(f64, f64)> = results
         .iter()
@@ -417,30 +438,15 @@ fn sweep(args: SweepArgs) -> Result<(), MeshToolError> {
         &args.out.join("fig10-feasible-set.png"),
         &feasible,
         &[
-            (
-                "4-DOF, ours (guaranteed width)",
-                &summary.guaranteed_width,
-                RGBColor(210, 30, 30),
-                true,
-            ),
-            (
-                "4-DOF, ours, x_near within 0.5 m of the lookahead",
-                &summary.guaranteed_width_within_window,
-                RGBColor(240, 140, 40),
-                true,
-            ),
+            four_dof_lines[0],
+            four_dof_lines[1],
             (
                 "8-DOF, ours (replanning, results/sweep)",
                 &eight,
                 RGBColor(0, 0, 0),
                 false,
             ),
-            (
-                "paper, 4-DOF (0.18 m to 0.5 m)",
-                &PAPER_FOUR_DOF,
-                RGBColor(240, 150, 150),
-                true,
-            ),
+            four_dof_lines[2],
             (
                 "paper, 8-DOF (0.04 m to 0.5 m, then 0.375 m)",
                 &super::sweep::PAPER_GUARANTEED_WIDTH,

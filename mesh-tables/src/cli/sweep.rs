@@ -242,17 +242,41 @@ fn sweep(
             at(&summary.guaranteed_width_replan, l)
         );
     }
+    let paper_line = (
+        "paper, 8-DOF: reliably crossed (0.04 m to 0.5 m, then 0.375 m)",
+        PAPER_GUARANTEED_WIDTH.as_slice(),
+        plotters::style::RGBColor(150, 150, 150),
+        true,
+    );
     feasibility_map(
         &out.join("fig9-open-loop.png"),
         "A* plans run open loop (the paper's way)",
         &results,
         |c| c.open_loop.as_ref(),
+        &[
+            (
+                "ours: guaranteed crossed (every x_near >= the lookahead)",
+                &summary.guaranteed_width_open_loop,
+                plotters::style::RGBColor(0, 0, 0),
+                false,
+            ),
+            paper_line,
+        ],
     )?;
     feasibility_map(
         &out.join("fig9-replan.png"),
         "Replanning at the apexes",
         &results,
         |c| c.replan.as_ref(),
+        &[
+            (
+                "ours: guaranteed crossed (every x_near >= the lookahead)",
+                &summary.guaranteed_width_replan,
+                plotters::style::RGBColor(0, 0, 0),
+                false,
+            ),
+            paper_line,
+        ],
     )?;
     guaranteed_width_plot(
         &out.join("fig10-guaranteed-width.png"),
