@@ -3,17 +3,18 @@
 use canid_host_sim::SimError;
 use canid_plant::Failure;
 use canid_shared::SharedError;
-use std::fmt;
 use std::path::PathBuf;
 
 /// What can go wrong in the offline tools.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MeshToolError {
     /// Reading an input (limit cycles, a mesh table) or drawing with the
     /// simulator's helpers failed.
-    Sim(SimError),
+    #[error("{0}")]
+    Sim(#[from] SimError),
     /// An output could not be written.
+    #[error("cannot write {}: {source}", path.display())]
     Write {
         /// The file or directory.
         path: PathBuf,
@@ -21,6 +22,7 @@ pub enum MeshToolError {
         source: std::io::Error,
     },
     /// Drawing a figure failed.
+    #[error("plot {}: {message}", path.display())]
     Plot {
         /// The image.
         path: PathBuf,
@@ -28,10 +30,13 @@ pub enum MeshToolError {
         message: String,
     },
     /// A result did not serialize to JSON.
-    Json(serde_json::Error),
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
     /// The mesh did not encode as a table.
-    Table(SharedError),
+    #[error("mesh table: {0}")]
+    Table(#[from] SharedError),
     /// The mesh grew past its node limit.
+    #[error("mesh exceeds {max} nodes (after {simulated} simulated steps): raise d_thr")]
     TooManyNodes {
         /// The limit.
         max: usize,
@@ -40,83 +45,32 @@ pub enum MeshToolError {
     },
     /// A mesh step lost its link to the firmware: a transport error where
     /// the firmware runs in-process, so a bug, not a failure of the robot.
+    #[error("a mesh step lost its in-process link to the firmware (a bug: it cannot fail)")]
     LinkLost,
     /// The u1 limit-cycle search fell from its starting guess.
+    #[error("u1 fell from the crude initial guess: {0}")]
     Fell(Failure),
     /// The u1 limit cycle came out unstable.
+    #[error("u1 did not come out stable")]
     Unstable,
+    /// The limit-cycle node failed its goal check: u1 from its own cell
+    /// does not stay near the limit cycle.
+    #[error("the limit-cycle node is no goal: u1 from its cell does not stay near the limit cycle (mesh::samples::GoalCheck)")]
+    LimitCycleNotAGoal,
     /// The progress bar's template did not parse.
+    #[error("progress bar: {0}")]
     Progress(String),
     /// An internal invariant did not hold (a bug).
+    #[error("internal: {0}")]
     Internal(&'static str),
     /// An argument out of its range.
+    #[error("{0}")]
     Argument(String),
     /// The 4-DOF study could not start (its nominal controller fell).
+    #[error("4-DOF study: {0}")]
     FourDof(String),
     /// The apex feedback could not be designed (a finite-difference step
     /// fell, or the Riccati iteration did not settle).
+    #[error("apex feedback design: {0}")]
     FeedbackDesign(String),
-}
-
-impl fmt::Display for MeshToolError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            MeshToolError::Sim(e) => write!(f, "{e}"),
-            MeshToolError::Write { path, source } => {
-                write!(f, "cannot write {}: {source}", path.display())
-            }
-            MeshToolError::Plot { path, message } => {
-                write!(f, "plot {}: {message}", path.display())
-            }
-            MeshToolError::Json(e) => write!(f, "JSON: {e}"),
-            MeshToolError::Table(e) => write!(f, "mesh table: {e}"),
-            MeshToolError::TooManyNodes { max, simulated } => write!(
-                f,
-                "mesh exceeds {max} nodes (after {simulated} simulated steps): raise d_thr"
-            ),
-            MeshToolError::LinkLost => write!(
-                f,
-                "a mesh step lost its in-process link to the firmware (a bug: it cannot fail)"
-            ),
-            MeshToolError::Fell(failure) => {
-                write!(f, "u1 fell from the crude initial guess: {failure}")
-            }
-            MeshToolError::Unstable => write!(f, "u1 did not come out stable"),
-            MeshToolError::Progress(e) => write!(f, "progress bar: {e}"),
-            MeshToolError::Internal(what) => write!(f, "internal: {what}"),
-            MeshToolError::Argument(what) => write!(f, "{what}"),
-            MeshToolError::FourDof(what) => write!(f, "4-DOF study: {what}"),
-            MeshToolError::FeedbackDesign(what) => write!(f, "apex feedback design: {what}"),
-        }
-    }
-}
-
-impl std::error::Error for MeshToolError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            MeshToolError::Sim(e) => Some(e),
-            MeshToolError::Write { source, .. } => Some(source),
-            MeshToolError::Json(e) => Some(e),
-            MeshToolError::Table(e) => Some(e),
-            _ => None,
-        }
-    }
-}
-
-impl From<SimError> for MeshToolError {
-    fn from(e: SimError) -> MeshToolError {
-        MeshToolError::Sim(e)
-    }
-}
-
-impl From<serde_json::Error> for MeshToolError {
-    fn from(e: serde_json::Error) -> MeshToolError {
-        MeshToolError::Json(e)
-    }
-}
-
-impl From<SharedError> for MeshToolError {
-    fn from(e: SharedError) -> MeshToolError {
-        MeshToolError::Table(e)
-    }
 }

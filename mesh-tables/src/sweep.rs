@@ -3,6 +3,7 @@
 //! limit cycle), plan with A* and verify the plan in closed loop, both open
 //! loop (the paper's way: plan once) and replanning at the apexes.
 
+use crate::mesh::samples::GOAL_CHECK;
 use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::planner::{GapTask, MAX_GAPS};
 use canid_firmware::FirmwareConfig;
@@ -40,6 +41,14 @@ pub struct Verification {
     /// sweep.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub controllers: Option<String>,
+    /// For a run that crossed: whether its last apexes were back at the
+    /// limit cycle, each of the last [`GOAL_CHECK`]`.back_steps` within
+    /// [`GOAL_CHECK`]`.back_radius` d_thr of the table's limit-cycle node
+    /// (as a verified goal must be); false when u1 bounds on in its
+    /// irregular regime instead. `None` for runs that did not cross, and
+    /// in the 4-DOF sweep.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub back_on_limit_cycle: Option<bool>,
 }
 
 /// The controllers of a run's steps as [`Verification::controllers`]
@@ -208,6 +217,20 @@ pub fn verify_logged(
     planner: &SweepPlanner,
     log: bool,
 ) -> (Verification, Option<VerifiedRun>) {
+    // The limit cycle in the table's metric, to tell a return to it from
+    // u1's irregular regime.
+    let limit_cycle = table.scaled_state(table.header().limit_cycle_node as usize);
+    let d_thr = f64::from(table.header().distance_threshold);
+    let off_limit_cycle = move |end: &canid_plant::State| {
+        let a = ApexState::from_state(end).to_vector().map(|v| v as f32);
+        let z = table.scale(&a);
+        let d2: f64 = z
+            .iter()
+            .zip(&limit_cycle)
+            .map(|(p, q)| f64::from(p - q).powi(2))
+            .sum();
+        d2.sqrt() / d_thr
+    };
     let navigator = navigator_with(table, planner.policy, mode, planner.capacity);
     let mut cl = ClosedLoop::new(
         Model::new(ModelParams::CANID),
@@ -228,11 +251,17 @@ pub fn verify_logged(
     let mut steps = 0;
     let mut failure = None;
     let mut controllers = Vec::new();
+    // The distances (in d_thr) of the last apexes from the limit cycle.
+    let mut last_distances = std::collections::VecDeque::new();
     while steps < MAX_STEPS {
         match cl.run_step() {
             Ok(step) => {
                 steps += 1;
                 controllers.push(step.controller);
+                last_distances.push_back(off_limit_cycle(&step.end));
+                if last_distances.len() > GOAL_CHECK.back_steps {
+                    last_distances.pop_front();
+                }
                 let touchdowns = step.footholds.iter().map(|f| f.position[0]);
                 clearance = clearance.min(edge_distance(touchdowns, &gaps));
                 let past = step.end[canid_shared::Coordinate::X1.index()] > far;
@@ -262,8 +291,9 @@ pub fn verify_logged(
         fell: failure.clone(),
     });
     let fell_after_gap = failure.is_some().then_some(after > 0);
+    let success = failure.is_none() && after >= STEPS_AFTER_GAP;
     let verification = Verification {
-        success: failure.is_none() && after >= STEPS_AFTER_GAP,
+        success,
         failure: failure.or_else(|| {
             (after < STEPS_AFTER_GAP).then(|| {
                 format!("did not pass the gap and {STEPS_AFTER_GAP} more steps in {MAX_STEPS}")
@@ -273,6 +303,8 @@ pub fn verify_logged(
         steps,
         fell_after_gap,
         controllers: Some(controller_sequence(&controllers)),
+        back_on_limit_cycle: success
+            .then(|| last_distances.iter().all(|d| *d <= GOAL_CHECK.back_radius)),
     };
     (verification, run)
 }

@@ -3,7 +3,7 @@
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::cycles;
 use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
-use canid_mesh_tables::mesh::samples::{sample_transitions, verify_goals};
+use canid_mesh_tables::mesh::samples::{sample_transitions, verify_goals, GoalCheck};
 use canid_mesh_tables::mesh::{generate, MAX_NODES};
 use canid_plant::{Model, SimConfig};
 use canid_shared::mesh_table::{encode, MeshTable, Successor};
@@ -27,7 +27,13 @@ fn two_mesh_runs_give_identical_bytes_and_know_their_error() {
     let run = || {
         let mut mesh = generate(&c, &seed, 3.0, mean, sigma, MAX_NODES, 3, &()).expect("meshes");
         sample_transitions(&c, &mut mesh, 4).expect("samples");
-        let (candidates, goals) = verify_goals(&c, &mut mesh, 4, 1.0, 3).expect("goals");
+        let check = GoalCheck {
+            radius: 1.0,
+            steps: 3,
+            back_radius: 1.0,
+            back_steps: 1,
+        };
+        let (candidates, goals) = verify_goals(&c, &mut mesh, 4, &check).expect("goals");
         assert!(candidates >= 1 && goals <= candidates);
         assert!(mesh.goal[0], "the limit-cycle node is a goal");
         (encode(&table_contents(&mesh, 3)).expect("encodes"), mesh)

@@ -25,6 +25,7 @@ fn verification(v: &Value) -> Option<Verification> {
         steps: 0,
         fell_after_gap: None,
         controllers: None,
+        back_on_limit_cycle: None,
     })
 }
 

@@ -71,9 +71,7 @@ fn default_table(set: ControllerSet) -> &'static str {
 pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
     use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
     use canid_mesh_tables::mesh::generate;
-    use canid_mesh_tables::mesh::samples::{
-        sample_transitions, verify_goals, GOAL_RADIUS, GOAL_STEPS,
-    };
+    use canid_mesh_tables::mesh::samples::{sample_transitions, verify_goals, GOAL_CHECK};
     let MeshArgs {
         dthr,
         max_nodes,
@@ -117,12 +115,12 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
     let meshed_steps = mesh.simulated_steps;
     let across = sample_transitions(&ctx, &mut mesh, samples)?;
     let sampled_s = start.elapsed().as_secs_f64();
-    let (candidates, goals) = verify_goals(&ctx, &mut mesh, samples, GOAL_RADIUS, GOAL_STEPS)?;
+    let (candidates, goals) = verify_goals(&ctx, &mut mesh, samples, &GOAL_CHECK)?;
     if !mesh.goal[0] {
-        return Err(MeshToolError::Unstable);
+        return Err(MeshToolError::LimitCycleNotAGoal);
     }
     let wall = start.elapsed().as_secs_f64();
-    let bytes = canid_shared::mesh_table::encode(&table_contents(&mesh, GOAL_STEPS))?;
+    let bytes = canid_shared::mesh_table::encode(&table_contents(&mesh, GOAL_CHECK.steps))?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         super::create_dir_all(dir)?;
     }
@@ -180,7 +178,11 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
         percentile(1.0) * 1e3
     );
     canid_host_sim::say!(
-        "goals: {goals} of {candidates} nodes within {GOAL_RADIUS} d_thr of the limit cycle keep bounding {GOAL_STEPS} u1 steps from all their starts"
+        "goals: {goals} of {candidates} nodes within {} d_thr of the limit cycle keep bounding {} u1 steps from all their starts, the last {} within {} d_thr of it",
+        GOAL_CHECK.radius,
+        GOAL_CHECK.steps,
+        GOAL_CHECK.back_steps,
+        GOAL_CHECK.back_radius
     );
     canid_host_sim::say!("mean hip advance mu_dx {:.4} m", mesh.mean_hip_advance());
     canid_host_sim::say!(

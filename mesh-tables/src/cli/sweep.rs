@@ -108,6 +108,10 @@ struct SweepSummary {
     /// Runs that fell once the rear hip had passed the last far edge.
     open_loop_falls_after_gap: usize,
     replan_falls_after_gap: usize,
+    /// Crossed runs whose last apexes were not back at the limit cycle
+    /// (u1's irregular regime: `Verification::back_on_limit_cycle`).
+    open_loop_crossed_off_limit_cycle: usize,
+    replan_crossed_off_limit_cycle: usize,
     mean_plan_length: f64,
     astar_mean_s: f64,
     astar_max_s: f64,
@@ -188,6 +192,8 @@ fn sweep(
     let planned: Vec<_> = results.iter().filter(|c| c.planned).collect();
     let ok = |v: &Option<Verification>| v.as_ref().is_some_and(|v| v.success);
     let after = |v: &Option<Verification>| v.as_ref().and_then(|v| v.fell_after_gap) == Some(true);
+    let off =
+        |v: &Option<Verification>| v.as_ref().and_then(|v| v.back_on_limit_cycle) == Some(false);
     let summary = SweepSummary {
         planner: if paper_planner { "paper" } else { "risk-aware" },
         controllers,
@@ -199,6 +205,8 @@ fn sweep(
         replan_success: results.iter().filter(|c| ok(&c.replan)).count(),
         open_loop_falls_after_gap: results.iter().filter(|c| after(&c.open_loop)).count(),
         replan_falls_after_gap: results.iter().filter(|c| after(&c.replan)).count(),
+        open_loop_crossed_off_limit_cycle: results.iter().filter(|c| off(&c.open_loop)).count(),
+        replan_crossed_off_limit_cycle: results.iter().filter(|c| off(&c.replan)).count(),
         mean_plan_length: planned.iter().map(|c| c.plan_length as f64).sum::<f64>()
             / planned.len().max(1) as f64,
         astar_mean_s: results.iter().map(|c| c.astar_s).sum::<f64>() / results.len().max(1) as f64,
@@ -220,6 +228,11 @@ fn sweep(
         "runs that fell once past the last far edge: open loop {}, replanning {}",
         summary.open_loop_falls_after_gap,
         summary.replan_falls_after_gap
+    );
+    canid_host_sim::say!(
+        "crossed runs not back at the limit cycle at their end: open loop {}, replanning {}",
+        summary.open_loop_crossed_off_limit_cycle,
+        summary.replan_crossed_off_limit_cycle
     );
     canid_host_sim::say!(
         "A* mean {:.2} ms, max {:.2} ms (wall, not a benchmark)",

@@ -204,6 +204,7 @@ fn verify(
         steps,
         fell_after_gap: None,
         controllers: None,
+        back_on_limit_cycle: None,
     }
 }
 

@@ -22,11 +22,34 @@ use rayon::prelude::*;
 /// Starts per transition (the node's own state and seven more).
 pub const SAMPLES: usize = 8;
 
-/// Goal candidates lie within this many d_thr of the limit-cycle node.
-pub const GOAL_RADIUS: f64 = 2.0;
+/// What a goal node must do under u1 (controller 0) from each of its
+/// starts: keep bounding for `steps` steps, and be back at the limit
+/// cycle at the end: each of the last `back_steps` apexes within
+/// `back_radius` d_thr of the limit-cycle node. Surviving is not enough:
+/// after some maneuvers u1 bounds on for tens of steps (for ever, with a
+/// retraction that costs its work) in an irregular regime of long
+/// three-foothold steps at 2.2-2.6 m/s, far from its limit cycle
+/// (docs/limit-cycles.md, "u1's irregular regime"); a plan that ends
+/// there has not returned to the nominal gait.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalCheck {
+    /// Candidates lie within this many d_thr of the limit-cycle node.
+    pub radius: f64,
+    /// u1 steps a goal is verified for.
+    pub steps: usize,
+    /// The last apexes lie within this many d_thr of the limit-cycle node.
+    pub back_radius: f64,
+    /// How many of the last apexes must.
+    pub back_steps: usize,
+}
 
-/// u1 steps a goal is verified for.
-pub const GOAL_STEPS: usize = 20;
+/// The committed tables' goal check.
+pub const GOAL_CHECK: GoalCheck = GoalCheck {
+    radius: 2.0,
+    steps: 20,
+    back_radius: 1.0,
+    back_steps: 5,
+};
 
 /// The `samples` starts node `i` stands for (its own state first).
 pub fn starts<const N: usize>(mesh: &Mesh<N>, i: usize, samples: usize) -> Vec<[f64; N]> {
@@ -128,23 +151,24 @@ pub fn sample_transitions<const N: usize, M: SectionMap<N>>(
     Ok(touchdowns_across_the_apex)
 }
 
-/// Marks as goals the nodes within `radius` d_thr of the limit-cycle node
-/// (node 0) from every start of which controller 0 (u1) keeps bounding for
-/// `steps` steps. Returns (candidates, goals).
+/// Marks as goals the nodes within `check.radius` d_thr of the
+/// limit-cycle node (node 0) from every start of which controller 0 (u1)
+/// keeps bounding for `check.steps` steps and is back near the limit
+/// cycle at the end ([`GoalCheck`]). Returns (candidates, goals).
 pub fn verify_goals<const N: usize, M: SectionMap<N>>(
     map: &M,
     mesh: &mut Mesh<N>,
     samples: usize,
-    radius: f64,
-    steps: usize,
+    check: &GoalCheck,
 ) -> Result<(usize, usize), MeshToolError> {
     let z0 = mesh.scaled_node(0);
-    let reach = radius * mesh.distance_threshold;
+    let within = |x: &[f64; N], radius: f64| {
+        let reach = radius * mesh.distance_threshold;
+        let z = scaled(x, &mesh.mean, &mesh.sigma);
+        super::distance2(&z, &z0) <= reach * reach
+    };
     let candidates: Vec<usize> = (0..mesh.nodes.len())
-        .filter(|&i| {
-            let z = scaled(&mesh.nodes[i], &mesh.mean, &mesh.sigma);
-            super::distance2(&z, &z0) <= reach * reach
-        })
+        .filter(|&i| within(&mesh.nodes[i], check.radius))
         .collect();
     let mesh_ref = &*mesh;
     let verdicts: Vec<(bool, u64)> = candidates
@@ -153,11 +177,15 @@ pub fn verify_goals<const N: usize, M: SectionMap<N>>(
             let mut simulated = 0u64;
             for start in starts(mesh_ref, i, samples) {
                 let mut x = start;
-                for _ in 0..steps {
+                for k in 0..check.steps {
                     simulated += 1;
                     match map.step(&x, 0)? {
                         Ok(s) => x = s.end,
                         Err(_) => return Ok((false, simulated)),
+                    }
+                    let last = k + check.back_steps >= check.steps;
+                    if last && !within(&x, check.back_radius) {
+                        return Ok((false, simulated));
                     }
                 }
             }
