@@ -1,7 +1,7 @@
 //! The firmware in closed loop with the simulator.
 //!
 //! At every control tick (1 kHz, the bus's control period) the simulator's
-//! state is reduced to a [`SensorFrame`](canid_shared::SensorFrame), the
+//! state is reduced to a [`SensorFrame`], the
 //! sensor nodes encode it into CAN frames, the firmware receives them over a
 //! [`FirmwareLink`] (in-process over a loopback bus, or another process over
 //! SocketCAN), and the motor drivers apply the torques it sends back until
