@@ -8,6 +8,12 @@
 //! extension (Hairer's 4th-order dense output) by the Illinois method to
 //! [`EVENT_TIME_TOLERANCE`], and the earliest crossing ends the integration.
 //! A guard that is already negative at the start fires at the start.
+//!
+//! The systems are non-autonomous, `y' = f(t, y)`: the 4-bar linkage moves
+//! a leg spring's rest length along a given path in time. A
+//! [`StepObserver`] sees every accepted step's continuous extension (the
+//! energy ledger integrates its powers over it); the integration itself
+//! never depends on it.
 
 /// How precisely an event time is located, s.
 pub const EVENT_TIME_TOLERANCE: f64 = 1e-12;
@@ -169,6 +175,55 @@ pub(crate) fn earliest_crossing<const N: usize, const G: usize>(
     })
 }
 
+/// Sees each accepted step's continuous extension over the part of the
+/// step the integration keeps: from its start to its end, or to the guard
+/// crossing that ends the integration there.
+pub trait StepObserver<const N: usize> {
+    /// Whether this observer looks at the steps at all: without it the
+    /// integrators build no continuous extension where no guard crosses.
+    const ACTIVE: bool = true;
+    /// The step from `t0` to `t1` on `dense`.
+    fn step(&mut self, dense: &impl Dense<N>, t0: f64, t1: f64);
+}
+
+/// The observer that looks at nothing (the integration's normal path).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Unobserved;
+
+impl<const N: usize> StepObserver<N> for Unobserved {
+    const ACTIVE: bool = false;
+    fn step(&mut self, _: &impl Dense<N>, _: f64, _: f64) {}
+}
+
+/// An accepted step from `t0` (guards `g0`) to `t1` (guards `g1`): the
+/// earliest guard crossing in it as the stop it makes, or `None`; the
+/// observer sees the step up to there. `dense` builds the step's continuous
+/// extension, called only when a guard crossed or the observer is active.
+pub(crate) fn end_of_step<const N: usize, const G: usize, D: Dense<N>, O: StepObserver<N>>(
+    dense: impl FnOnce() -> D,
+    guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
+    (t0, g0): (f64, &[f64; G]),
+    (t1, g1): (f64, &[f64; G]),
+    observer: &mut O,
+) -> Option<Stop<N>> {
+    let crossed = g1.iter().any(|g| *g < 0.0);
+    if !crossed && !O::ACTIVE {
+        return None;
+    }
+    let dense = dense();
+    let stop = if crossed {
+        earliest_crossing(&dense, guards, (t0, g0), (t1, g1))
+    } else {
+        None
+    };
+    let end = match &stop {
+        Some(Stop::Guard { time, .. }) => *time,
+        _ => t1,
+    };
+    observer.step(&dense, t0, end);
+    stop
+}
+
 /// The scaled RMS norm of a step's error estimate (`error(i)` of
 /// component `i`) from `y` to `y1`, NaN when `y1` is not finite.
 pub(crate) fn error_norm<const N: usize>(
@@ -270,6 +325,8 @@ const A: [[f64; 6]; 7] = [
         11.0 / 84.0,
     ],
 ];
+/// The nodes: stage `s` is at `t0 + C[s] h`.
+const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
 /// 5th-order minus embedded 4th-order weights.
 const E: [f64; 7] = [
     71.0 / 57600.0,
@@ -355,30 +412,43 @@ impl<const N: usize> Dopri5<N> {
         self.control.rejected
     }
 
-    /// Integrates the autonomous system `y' = f(y)` from `(t, y)` towards
-    /// `t_end`, stopping at the first guard crossing. `guards(y, out)` writes
-    /// `G` guard values; a value stays `>= 0` while nothing happens. On return
-    /// `t` and `y` hold the end point (for `Reached`) or are unchanged (for
-    /// `Guard`, whose state is in the variant).
+    /// Integrates `y' = f(t, y)` from `(t, y)` towards `t_end`, stopping at
+    /// the first guard crossing. `guards(t, y)` gives `G` guard values; a
+    /// value stays `>= 0` while nothing happens. On return `t` and `y` hold
+    /// the end point (for `Reached`) or are unchanged (for `Guard`, whose
+    /// state is in the variant).
     pub fn integrate<const G: usize>(
         &mut self,
-        f: &impl Fn(&[f64; N]) -> [f64; N],
+        f: &impl Fn(f64, &[f64; N]) -> [f64; N],
         guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
         t: &mut f64,
         y: &mut [f64; N],
         t_end: f64,
+    ) -> Stop<N> {
+        self.integrate_observed(f, guards, t, y, t_end, &mut Unobserved)
+    }
+
+    /// [`Dopri5::integrate`], with `observer` shown every accepted step.
+    pub fn integrate_observed<const G: usize>(
+        &mut self,
+        f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+        guards: &impl Fn(f64, &[f64; N]) -> [f64; G],
+        t: &mut f64,
+        y: &mut [f64; N],
+        t_end: f64,
+        observer: &mut impl StepObserver<N>,
     ) -> Stop<N> {
         let mut g0 = match guards_at_start(guards, *t, y) {
             Ok(g0) => g0,
             Err(stop) => return stop,
         };
         let mut k = [[0.0; N]; 7];
-        k[0] = f(y);
+        k[0] = f(*t, y);
         self.evaluations += 1;
         while *t < t_end {
             let (h, remaining) = self.control.trial(*t, t_end);
             let mut y1 = [0.0; N];
-            let err = self.attempt(f, y, h, &mut k, &mut y1);
+            let err = self.attempt(f, *t, y, h, &mut k, &mut y1);
             let verdict = if err.is_finite() {
                 // The embedded solution is of order 4: the error goes as h^5.
                 self.control.judge(err, h, remaining, -0.2)
@@ -392,11 +462,9 @@ impl<const N: usize> Dopri5<N> {
             }
             let t1 = *t + h;
             let g1 = guards(t1, &y1);
-            if g1.iter().any(|g| *g < 0.0) {
-                let dense = DenseStep::new(*t, h, y, &y1, &k);
-                if let Some(stop) = earliest_crossing(&dense, guards, (*t, &g0), (t1, &g1)) {
-                    return stop;
-                }
+            let dense = || DenseStep::new(*t, h, y, &y1, &k);
+            if let Some(stop) = end_of_step(dense, guards, (*t, &g0), (t1, &g1), observer) {
+                return stop;
             }
             *t = t1;
             *y = y1;
@@ -406,10 +474,12 @@ impl<const N: usize> Dopri5<N> {
         Stop::Reached
     }
 
-    /// One trial step; returns the scaled error norm and fills `y1` and the stages.
+    /// One trial step from `t0`; returns the scaled error norm and fills
+    /// `y1` and the stages.
     fn attempt(
         &mut self,
-        f: &impl Fn(&[f64; N]) -> [f64; N],
+        f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+        t0: f64,
         y: &[f64; N],
         h: f64,
         k: &mut [[f64; N]; 7],
@@ -427,7 +497,7 @@ impl<const N: usize> Dopri5<N> {
             if s == 6 {
                 *y1 = ys;
             }
-            k[s] = f(&ys);
+            k[s] = f(t0 + C[s] * h, &ys);
             self.evaluations += 1;
         }
         error_norm(&self.control.tolerances, y, y1, |i| {
@@ -489,7 +559,7 @@ mod tests {
     #[test]
     fn harmonic_oscillator_matches_the_analytic_solution() {
         let w = 7.0;
-        let f = |y: &[f64; 2]| [y[1], -w * w * y[0]];
+        let f = |_: f64, y: &[f64; 2]| [y[1], -w * w * y[0]];
         let none = |_: f64, _: &[f64; 2]| [0.0_f64; 0];
         let tol = Tolerances {
             relative: 1e-10,
@@ -512,7 +582,7 @@ mod tests {
     fn locates_a_falling_ball_touchdown_exactly() {
         // y = 1 - g t^2 / 2 reaches 0 at sqrt(2/g).
         let g = 9.81;
-        let f = |y: &[f64; 2]| [y[1], -g];
+        let f = |_: f64, y: &[f64; 2]| [y[1], -g];
         let guard = |_: f64, y: &[f64; 2]| [y[0]];
         let mut int = Dopri5::new(Tolerances::default(), 1e-3);
         let (mut t, mut y) = (0.0, [1.0, 0.0]);
@@ -529,7 +599,7 @@ mod tests {
     #[test]
     fn locates_a_time_dependent_guard() {
         // y = t (y' = 1) meets the moving level 0.5 - t/2 at t = 1/3.
-        let f = |_: &[f64; 1]| [1.0];
+        let f = |_: f64, _: &[f64; 1]| [1.0];
         let guard = |t: f64, y: &[f64; 1]| [0.5 - 0.5 * t - y[0]];
         let mut int = Dopri5::new(Tolerances::default(), 1e-3);
         let (mut t, mut y) = (0.0, [0.0]);
@@ -540,8 +610,33 @@ mod tests {
     }
 
     #[test]
+    fn a_time_dependent_system_sees_each_stage_at_its_time() {
+        // y' = 3 t^2 from y = 0: y = t^3, which order 5 integrates exactly,
+        // and an observer sees steps that tile the interval.
+        struct Tiles(f64, f64);
+        impl StepObserver<1> for Tiles {
+            fn step(&mut self, dense: &impl Dense<1>, t0: f64, t1: f64) {
+                assert_eq!(t0, self.0, "a gap or an overlap");
+                assert!((dense.at(t1)[0] - t1 * t1 * t1).abs() < 1e-12);
+                self.0 = t1;
+                self.1 += 1.0;
+            }
+        }
+        let f = |t: f64, _: &[f64; 1]| [3.0 * t * t];
+        let none = |_: f64, _: &[f64; 1]| [0.0_f64; 0];
+        let mut int = Dopri5::new(Tolerances::default(), 1e-2);
+        let (mut t, mut y) = (0.0, [0.0]);
+        let mut tiles = Tiles(0.0, 0.0);
+        let stop = int.integrate_observed(&f, &none, &mut t, &mut y, 2.0, &mut tiles);
+        assert_eq!(stop, Stop::Reached);
+        assert!((y[0] - 8.0).abs() < 1e-12, "{}", y[0]);
+        assert_eq!(tiles.0, 2.0);
+        assert_eq!(tiles.1, int.accepted_steps() as f64);
+    }
+
+    #[test]
     fn a_guard_negative_at_the_start_fires_at_the_start() {
-        let f = |y: &[f64; 1]| [y[0]];
+        let f = |_: f64, y: &[f64; 1]| [y[0]];
         let guard = |_: f64, y: &[f64; 1]| [y[0] - 2.0];
         let mut int = Dopri5::new(Tolerances::default(), 1e-3);
         let (mut t, mut y) = (0.5, [1.0]);

@@ -365,7 +365,7 @@ impl StiffMechanics for Mechanics<'_> {
     type Linearization = Linearization;
     type Stage = ArrowFactor;
 
-    fn acceleration(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
+    fn acceleration(&self, _: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
         let mut m = [[0.0; DOF]; DOF];
         // A stage is a fraction of a step from the step's start, whose
         // trigonometry the memo holds.
@@ -382,6 +382,7 @@ impl StiffMechanics for Mechanics<'_> {
 
     fn linearize(
         &self,
+        _: f64,
         q: &[f64; DOF],
         qd: &[f64; DOF],
         out: &mut Linearization,

@@ -26,16 +26,22 @@
 #![allow(clippy::excessive_precision)]
 
 use crate::integrator::{
-    earliest_crossing, error_norm, guards_at_start, Dense, StepSizeController, Stop, Tolerances,
-    Verdict,
+    end_of_step, error_norm, guards_at_start, Dense, StepObserver, StepSizeController, Stop,
+    Tolerances, Unobserved, Verdict,
 };
 use canid_shared::DOF;
 
 /// The full state y = [q, qdot].
 pub type Vector = [f64; 2 * DOF];
 
-/// A mechanical system `M(q) q'' = Q(q, q')` whose stiff forces are linear
-/// springs `K` and dampers `C`, seen by the integrator.
+/// A mechanical system `M(q) q'' = Q(t, q, q')` whose stiff forces are
+/// linear springs `K` and dampers `C`, seen by the integrator.
+///
+/// `Q` may depend on time (the 4-bar moves a leg spring's rest length
+/// along a path). A stage is evaluated at its time `t0 + alpha_i h`; the
+/// Rosenbrock term `gamma_i h^2 df/dt` is left out, which is a W-method's
+/// Jacobian with a zero time column: the time dependence is not stiff, and
+/// the error control answers for it.
 pub trait StiffMechanics {
     /// The system linearized at a step's start: M, K, C there. `Default`
     /// gives the integrator's buffer, which [`StiffMechanics::linearize`]
@@ -43,13 +49,14 @@ pub trait StiffMechanics {
     type Linearization: Default;
     /// The stage matrix `W = M + s C + s^2 K`, factored.
     type Stage;
-    /// `q''` at `(q, qd)`, or `None` where the equations cannot be solved.
-    fn acceleration(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]>;
-    /// Writes the linearization at `(q, qd)` into `out` and returns `q''`
+    /// `q''` at `(t, q, qd)`, or `None` where the equations cannot be solved.
+    fn acceleration(&self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]>;
+    /// Writes the linearization at `(t, q, qd)` into `out` and returns `q''`
     /// there (one assembly for both). In place: M, K and C are 1.5 KB,
     /// which a returned value copied once more every step.
     fn linearize(
         &self,
+        t: f64,
         q: &[f64; DOF],
         qd: &[f64; DOF],
         out: &mut Self::Linearization,
@@ -102,6 +109,14 @@ const B_EMBEDDED: [f64; STAGES] = [
     -9.6042292212423178e-02,
     5.0000000000000000e-01,
     2.1793326075422950e-01,
+];
+/// The stage times: stage `i` is at `t0 + NODES[i] h`, `NODES[i]` being the
+/// row sums of alpha.
+const NODES: [f64; STAGES] = [
+    0.0,
+    ALPHA[1][0],
+    ALPHA[2][0] + ALPHA[2][1],
+    ALPHA[3][0] + ALPHA[3][1] + ALPHA[3][2],
 ];
 /// The continuous extension: `b_i(theta) = sum_p BINTERP[i][p] theta^(p+1)`.
 const BINTERP: [[f64; 3]; STAGES] = [
@@ -255,6 +270,19 @@ impl Ros34pw2 {
         y: &mut Vector,
         t_end: f64,
     ) -> Stop<{ 2 * DOF }> {
+        self.integrate_observed(system, guards, t, y, t_end, &mut Unobserved)
+    }
+
+    /// [`Ros34pw2::integrate`], with `observer` shown every accepted step.
+    pub fn integrate_observed<S: StiffMechanics, const G: usize>(
+        &mut self,
+        system: &S,
+        guards: &impl Fn(f64, &Vector) -> [f64; G],
+        t: &mut f64,
+        y: &mut Vector,
+        t_end: f64,
+        observer: &mut impl StepObserver<{ 2 * DOF }>,
+    ) -> Stop<{ 2 * DOF }> {
         let mut g0 = match guards_at_start(guards, *t, y) {
             Ok(g0) => g0,
             Err(stop) => return stop,
@@ -270,13 +298,13 @@ impl Ros34pw2 {
             let (q0, v0) = split(y);
             if start.is_none() {
                 self.evaluations += 1;
-                start = system.linearize(&q0, &v0, &mut linearization);
+                start = system.linearize(*t, &q0, &v0, &mut linearization);
             }
             let Some(a0) = start.as_ref() else {
                 return Stop::Failed;
             };
             let (h, remaining) = self.control.trial(*t, t_end);
-            let attempt = self.attempt(system, &linearization, a0, y, h, &mut u);
+            let attempt = self.attempt(system, &linearization, a0, *t, y, h, &mut u);
             let (y1, verdict) = match attempt.filter(|a| a.1.is_finite()) {
                 // The embedded solution is of order 2: the error goes as h^3.
                 Some((y1, err)) => (y1, self.control.judge(err, h, remaining, -1.0 / 3.0)),
@@ -289,17 +317,15 @@ impl Ros34pw2 {
             }
             let t1 = *t + h;
             let g1 = guards(t1, &y1);
-            if g1.iter().any(|g| *g < 0.0) {
-                let dense = DenseStep {
-                    t0: *t,
-                    h,
-                    y0: *y,
-                    u,
-                    gamma_inverse: TABLEAU.gamma_inverse,
-                };
-                if let Some(stop) = earliest_crossing(&dense, guards, (*t, &g0), (t1, &g1)) {
-                    return stop;
-                }
+            let dense = || DenseStep {
+                t0: *t,
+                h,
+                y0: *y,
+                u,
+                gamma_inverse: TABLEAU.gamma_inverse,
+            };
+            if let Some(stop) = end_of_step(dense, guards, (*t, &g0), (t1, &g1), observer) {
+                return stop;
             }
             *t = t1;
             *y = y1;
@@ -309,13 +335,16 @@ impl Ros34pw2 {
         Stop::Reached
     }
 
-    /// One trial step of size `h`: the new state and the scaled error norm,
-    /// the stages written to `u`; `None` when a stage cannot be solved.
+    /// One trial step of size `h` from `t0`: the new state and the scaled
+    /// error norm, the stages written to `u`; `None` when a stage cannot be
+    /// solved.
+    #[allow(clippy::too_many_arguments)]
     fn attempt<S: StiffMechanics>(
         &mut self,
         system: &S,
         linearization: &S::Linearization,
         a0: &[f64; DOF],
+        t0: f64,
         y: &Vector,
         h: f64,
         u: &mut [Vector; STAGES],
@@ -335,7 +364,7 @@ impl Ros34pw2 {
                 *a0
             } else {
                 self.evaluations += 1;
-                system.acceleration(&qi, &vi)?
+                system.acceleration(t0 + NODES[i] * h, &qi, &vi)?
             };
             // rho = s (f(Y_i) + sum_j c_ij / h u_j).
             let mut rho_q = vi;
@@ -376,7 +405,7 @@ impl Ros34pw2 {
 mod tests {
     use super::*;
 
-    /// Eight damped oscillators `q'' = -k (q - d q0) - c q' + g`: M = I,
+    /// Eight damped oscillators `q'' = -k (q - d q0) - c q' + g + p t`: M = I,
     /// with all of k and c treated as stiff; `d` couples a coordinate to
     /// the first one (a spring dragged along by it).
     struct Oscillators {
@@ -384,6 +413,8 @@ mod tests {
         c: [f64; DOF],
         g: f64,
         dragged: [f64; DOF],
+        /// A force growing with time, `push * t`.
+        push: f64,
     }
 
     impl Oscillators {
@@ -400,13 +431,21 @@ mod tests {
     impl StiffMechanics for Oscillators {
         type Linearization = ();
         type Stage = nalgebra::LU<f64, nalgebra::Const<DOF>, nalgebra::Const<DOF>>;
-        fn acceleration(&self, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
+        fn acceleration(&self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
             Some(core::array::from_fn(|i| {
-                -self.k[i] * (q[i] - self.dragged[i] * q[0]) - self.c[i] * qd[i] + self.g
+                -self.k[i] * (q[i] - self.dragged[i] * q[0]) - self.c[i] * qd[i]
+                    + self.g
+                    + self.push * t
             }))
         }
-        fn linearize(&self, q: &[f64; DOF], qd: &[f64; DOF], _: &mut ()) -> Option<[f64; DOF]> {
-            self.acceleration(q, qd)
+        fn linearize(
+            &self,
+            t: f64,
+            q: &[f64; DOF],
+            qd: &[f64; DOF],
+            _: &mut (),
+        ) -> Option<[f64; DOF]> {
+            self.acceleration(t, q, qd)
         }
         fn stage(&self, _: &(), s: f64) -> Option<Self::Stage> {
             let c = nalgebra::SMatrix::<f64, DOF, DOF>::from_diagonal(&self.c.into());
@@ -473,6 +512,7 @@ mod tests {
             c: [2.0 * zeta * w; DOF],
             g: 0.0,
             dragged: [0.0; DOF],
+            push: 0.0,
         };
         let none = |_: f64, _: &Vector| [0.0_f64; 0];
         let run = |h: f64| {
@@ -529,6 +569,7 @@ mod tests {
                 c,
                 g: 0.0,
                 dragged,
+                push: 0.0,
             };
             let tol = Tolerances {
                 relative: 1e-5,
@@ -561,6 +602,44 @@ mod tests {
     }
 
     #[test]
+    fn a_time_dependent_force_is_met_at_each_stage_time() {
+        // q'' = p t from rest: q = p t^3 / 6, a cubic, which the order-3
+        // method integrates exactly when each stage sees its own time; an
+        // observer sees steps that tile the interval.
+        struct Tiles(f64, u64);
+        impl StepObserver<{ 2 * DOF }> for Tiles {
+            fn step(&mut self, dense: &impl Dense<{ 2 * DOF }>, t0: f64, t1: f64) {
+                assert_eq!(t0, self.0, "a gap or an overlap");
+                let q = dense.at(t1)[0];
+                assert!((q - t1 * t1 * t1).abs() < 1e-12, "{q} at {t1}");
+                self.0 = t1;
+                self.1 += 1;
+            }
+        }
+        let sys = Oscillators {
+            k: [0.0; DOF],
+            c: [0.0; DOF],
+            g: 0.0,
+            dragged: [0.0; DOF],
+            push: 6.0,
+        };
+        let none = |_: f64, _: &Vector| [0.0_f64; 0];
+        let tol = Tolerances {
+            max_step: 0.1,
+            ..Tolerances::default()
+        };
+        let mut int = Ros34pw2::new(tol, 0.1);
+        let (mut t, mut y) = (0.0, [0.0; 2 * DOF]);
+        let mut tiles = Tiles(0.0, 0);
+        let stop = int.integrate_observed(&sys, &none, &mut t, &mut y, 1.0, &mut tiles);
+        assert_eq!(stop, Stop::Reached);
+        assert!((y[0] - 1.0).abs() < 1e-12, "{}", y[0]);
+        assert!((y[DOF] - 3.0).abs() < 1e-12, "{}", y[DOF]);
+        assert_eq!(tiles.0, 1.0);
+        assert_eq!(tiles.1, int.accepted_steps());
+    }
+
+    #[test]
     fn locates_a_falling_ball_touchdown_exactly() {
         let g = 9.81;
         let sys = Oscillators {
@@ -568,6 +647,7 @@ mod tests {
             c: [0.0; DOF],
             g: -g,
             dragged: [0.0; DOF],
+            push: 0.0,
         };
         let guard = |_: f64, y: &Vector| [y[0]];
         let mut int = Ros34pw2::new(Tolerances::default(), 1e-3);

@@ -820,7 +820,7 @@ impl Simulator {
             let mut integrator = self.integrator.clone();
             let stop = match &mut integrator {
                 Stepper::Dopri5(i) => {
-                    let f = |x: &State| model.derivative(x, actuation, &discrete);
+                    let f = |_: f64, x: &State| model.derivative(x, actuation, &discrete);
                     i.integrate(&f, &guards, &mut t, &mut x, t_end)
                 }
                 Stepper::Ros34pw2(i) => {

@@ -245,7 +245,13 @@ fn integrate_segment(
 ) -> Stop<AUGMENTED> {
     let mut t = y[TIME];
     // Time is carried in the state; the integrator's time argument is unused.
-    integrator.integrate(f, &|_, y: &Augmented| guards(y), &mut t, y, t_end)
+    integrator.integrate(
+        &|_, y: &Augmented| f(y),
+        &|_, y: &Augmented| guards(y),
+        &mut t,
+        y,
+        t_end,
+    )
 }
 
 /// The simulator: model, servo, controller, terrain and hybrid state.
