@@ -6,7 +6,12 @@
 //!   relaxes back with `c_gnd / k_gnd`;
 //! * no discrete transition (touchdown, liftoff, 4-bar switch, adhesion)
 //!   changes the energy balance, with damping and actuation on;
-//! * no run ends in an event storm.
+//! * no run ends in an event storm;
+//! * no liftoff is undone by rounding: a toe that touches down again within
+//!   1 ms of its liftoff really came back down (the test's doc says what
+//!   that means).
+
+mod scenarios;
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::closed_loop::{ClosedLoop, TickSample};
@@ -285,4 +290,103 @@ fn a_toe_that_lifts_off_at_an_apex_and_lands_further_on_makes_a_foothold() {
         "{front:?} after {last_front_event:?}"
     );
     assert!(!front.on_dent);
+}
+
+/// A liftoff followed by a touchdown of the same toe within
+/// [`RETURN_WINDOW`].
+#[derive(Debug, Clone)]
+struct Return {
+    scenario: String,
+    leg: Leg,
+    liftoff: f64,
+    delay: f64,
+    approach_velocity: f64,
+}
+
+/// How soon after a liftoff a touchdown of the same toe counts as a
+/// return, s.
+const RETURN_WINDOW: f64 = 1e-3;
+
+/// The shortest separation a toe that really left can have, s: a thousand
+/// times the event location's tolerance (1e-12 s). A touchdown that
+/// rounding decides (the dent's clearance starting at zero and its first
+/// value below it) comes within that tolerance of the liftoff.
+const SHORTEST_REAL_SEPARATION: f64 = 1e-9;
+
+#[test]
+fn no_liftoff_is_undone_by_rounding() {
+    // Over u1, maneuver plans, random maneuver sequences and gap runs: a
+    // toe that touches down again within 1 ms of its liftoff really came
+    // back down. Precisely: it was above the surface for longer than
+    // rounding can account for (the touchdown comes more than 1 ns after
+    // the liftoff), and it meets the surface moving down onto it (its
+    // vertical velocity relative to the relaxing dent is negative). A
+    // liftoff undone by rounding has neither: it is undone at once, with
+    // the toe still rising off the dent at the LIFTOFF_PULL / c_gnd it
+    // left with.
+    let mut all = vec![scenarios::u1(40)];
+    all.extend(scenarios::maneuvers(20));
+    all.extend(scenarios::random_sequences(0x5EED_CA5E, 60, 12));
+    all.extend(scenarios::gaps(30));
+    let (mut liftoffs, mut touchdowns, mut steps) = (0usize, 0usize, 0usize);
+    let mut returns: Vec<Return> = Vec::new();
+    for scenario in &all {
+        let mut last_liftoff = [None::<f64>; 2];
+        scenarios::run(scenarios::closed_loop(scenario), scenario, |cl, step| {
+            if let Err(e) = step {
+                assert_ne!(e.code(), "event_storm", "{}: {e}", scenario.name);
+            } else {
+                steps += 1;
+            }
+            for e in &cl.sim.contact_log {
+                let i = e.leg.index();
+                if !e.touchdown {
+                    liftoffs += 1;
+                    last_liftoff[i] = Some(e.time);
+                    continue;
+                }
+                touchdowns += 1;
+                if let Some(t) = last_liftoff[i].take() {
+                    if e.time - t < RETURN_WINDOW {
+                        returns.push(Return {
+                            scenario: scenario.name.clone(),
+                            leg: e.leg,
+                            liftoff: t,
+                            delay: e.time - t,
+                            approach_velocity: e.approach_velocity,
+                        });
+                    }
+                }
+            }
+        });
+    }
+    let shortest = returns
+        .iter()
+        .map(|r| r.delay)
+        .fold(f64::INFINITY, f64::min);
+    let slowest = returns
+        .iter()
+        .map(|r| r.approach_velocity)
+        .fold(f64::NEG_INFINITY, f64::max);
+    eprintln!(
+        "{} runs, {steps} steps: {liftoffs} liftoffs, {touchdowns} touchdowns; {} touchdowns within 1 ms of the same toe's liftoff (shortest {shortest:.2e} s, approach velocities up to {slowest:.2e} m/s)",
+        all.len(),
+        returns.len()
+    );
+    assert!(steps > 1200, "only {steps} steps");
+    let undone: Vec<&Return> = returns
+        .iter()
+        .filter(|r| r.delay <= SHORTEST_REAL_SEPARATION || r.approach_velocity >= 0.0)
+        .collect();
+    if let Some(r) = undone.first() {
+        panic!(
+            "{} liftoffs undone by rounding; first: {} {} toe lifted off at t = {:.6} s and touched down {:.2e} s later at {:.2e} m/s relative to the surface",
+            undone.len(),
+            r.scenario,
+            r.leg.name(),
+            r.liftoff,
+            r.delay,
+            r.approach_velocity
+        );
+    }
 }

@@ -11,7 +11,9 @@ pub fn sense(sim: &Simulator) -> SensorFrame {
     let (q, qd) = split(&sim.state.x);
     let g = |c: Coordinate| q[c.index()] as f32;
     let gd = |c: Coordinate| qd[c.index()] as f32;
-    let stance = |leg: Leg| sim.state.legs[leg.index()].in_contact();
+    // The foot switches, not the contact itself: a switch opens only once
+    // the toe is its travel off the ground.
+    let stance = |leg: Leg| sim.state.switch[leg.index()];
     // The next two gaps the rear hip has not yet passed, measured from the
     // front hip (so the distance goes negative while the body is over the
     // first), each numbered by its place along the course.

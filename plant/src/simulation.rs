@@ -11,7 +11,15 @@
 //!   and taken back should the toe meet the still-relaxing surface again.
 //! * **swing**: the toe touches down when it reaches the surface under it
 //!   (y = 0, or the relaxing dent it has just left). The toe is the real toe
-//!   mass: it is never below the surface out of contact.
+//!   mass: it is never below the surface out of contact. The dent's
+//!   clearance starts at exactly zero at the liftoff, so rounding cannot
+//!   put the toe back in contact there.
+//!
+//! What the firmware reads is each foot's contact switch
+//! ([`HybridState::switch`]): it closes at a touchdown and opens only once
+//! the toe has risen [`FOOT_SWITCH_TRAVEL`] above the surface, so the
+//! firmware's change of law at a liftoff does not press the toe back into
+//! the dent it has just left.
 //!
 //! The 4-bar linkage of paper Sec. IV-A is physical here: in swing, while a
 //! leg is further than `swing_clearance_window` (2 deg) from its commanded
@@ -199,6 +207,25 @@ impl GroundDent {
     pub fn height_at(&self, t: f64, time_constant: f64) -> f64 {
         self.anchor[1] + self.deflection_at(t, time_constant)[1]
     }
+
+    /// How high a toe at height `toe_y` is above the surface at time `t`,
+    /// m: exactly zero at the liftoff for the toe that made the dent (its
+    /// deflection is that toe's height over the anchor, and the decay is
+    /// exactly 1 there), so that rounding cannot put a toe that has just
+    /// lifted off below the surface it left.
+    pub fn clearance(&self, toe_y: f64, t: f64, time_constant: f64) -> f64 {
+        (toe_y - self.anchor[1]) - self.deflection_at(t, time_constant)[1]
+    }
+
+    /// The surface's vertical velocity at time `t`, m/s (it relaxes back
+    /// towards its rest height).
+    pub fn rate_at(&self, t: f64, time_constant: f64) -> f64 {
+        if time_constant > 0.0 {
+            -self.deflection_at(t, time_constant)[1] / time_constant
+        } else {
+            0.0
+        }
+    }
 }
 
 /// A contact event, for footholds and logs.
@@ -217,6 +244,9 @@ pub struct ContactEvent {
     pub on_dent: bool,
     /// Toe position, m.
     pub position: [f64; 2],
+    /// At a touchdown, the toe's vertical velocity relative to the surface
+    /// it meets (negative: coming down onto it), m/s; 0 at a liftoff.
+    pub approach_velocity: f64,
 }
 
 impl ContactEvent {
@@ -315,6 +345,12 @@ pub struct HybridState {
     /// discrete transition, J: every transition keeps the energy balance, so
     /// this stays at rounding level even with damping and actuation on.
     pub largest_transition_energy_jump: f64,
+    /// What each foot's contact switch reads, [rear, front]: what the
+    /// firmware sees ([`crate::sensing`]). It closes at a touchdown and,
+    /// after a liftoff, opens only once the toe is [`FOOT_SWITCH_TRAVEL`]
+    /// above the surface under it; a toe that meets the ground again before
+    /// is no liftoff to the firmware.
+    pub switch: [bool; 2],
 }
 
 /// What [`Simulator::advance`] reached.
@@ -324,10 +360,22 @@ pub enum Advance {
     Reached,
     /// A flight apex (the Poincare section), at the current time.
     Apex,
-    /// A toe touched down or lifted off, at the current time: the contact
-    /// switch changed, and the firmware runs a tick on it.
+    /// A foot's contact switch changed at the current time (a touchdown,
+    /// or a toe risen the switch's travel after its liftoff), and the
+    /// firmware runs a tick on it.
     ContactChange,
 }
+
+/// How far a toe must rise above the surface under it after a liftoff
+/// before its contact switch opens, m: the switch's travel (0.2 mm). The
+/// firmware changes a leg's law when its switch changes (the front hip from
+/// zero torque in stance to swing PD), and at the liftoff instant that
+/// change would press the toe back into the dent it has just left, a
+/// liftoff undone at once. With the travel the law changes once the toe is
+/// clear, while the linkage's retraction and the leg's own motion lift it
+/// (a few ms). 0.2 mm is a tenth of a millimetre-deep dent's margin and
+/// well above how far a toe bounces off the ground without leaving it.
+pub const FOOT_SWITCH_TRAVEL: f64 = 2e-4;
 
 /// A stance ends when the ground would pull the toe down with more than
 /// this, N. Not zero: where the vertical force only touches zero (a light
@@ -345,8 +393,9 @@ pub const EVENT_BURST_LIMIT: u32 = 12;
 /// The span of an event burst, s.
 pub const EVENT_BURST_WINDOW: f64 = 1e-5;
 
-const GUARDS: usize = 11;
+const GUARDS: usize = 13;
 const GUARD_CLEARANCE: usize = 2;
+const GUARD_SWITCH: usize = 11;
 const GUARD_BODY: usize = 4;
 const GUARD_PITCH: usize = 9;
 const GUARD_APEX: usize = 10;
@@ -408,6 +457,8 @@ impl Simulator {
         x: State,
     ) -> Simulator {
         let (q, _) = split(&x);
+        // A toe that starts on its dent presses its switch still.
+        let mut switch = [false; 2];
         let legs = Leg::BOTH.map(|leg| {
             let toe = model.toe_position(leg, &q);
             let dent =
@@ -417,6 +468,7 @@ impl Simulator {
                         anchor: [toe[0], 0.0],
                         deflection: [0.0, toe[1]],
                     });
+            switch[leg.index()] = dent.is_some();
             LegMode::Swing {
                 extended: true,
                 dent,
@@ -436,6 +488,7 @@ impl Simulator {
                 linkage_work: 0.0,
                 adhesion_time: 0.0,
                 largest_transition_energy_jump: 0.0,
+                switch,
             },
             contact_log: Vec::new(),
             burst: (f64::NEG_INFINITY, 0),
@@ -519,8 +572,15 @@ impl Simulator {
                         g[i] = pull_margin;
                     }
                 }
-                LegMode::Swing { extended, .. } => {
-                    g[i] = toe.position(&pose)[1] - self.surface_height(leg, t);
+                LegMode::Swing { extended, dent } => {
+                    let y = toe.position(&pose)[1];
+                    g[i] = match dent {
+                        Some(d) => d.clearance(y, t, self.ground_time_constant()),
+                        None => y,
+                    };
+                    if self.state.switch[i] {
+                        g[GUARD_SWITCH + i] = FOOT_SWITCH_TRAVEL - g[i];
+                    }
                     if self.config.swing_clearance {
                         let angle = q[leg.angle().index()];
                         let off = (angle - actuation.leg_targets[i]).abs()
@@ -609,7 +669,8 @@ impl Simulator {
     /// A liftoff: the ground's deflection stays in the relaxing surface.
     fn lift_off(&mut self, leg: Leg, anchor: [f64; 2], actuation: &Actuation) {
         let (q, _) = split(&self.state.x);
-        let toe = self.model.toe_position(leg, &q);
+        // The guards' pose, so that the dent's clearance starts at 0 exactly.
+        let toe = self.model.kinematics.toes[leg.index()].position(&self.pose());
         let mut only = [None; 2];
         only[leg.index()] = Some(anchor);
         self.state.released_ground_energy += self.model.ground_spring_energy(&q, &only);
@@ -621,7 +682,7 @@ impl Simulator {
         });
         let extended = self.in_window(leg, &q, actuation);
         self.set_mode(leg, LegMode::Swing { extended, dent });
-        self.log(leg, false, false);
+        self.log(leg, false, false, 0.0);
     }
 
     /// A touchdown on the surface under the toe: on the ground at rest, or
@@ -633,14 +694,17 @@ impl Simulator {
         extended: bool,
         dent: Option<GroundDent>,
     ) -> Result<(), Failure> {
-        let (q, _) = split(&self.state.x);
+        let (q, qd) = split(&self.state.x);
         let toe = self.model.toe_position(leg, &q);
         // The same foothold only where the toe left it: the dent is kept
         // for 40 time constants (59 ms), in which a toe can swing to a new
         // foothold 10 cm on (measured, after a liftoff at an apex).
         let same_foothold =
             dent.is_some_and(|d| (toe[0] - d.anchor[0] - d.deflection[0]).abs() < SAME_FOOTHOLD);
-        self.log(leg, true, same_foothold);
+        let tau = self.ground_time_constant();
+        let surface_rate = dent.map_or(0.0, |d| d.rate_at(self.state.time, tau));
+        let approach = self.model.toe_velocity(leg, &q, &qd)[1] - surface_rate;
+        self.log(leg, true, same_foothold, approach);
         if self.terrain.gap_at(toe[0]).is_some() {
             return Err(Failure::ToeInGap { leg, x: toe[0] });
         }
@@ -733,11 +797,22 @@ impl Simulator {
                     }
                     LegMode::Swing { extended, dent } => self.touch_down(leg, extended, dent)?,
                 }
+                // The switch closes at a touchdown; after a liftoff it opens
+                // at its travel (guards 11, 12).
+                let closes = self.state.legs[index].in_contact() && !self.state.switch[index];
+                self.state.switch[index] |= closes;
+                // The phase machine follows the toes themselves: the
+                // section is the physical state's.
                 let (rear, front) = self.contacts();
                 let vy = self.com_vertical_velocity();
                 if self.state.phase.update(rear, front, vy as f32) {
                     return Ok(Some(Advance::Apex));
                 }
+                Ok(closes.then_some(Advance::ContactChange))
+            }
+            GUARD_SWITCH | 12 => {
+                // The toe has risen the switch's travel: it opens.
+                self.state.switch[index - GUARD_SWITCH] = false;
                 Ok(Some(Advance::ContactChange))
             }
             2 | 3 => {
@@ -792,7 +867,7 @@ impl Simulator {
         }
     }
 
-    fn log(&mut self, leg: Leg, touchdown: bool, on_dent: bool) {
+    fn log(&mut self, leg: Leg, touchdown: bool, on_dent: bool, approach_velocity: f64) {
         let (q, _) = split(&self.state.x);
         self.contact_log.push(ContactEvent {
             time: self.state.time,
@@ -800,6 +875,7 @@ impl Simulator {
             touchdown,
             on_dent,
             position: self.model.toe_position(leg, &q),
+            approach_velocity,
         });
     }
 
