@@ -315,7 +315,8 @@ const SHORTEST_REAL_SEPARATION: f64 = 1e-9;
 
 #[test]
 fn no_liftoff_is_undone_by_rounding() {
-    // Over u1, maneuver plans, random maneuver sequences and gap runs: a
+    // Over u1, maneuver plans, random maneuver sequences, every triple of
+    // maneuvers and gap runs: a
     // toe that touches down again within 1 ms of its liftoff really came
     // back down. Precisely: it was above the surface for longer than
     // rounding can account for (the touchdown comes more than 1 ns after
@@ -327,6 +328,7 @@ fn no_liftoff_is_undone_by_rounding() {
     let mut all = vec![scenarios::u1(40)];
     all.extend(scenarios::maneuvers(20));
     all.extend(scenarios::random_sequences(0x5EED_CA5E, 60, 12));
+    all.extend(scenarios::triples(20));
     all.extend(scenarios::gaps(30));
     let (mut liftoffs, mut touchdowns, mut steps) = (0usize, 0usize, 0usize);
     let mut returns: Vec<Return> = Vec::new();
@@ -373,7 +375,7 @@ fn no_liftoff_is_undone_by_rounding() {
         all.len(),
         returns.len()
     );
-    assert!(steps > 1200, "only {steps} steps");
+    assert!(steps > 12000, "only {steps} steps");
     let undone: Vec<&Return> = returns
         .iter()
         .filter(|r| r.delay <= SHORTEST_REAL_SEPARATION || r.approach_velocity >= 0.0)

@@ -96,6 +96,28 @@ pub fn random_sequences(seed: u64, count: usize, tail: usize) -> Vec<Scenario> {
         .collect()
 }
 
+/// Every sequence of three controllers of the extended set (`fl+10`
+/// too), each followed by `tail` u1 steps: the basin study's rows, which
+/// reach the states furthest from u1's cycle.
+pub fn triples(tail: usize) -> Vec<Scenario> {
+    let all: Vec<ControllerId> = ControllerId::all().collect();
+    let mut out = Vec::new();
+    for a in &all {
+        for b in &all {
+            for c in &all {
+                let plan = vec![*a, *b, *c];
+                out.push(Scenario {
+                    name: format!("{},{},{}", a.name(), b.name(), c.name()),
+                    plan,
+                    gap: None,
+                    steps: 3 + tail,
+                });
+            }
+        }
+    }
+    out
+}
+
 /// Gaps 0.5-2 m ahead, 0.1-0.4 m wide, crossed with the firmware planning.
 pub fn gaps(steps: usize) -> Vec<Scenario> {
     let mut out = Vec::new();
