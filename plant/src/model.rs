@@ -83,16 +83,21 @@ pub type Matrix8 = [[f64; DOF]; DOF];
 /// Ground anchors of the toes in contact: where each touched down.
 pub type Anchors = [Option<[f64; 2]>; 2];
 
-/// The part of the hybrid (discrete) state that the continuous dynamics
-/// depend on: each toe's ground anchor while it is in stance, and each leg
-/// spring's rest length, which the 4-bar linkage shortens in swing (paper
-/// Sec. IV-A; see [`ModelParams::spring_rest_length`]).
+/// What the hybrid (discrete) state fixes for the continuous dynamics at
+/// one instant: each toe's ground anchor while it is in stance, and each leg
+/// spring's rest length and how fast it moves, which the 4-bar linkage
+/// shortens in swing (paper Sec. IV-A; see
+/// [`ModelParams::spring_rest_length`] and [`RestRamp`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscreteState {
     /// Where each toe in stance is anchored, [rear, front].
     pub anchors: Anchors,
     /// Rest length of each leg spring, [rear, front], m.
     pub rest_lengths: [f64; 2],
+    /// How fast each rest length moves, [rear, front], m/s: zero unless the
+    /// linkage is moving it. The leg damper acts on the spring's own rate
+    /// `r' - l'`.
+    pub rest_rates: [f64; 2],
 }
 
 impl DiscreteState {
@@ -101,9 +106,67 @@ impl DiscreteState {
         DiscreteState {
             anchors: [None; 2],
             rest_lengths: [params.leg_rest_length; 2],
+            rest_rates: [0.0; 2],
         }
     }
+
+    /// This state with the rest lengths and rates of the ramps under way
+    /// taken at time `t`.
+    pub fn at(&self, ramps: &Ramps, t: f64) -> DiscreteState {
+        let mut d = *self;
+        for (i, ramp) in ramps.iter().enumerate() {
+            if let Some(r) = ramp {
+                (d.rest_lengths[i], d.rest_rates[i]) = r.at(t);
+            }
+        }
+        d
+    }
 }
+
+/// The 4-bar linkage moving one leg spring's rest length: a cubic Hermite
+/// from `from` (moving at `from_rate`) to `to` (at rest) over `duration`
+/// from `t0`. The rate is continuous where a ramp starts, also one that
+/// turns back a ramp under way, so the leg's force is continuous in time;
+/// its derivative jumps only at a ramp's start and end, where the
+/// integration stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestRamp {
+    /// When it starts, s.
+    pub t0: f64,
+    /// How long it takes, s.
+    pub duration: f64,
+    /// The rest length at the start, m.
+    pub from: f64,
+    /// Its rate at the start, m/s.
+    pub from_rate: f64,
+    /// The rest length at the end, m.
+    pub to: f64,
+}
+
+impl RestRamp {
+    /// The rest length and its rate at time `t` (held at the ends outside
+    /// the ramp): exactly `(to, 0)` from its end on.
+    pub fn at(&self, t: f64) -> (f64, f64) {
+        let s = ((t - self.t0) / self.duration).clamp(0.0, 1.0);
+        let (s2, s3) = (s * s, s * s * s);
+        let m0 = self.from_rate * self.duration;
+        let length = (2.0 * s3 - 3.0 * s2 + 1.0) * self.from
+            + (s3 - 2.0 * s2 + s) * m0
+            + (3.0 * s2 - 2.0 * s3) * self.to;
+        let rate = ((6.0 * s2 - 6.0 * s) * (self.from - self.to) + (3.0 * s2 - 4.0 * s + 1.0) * m0)
+            / self.duration;
+        (length, rate)
+    }
+
+    /// When it ends, s.
+    pub fn end(&self) -> f64 {
+        self.t0 + self.duration
+    }
+}
+
+/// The linkages' ramps under way, [rear, front] (`None`: the rest length
+/// holds the leg mode's).
+pub type Ramps = [Option<RestRamp>; 2];
 
 /// The model: parameters and geometry.
 #[derive(Debug, Clone)]
@@ -168,12 +231,21 @@ impl Model {
         ]
     }
 
-    /// Radial leg force (eq. 15) on r_i about the spring's rest length,
-    /// positive in compression.
-    pub fn leg_force(&self, leg: Leg, q: &[f64; DOF], qd: &[f64; DOF], rest_length: f64) -> f64 {
+    /// Radial leg force (eq. 15) on r_i about the spring's rest length
+    /// `rest_length`, which the linkage moves at `rest_rate`: `-k (r - l) -
+    /// c (r' - l')`, positive in compression. The damper sits between the
+    /// linkage and the toe, so it acts on the spring's own rate.
+    pub fn leg_force(
+        &self,
+        leg: Leg,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        rest_length: f64,
+        rest_rate: f64,
+    ) -> f64 {
         let i = leg.length().index();
         self.params
-            .leg_force(leg == Leg::Front, q[i], qd[i], rest_length)
+            .leg_force(leg == Leg::Front, q[i], qd[i] - rest_rate, rest_length)
     }
 
     /// Energy stored in the leg springs about their rest lengths, J.
@@ -237,8 +309,11 @@ impl Model {
             equations::add_toe_forces(&self.chain, q, trig, &ground_forces, &mut h);
         }
         use Coordinate::*;
-        h[R1.index()] += self.leg_force(Leg::Rear, q, qd, discrete.rest_lengths[0]);
-        h[R4.index()] += self.leg_force(Leg::Front, q, qd, discrete.rest_lengths[1]);
+        for leg in Leg::BOTH {
+            let i = leg.index();
+            h[leg.length().index()] +=
+                self.leg_force(leg, q, qd, discrete.rest_lengths[i], discrete.rest_rates[i]);
+        }
         let spine = -p.k3 * (q[Th3.index()] - q[Th2.index()])
             - p.c3 * (qd[Th3.index()] - qd[Th2.index()])
             + actuation.spine;
@@ -312,8 +387,10 @@ pub struct Mechanics<'a> {
     pub model: &'a Model,
     /// The torques held.
     pub actuation: &'a Actuation,
-    /// Anchors and rest lengths.
+    /// Anchors and rest lengths where no ramp moves them.
     pub discrete: &'a DiscreteState,
+    /// The linkages' ramps under way, taken at each stage's time.
+    pub ramps: &'a Ramps,
     /// The trigonometry the guards computed at the step's start.
     pub trig: &'a TrigMemo,
 }
@@ -327,6 +404,11 @@ pub struct Linearization {
 }
 
 impl Mechanics<'_> {
+    /// The anchors and rest lengths at time `t`.
+    fn discrete_at(&self, t: f64) -> DiscreteState {
+        self.discrete.at(self.ramps, t)
+    }
+
     /// The rows of the toe Jacobians (dx/dq, dy/dq) of the toes in stance.
     fn stance_jacobians(&self, q: &[f64; DOF], trig: &Trig) -> [Option<[[f64; DOF]; 2]>; 2] {
         use Coordinate::*;
@@ -365,7 +447,7 @@ impl StiffMechanics for Mechanics<'_> {
     type Linearization = Linearization;
     type Stage = ArrowFactor;
 
-    fn acceleration(&self, _: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
+    fn acceleration(&self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
         let mut m = [[0.0; DOF]; DOF];
         // A stage is a fraction of a step from the step's start, whose
         // trigonometry the memo holds.
@@ -374,7 +456,7 @@ impl StiffMechanics for Mechanics<'_> {
             qd,
             &self.trig.near(q),
             self.actuation,
-            self.discrete,
+            &self.discrete_at(t),
             &mut m,
         );
         equations::solve(&m, &h)
@@ -382,7 +464,7 @@ impl StiffMechanics for Mechanics<'_> {
 
     fn linearize(
         &self,
-        _: f64,
+        t: f64,
         q: &[f64; DOF],
         qd: &[f64; DOF],
         out: &mut Linearization,
@@ -396,7 +478,7 @@ impl StiffMechanics for Mechanics<'_> {
         *m = [[0.0; DOF]; DOF];
         let (h, _) = self
             .model
-            .forces_into(q, qd, &trig, self.actuation, self.discrete, m);
+            .forces_into(q, qd, &trig, self.actuation, &self.discrete_at(t), m);
         let acceleration = equations::solve(m, &h)?;
         let p = &self.model.params;
         *k = [[0.0; DOF]; DOF];

@@ -521,6 +521,7 @@ impl Simulator {
                 .state
                 .legs
                 .map(|m| self.model.params.spring_rest_length(m.extended())),
+            rest_rates: [0.0; 2],
         }
     }
 
@@ -904,6 +905,7 @@ impl Simulator {
                         model,
                         actuation,
                         discrete: &discrete,
+                        ramps: &[None; 2],
                         trig: &self.trig,
                     };
                     i.integrate(&mechanics, &guards, &mut t, &mut x, t_end)
