@@ -232,6 +232,14 @@ impl ClosedLoop {
         self
     }
 
+    /// Opens the plant's energy ledger ([`canid_plant::ledger`]): the
+    /// motors' and linkages' work and the dissipation from here on. It
+    /// changes no trajectory.
+    pub fn with_ledger(mut self) -> ClosedLoop {
+        self.sim.open_ledger();
+        self
+    }
+
     /// The link's own report (timing, faults), if it has one.
     pub fn link_report(&self) -> Option<String> {
         self.link.report()

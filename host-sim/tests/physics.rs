@@ -1,8 +1,12 @@
 //! The physics is proven, not assumed: energy conservation through contact,
 //! momentum conservation in flight, the equations of motion against a
-//! finite-difference Lagrangian, and the sign conventions of eq. (27).
+//! finite-difference Lagrangian, the sign conventions of eq. (27), and an
+//! energy ledger that closes on every step of the closed loop.
+
+mod scenarios;
 
 use canid_plant::integrator::Tolerances;
+use canid_plant::ledger::Ledger;
 use canid_plant::model::{split, Actuation, DiscreteState, State};
 use canid_plant::simulation::Advance;
 use canid_plant::{IntegratorKind, Model, SimConfig, Simulator, Terrain};
@@ -409,5 +413,128 @@ fn toe_forces_do_the_virtual_work_of_the_toe_velocities() {
             (power - expected).abs() < 1e-9 * expected.abs().max(1.0),
             "{power} vs {expected}"
         );
+    }
+}
+
+/// The worst relative residual of the energy ledger over the steps of
+/// `runs` simulated with `config` (each step's residual against the size of
+/// its flows, [`Ledger::flows`]), and the steps seen, with the per-step sums
+/// of dE, motors, 4-bar, dampers and ground added to `totals`; panics at a
+/// step whose residual is beyond `bound` or that gained energy no actuator
+/// supplied.
+#[allow(clippy::expect_used)]
+fn ledger_over(
+    runs: &[scenarios::Scenario],
+    config: SimConfig,
+    bound: f64,
+    totals: &mut [f64; 5],
+) -> (f64, usize) {
+    let (mut worst, mut steps) = (0.0f64, 0usize);
+    for scenario in runs {
+        let cl = scenarios::closed_loop_with(scenario, config).with_ledger();
+        let mut before = (
+            cl.sim.state.ledger.expect("opened"),
+            cl.sim.mechanical_energy(),
+        );
+        let mut k = 0;
+        scenarios::run(cl, scenario, |cl, step| {
+            k += 1;
+            let ledger = cl.sim.state.ledger.expect("opened");
+            let energy = cl.sim.mechanical_energy();
+            let this: Ledger = ledger.since(&before.0, before.1);
+            before = (ledger, energy);
+            if step.is_err() {
+                return;
+            }
+            steps += 1;
+            let residual = this.residual(energy);
+            let relative = residual / this.flows();
+            worst = worst.max(relative.abs());
+            for (sum, v) in totals.iter_mut().zip([
+                energy - this.start_energy,
+                this.motors,
+                this.retraction,
+                this.damped,
+                this.released,
+            ]) {
+                *sum += v;
+            }
+            // What the energy gained beyond the actuators' work is what
+            // the dissipation gave back: nothing, beyond the residual.
+            let gained = energy - this.start_energy - this.motors - this.retraction;
+            assert!(
+                gained <= residual.abs() + 1e-12,
+                "{} step {k}: gained {gained:.3e} J beyond the actuators' work",
+                scenario.name
+            );
+            assert!(
+                relative.abs() <= bound,
+                "{} step {k}: residual {residual:.3e} J of {:.3} J ({relative:.2e}): {this:?}",
+                scenario.name,
+                this.flows()
+            );
+        });
+    }
+    (worst, steps)
+}
+
+#[test]
+fn the_energy_ledger_closes_on_every_step() {
+    // The closed loop (the firmware in-process, as bound runs it): the
+    // change of mechanical energy over each apex-to-apex step against the
+    // motors' and the 4-bar's work, the dampers' dissipation and the ground
+    // energy left at liftoffs, on u1, on maneuvers and on gap runs. With
+    // the reference integrator the ledger closes to 1e-9 of the step's
+    // flows; with the fast path's (ROS34PW2 at 1e-4) what remains is that
+    // integrator's own error in energy, within 1e-4.
+    let groups = [
+        ("u1", vec![scenarios::u1(30)]),
+        ("maneuvers", scenarios::maneuvers(15)),
+        ("gap runs", scenarios::gaps(25)),
+    ];
+    for (config, bound, label) in [
+        (SimConfig::reference(), 1e-9, "reference"),
+        (SimConfig::default(), 1e-4, "fast path"),
+    ] {
+        for (name, runs) in &groups {
+            let mut totals = [0.0; 5];
+            let (worst, steps) = ledger_over(runs, config, bound, &mut totals);
+            let n = steps as f64;
+            eprintln!(
+                "{label}, {name}: {steps} steps; per step dE {:+.3} J, motors {:.3} J, 4-bar {:.3} J, dampers {:.3} J, ground {:.4} J; worst relative residual {worst:.1e}",
+                totals[0] / n,
+                totals[1] / n,
+                totals[2] / n,
+                totals[3] / n,
+                totals[4] / n
+            );
+            assert!(steps >= runs.len() * 5, "{name}: only {steps} steps");
+        }
+    }
+}
+
+#[test]
+fn the_ledger_changes_no_trajectory() {
+    // The ledger only reads the integration: the same states to the bit,
+    // with the fast integrator and with the reference.
+    for config in [SimConfig::default(), SimConfig::reference()] {
+        let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+        let run = |ledger: bool| {
+            let mut cl = canid_host_sim::ClosedLoop::new(
+                Model::new(ModelParams::CANID),
+                Terrain::flat(),
+                config,
+                &canid_firmware::FirmwareConfig::default(),
+                &start,
+                canid_shared::ControllerId::PRIMARY,
+            );
+            if ledger {
+                cl = cl.with_ledger();
+            }
+            (0..3)
+                .map(|_| cl.run_step().expect("u1 bounds").end)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(run(false), run(true));
     }
 }

@@ -5,6 +5,8 @@
 //! * [`equations`]: its closed-form mass matrix and forces, and their solve.
 //! * [`integrator`]: adaptive Dormand-Prince 5(4) with exact guard location.
 //! * [`rosenbrock`]: the linearly implicit ROS34PW2 for the stiff toe modes.
+//! * [`ledger`]: where the energy goes: the motors' and linkages' work and
+//!   the dissipation.
 //! * [`simulation`]: the hybrid system: touchdown, liftoff, swing clearance,
 //!   apex, failures.
 //! * [`apex`]: the Poincare section coordinates.
@@ -19,6 +21,7 @@
 pub mod apex;
 pub mod equations;
 pub mod integrator;
+pub mod ledger;
 pub mod model;
 pub mod rosenbrock;
 pub mod sensing;

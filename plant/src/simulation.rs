@@ -36,6 +36,7 @@
 
 use crate::equations::TrigMemo;
 use crate::integrator::{Dopri5, Stop, Tolerances};
+use crate::ledger::{motor_work, Ledger, PowerQuadrature, Powers};
 use crate::model::Mechanics;
 use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, State};
 use crate::rosenbrock::Ros34pw2;
@@ -351,6 +352,9 @@ pub struct HybridState {
     /// above the surface under it; a toe that meets the ground again before
     /// is no liftoff to the firmware.
     pub switch: [bool; 2],
+    /// Where the energy went since [`Simulator::open_ledger`], when it was
+    /// asked for.
+    pub ledger: Option<Ledger>,
 }
 
 /// What [`Simulator::advance`] reached.
@@ -489,6 +493,7 @@ impl Simulator {
                 adhesion_time: 0.0,
                 largest_transition_energy_jump: 0.0,
                 switch,
+                ledger: None,
             },
             contact_log: Vec::new(),
             burst: (f64::NEG_INFINITY, 0),
@@ -523,6 +528,26 @@ impl Simulator {
                 .map(|m| self.model.params.spring_rest_length(m.extended())),
             rest_rates: [0.0; 2],
         }
+    }
+
+    /// The model's mechanical energy now ([`Model::energy`]), J.
+    pub fn mechanical_energy(&self) -> f64 {
+        self.model.energy(&self.state.x, &self.discrete())
+    }
+
+    /// Opens the energy ledger here ([`crate::ledger`]): from now on the
+    /// motors' and linkages' work and the dissipation are summed. It costs
+    /// a few evaluations of the powers per integrator step and changes no
+    /// trajectory.
+    pub fn open_ledger(&mut self) {
+        self.state.ledger = Some(Ledger::opened_at(self.mechanical_energy()));
+    }
+
+    /// How far the mechanical energy is from what the ledger accounts for,
+    /// J (`None` without a ledger).
+    pub fn ledger_residual(&self) -> Option<f64> {
+        let energy = self.mechanical_energy();
+        self.state.ledger.map(|l| l.residual(energy))
     }
 
     /// Total mechanical energy now, plus what liftoffs released, less what
@@ -642,7 +667,11 @@ impl Simulator {
                 let d = r - p.spring_rest_length(extended);
                 0.5 * k * d * d
             };
-            self.state.linkage_work += energy(mode.extended()) - energy(before);
+            let work = energy(mode.extended()) - energy(before);
+            self.state.linkage_work += work;
+            if let Some(ledger) = &mut self.state.ledger {
+                ledger.retraction += work;
+            }
         }
         self.state.legs[i] = mode;
     }
@@ -674,7 +703,11 @@ impl Simulator {
         let toe = self.model.kinematics.toes[leg.index()].position(&self.pose());
         let mut only = [None; 2];
         only[leg.index()] = Some(anchor);
-        self.state.released_ground_energy += self.model.ground_spring_energy(&q, &only);
+        let released = self.model.ground_spring_energy(&q, &only);
+        self.state.released_ground_energy += released;
+        if let Some(ledger) = &mut self.state.ledger {
+            ledger.released += released;
+        }
         let deflection = [toe[0] - anchor[0], toe[1] - anchor[1]];
         let dent = (self.ground_time_constant() > 0.0).then_some(GroundDent {
             liftoff_time: self.state.time,
@@ -712,8 +745,11 @@ impl Simulator {
         let anchor = match dent {
             Some(dent) => {
                 let d = dent.deflection_at(self.state.time, self.ground_time_constant());
-                self.state.released_ground_energy -=
-                    0.5 * self.model.params.k_ground * (d[0] * d[0] + d[1] * d[1]);
+                let taken_back = 0.5 * self.model.params.k_ground * (d[0] * d[0] + d[1] * d[1]);
+                self.state.released_ground_energy -= taken_back;
+                if let Some(ledger) = &mut self.state.ledger {
+                    ledger.released -= taken_back;
+                }
                 [toe[0] - d[0], dent.anchor[1]]
             }
             None => [toe[0], 0.0],
@@ -892,26 +928,52 @@ impl Simulator {
             let discrete = self.discrete();
             let model = &self.model;
             let guards = |t: f64, x: &State| self.guards(t, x, actuation);
+            let ramps = [None; 2];
             let mut t = self.state.time;
             let mut x = self.state.x;
+            let start = x;
             let mut integrator = self.integrator.clone();
-            let stop = match &mut integrator {
-                Stepper::Dopri5(i) => {
-                    let f = |_: f64, x: &State| model.derivative(x, actuation, &discrete);
-                    i.integrate(&f, &guards, &mut t, &mut x, t_end)
+            // The ledger's powers, summed on the integrator's steps.
+            let mut powers = self.state.ledger.map(|_| PowerQuadrature {
+                model,
+                discrete: &discrete,
+                ramps: &ramps,
+                sum: Powers::default(),
+            });
+            let f = |_: f64, x: &State| model.derivative(x, actuation, &discrete);
+            let mechanics = Mechanics {
+                model,
+                actuation,
+                discrete: &discrete,
+                ramps: &ramps,
+                trig: &self.trig,
+            };
+            let stop = match (&mut integrator, &mut powers) {
+                (Stepper::Dopri5(i), None) => i.integrate(&f, &guards, &mut t, &mut x, t_end),
+                (Stepper::Dopri5(i), Some(o)) => {
+                    i.integrate_observed(&f, &guards, &mut t, &mut x, t_end, o)
                 }
-                Stepper::Ros34pw2(i) => {
-                    let mechanics = Mechanics {
-                        model,
-                        actuation,
-                        discrete: &discrete,
-                        ramps: &[None; 2],
-                        trig: &self.trig,
-                    };
+                (Stepper::Ros34pw2(i), None) => {
                     i.integrate(&mechanics, &guards, &mut t, &mut x, t_end)
                 }
+                (Stepper::Ros34pw2(i), Some(o)) => {
+                    i.integrate_observed(&mechanics, &guards, &mut t, &mut x, t_end, o)
+                }
             };
+            let powers = powers.map(|o| o.sum);
             self.integrator = integrator;
+            if let (Some(ledger), Some(sum)) = (&mut self.state.ledger, powers) {
+                let end = match &stop {
+                    Stop::Reached => Some(x),
+                    Stop::Guard { state, .. } => Some(*state),
+                    Stop::Failed => None,
+                };
+                if let Some(end) = end {
+                    ledger.motors += motor_work(actuation, &start, &end);
+                }
+                ledger.retraction += sum.retraction;
+                ledger.damped += sum.damped;
+            }
             match stop {
                 Stop::Reached => {
                     self.state.time = t;

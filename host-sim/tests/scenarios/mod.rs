@@ -2,8 +2,9 @@
 //! maneuver plans followed by u1, random maneuver sequences, and gap runs
 //! (the firmware planning with the committed mesh table).
 
-// Each test file uses its own part of this module.
-#![allow(dead_code)]
+// Each test file uses its own part of this module. Helpers outside #[test]
+// functions may panic: that is a test failure.
+#![allow(dead_code, clippy::expect_used)]
 
 use canid_firmware::{FirmwareConfig, NavigatorPolicy};
 use canid_firmware_host::arguments::parse_planner_nodes;
@@ -137,6 +138,11 @@ pub fn gaps(steps: usize) -> Vec<Scenario> {
 /// The closed loop of `scenario` from the committed u1 fixed point, as
 /// `bound` builds it (fast integrator, firmware in-process).
 pub fn closed_loop(scenario: &Scenario) -> ClosedLoop {
+    closed_loop_with(scenario, SimConfig::default())
+}
+
+/// [`closed_loop`] with the simulation settings `config`.
+pub fn closed_loop_with(scenario: &Scenario, config: SimConfig) -> ClosedLoop {
     let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
     let model = Model::new(ModelParams::CANID);
     let x = start.to_state(0.0);
@@ -163,7 +169,7 @@ pub fn closed_loop(scenario: &Scenario) -> ClosedLoop {
     ClosedLoop::with_link(
         model,
         terrain,
-        SimConfig::default(),
+        config,
         &start,
         Box::new(InProcess::new(firmware)),
     )
