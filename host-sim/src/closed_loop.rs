@@ -298,6 +298,11 @@ impl ClosedLoop {
         let applied = self.drivers.applied(now_us);
         self.held = applied.actuation;
         self.applied = Some(applied);
+        if periodic && self.next_tick == 0 {
+            // The start apex's linkages are at rest where the first
+            // command's touchdown targets put them.
+            self.sim.settle_linkages(&self.held);
+        }
         if let Some(log) = self.trajectory.as_mut() {
             let planner = self
                 .link

@@ -4,12 +4,13 @@
 //! * out of contact, a toe is never below the surface under it: the ground
 //!   (y = 0), or, for a few ms after a liftoff, the dent it left, which
 //!   relaxes back with `c_gnd / k_gnd`;
-//! * no discrete transition (touchdown, liftoff, 4-bar switch, adhesion)
-//!   changes the energy balance, with damping and actuation on;
+//! * no discrete transition (touchdown, liftoff, a 4-bar ramp's start,
+//!   adhesion, a foot switch) changes the energy balance, with damping and
+//!   actuation on;
 //! * no run ends in an event storm;
 //! * no liftoff is undone by rounding: a toe that touches down again within
-//!   1 ms of its liftoff really came back down (the test's doc says what
-//!   that means).
+//!   1 ms of its liftoff really came back down (the test says what that
+//!   means).
 
 mod scenarios;
 
@@ -301,30 +302,24 @@ struct Return {
     liftoff: f64,
     delay: f64,
     approach_velocity: f64,
+    rose_clear: bool,
 }
 
 /// How soon after a liftoff a touchdown of the same toe counts as a
 /// return, s.
 const RETURN_WINDOW: f64 = 1e-3;
 
-/// The shortest separation a toe that really left can have, s: a thousand
-/// times the event location's tolerance (1e-12 s). A touchdown that
-/// rounding decides (the dent's clearance starting at zero and its first
-/// value below it) comes within that tolerance of the liftoff.
-const SHORTEST_REAL_SEPARATION: f64 = 1e-9;
-
 #[test]
 fn no_liftoff_is_undone_by_rounding() {
     // Over u1, maneuver plans, random maneuver sequences, every triple of
-    // maneuvers and gap runs: a
-    // toe that touches down again within 1 ms of its liftoff really came
-    // back down. Precisely: it was above the surface for longer than
-    // rounding can account for (the touchdown comes more than 1 ns after
-    // the liftoff), and it meets the surface moving down onto it (its
-    // vertical velocity relative to the relaxing dent is negative). A
-    // liftoff undone by rounding has neither: it is undone at once, with
-    // the toe still rising off the dent at the LIFTOFF_PULL / c_gnd it
-    // left with.
+    // maneuvers and gap runs: a toe that touches down again within 1 ms of
+    // its liftoff really came back down. Precisely: it rose at least
+    // LIFTOFF_CLEARANCE (1 um) above the surface it left and then met it
+    // again, as the touchdown's `rose_clear` records. A micrometre is a
+    // million times the rounding of a toe's height and a thousand times
+    // the fast integrator's noise on it over the first microseconds; the
+    // touchdowns that rounding decided came within 1e-12 s of the liftoff,
+    // the toe still rising off the dent.
     let mut all = vec![scenarios::u1(40)];
     all.extend(scenarios::maneuvers(20));
     all.extend(scenarios::random_sequences(0x5EED_CA5E, 60, 12));
@@ -356,6 +351,7 @@ fn no_liftoff_is_undone_by_rounding() {
                             liftoff: t,
                             delay: e.time - t,
                             approach_velocity: e.approach_velocity,
+                            rose_clear: e.rose_clear,
                         });
                     }
                 }
@@ -366,29 +362,26 @@ fn no_liftoff_is_undone_by_rounding() {
         .iter()
         .map(|r| r.delay)
         .fold(f64::INFINITY, f64::min);
-    let slowest = returns
+    let fastest = returns
         .iter()
         .map(|r| r.approach_velocity)
-        .fold(f64::NEG_INFINITY, f64::max);
+        .fold(0.0, f64::min);
     eprintln!(
-        "{} runs, {steps} steps: {liftoffs} liftoffs, {touchdowns} touchdowns; {} touchdowns within 1 ms of the same toe's liftoff (shortest {shortest:.2e} s, approach velocities up to {slowest:.2e} m/s)",
+        "{} runs, {steps} steps: {liftoffs} liftoffs, {touchdowns} touchdowns; {} touchdowns within 1 ms of the same toe's liftoff (shortest {shortest:.2e} s, approaching at up to {:.2e} m/s)",
         all.len(),
-        returns.len()
+        returns.len(),
+        -fastest
     );
     assert!(steps > 12000, "only {steps} steps");
-    let undone: Vec<&Return> = returns
-        .iter()
-        .filter(|r| r.delay <= SHORTEST_REAL_SEPARATION || r.approach_velocity >= 0.0)
-        .collect();
+    let undone: Vec<&Return> = returns.iter().filter(|r| !r.rose_clear).collect();
     if let Some(r) = undone.first() {
         panic!(
-            "{} liftoffs undone by rounding; first: {} {} toe lifted off at t = {:.6} s and touched down {:.2e} s later at {:.2e} m/s relative to the surface",
+            "{} liftoffs undone without the toe rising clear; first: {} {} toe lifted off at t = {:.6} s and touched down {:.2e} s later",
             undone.len(),
             r.scenario,
             r.leg.name(),
             r.liftoff,
-            r.delay,
-            r.approach_velocity
+            r.delay
         );
     }
 }

@@ -71,8 +71,10 @@ fn drop_state() -> State {
 
 /// Runs the passive drop for 2 s with `actuation` held and returns the worst
 /// relative drift of the energy balance (model energy plus what liftoffs
-/// released, less the 4-bar's work), or why the run stopped.
+/// released, less the 4-bar's work: the energy ledger's residual), or why
+/// the run stopped.
 fn passive_drop_drift(sim: &mut Simulator, actuation: &Actuation) -> Result<f64, String> {
+    sim.open_ledger();
     let e0 = sim.energy_with_released();
     let mut worst: f64 = 0.0;
     let mut t_end = 0.0;
@@ -85,7 +87,8 @@ fn passive_drop_drift(sim: &mut Simulator, actuation: &Actuation) -> Result<f64,
                 Err(e) => return Err(format!("passive hop failed at t = {}: {e}", sim.state.time)),
             }
         }
-        worst = worst.max(((sim.energy_with_released() - e0) / e0).abs());
+        let residual = sim.ledger_residual().unwrap_or(f64::NAN);
+        worst = worst.max((residual / e0).abs());
     }
     Ok(worst)
 }
@@ -146,7 +149,8 @@ fn energy_balances_with_the_4_bar_retracting_and_extending_the_legs() {
     // The same passive drop with the 4-bar on: touchdown targets 1 deg from
     // where the legs start, so each leg starts extended and the linkage
     // retracts it in swing once the passive leg has swung 3 deg away, and
-    // extends it again when the leg swings back. Its work is booked.
+    // extends it again when the leg swings back, each a 20 ms ramp. Its
+    // work, the leg force times the rest length's rate, is the ledger's.
     let model = Model::new(conservative_params());
     let config = SimConfig {
         swing_clearance: true,
@@ -159,15 +163,16 @@ fn energy_balances_with_the_4_bar_retracting_and_extending_the_legs() {
     };
     let worst = passive_drop_drift(&mut sim, &targets).expect("2 s of hopping");
     let touchdowns = sim.contact_log.iter().filter(|e| e.touchdown).count();
+    let ledger = sim.state.ledger.unwrap_or_default();
     eprintln!(
         "energy with the 4-bar: {touchdowns} touchdowns, {:.3e} J of linkage work, worst relative drift {worst:.2e}",
-        sim.state.linkage_work
+        ledger.retraction
     );
     assert!(touchdowns >= 4, "{touchdowns} touchdowns");
     assert!(
-        sim.state.linkage_work.abs() > 1e-3,
-        "the 4-bar never switched (work {:e} J)",
-        sim.state.linkage_work
+        ledger.retraction.abs() > 1e-3,
+        "the 4-bar never moved (work {:e} J)",
+        ledger.retraction
     );
     // Measured 4.85e-9 (README); the bound about ten times that.
     assert!(worst < 5e-8, "relative energy drift {worst:e}");
@@ -432,17 +437,18 @@ fn ledger_over(
     let (mut worst, mut steps) = (0.0f64, 0usize);
     for scenario in runs {
         let cl = scenarios::closed_loop_with(scenario, config).with_ledger();
-        let mut before = (
-            cl.sim.state.ledger.expect("opened"),
-            cl.sim.mechanical_energy(),
-        );
+        let mut before: Option<(Ledger, f64)> = None;
         let mut k = 0;
         scenarios::run(cl, scenario, |cl, step| {
             k += 1;
             let ledger = cl.sim.state.ledger.expect("opened");
             let energy = cl.sim.mechanical_energy();
-            let this: Ledger = ledger.since(&before.0, before.1);
-            before = (ledger, energy);
+            // The first tick settles the start's linkages and opens the
+            // ledger again there: its first step runs from that energy.
+            let (earlier, earlier_energy) =
+                before.unwrap_or((Ledger::opened_at(ledger.start_energy), ledger.start_energy));
+            let this: Ledger = ledger.since(&earlier, earlier_energy);
+            before = Some((ledger, energy));
             if step.is_err() {
                 return;
             }

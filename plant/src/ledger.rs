@@ -225,6 +225,6 @@ mod tests {
         };
         let step = l.since(&earlier, 51.0);
         assert_eq!(step.motors, 5.0);
-        assert_eq!(step.residual(52.0), -4.0);
+        assert_eq!(step.residual(52.0), 3.0);
     }
 }

@@ -536,6 +536,42 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_rest_ramp_runs_smoothly_from_where_it_is_to_rest_at_its_end() {
+        let r = RestRamp {
+            t0: 1.0,
+            duration: 0.02,
+            from: 0.3,
+            from_rate: 0.0,
+            to: 0.25,
+        };
+        assert_eq!(r.at(1.0), (0.3, 0.0));
+        assert_eq!(r.at(r.end()), (0.25, 0.0));
+        assert_eq!(r.at(2.0), (0.25, 0.0));
+        // The rate is the length's derivative; the peak is 1.5 times the
+        // mean, at the middle.
+        let h = 1e-7;
+        for k in 1..20 {
+            let t = 1.0 + 1e-3 * f64::from(k);
+            let numeric = (r.at(t + h).0 - r.at(t - h).0) / (2.0 * h);
+            assert!((numeric - r.at(t).1).abs() < 1e-6, "{t}: {numeric}");
+        }
+        assert!((r.at(1.01).1 + 1.5 * 0.05 / 0.02).abs() < 1e-12);
+        // A ramp turning this one back starts at its length and rate.
+        let (l, v) = r.at(1.005);
+        let back = RestRamp {
+            t0: 1.005,
+            duration: 0.02,
+            from: l,
+            from_rate: v,
+            to: 0.3,
+        };
+        let (l2, v2) = back.at(1.005);
+        assert_eq!(l2, l);
+        assert!((v2 - v).abs() < 1e-15);
+        assert_eq!(back.at(back.end()), (0.3, 0.0));
+    }
+
+    #[test]
     fn the_structured_solve_agrees_with_nalgebra_and_refuses_indefinite_matrices() {
         let model = Model::new(ModelParams::CANID);
         for q in [

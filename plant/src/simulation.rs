@@ -12,8 +12,10 @@
 //! * **swing**: the toe touches down when it reaches the surface under it
 //!   (y = 0, or the relaxing dent it has just left). The toe is the real toe
 //!   mass: it is never below the surface out of contact. The dent's
-//!   clearance starts at exactly zero at the liftoff, so rounding cannot
-//!   put the toe back in contact there.
+//!   clearance starts at exactly zero at the liftoff, and until the toe has
+//!   risen [`LIFTOFF_CLEARANCE`] (1 um) above the dent it meets it only that
+//!   far below its surface: neither rounding nor the integrator's noise on
+//!   a toe that leaves gently puts it back in contact.
 //!
 //! What the firmware reads is each foot's contact switch
 //! ([`HybridState::switch`]): it closes at a touchdown and opens only once
@@ -25,10 +27,14 @@
 //! leg is further than `swing_clearance_window` (2 deg) from its commanded
 //! touchdown angle, the linkage shortens the leg spring's rest length by
 //! `swing_retraction` (0.05 m) and the spring pulls the toe up; within the
-//! window the rest length is rL0 again and the toe extends. A stance keeps
-//! the rest length its leg had at touchdown. The linkage's work (the
-//! change of leg-spring energy at each switch) is counted in
-//! [`HybridState::linkage_work`], so that energy balances exactly.
+//! window the rest length is rL0 again and the toe extends. The linkage is
+//! a motion, not a switch: each change of the rest length is a ramp over
+//! `retraction_time` (20 ms) from the length and rate it has
+//! ([`RestRamp`]), which runs on into a stance that begins before it ends;
+//! otherwise a stance keeps the rest length its leg had at touchdown. The
+//! linkage is an actuator: its work, the leg force times the rest length's
+//! rate, is the ledger's ([`crate::ledger`]), and no energy appears that no
+//! actuator supplied.
 //!
 //! Events at one instant that make no progress end the run: more than
 //! [`EVENT_BURST_LIMIT`] contact or clearance events within
@@ -38,7 +44,7 @@ use crate::equations::TrigMemo;
 use crate::integrator::{Dopri5, Stop, Tolerances};
 use crate::ledger::{motor_work, Ledger, PowerQuadrature, Powers};
 use crate::model::Mechanics;
-use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, State};
+use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, Ramps, RestRamp, State};
 use crate::rosenbrock::Ros34pw2;
 use crate::terrain::Terrain;
 use canid_shared::kinematics::{Pose, BODY_POINT_NAMES};
@@ -154,6 +160,10 @@ pub enum LegMode {
         extended: bool,
         /// The ground this toe left, still relaxing after its liftoff.
         dent: Option<GroundDent>,
+        /// The toe has risen [`LIFTOFF_CLEARANCE`] above the dent since it
+        /// left it (or left no dent); until then it meets the dent only that
+        /// far below its surface.
+        clear: bool,
     },
 }
 
@@ -248,6 +258,11 @@ pub struct ContactEvent {
     /// At a touchdown, the toe's vertical velocity relative to the surface
     /// it meets (negative: coming down onto it), m/s; 0 at a liftoff.
     pub approach_velocity: f64,
+    /// At a touchdown, whether the toe had risen [`LIFTOFF_CLEARANCE`] above
+    /// the surface since its liftoff (false: it was pressed that far into
+    /// the dent it left without rising clear of it first); true at a
+    /// liftoff.
+    pub rose_clear: bool,
 }
 
 impl ContactEvent {
@@ -337,9 +352,8 @@ pub struct HybridState {
     /// Energy the ground springs held at liftoffs, less what relaxing ground
     /// gave back at renewed contacts, J (left the model's energy).
     pub released_ground_energy: f64,
-    /// Work the 4-bar linkages did on the leg springs by switching their rest
-    /// length, J.
-    pub linkage_work: f64,
+    /// The 4-bar linkages' ramps under way, [rear, front].
+    pub ramps: Ramps,
     /// Time the toes spent adhering (see [`LegMode::Stance::adhering`]), s.
     pub adhesion_time: f64,
     /// The largest change of [`Simulator::energy_with_released`] across one
@@ -381,6 +395,18 @@ pub enum Advance {
 /// well above how far a toe bounces off the ground without leaving it.
 pub const FOOT_SWITCH_TRAVEL: f64 = 2e-4;
 
+/// How far a toe that has just lifted off must rise above the dent it left
+/// before it meets that dent at its surface again, m (1 um); until then it
+/// meets it only this far below its surface, the ground spring taking over
+/// exactly the surface's deflection there. A retraction lifts the toe off
+/// gently (the linkage's rate starts at zero), and for the first
+/// microseconds the toe's height over the relaxing dent (nanometres) is
+/// below what the fast integrator resolves (its absolute tolerance is 1e-6
+/// on positions): without the band, its noise made 23 of 28000 liftoffs
+/// touch down again microseconds later, the reference integrator none. A
+/// micrometre is also far below any surface's roughness.
+pub const LIFTOFF_CLEARANCE: f64 = 1e-6;
+
 /// A stance ends when the ground would pull the toe down with more than
 /// this, N. Not zero: where the vertical force only touches zero (a light
 /// bounce fading out), the integrator's noise on it (~1e-3 N at the default
@@ -397,9 +423,10 @@ pub const EVENT_BURST_LIMIT: u32 = 12;
 /// The span of an event burst, s.
 pub const EVENT_BURST_WINDOW: f64 = 1e-5;
 
-const GUARDS: usize = 13;
+const GUARDS: usize = 15;
 const GUARD_CLEARANCE: usize = 2;
 const GUARD_SWITCH: usize = 11;
+const GUARD_CLEAR: usize = 13;
 const GUARD_BODY: usize = 4;
 const GUARD_PITCH: usize = 9;
 const GUARD_APEX: usize = 10;
@@ -440,6 +467,8 @@ pub struct Simulator {
     adhesion_started: f64,
     /// The guards' trigonometry, shared with the integrator's linearization.
     trig: TrigMemo,
+    /// The integration has begun ([`Simulator::settle_linkages`]).
+    started: bool,
 }
 
 impl Simulator {
@@ -476,6 +505,7 @@ impl Simulator {
             LegMode::Swing {
                 extended: true,
                 dent,
+                clear: dent.is_none(),
             }
         });
         Simulator {
@@ -489,7 +519,7 @@ impl Simulator {
                 legs,
                 phase: PhaseMachine::at_apex(),
                 released_ground_energy: 0.0,
-                linkage_work: 0.0,
+                ramps: [None; 2],
                 adhesion_time: 0.0,
                 largest_transition_energy_jump: 0.0,
                 switch,
@@ -499,6 +529,7 @@ impl Simulator {
             burst: (f64::NEG_INFINITY, 0),
             adhesion_started: 0.0,
             trig: TrigMemo::default(),
+            started: false,
         }
     }
 
@@ -518,8 +549,16 @@ impl Simulator {
         })
     }
 
-    /// What the leg modes fix for the continuous dynamics.
+    /// What the leg modes and the linkages fix for the continuous dynamics
+    /// now.
     pub fn discrete(&self) -> DiscreteState {
+        self.settled_discrete()
+            .at(&self.state.ramps, self.state.time)
+    }
+
+    /// What the leg modes fix with every linkage at rest: the rest lengths
+    /// of the modes, which the ramps under way replace.
+    fn settled_discrete(&self) -> DiscreteState {
         DiscreteState {
             anchors: self.anchors(),
             rest_lengths: self
@@ -550,11 +589,43 @@ impl Simulator {
         self.state.ledger.map(|l| l.residual(energy))
     }
 
-    /// Total mechanical energy now, plus what liftoffs released, less what
-    /// the 4-bar linkages put in, J: constant without damping and actuation.
+    /// Total mechanical energy now plus what liftoffs released, J: constant
+    /// without damping and actuation (the linkages being at rest), and
+    /// across every discrete transition.
     pub fn energy_with_released(&self) -> f64 {
-        self.model.energy(&self.state.x, &self.discrete()) + self.state.released_ground_energy
-            - self.state.linkage_work
+        self.mechanical_energy() + self.state.released_ground_energy
+    }
+
+    /// Sets each swinging leg's linkage at rest where the first command's
+    /// clearance window puts it (`actuation`'s touchdown targets), at the
+    /// start only (before the first [`Simulator::advance`]; later it does
+    /// nothing). A state
+    /// at an apex has its linkages settled: the retraction a liftoff began
+    /// ended long before (it takes [`ModelParams::retraction_time`]). A toe
+    /// that starts on its dent has just lifted off: its linkage still holds
+    /// the stance's length and starts its ramp from there, as the run the
+    /// state came from had it. The energy ledger, if open, opens again.
+    ///
+    /// [`ModelParams::retraction_time`]: canid_shared::ModelParams::retraction_time
+    pub fn settle_linkages(&mut self, actuation: &Actuation) {
+        if self.started {
+            return;
+        }
+        let (q, _) = split(&self.state.x);
+        for leg in Leg::BOTH {
+            let extended = self.in_window(leg, &q, actuation);
+            if let LegMode::Swing { dent: None, .. } = self.state.legs[leg.index()] {
+                self.state.legs[leg.index()] = LegMode::Swing {
+                    extended,
+                    dent: None,
+                    clear: true,
+                };
+                self.state.ramps[leg.index()] = None;
+            }
+        }
+        if self.state.ledger.is_some() {
+            self.open_ledger();
+        }
     }
 
     /// The relaxation time constant of the ground surface, `c_gnd / k_gnd`, s.
@@ -598,14 +669,23 @@ impl Simulator {
                         g[i] = pull_margin;
                     }
                 }
-                LegMode::Swing { extended, dent } => {
+                LegMode::Swing {
+                    extended,
+                    dent,
+                    clear,
+                } => {
                     let y = toe.position(&pose)[1];
-                    g[i] = match dent {
+                    let above = match dent {
                         Some(d) => d.clearance(y, t, self.ground_time_constant()),
                         None => y,
                     };
+                    g[i] = above;
+                    if !clear {
+                        g[i] += LIFTOFF_CLEARANCE;
+                        g[GUARD_CLEAR + i] = LIFTOFF_CLEARANCE - above;
+                    }
                     if self.state.switch[i] {
-                        g[GUARD_SWITCH + i] = FOOT_SWITCH_TRAVEL - g[i];
+                        g[GUARD_SWITCH + i] = FOOT_SWITCH_TRAVEL - above;
                     }
                     if self.config.swing_clearance {
                         let angle = q[leg.angle().index()];
@@ -654,24 +734,20 @@ impl Simulator {
             )
     }
 
-    /// Sets a leg's mode, booking the 4-bar's work when the rest length changes.
+    /// Sets a leg's mode; where the 4-bar's position changes, its ramp to
+    /// the new rest length starts from the length and rate it has now.
     fn set_mode(&mut self, leg: Leg, mode: LegMode) {
         let i = leg.index();
-        let before = self.state.legs[i].extended();
-        if mode.extended() != before {
-            let (q, _) = split(&self.state.x);
+        if mode.extended() != self.state.legs[i].extended() {
+            let now = self.discrete();
             let p = &self.model.params;
-            let k = if leg == Leg::Front { p.k4 } else { p.k1 };
-            let r = q[leg.length().index()];
-            let energy = |extended: bool| {
-                let d = r - p.spring_rest_length(extended);
-                0.5 * k * d * d
-            };
-            let work = energy(mode.extended()) - energy(before);
-            self.state.linkage_work += work;
-            if let Some(ledger) = &mut self.state.ledger {
-                ledger.retraction += work;
-            }
+            self.state.ramps[i] = Some(RestRamp {
+                t0: self.state.time,
+                duration: p.retraction_time,
+                from: now.rest_lengths[i],
+                from_rate: now.rest_rates[i],
+                to: p.spring_rest_length(mode.extended()),
+            });
         }
         self.state.legs[i] = mode;
     }
@@ -715,18 +791,31 @@ impl Simulator {
             deflection,
         });
         let extended = self.in_window(leg, &q, actuation);
-        self.set_mode(leg, LegMode::Swing { extended, dent });
-        self.log(leg, false, false, 0.0);
+        let clear = dent.is_none();
+        self.set_mode(
+            leg,
+            LegMode::Swing {
+                extended,
+                dent,
+                clear,
+            },
+        );
+        self.log(leg, false, false, 0.0, true);
     }
 
     /// A touchdown on the surface under the toe: on the ground at rest, or
     /// on the still-relaxing dent of the last liftoff, whose deflection the
-    /// ground spring takes over.
+    /// ground spring takes over: its anchor is where the toe is less that
+    /// deflection, so the spring holds exactly the energy the surface had,
+    /// also for a toe that meets the dent below its surface (one that has
+    /// not yet risen clear of it, or that an integration step took below
+    /// it and out again unseen). `clear` is the swing's.
     fn touch_down(
         &mut self,
         leg: Leg,
         extended: bool,
         dent: Option<GroundDent>,
+        clear: bool,
     ) -> Result<(), Failure> {
         let (q, qd) = split(&self.state.x);
         let toe = self.model.toe_position(leg, &q);
@@ -738,7 +827,7 @@ impl Simulator {
         let tau = self.ground_time_constant();
         let surface_rate = dent.map_or(0.0, |d| d.rate_at(self.state.time, tau));
         let approach = self.model.toe_velocity(leg, &q, &qd)[1] - surface_rate;
-        self.log(leg, true, same_foothold, approach);
+        self.log(leg, true, same_foothold, approach, clear);
         if self.terrain.gap_at(toe[0]).is_some() {
             return Err(Failure::ToeInGap { leg, x: toe[0] });
         }
@@ -750,9 +839,12 @@ impl Simulator {
                 if let Some(ledger) = &mut self.state.ledger {
                     ledger.released -= taken_back;
                 }
-                [toe[0] - d[0], dent.anchor[1]]
+                [toe[0] - d[0], toe[1] - d[1]]
             }
-            None => [toe[0], 0.0],
+            // The location of first contact (eqs. 16-17): the toe, on the
+            // surface or (unseen by a step that went below and out) just
+            // under it, the spring holding nothing.
+            None => [toe[0], toe[1].min(0.0)],
         };
         self.set_mode(
             leg,
@@ -767,8 +859,9 @@ impl Simulator {
 
     /// The vertical acceleration with which a toe now in stance would leave
     /// the surface if its contact ended here: its acceleration under the
-    /// dynamics without its ground force (and with the rest length the 4-bar
-    /// would give it in swing), less that of the freely relaxing surface
+    /// dynamics without its ground force (the linkage's rest length and rate
+    /// are continuous: a retraction that starts at the liftoff moves it
+    /// later), less that of the freely relaxing surface
     /// (`d'' = (k/c)^2 d`). Where the ground force fades to zero this equals
     /// the rate of that fading and is positive; where it is not, the paper's
     /// decoupled ground (eqs. 16-17) still drags the toe sideways at zero
@@ -784,10 +877,6 @@ impl Simulator {
         };
         let mut freed = self.discrete();
         freed.anchors[i] = None;
-        freed.rest_lengths[i] = self
-            .model
-            .params
-            .spring_rest_length(self.in_window(leg, &q, actuation));
         let qdd = self.model.dynamics(x, actuation, &freed).qdd;
         let pose = Pose::new(&q);
         let toe = &self.model.kinematics.toes[i];
@@ -832,7 +921,11 @@ impl Simulator {
                         }
                         self.lift_off(leg, anchor, actuation);
                     }
-                    LegMode::Swing { extended, dent } => self.touch_down(leg, extended, dent)?,
+                    LegMode::Swing {
+                        extended,
+                        dent,
+                        clear,
+                    } => self.touch_down(leg, extended, dent, clear)?,
                 }
                 // The switch closes at a touchdown; after a liftoff it opens
                 // at its travel (guards 11, 12).
@@ -847,6 +940,13 @@ impl Simulator {
                 }
                 Ok(closes.then_some(Advance::ContactChange))
             }
+            GUARD_CLEAR | 14 => {
+                // The toe has risen clear of the dent it left.
+                if let LegMode::Swing { clear, .. } = &mut self.state.legs[index - GUARD_CLEAR] {
+                    *clear = true;
+                }
+                Ok(None)
+            }
             GUARD_SWITCH | 12 => {
                 // The toe has risen the switch's travel: it opens.
                 self.state.switch[index - GUARD_SWITCH] = false;
@@ -856,11 +956,16 @@ impl Simulator {
                 self.count_event()?;
                 let leg = Leg::BOTH[index - GUARD_CLEARANCE];
                 match self.state.legs[leg.index()] {
-                    LegMode::Swing { extended, dent } => self.set_mode(
+                    LegMode::Swing {
+                        extended,
+                        dent,
+                        clear,
+                    } => self.set_mode(
                         leg,
                         LegMode::Swing {
                             extended: !extended,
                             dent,
+                            clear,
                         },
                     ),
                     // In stance this guard watches an adhering toe: the
@@ -904,7 +1009,14 @@ impl Simulator {
         }
     }
 
-    fn log(&mut self, leg: Leg, touchdown: bool, on_dent: bool, approach_velocity: f64) {
+    fn log(
+        &mut self,
+        leg: Leg,
+        touchdown: bool,
+        on_dent: bool,
+        approach_velocity: f64,
+        rose_clear: bool,
+    ) {
         let (q, _) = split(&self.state.x);
         self.contact_log.push(ContactEvent {
             time: self.state.time,
@@ -913,6 +1025,7 @@ impl Simulator {
             on_dent,
             position: self.model.toe_position(leg, &q),
             approach_velocity,
+            rose_clear,
         });
     }
 
@@ -922,13 +1035,24 @@ impl Simulator {
         if !self.state.x.iter().all(|v| v.is_finite()) {
             return Err(Failure::NonFinite);
         }
+        self.started = true;
         self.forget_relaxed_dents();
-        // Every event counts towards the burst limit, so this loop ends.
+        // Every event counts towards the burst limit, and every ramp ends,
+        // so this loop ends.
         loop {
-            let discrete = self.discrete();
+            // The integration stops where a ramp ends: the rest length's
+            // acceleration jumps there, and no step straddles it.
+            let until = self
+                .state
+                .ramps
+                .iter()
+                .flatten()
+                .map(RestRamp::end)
+                .fold(t_end, f64::min);
+            let discrete = self.settled_discrete();
+            let ramps = self.state.ramps;
             let model = &self.model;
             let guards = |t: f64, x: &State| self.guards(t, x, actuation);
-            let ramps = [None; 2];
             let mut t = self.state.time;
             let mut x = self.state.x;
             let start = x;
@@ -940,7 +1064,7 @@ impl Simulator {
                 ramps: &ramps,
                 sum: Powers::default(),
             });
-            let f = |_: f64, x: &State| model.derivative(x, actuation, &discrete);
+            let f = |t: f64, x: &State| model.derivative(x, actuation, &discrete.at(&ramps, t));
             let mechanics = Mechanics {
                 model,
                 actuation,
@@ -949,15 +1073,15 @@ impl Simulator {
                 trig: &self.trig,
             };
             let stop = match (&mut integrator, &mut powers) {
-                (Stepper::Dopri5(i), None) => i.integrate(&f, &guards, &mut t, &mut x, t_end),
+                (Stepper::Dopri5(i), None) => i.integrate(&f, &guards, &mut t, &mut x, until),
                 (Stepper::Dopri5(i), Some(o)) => {
-                    i.integrate_observed(&f, &guards, &mut t, &mut x, t_end, o)
+                    i.integrate_observed(&f, &guards, &mut t, &mut x, until, o)
                 }
                 (Stepper::Ros34pw2(i), None) => {
-                    i.integrate(&mechanics, &guards, &mut t, &mut x, t_end)
+                    i.integrate(&mechanics, &guards, &mut t, &mut x, until)
                 }
                 (Stepper::Ros34pw2(i), Some(o)) => {
-                    i.integrate_observed(&mechanics, &guards, &mut t, &mut x, t_end, o)
+                    i.integrate_observed(&mechanics, &guards, &mut t, &mut x, until, o)
                 }
             };
             let powers = powers.map(|o| o.sum);
@@ -978,7 +1102,16 @@ impl Simulator {
                 Stop::Reached => {
                     self.state.time = t;
                     self.state.x = x;
-                    return Ok(Advance::Reached);
+                    // The ramps that have ended leave their mode's length,
+                    // exactly where they end.
+                    for ramp in &mut self.state.ramps {
+                        if ramp.is_some_and(|r| t >= r.end()) {
+                            *ramp = None;
+                        }
+                    }
+                    if t >= t_end {
+                        return Ok(Advance::Reached);
+                    }
                 }
                 Stop::Failed => return Err(Failure::NonFinite),
                 Stop::Guard { index, time, state } => {
@@ -1003,9 +1136,10 @@ impl Simulator {
         let horizon = 40.0 * self.ground_time_constant();
         let now = self.state.time;
         for mode in &mut self.state.legs {
-            if let LegMode::Swing { dent, .. } = mode {
+            if let LegMode::Swing { dent, clear, .. } = mode {
                 if dent.is_some_and(|d| now - d.liftoff_time > horizon) {
                     *dent = None;
+                    *clear = true;
                 }
             }
         }

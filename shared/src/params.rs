@@ -73,6 +73,11 @@ pub struct ModelParams {
     /// outside the window, m. The paper gives no figure; 0.05 m (a sixth of
     /// the leg) is our choice.
     pub swing_retraction: f64,
+    /// How long the 4-bar takes to move the rest length between rL0 and
+    /// `rL0 - swing_retraction` (or back), s: a smooth ramp whose work is
+    /// an actuator's. The paper gives no figure; 20 ms is our choice (see
+    /// docs/decisions.md).
+    pub retraction_time: f64,
     /// Gravity, m/s^2.
     pub gravity: f64,
 }
@@ -105,6 +110,7 @@ impl ModelParams {
         c_ground: 110.0,
         swing_clearance_window: 2.0 * core::f64::consts::PI / 180.0,
         swing_retraction: 0.05,
+        retraction_time: 0.02,
         gravity: GRAVITY,
     };
 
