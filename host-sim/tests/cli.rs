@@ -41,6 +41,18 @@ fn bound_prints_a_table_and_writes_csv_png_and_gif_deterministically() {
             "{stdout}"
         );
         assert!(stdout.contains("real time"), "{stdout}");
+        // The energy ledger's line: the balance closes to the fast
+        // integrator's error in energy.
+        let ledger = stdout
+            .lines()
+            .find(|l| l.starts_with("energy: "))
+            .expect("the ledger's line");
+        let relative: f64 = ledger
+            .rsplit_once('(')
+            .and_then(|(_, r)| r.split_whitespace().next())
+            .and_then(|r| r.parse().ok())
+            .expect("a relative residual");
+        assert!(relative < 1e-4, "{ledger}");
     }
     let csv_a = std::fs::read(a.join("trajectory.csv")).expect("csv");
     let csv_b = std::fs::read(b.join("trajectory.csv")).expect("csv");

@@ -186,7 +186,8 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
         link,
     )
     .with_trajectory()
-    .with_bus_log();
+    .with_bus_log()
+    .with_ledger();
     for g in terrain.gaps() {
         canid_host_sim::say!(
             "gap from x = {:.3} m to {:.3} m (front toe starts at {front_toe_x:.3} m)",
@@ -441,11 +442,34 @@ fn report(cl: &mut ClosedLoop, wall_s: f64) {
                 .unwrap_or_default()
         );
     }
+    report_energy(cl);
     let sim_s = cl.sim.state.time;
     let (accepted, rejected, evaluations) = cl.sim.integrator_stats();
     canid_host_sim::say!(
         "simulated {sim_s:.3} s in {wall_s:.3} s wall: {:.0}x real time ({accepted} steps, {rejected} rejected, {evaluations} model evaluations, with per-tick logging)",
         sim_s / wall_s.max(1e-9)
+    );
+}
+
+/// The energy ledger of the run in one line: the mechanical energy at the
+/// start (the linkages settled) and at the end, the motors' and the 4-bar's
+/// work, what the dampers and the ground took, and what remains of the
+/// balance (the integrator's error in energy).
+fn report_energy(cl: &ClosedLoop) {
+    let Some(ledger) = cl.sim.state.ledger else {
+        return;
+    };
+    let end = cl.sim.mechanical_energy();
+    let residual = ledger.residual(end);
+    canid_host_sim::say!(
+        "energy: {:.3} J at the start, {end:.3} J at the end; motors {:+.3} J, 4-bar retraction {:+.3} J, dissipated {:.3} J (dampers {:.3} J, ground {:.3} J); residual {residual:+.2e} J ({:.1e} of the flows)",
+        ledger.start_energy,
+        ledger.motors,
+        ledger.retraction,
+        ledger.dissipated(),
+        ledger.damped,
+        ledger.released,
+        residual.abs() / ledger.flows().max(f64::MIN_POSITIVE)
     );
 }
 
