@@ -567,3 +567,80 @@ fn bound_from_another_folder_reads_the_committed_inputs() {
     assert!(dir.join("run/trajectory.csv").is_file());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn a_start_state_that_is_not_physical_is_refused_with_the_reason() {
+    // The committed u1 record changed one field at a time: each is refused
+    // before the run (exit 1, the reason named), none runs into a fall at
+    // t = 0 or runs on from a state no robot is in.
+    let dir = scratch("unphysical");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let committed = concat!(env!("CARGO_MANIFEST_DIR"), "/../results/limit-cycles.json");
+    let text = std::fs::read_to_string(committed).expect("committed limit cycles");
+    let records: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let u1 = |records: &mut serde_json::Value| -> serde_json::Value {
+        records
+            .as_array_mut()
+            .and_then(|a| a.iter_mut().find(|r| r["name"] == "u1"))
+            .expect("u1")
+            .take()
+    };
+    let y1 = records[0]["fixed_point"]["y1"].as_f64().expect("y1");
+    type Change = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Change, &str)> = vec![
+        (
+            "x1_dot",
+            Box::new(|r| r["fixed_point"]["x1_dot"] = 1e308.into()),
+            "x1_dot = 1e308 m/s is outside",
+        ),
+        (
+            "y1",
+            Box::new(|r| r["fixed_point"]["y1"] = (-1.0).into()),
+            "y1 = -1.0000 m is outside",
+        ),
+        (
+            "th1",
+            Box::new(|r| r["fixed_point"]["th1"] = 1e6.into()),
+            "th1 = 1e6 rad is outside",
+        ),
+        (
+            "low",
+            // 30% below the apex height: the front toe 58 mm in the floor.
+            Box::new(move |r| r["fixed_point"]["y1"] = (0.7 * y1).into()),
+            "the front toe starts 58.",
+        ),
+        (
+            "unstable",
+            Box::new(|r| r["stable"] = false.into()),
+            "is not stable",
+        ),
+        (
+            "short-u",
+            Box::new(|r| r["u_deg"] = serde_json::json!([-59.5])),
+            "not a limit-cycle file",
+        ),
+        (
+            "huge-u",
+            Box::new(|r| r["u_deg"][0] = 1e308.into()),
+            "but u1 is [-59.5, -66.5, 86.0] deg",
+        ),
+    ];
+    for (name, change, expect) in cases {
+        let mut changed = records.clone();
+        let mut record = u1(&mut changed);
+        change(&mut record);
+        let file = dir.join(format!("{name}.json"));
+        std::fs::write(&file, serde_json::Value::Array(vec![record]).to_string()).expect("write");
+        let out = bin()
+            .args(["bound", "--steps", "1", "--no-animation", "--out"])
+            .arg(dir.join("out"))
+            .arg("--limit-cycles")
+            .arg(&file)
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name}: {stderr}");
+        assert!(stderr.contains(expect), "{name}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{name}: {stderr}");
+    }
+}
