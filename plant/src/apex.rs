@@ -25,11 +25,12 @@ use core::fmt;
 pub const START_DENT_DEPTH: f64 = 0.005;
 
 /// The largest |rate| of a leg or body angle at a start, rad/s: 200 rad/s,
-/// ten times what a swinging leg reaches under its 30 pi rad/s PD law.
+/// twice the natural frequency of the legs' 30 pi rad/s PD law, far beyond
+/// any gait's.
 pub const START_ANGULAR_RATE: f64 = 200.0;
 
 /// The largest |velocity| of the hip or a leg length at a start, m/s:
-/// 20 m/s, five times the fastest maneuver's flight speed.
+/// 20 m/s, far beyond any gait's.
 pub const START_SPEED: f64 = 20.0;
 
 /// Why a state is no physical start for a run.

@@ -23,7 +23,7 @@
 //! extension by 3-point Gauss-Legendre quadrature (order 6, exact for
 //! polynomials of degree 5; the steps are below a millisecond, the control
 //! period), so what remains of the balance is the integrator's own error in
-//! energy (five points leave the same residual to two digits). The ledger is kept only when asked for
+//! energy (docs/physics-tests.md). The ledger is kept only when asked for
 //! ([`crate::Simulator::open_ledger`]); it only reads the integration, and
 //! the trajectory is the same to the bit with it or without.
 

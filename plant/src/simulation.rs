@@ -390,9 +390,9 @@ pub enum Advance {
 /// zero torque in stance to swing PD), and at the liftoff instant that
 /// change would press the toe back into the dent it has just left, a
 /// liftoff undone at once. With the travel the law changes once the toe is
-/// clear, while the linkage's retraction and the leg's own motion lift it
-/// (a few ms). 0.2 mm is a tenth of a millimetre-deep dent's margin and
-/// well above how far a toe bounces off the ground without leaving it.
+/// clear, while the linkage's retraction and the leg's own motion lift it.
+/// 0.2 mm is a small travel for a switch and well above how far a toe
+/// bounces off the ground without leaving it.
 pub const FOOT_SWITCH_TRAVEL: f64 = 2e-4;
 
 /// How far a toe that has just lifted off must rise above the dent it left
@@ -402,9 +402,9 @@ pub const FOOT_SWITCH_TRAVEL: f64 = 2e-4;
 /// gently (the linkage's rate starts at zero), and for the first
 /// microseconds the toe's height over the relaxing dent (nanometres) is
 /// below what the fast integrator resolves (its absolute tolerance is 1e-6
-/// on positions): without the band, its noise made 23 of 28000 liftoffs
-/// touch down again microseconds later, the reference integrator none. A
-/// micrometre is also far below any surface's roughness.
+/// on positions): its noise there is no new contact
+/// (docs/physics-tests.md). A micrometre is far below any surface's
+/// roughness.
 pub const LIFTOFF_CLEARANCE: f64 = 1e-6;
 
 /// A stance ends when the ground would pull the toe down with more than
