@@ -417,7 +417,10 @@ pub const LIFTOFF_PULL: f64 = 1e-2;
 
 /// How many contact and clearance events may fall within
 /// [`EVENT_BURST_WINDOW`]: both legs touching down and lifting off and
-/// crossing their clearance windows is eight; more is chattering.
+/// crossing their clearance windows is eight, and the limit leaves room for
+/// four more (an adhering toe's end among them); beyond it is chattering.
+/// The foot switches, a toe rising clear of its dent and the ramps' ends
+/// happen once each per liftoff or ramp and are not counted.
 pub const EVENT_BURST_LIMIT: u32 = 12;
 
 /// The span of an event burst, s.
