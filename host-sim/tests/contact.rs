@@ -141,9 +141,10 @@ fn toes_stay_above_the_surface_and_transitions_keep_the_energy_balance() {
         "{steps} steps: lowest toe out of contact {lowest:.5} m, largest energy change at a transition {largest_jump:.2e} J, {falls} falls"
     );
     assert!(steps > 600, "only {steps} steps");
-    // Measured 2.84e-14 J (README); the bound about ten times that.
+    // Measured 7.1e-15 J (docs/physics-tests.md); the bound about ten
+    // times that.
     assert!(
-        largest_jump < 3e-13,
+        largest_jump < 1e-13,
         "a transition changed the energy balance by {largest_jump:e} J"
     );
 }

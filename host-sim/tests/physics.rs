@@ -174,8 +174,10 @@ fn energy_balances_with_the_4_bar_retracting_and_extending_the_legs() {
         "the 4-bar never moved (work {:e} J)",
         ledger.retraction
     );
-    // Measured 4.85e-9 (README); the bound about ten times that.
-    assert!(worst < 5e-8, "relative energy drift {worst:e}");
+    // The ramp's work is integrated with the motion: the balance holds as
+    // tightly as without the 4-bar (its instant switch's booked jumps held
+    // it to 4.9e-9 only). Measured 4.8e-10; the bound about ten times that.
+    assert!(worst < 5e-9, "relative energy drift {worst:e}");
 }
 
 #[test]
