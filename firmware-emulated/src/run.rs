@@ -139,9 +139,16 @@ fn replay(out: &mut Out) -> bool {
         // scans) runs at low priority on the board, outside the control tick.
         let scans_before = replay.node.firmware.planner().0.stats.table_scans();
         let start = counter::now();
-        let ticks = replay.line(number, &parsed, &mut |p: &Produced| {
+        let ticks = match replay.line(number, &parsed, &mut |p: &Produced| {
             let _ = produced.push(*p);
-        });
+        }) {
+            Ok(ticks) => ticks,
+            // The lockstep clock takes no stamps: never refused here.
+            Err(e) => {
+                out!(out, "error: bus.log line {number}: {e}");
+                return false;
+            }
+        };
         let counts = counter::elapsed(start, counter::now());
         let scans = replay.node.firmware.planner().0.stats.table_scans();
         if scans != scans_before {

@@ -15,7 +15,11 @@
 //! the fallback timer's ticks that come due between frames. That is exact
 //! for the simulated clock; for a real-time capture the stamps are the
 //! capture's, not the firmware's, so watchdog decisions near a bound may
-//! differ.
+//! differ. On that clock the stamps must not go back, nor jump forward by
+//! more than [`MAX_STAMP_GAP_US`] from one line to the next: the timer's
+//! ticks through a gap are work (and frames) in proportion to its length,
+//! so a line stamped years ahead would run for ever. Such a line is
+//! refused ([`StampError`]) before the node sees it.
 
 use crate::bus::{FirmwareNode, Trigger};
 use crate::navigator::ApexPlanner;
@@ -32,6 +36,61 @@ pub enum ReplayClock {
     Lockstep,
     /// The log's time stamps, with the fallback timer's ticks between frames.
     Log,
+}
+
+/// The longest silence, µs, between two lines of a log replayed on the log
+/// clock: 60 s, 60 000 fallback-timer ticks (a few milliseconds of replay
+/// and about 2.5 MB of commands). A live firmware sends a MotorCommand
+/// every control period, so a log of one has no gap longer than a few
+/// periods; a minute without a frame is a capture that was stopped, or a
+/// stamp that is wrong.
+pub const MAX_STAMP_GAP_US: u64 = 60_000_000;
+
+/// What is wrong with a line's stamp on the log clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StampErrorKind {
+    /// Earlier than the line before: the firmware's clock cannot go back.
+    Backward,
+    /// More than [`MAX_STAMP_GAP_US`] after the line before.
+    Jump,
+}
+
+/// A line refused on the log clock: its stamp and the line before's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StampError {
+    /// What is wrong.
+    pub kind: StampErrorKind,
+    /// The line before's stamp, µs.
+    pub previous_us: u64,
+    /// This line's stamp, µs.
+    pub time_us: u64,
+}
+
+/// Seconds with six decimals, as a candump stamp.
+struct Stamp(u64);
+
+impl core::fmt::Display for Stamp {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}.{:06} s", self.0 / 1_000_000, self.0 % 1_000_000)
+    }
+}
+
+impl core::fmt::Display for StampError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let (now, before) = (Stamp(self.time_us), Stamp(self.previous_us));
+        match self.kind {
+            StampErrorKind::Backward => write!(
+                f,
+                "stamp {now} is earlier than the line before's ({before}): the log clock cannot go back"
+            ),
+            StampErrorKind::Jump => write!(
+                f,
+                "stamp {now} is {} after the line before's ({before}): more than the log clock's bound of {} s between lines",
+                Stamp(self.time_us - self.previous_us),
+                MAX_STAMP_GAP_US / 1_000_000
+            ),
+        }
+    }
 }
 
 /// True for the ids of the messages the firmware sends (its commands in a
@@ -142,6 +201,8 @@ pub struct Replay<P> {
     capture: Capture,
     pending: Deque<Produced, PENDING_FRAMES>,
     summary: ReplaySummary,
+    /// The last line's stamp (log clock).
+    last_stamp_us: Option<u64>,
 }
 
 impl<P: ApexPlanner> Replay<P> {
@@ -156,6 +217,7 @@ impl<P: ApexPlanner> Replay<P> {
                 command_digest: FNV_OFFSET,
                 ..ReplaySummary::default()
             },
+            last_stamp_us: None,
         }
     }
 
@@ -212,8 +274,38 @@ impl<P: ApexPlanner> Replay<P> {
     /// One log line (its number counted from 1): a firmware frame is
     /// compared with the next one the replay sent; any other frame goes to
     /// the node, and `sink` sees every frame the node sends. Returns the
-    /// ticks the line ran.
+    /// ticks the line ran. On the log clock a stamp earlier than the line
+    /// before's, or more than [`MAX_STAMP_GAP_US`] after it, is refused
+    /// and the line is not replayed (the lockstep clock takes no stamps).
     pub fn line(
+        &mut self,
+        number: u32,
+        line: &LogLine<'_>,
+        sink: &mut impl FnMut(&Produced),
+    ) -> Result<u32, StampError> {
+        if self.clock == ReplayClock::Log {
+            if let Some(previous_us) = self.last_stamp_us {
+                let kind = if line.time_us < previous_us {
+                    Some(StampErrorKind::Backward)
+                } else if line.time_us - previous_us > MAX_STAMP_GAP_US {
+                    Some(StampErrorKind::Jump)
+                } else {
+                    None
+                };
+                if let Some(kind) = kind {
+                    return Err(StampError {
+                        kind,
+                        previous_us,
+                        time_us: line.time_us,
+                    });
+                }
+            }
+            self.last_stamp_us = Some(line.time_us);
+        }
+        Ok(self.replay_line(number, line, sink))
+    }
+
+    fn replay_line(
         &mut self,
         number: u32,
         line: &LogLine<'_>,
@@ -343,6 +435,46 @@ mod tests {
         lines
     }
 
+    /// Replays `lines` on the log clock, the stamp of line index `at`
+    /// replaced by `time_us`: the error and the line it came at, if any.
+    fn replay_log_clock(lines: &[String], at: usize, time_us: u64) -> Option<(u32, StampError)> {
+        let mut r = Replay::new(
+            FirmwareNode::new(Firmware::new(&FirmwareConfig::default())),
+            ReplayClock::Log,
+        );
+        for (i, l) in lines.iter().enumerate() {
+            let mut line = parse_line(l).unwrap();
+            if i == at {
+                line.time_us = time_us;
+            }
+            if let Err(e) = r.line(i as u32 + 1, &line, &mut |_| {}) {
+                return Some((i as u32 + 1, e));
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_jump_or_a_backward_stamp_is_refused_under_the_log_clock() {
+        let lines = recorded(20);
+        let at = 50;
+        let t = parse_line(&lines[at]).unwrap().time_us;
+        assert_eq!(replay_log_clock(&lines, at, t), None);
+        // Forward within the bound: replayed (the later lines are then
+        // earlier than it).
+        let (line, e) = replay_log_clock(&lines, at, t + MAX_STAMP_GAP_US).unwrap();
+        assert_eq!((line, e.previous_us), (at as u32 + 2, t + MAX_STAMP_GAP_US));
+        assert_eq!(e.kind, StampErrorKind::Backward);
+        // Beyond it, at the line itself, before any tick ran for it.
+        let (line, e) = replay_log_clock(&lines, at, t + MAX_STAMP_GAP_US + 1).unwrap();
+        assert_eq!((line, e.kind), (at as u32 + 1, StampErrorKind::Jump));
+        let (line, e) = replay_log_clock(&lines, at, u64::MAX).unwrap();
+        assert_eq!((line, e.kind), (at as u32 + 1, StampErrorKind::Jump));
+        let (line, e) = replay_log_clock(&lines, at, 0).unwrap();
+        assert_eq!((line, e.kind), (at as u32 + 1, StampErrorKind::Backward));
+        assert!(std::format!("{e}").contains("earlier"), "{e}");
+    }
+
     fn replay(lines: &[String]) -> (ReplaySummary, usize) {
         let mut r = Replay::new(
             FirmwareNode::new(Firmware::new(&FirmwareConfig::default())),
@@ -352,7 +484,8 @@ mod tests {
         for (i, l) in lines.iter().enumerate() {
             r.line(i as u32 + 1, &parse_line(l).unwrap(), &mut |_| {
                 produced += 1
-            });
+            })
+            .unwrap();
         }
         (r.finish(), produced)
     }

@@ -17,6 +17,9 @@ use std::path::Path;
 /// The longest log line read, bytes (a candump line is about 40).
 pub const MAX_LINE: usize = 256;
 
+/// The replayed frames are written in blocks of this many bytes.
+const OUT_BLOCK: usize = 1 << 16;
+
 /// The firmware a log is replayed through: as the recording ran it.
 pub struct ReplayFirmware {
     /// Controllers of the first steps (`--plan`).
@@ -92,19 +95,24 @@ pub fn replay_log(
             continue;
         }
         let parsed = parse_line(text).map_err(|e| format(e.to_string()))?;
-        replay.line(number, &parsed, &mut |p: &Produced| {
-            if commands.is_some() {
-                // Writing to a String cannot fail.
-                let _ = write_line(&mut out, p.time_us, "replay", &p.frame);
-                out.push('\n');
-            }
-        });
-        if let Some(w) = commands.as_deref_mut() {
-            if out.len() > 1 << 16 && write_error.is_none() {
-                write_error = w.write_all(out.as_bytes()).err();
-                out.clear();
-            }
-        }
+        // The frames go out as they come, in blocks of OUT_BLOCK bytes: one
+        // line can run many timer ticks (a silence of up to a minute on the
+        // log clock), and memory stays one block whatever it does.
+        replay
+            .line(number, &parsed, &mut |p: &Produced| {
+                if let Some(w) = commands.as_deref_mut() {
+                    // Writing to a String cannot fail.
+                    let _ = write_line(&mut out, p.time_us, "replay", &p.frame);
+                    out.push('\n');
+                    if out.len() >= OUT_BLOCK {
+                        if write_error.is_none() {
+                            write_error = w.write_all(out.as_bytes()).err();
+                        }
+                        out.clear();
+                    }
+                }
+            })
+            .map_err(|e| format(e.to_string()))?;
     }
     if let Some(w) = commands {
         if write_error.is_none() {

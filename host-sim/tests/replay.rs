@@ -149,3 +149,167 @@ fn a_corrupted_log_is_refused_with_its_line_number() {
     let out = replay(&dir.join("missing.log"), &[]);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
 }
+
+/// `lines` with every stamp from line `from` (counted from 0) on moved by
+/// `shift_us` (the lines keep their order; a negative shift of one line
+/// alone is a backward stamp).
+fn shifted(lines: &[String], from: usize, to: usize, shift_us: i128) -> String {
+    let mut out = String::new();
+    for (i, l) in lines.iter().enumerate() {
+        let (stamp, rest) = l.split_once(' ').expect("a stamp");
+        let (secs, micros) = stamp
+            .trim_matches(['(', ')'])
+            .split_once('.')
+            .expect("seconds.micros");
+        let mut t: i128 = secs.parse::<i128>().expect("secs") * 1_000_000
+            + micros.parse::<i128>().expect("micros");
+        if (from..to).contains(&i) {
+            t += shift_us;
+        }
+        out.push_str(&format!(
+            "({}.{:06}) {rest}\n",
+            t / 1_000_000,
+            t % 1_000_000
+        ));
+    }
+    out
+}
+
+/// `replay` of `log` with `extra`, killed after `seconds`: its status
+/// (`None` if it was still running) and output.
+fn replay_within(log: &Path, extra: &[&str], seconds: u64) -> (Option<i32>, String) {
+    let mut child = bin()
+        .arg("replay")
+        .arg(log)
+        .args(extra)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(seconds);
+    while child.try_wait().expect("waits").is_none() {
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            return (None, format!("still running after {seconds} s"));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("output");
+    (out.status.code(), text(&out))
+}
+
+#[test]
+fn a_time_jump_under_the_log_clock_is_refused_with_its_line_number() {
+    // Before, a log whose stamps jumped ran the fallback timer through the
+    // whole gap: a jump of 1e8 s ran for ever, and with --commands held and
+    // wrote every frame of it (400 MB for 1e4 s).
+    let dir = scratch("jump");
+    let log = recorded(&dir, "2");
+    let lines: Vec<String> = std::fs::read_to_string(&log)
+        .expect("log")
+        .lines()
+        .map(str::to_string)
+        .collect();
+    let n = lines.len();
+    let commands = dir.join("commands.log");
+    for (what, text, line) in [
+        // Every stamp from line 1001 on, 1e8 s later.
+        (
+            "a jump of 1e8 s",
+            shifted(&lines, 1000, n, 100_000_000_000_000),
+            1001,
+        ),
+        // Just over the bound.
+        ("a jump of 61 s", shifted(&lines, 1000, n, 61_000_000), 1001),
+        // One line 1 s early.
+        (
+            "a backward stamp",
+            shifted(&lines, 1500, 1501, -1_000_000),
+            1501,
+        ),
+    ] {
+        let bad = dir.join("bad.log");
+        std::fs::write(&bad, text).expect("write");
+        let (code, t) = replay_within(
+            &bad,
+            &[
+                "--clock",
+                "log",
+                "--commands",
+                commands.to_str().expect("utf-8"),
+            ],
+            20,
+        );
+        assert_eq!(code, Some(1), "{what}: {t}");
+        assert!(t.contains(&format!("bad.log: line {line}:")), "{what}: {t}");
+        assert!(!t.contains("panicked"), "{what}: {t}");
+    }
+    // A gap within the bound replays (the firmware's frames then differ:
+    // the log has none in the gap), and lockstep takes no stamps at all.
+    let gap = dir.join("gap.log");
+    std::fs::write(&gap, shifted(&lines, 1000, n, 30_000_000)).expect("write");
+    let (code, t) = replay_within(&gap, &["--clock", "log"], 20);
+    assert_eq!(code, Some(4), "{t}");
+    let jump = dir.join("jump.log");
+    std::fs::write(&jump, shifted(&lines, 1000, n, 100_000_000_000_000)).expect("write");
+    let (code, t) = replay_within(&jump, &[], 20);
+    assert_eq!(code, Some(0), "{t}");
+}
+
+/// A sink that keeps the longest single write it was given.
+#[derive(Default)]
+struct LargestWrite {
+    largest: usize,
+    total: usize,
+}
+
+impl std::io::Write for LargestWrite {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.largest = self.largest.max(buf.len());
+        self.total += buf.len();
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn the_commands_of_a_long_silence_are_written_as_they_come() {
+    // Before, the frames of one log line were held until the next line: a
+    // silence of 30 s (30 000 timer ticks) was one write of a megabyte.
+    use canid_firmware::replay::ReplayClock;
+    use canid_host_sim::replay::{replay_log, replay_node, ReplayFirmware};
+    let dir = scratch("silence");
+    let log = recorded(&dir, "2");
+    let lines: Vec<String> = std::fs::read_to_string(&log)
+        .expect("log")
+        .lines()
+        .map(str::to_string)
+        .collect();
+    let text = shifted(&lines, 1000, lines.len(), 30_000_000);
+    let (node, clock) = replay_node(ReplayFirmware {
+        plan: vec![],
+        navigator: None,
+        clock: ReplayClock::Log,
+    })
+    .expect("node");
+    let mut sink = LargestWrite::default();
+    let outcome = replay_log(
+        Path::new("silence.log"),
+        text.as_bytes(),
+        node,
+        clock,
+        Some(&mut sink),
+    )
+    .expect("replays");
+    assert!(outcome.summary.produced > 30_000, "{:?}", outcome.summary);
+    assert!(sink.total > 1_000_000, "{} bytes", sink.total);
+    assert!(
+        sink.largest <= 70_000,
+        "one write of {} bytes",
+        sink.largest
+    );
+}

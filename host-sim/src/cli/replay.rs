@@ -38,7 +38,9 @@ pub struct ReplayArgs {
     planner_nodes: PlannerCapacity,
     /// The firmware's clock: lockstep (sensor cycles served: `bound`
     /// in-process or `--timing lockstep`) or log (the log's stamps with the
-    /// fallback timer between frames: `--fault` runs, real-time captures).
+    /// fallback timer between frames: `--fault` runs, real-time captures;
+    /// a stamp earlier than the line before's, or more than 60 s after it,
+    /// is refused with its line number).
     #[arg(long, value_enum, default_value_t = ReplayClockArg::Lockstep)]
     clock: ReplayClockArg,
 }
