@@ -18,7 +18,8 @@ Exit status:
      be written, or the link to the firmware failed
   2  bad arguments
   3  the robot fell (bound; the reason is printed)
-  4  the replayed firmware's frames differ from the log's (replay)";
+  4  the replayed firmware's frames differ from the log's (replay)
+  5  no firmware frames in the log: nothing to compare (replay)";
 
 #[derive(Parser)]
 #[command(
@@ -48,7 +49,8 @@ enum Command {
     /// Replay a bus log (`bound`'s bus.log, a `candump -l` capture, a
     /// board's log) through the firmware node and diff the frames it sends
     /// against the firmware's frames in the log; the first difference is
-    /// named. Exit status 0 identical, 4 different, 1 unreadable log.
+    /// named. Exit status 0 identical, 4 different, 5 no firmware frames to
+    /// compare, 1 unreadable or refused log.
     #[command(after_help = EXIT_STATUS)]
     Replay(cli::replay::ReplayArgs),
 }
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
             ExitCode::from(3)
         }
         Ok(Outcome::Differs) => ExitCode::from(4),
+        Ok(Outcome::NothingCompared) => ExitCode::from(5),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

@@ -51,6 +51,32 @@ pub struct ReplayOutcome {
     pub node: FirmwareNode<HostPlanner>,
 }
 
+/// What a replay found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// The replay sent every firmware frame of the log, in order, bit for
+    /// bit, and nothing more.
+    Identical,
+    /// The frames differ ([`ReplaySummary::first_difference`]).
+    Differs,
+    /// The log has no firmware frame: nothing was compared (an empty log,
+    /// or one of frames the firmware never sends, or of its inputs only).
+    NothingCompared,
+}
+
+impl ReplayOutcome {
+    /// What the replay found.
+    pub fn verdict(&self) -> Verdict {
+        if self.summary.logged == 0 {
+            Verdict::NothingCompared
+        } else if self.summary.identical() {
+            Verdict::Identical
+        } else {
+            Verdict::Differs
+        }
+    }
+}
+
 /// Replays the log read from `input` (named `path` in errors) through
 /// `node`, writing every frame the node sends to `commands` as a `candump
 /// -l` line on interface `replay`, stamped with the time of the log frame
@@ -217,9 +243,13 @@ pub fn describe_outcome(outcome: &ReplayOutcome) -> String {
             n.capacity()
         ));
     }
-    match &s.first_difference {
-        None => text.push_str("\nidentical: every firmware frame of the log, bit for bit"),
-        Some(d) => {
+    match (outcome.verdict(), &s.first_difference) {
+        (Verdict::NothingCompared, _) => text.push_str(&format!(
+            "\nno firmware frames in the log: nothing to compare (the replay sent {})",
+            s.produced
+        )),
+        (_, None) => text.push_str("\nidentical: every firmware frame of the log, bit for bit"),
+        (_, Some(d)) => {
             text.push('\n');
             text.push_str(&describe_difference(d));
         }

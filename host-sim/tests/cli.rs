@@ -530,7 +530,14 @@ fn every_binary_tells_its_version_and_its_exit_codes() {
         let out = bin().args(args).output().expect("runs");
         let help = String::from_utf8_lossy(&out.stdout);
         assert!(out.status.success(), "{args:?}");
-        for code in ["0  ", "1  ", "2  ", "3  the robot fell", "4  the replayed"] {
+        for code in [
+            "0  ",
+            "1  ",
+            "2  ",
+            "3  the robot fell",
+            "4  the replayed",
+            "5  no firmware frames",
+        ] {
             assert!(help.contains(code), "{args:?}: no '{code}' in\n{help}");
         }
     }

@@ -313,3 +313,44 @@ fn the_commands_of_a_long_silence_are_written_as_they_come() {
         sink.largest
     );
 }
+
+#[test]
+fn a_log_without_firmware_frames_has_nothing_to_compare() {
+    // Before, these printed "identical: every firmware frame of the log,
+    // bit for bit" and exited 0.
+    let dir = scratch("nothing");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let foreign = dir.join("foreign.log");
+    std::fs::write(
+        &foreign,
+        (0..100_000u64)
+            .map(|k| {
+                format!(
+                    "({}.{:06}) can0 7F0#DEADBEEF\n",
+                    k / 1000,
+                    (k % 1000) * 1000
+                )
+            })
+            .collect::<String>(),
+    )
+    .expect("write");
+    // The sensor frames of a run without the firmware's.
+    let log = recorded(&dir.join("run"), "1");
+    let sensors: String = std::fs::read_to_string(&log)
+        .expect("log")
+        .lines()
+        .filter(|l| !(l.contains(" 080#") || l.contains(" 090#")))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let sensors_only = dir.join("sensors.log");
+    std::fs::write(&sensors_only, sensors).expect("write");
+    for log in [Path::new("/dev/null"), &foreign, &sensors_only] {
+        for clock in ["lockstep", "log"] {
+            let out = replay(log, &["--clock", clock]);
+            let t = text(&out);
+            assert_eq!(out.status.code(), Some(5), "{}: {t}", log.display());
+            assert!(t.contains("no firmware frames in the log"), "{t}");
+            assert!(!t.contains("identical:"), "{t}");
+        }
+    }
+}

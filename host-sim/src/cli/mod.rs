@@ -19,6 +19,8 @@ pub enum Outcome {
     Fell(Option<SimError>),
     /// A replay's frames differ from the log's.
     Differs,
+    /// A replay's log has no firmware frame to compare with.
+    NothingCompared,
 }
 
 /// Exits with clap's usage error (status 2) for `message`.

@@ -55,7 +55,9 @@ enum ReplayClockArg {
 /// Runs `replay`.
 pub fn run(a: ReplayArgs) -> Result<Outcome, SimError> {
     use canid_firmware::replay::ReplayClock;
-    use canid_host_sim::replay::{describe_outcome, replay_file, replay_node, ReplayFirmware};
+    use canid_host_sim::replay::{
+        describe_outcome, replay_file, replay_node, ReplayFirmware, Verdict,
+    };
     if a.plan.len() > SCHEDULE_CAPACITY + 1 {
         usage_error(format!(
             "--plan: at most {} controllers",
@@ -90,9 +92,9 @@ pub fn run(a: ReplayArgs) -> Result<Outcome, SimError> {
     if let Some(path) = &a.commands {
         canid_host_sim::say!("wrote {}", path.display());
     }
-    Ok(if outcome.summary.identical() {
-        Outcome::Completed
-    } else {
-        Outcome::Differs
+    Ok(match outcome.verdict() {
+        Verdict::Identical => Outcome::Completed,
+        Verdict::Differs => Outcome::Differs,
+        Verdict::NothingCompared => Outcome::NothingCompared,
     })
 }
