@@ -108,6 +108,10 @@ fn the_extended_set_meshes_eight_transitions_a_node_with_the_paper_sets_sigma() 
     .expect("meshes");
     assert_eq!(mesh.controller_count, 8);
     assert_eq!(mesh.transitions.len(), 8 * mesh.nodes.len());
+    // Goals are not verified here (that is the first test's); a table's
+    // limit-cycle node must be one, so it is marked as verify_goals does.
+    let mut mesh = mesh;
+    mesh.goal[0] = true;
     let t = encode(&table_contents(&mesh, 3)).expect("encodes");
     let t = MeshTable::parse(&t).expect("parses");
     assert_eq!(t.controller_set(), ControllerSet::Extended);

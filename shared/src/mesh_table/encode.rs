@@ -68,6 +68,11 @@ pub fn encode(c: &TableContents) -> Result<Vec<u8>, SharedError> {
         goal_steps: c.goal_steps,
     };
     header.validate()?;
+    if !c.goal[c.limit_cycle_node as usize] {
+        return Err(SharedError::TableInconsistent(
+            super::NO_GOAL_AT_LIMIT_CYCLE,
+        ));
+    }
     let mut buffer = [0u8; MAX_HEADER_LEN];
     let header_bytes: &[u8] =
         postcard::to_slice(&header, &mut buffer).map_err(|_| SharedError::TableHeader)?;

@@ -1,6 +1,28 @@
 //! The table header and its checks.
 
 use super::{FORMAT_VERSION, MAGIC, SCALE, STATE_DIM};
+
+/// The largest state mean a table may have, in any component (SI units:
+/// rad, m, rad/s, m/s). The mean is the centre of the mesh's apex states;
+/// those of this robot are within 40 of zero in every component (the
+/// committed meshes' nodes: angles within 3 rad, lengths and heights under
+/// 0.7 m, rates within 37 rad/s, speeds within 3.4 m/s), so a mean beyond
+/// 100 is no mesh of it: every node would be far from any state it bounds
+/// through.
+pub const MAX_STATE_MEAN: f32 = 100.0;
+
+/// The range of d_thr, in sigma: from the node records' resolution (1/1000
+/// sigma: a smaller threshold tells apart states the records cannot) to
+/// their reach (32.767 sigma from the mean: a node's cell would be larger
+/// than the whole range the records hold).
+pub const DISTANCE_THRESHOLD_RANGE: (f32, f32) = (1.0 / SCALE, i16::MAX as f32 / SCALE);
+
+/// The range of mu_dx, m: the hip advances it is the mean of are stored as
+/// whole millimetres in an i16, so it cannot be beyond 32.767 m, and a
+/// mean below their 1 mm resolution is a gait that does not advance (the
+/// planner divides the distance to go by it).
+pub const MEAN_HIP_ADVANCE_RANGE: (f32, f32) = (0.001, i16::MAX as f32 / 1000.0);
+
 use crate::SharedError;
 use serde::{Deserialize, Serialize};
 
@@ -67,14 +89,36 @@ impl TableHeader {
         if self.samples == 0 {
             return inconsistent("no samples per transition");
         }
+        if self.goal_steps == 0 {
+            return inconsistent("the goal nodes were verified for no steps (goal_steps 0)");
+        }
         if !(self.distance_threshold.is_finite() && self.distance_threshold > 0.0) {
             return inconsistent("d_thr is not a positive number");
+        }
+        let (lo, hi) = DISTANCE_THRESHOLD_RANGE;
+        if !(lo..=hi).contains(&self.distance_threshold) {
+            return inconsistent(
+                "d_thr is outside 0.001 to 32.767 sigma (the node records' resolution and reach)",
+            );
         }
         if !(self.mean_hip_advance.is_finite() && self.mean_hip_advance > 0.0) {
             return inconsistent("the mean hip advance mu_dx is not a positive number");
         }
+        let (lo, hi) = MEAN_HIP_ADVANCE_RANGE;
+        if !(lo..=hi).contains(&self.mean_hip_advance) {
+            return inconsistent(
+                "the mean hip advance mu_dx is outside 1 mm to 32.767 m (the transition records' resolution and range)",
+            );
+        }
         if !self.state_mean.iter().all(|m| m.is_finite()) {
             return inconsistent("a state mean is not a number");
+        }
+        if !self
+            .state_mean
+            .iter()
+            .all(|m| libm::fabsf(*m) <= MAX_STATE_MEAN)
+        {
+            return inconsistent("a state mean is beyond 100 (no apex state of this robot is)");
         }
         if !self.sigma.iter().all(|s| s.is_normal() && *s > 0.0) {
             return inconsistent("a sigma is not a positive (normal) number");

@@ -32,7 +32,7 @@ use crate::SharedError;
 use serde::{Deserialize, Serialize};
 
 mod header;
-pub use header::TableHeader;
+pub use header::{TableHeader, DISTANCE_THRESHOLD_RANGE, MAX_STATE_MEAN, MEAN_HIP_ADVANCE_RANGE};
 #[cfg(any(test, feature = "std"))]
 mod encode;
 #[cfg(any(test, feature = "std"))]
@@ -73,6 +73,11 @@ pub const MAX_TABLE_BYTES: usize = 2
         * (NODE_RECORD_LEN + crate::controller::CONTROLLERS.len() * TRANSITION_RECORD_LEN)
     + 4;
 pub(crate) const FAILED_BASE: u16 = 0xFFF0;
+/// Why a table whose limit-cycle node is no goal is refused (the mesh tool
+/// refuses to write one: a plan must end at a verified goal, and the limit
+/// cycle is the one every plan returns to).
+pub(crate) const NO_GOAL_AT_LIMIT_CYCLE: &str =
+    "the limit-cycle node is not a verified goal (NODE_GOAL)";
 pub(crate) const NO_FOOTHOLD: i16 = i16::MIN;
 
 /// Why a transition failed (the mesh's absorbing state), as stored.
@@ -196,9 +201,14 @@ impl<'a> MeshTable<'a> {
         if header_bytes.len() < MAGIC.len() || header_bytes[..MAGIC.len()] != MAGIC {
             return Err(SharedError::TableBadMagic);
         }
-        let header: TableHeader =
-            postcard::from_bytes(header_bytes).map_err(|_| SharedError::TableHeader)?;
+        let (header, rest): (TableHeader, &[u8]) =
+            postcard::take_from_bytes(header_bytes).map_err(|_| SharedError::TableHeader)?;
         header.validate()?;
+        if !rest.is_empty() {
+            return Err(SharedError::TableInconsistent(
+                "the header length counts bytes after the header",
+            ));
+        }
         let n = header.node_count as usize;
         let c = header.controller_count as usize;
         let expected = 2 + header_len + n * NODE_RECORD_LEN + n * c * TRANSITION_RECORD_LEN + 4;
@@ -229,6 +239,9 @@ impl<'a> MeshTable<'a> {
             if table.nodes[i * NODE_RECORD_LEN + 2 * STATE_DIM] & !NODE_FLAGS != 0 {
                 return Err(SharedError::TableInconsistent("unknown node flags"));
             }
+        }
+        if !table.is_goal(header.limit_cycle_node as usize) {
+            return Err(SharedError::TableInconsistent(NO_GOAL_AT_LIMIT_CYCLE));
         }
         for k in 0..n * c {
             let at = k * TRANSITION_RECORD_LEN;

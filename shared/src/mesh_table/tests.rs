@@ -248,6 +248,107 @@ fn tables_with_impossible_headers_are_refused_with_the_reason() {
 }
 
 #[test]
+fn headers_outside_the_physical_bounds_are_refused_with_the_reason() {
+    // Before, these parsed: CRC-valid, finite and positive, but no mesh of
+    // this robot can have them (the planner still planned over a table
+    // whose every node was 1e38 away from any state of the robot).
+    type Edit = fn(&mut TableHeader);
+    let cases: [(&str, Edit); 12] = [
+        ("mean 1e38", |h| h.state_mean[3] = 1e38),
+        ("mean -1e38", |h| h.state_mean[0] = -1e38),
+        ("mean 101", |h| h.state_mean[13] = 101.0),
+        ("d_thr 1e-45", |h| h.distance_threshold = 1e-45),
+        ("d_thr 3.4e38", |h| h.distance_threshold = 3.4e38),
+        ("d_thr below the records' resolution", |h| {
+            h.distance_threshold = 0.000_9
+        }),
+        ("d_thr beyond the records' reach", |h| {
+            h.distance_threshold = 33.0
+        }),
+        ("mu 1e-45", |h| h.mean_hip_advance = 1e-45),
+        ("mu 3.4e38", |h| h.mean_hip_advance = 3.4e38),
+        ("mu below a millimetre", |h| h.mean_hip_advance = 0.000_9),
+        ("mu beyond the records' range", |h| {
+            h.mean_hip_advance = 33.0
+        }),
+        ("goal_steps 0", |h| h.goal_steps = 0),
+    ];
+    for (what, edit) in cases {
+        match MeshTable::parse(&forged(edit)) {
+            Err(e @ SharedError::TableInconsistent(_)) => {
+                assert!(e.to_string().contains("inconsistent"), "{what}: {e}")
+            }
+            other => panic!("{what}: {other:?}"),
+        }
+    }
+    // The bounds themselves are inside.
+    for edit in [
+        (|h: &mut TableHeader| h.state_mean[3] = 100.0) as Edit,
+        |h| h.state_mean[3] = -100.0,
+        |h| h.distance_threshold = 0.001,
+        |h| h.distance_threshold = 32.767,
+        |h| h.mean_hip_advance = 0.001,
+        |h| h.mean_hip_advance = 32.767,
+        |h| h.goal_steps = 1,
+    ] {
+        assert!(MeshTable::parse(&forged(edit)).is_ok());
+    }
+}
+
+#[test]
+fn a_table_whose_limit_cycle_node_is_no_goal_is_refused() {
+    // Before, a table without a goal-flagged node parsed: every search for
+    // a plan back to the limit cycle fails on it.
+    let good = encode(&small()).unwrap();
+    let header_len = u16::from_le_bytes([good[0], good[1]]) as usize;
+    let flags0 = 2 + header_len + 30;
+    assert_eq!(good[flags0], NODE_GOAL);
+    match MeshTable::parse(&patched(&good, flags0, 0)) {
+        Err(e @ SharedError::TableInconsistent(_)) => {
+            assert!(e.to_string().contains("goal"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+    // The writer refuses it too.
+    let mut c = small();
+    c.goal = vec![false, true];
+    assert!(matches!(encode(&c), Err(SharedError::TableInconsistent(_))));
+}
+
+#[test]
+fn bytes_the_header_length_counts_beyond_the_header_are_refused() {
+    // Before, 16 junk bytes counted in the header length parsed (postcard
+    // stops at the header's end).
+    let good = encode(&small()).unwrap();
+    let header_len = u16::from_le_bytes([good[0], good[1]]) as usize;
+    let mut bad = ((header_len + 16) as u16).to_le_bytes().to_vec();
+    bad.extend_from_slice(&good[2..2 + header_len]);
+    bad.extend_from_slice(&[0xA5; 16]);
+    bad.extend_from_slice(&good[2 + header_len..good.len() - 4]);
+    let crc = crc32(&bad);
+    bad.extend_from_slice(&crc.to_le_bytes());
+    match MeshTable::parse(&bad) {
+        Err(e @ SharedError::TableInconsistent(_)) => {
+            assert!(e.to_string().contains("header length"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn the_committed_tables_pass_every_check() {
+    for file in ["canid8.mesh", "canid8-paper.mesh"] {
+        let path = format!(
+            "{}/../mesh-tables/tables/{file}",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let bytes = std::fs::read(&path).unwrap();
+        let t = MeshTable::parse(&bytes).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(t.is_goal(t.header().limit_cycle_node as usize), "{file}");
+    }
+}
+
+#[test]
 fn unknown_failure_codes_are_refused() {
     let good = encode(&small()).unwrap();
     let header_len = u16::from_le_bytes([good[0], good[1]]) as usize;
