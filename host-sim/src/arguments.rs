@@ -24,17 +24,53 @@ pub fn parse_gap(s: &str) -> Result<(f64, f64), String> {
     Ok((x_near, width))
 }
 
-/// A time in milliseconds (`0` to `3600000`, fractions allowed) as µs:
-/// the unit of `--fault` and `--estop` windows.
+/// The longest time a `--fault` or `--estop` window takes, ms (an hour).
+pub const MAX_MILLISECONDS: u64 = 3_600_000;
+
+/// A time in milliseconds (`0` to `3600000`, up to three decimals: whole
+/// µs) as µs: the unit of `--fault` and `--estop` windows. Read exactly,
+/// as digits (no sign, exponent or float rounding), and named as given
+/// when refused.
 pub fn milliseconds_as_us(s: &str) -> Result<u64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{s}': not a number of ms"))?;
-    if v.is_finite() && (0.0..=3.6e6).contains(&v) {
-        Ok((v * 1000.0).round() as u64)
+    let text = s.trim();
+    let digits = |d: &str| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit());
+    let (whole, fraction) = text.split_once('.').unwrap_or((text, ""));
+    if !digits(whole) || !(fraction.is_empty() || digits(fraction)) {
+        return Err(format!(
+            "'{text}': not a number of ms (digits, and up to three decimals)"
+        ));
+    }
+    if fraction.len() > 3 {
+        return Err(format!(
+            "'{text}': more than three decimals of ms (the resolution is 1 us)"
+        ));
+    }
+    let range = || format!("'{text}' ms: must be between 0 and {MAX_MILLISECONDS}");
+    // More digits than any number up to the bound has (leading zeros aside).
+    let whole = whole.trim_start_matches('0');
+    if whole.len() > 7 {
+        return Err(range());
+    }
+    let ms: u64 = if whole.is_empty() {
+        0
     } else {
-        Err(format!("{v} ms: must be between 0 and 3600000"))
+        whole.parse().map_err(|_| range())?
+    };
+    let micros: u64 = format!("{fraction:0<3}").parse().map_err(|_| range())?;
+    let us = ms * 1000 + micros;
+    if us > MAX_MILLISECONDS * 1000 {
+        return Err(range());
+    }
+    Ok(us)
+}
+
+/// `us` in ms as [`milliseconds_as_us`] reads it (no trailing zeros).
+pub fn format_ms(us: u64) -> String {
+    match us % 1000 {
+        0 => format!("{}", us / 1000),
+        f => format!("{}.{:03}", us / 1000, f)
+            .trim_end_matches('0')
+            .to_string(),
     }
 }
 
@@ -52,10 +88,39 @@ mod tests {
     use super::*;
 
     #[test]
+    fn times_are_read_exactly_and_echoed_as_given() {
+        // Before, they were read as f64: u64::MAX was echoed rounded.
+        assert_eq!(milliseconds_as_us("3600000"), Ok(3_600_000_000));
+        assert_eq!(milliseconds_as_us("0.001"), Ok(1));
+        assert_eq!(milliseconds_as_us(" 12.5 "), Ok(12_500));
+        assert_eq!(milliseconds_as_us("7."), Ok(7_000));
+        assert_eq!(milliseconds_as_us("0003600000.000"), Ok(3_600_000_000));
+        for us in [0, 1, 10, 1500, 2_250, 100_500, 3_600_000_000] {
+            assert_eq!(milliseconds_as_us(&format_ms(us)), Ok(us), "{us}");
+        }
+        for bad in [
+            "18446744073709551615",
+            "99999999999999999999999",
+            "3600000.001",
+            "1e3",
+            "0.0001",
+            "-0",
+            "+1",
+            ".5",
+            "",
+            "1 2",
+        ] {
+            let e = milliseconds_as_us(bad).unwrap_err();
+            assert!(e.contains(&format!("'{}'", bad.trim())), "{bad}: {e}");
+            assert!(!e.contains("18446744073709552000"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
     fn windows_are_read_in_ms_and_kept_in_us() {
         assert_eq!(parse_window("1000+50"), Ok((1_000_000, 50_000)));
         assert_eq!(parse_window(" 0.5 + 0.25 "), Ok((500, 250)));
-        for bad in ["1000", "a+1", "1+b", "-1+2", "1+4e6", "nan+1"] {
+        for bad in ["1000", "a+1", "1+b", "-1+2", "1+4e6", "nan+1", "1+3600001"] {
             assert!(parse_window(bad).is_err(), "{bad}");
         }
     }

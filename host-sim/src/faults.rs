@@ -2,6 +2,9 @@
 //! watchdogs: a [`FaultyLink`] wraps any [`FirmwareLink`] (in-process or
 //! SocketCAN) and, inside a time window, drops, delays, duplicates,
 //! corrupts, replays or adds frames, or silences the bus, in one direction.
+//! Several faults act together, each in its own direction and window, in
+//! series in the order given (a frame the first one passes on reaches the
+//! second).
 
 use crate::link::{FirmwareLink, LinkError, TickKind};
 use canid_firmware::FirmwareNode;
@@ -59,21 +62,35 @@ pub struct Fault {
 }
 
 impl Fault {
-    /// Parses `KIND[:MESSAGE]@START_MS+DURATION_MS`, with KIND one of drop,
-    /// delay=MS, duplicate, corrupt, replay, replay=N (N periods back, 1..=15),
-    /// unknown, silence, and MESSAGE a message name (Imu, LegSensors,
-    /// MotorCommand, ...). Refused, as they would do something else than
-    /// they say: silence with a message (use drop), and a message that does
-    /// not travel in `direction` (MotorCommand and LegTargets go to the
-    /// drivers, the rest to the firmware).
+    /// Parses `KIND[:MESSAGE]@START_MS+DURATION_MS[:DIRECTION]`, with KIND
+    /// one of drop, delay=MS, duplicate, corrupt, replay, replay=N (N
+    /// periods back, 1..=15), unknown, silence, MESSAGE a message name (Imu,
+    /// LegSensors, MotorCommand, ...) and DIRECTION to-firmware or
+    /// to-drivers (`direction` when left out). Times are ms with up to three
+    /// decimals ([`milliseconds_as_us`](crate::arguments::milliseconds_as_us)).
+    /// Refused, as they would do something else than they say: silence with
+    /// a message (use drop), and a message that does not travel in the
+    /// fault's direction (MotorCommand and LegTargets go to the drivers, the
+    /// rest to the firmware).
     pub fn parse(text: &str, direction: Direction) -> Result<Fault, String> {
         let usage = || {
-            format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS, e.g. silence@1000+20 or drop:LegSensors@500+5 (KIND: drop, delay=MS, duplicate, corrupt, replay, replay=N, unknown, silence)")
+            format!("'{text}': expected KIND[:MESSAGE]@START_MS+DURATION_MS[:DIRECTION], e.g. silence@1000+20, drop:LegSensors@500+5 or delay=3:MotorCommand@500+20:to-drivers (KIND: drop, delay=MS, duplicate, corrupt, replay, replay=N, unknown, silence; DIRECTION: to-firmware, to-drivers)")
         };
         let (what, when) = text.split_once('@').ok_or_else(usage)?;
+        let (when, direction) = match when.split_once(':') {
+            None => (when, direction),
+            Some((when, d)) => (
+                when,
+                match d.trim() {
+                    "to-firmware" => Direction::ToFirmware,
+                    "to-drivers" => Direction::ToDrivers,
+                    _ => return Err(usage()),
+                },
+            ),
+        };
         let (start, duration) = when.split_once('+').ok_or_else(usage)?;
         let ms = |s: &str| -> Result<u64, String> {
-            if s.trim().parse::<f64>().is_err() {
+            if s.trim().is_empty() {
                 return Err(usage());
             }
             crate::arguments::milliseconds_as_us(s)
@@ -174,14 +191,19 @@ pub struct FaultStats {
     pub added: u32,
 }
 
-/// A link with a fault in it.
+/// A link with faults in it.
 pub struct FaultyLink<L> {
     inner: L,
+    stages: Vec<Stage>,
+}
+
+/// One fault and what it keeps: the frames it delays, the frames it saw
+/// (for replays), its counters.
+struct Stage {
     fault: Fault,
     delayed: VecDeque<(u64, CanFrame)>,
     history: VecDeque<(u64, CanFrame)>,
-    /// What the injector did.
-    pub stats: FaultStats,
+    stats: FaultStats,
 }
 
 /// How far back a plain replay reaches, µs.
@@ -194,15 +216,45 @@ const HISTORY_US: u64 = 2_000_000;
 impl<L: FirmwareLink> FaultyLink<L> {
     /// `inner` with `fault` in it.
     pub fn new(inner: L, fault: Fault) -> Self {
+        Self::with_faults(inner, vec![fault])
+    }
+
+    /// `inner` with every one of `faults` in it, each in its own direction,
+    /// in series in the given order: on the way to the firmware the first
+    /// fault acts first, and so on the way back to the drivers.
+    pub fn with_faults(inner: L, faults: Vec<Fault>) -> Self {
         FaultyLink {
             inner,
-            fault,
-            delayed: VecDeque::new(),
-            history: VecDeque::new(),
-            stats: FaultStats::default(),
+            stages: faults
+                .into_iter()
+                .map(|fault| Stage {
+                    fault,
+                    delayed: VecDeque::new(),
+                    history: VecDeque::new(),
+                    stats: FaultStats::default(),
+                })
+                .collect(),
         }
     }
 
+    /// What each fault did, in the order given.
+    pub fn stats(&self) -> Vec<FaultStats> {
+        self.stages.iter().map(|s| s.stats).collect()
+    }
+
+    /// The frames after every fault acting in `direction`, in order.
+    fn distort(&mut self, direction: Direction, frames: &[CanFrame], now_us: u64) -> Vec<CanFrame> {
+        let mut frames = frames.to_vec();
+        for stage in &mut self.stages {
+            if stage.fault.direction == direction {
+                frames = stage.distort(&frames, now_us);
+            }
+        }
+        frames
+    }
+}
+
+impl Stage {
     /// Applies the fault to `frames` at `now_us`.
     fn distort(&mut self, frames: &[CanFrame], now_us: u64) -> Vec<CanFrame> {
         let mut out = Vec::with_capacity(frames.len() + 2);
@@ -273,6 +325,23 @@ impl<L: FirmwareLink> FaultyLink<L> {
         }
         out
     }
+
+    fn report(&self) -> String {
+        use crate::arguments::format_ms;
+        format!(
+            "fault {:?} on {} {:?} from {} ms for {} ms: {} frames touched, {} added",
+            self.fault.kind,
+            self.fault
+                .message
+                .map(|m| m.spec().name)
+                .unwrap_or("every message"),
+            self.fault.direction,
+            format_ms(self.fault.start_us),
+            format_ms(self.fault.duration_us),
+            self.stats.touched,
+            self.stats.added
+        )
+    }
 }
 
 impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {
@@ -283,18 +352,11 @@ impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {
         sim_time_us: u64,
         answer: &mut Vec<CanFrame>,
     ) -> Result<(), LinkError> {
-        match self.fault.direction {
-            Direction::ToFirmware => {
-                let frames = self.distort(frames, sim_time_us);
-                self.inner.exchange(&frames, kind, sim_time_us, answer)
-            }
-            Direction::ToDrivers => {
-                let mut raw = Vec::new();
-                self.inner.exchange(frames, kind, sim_time_us, &mut raw)?;
-                answer.extend(self.distort(&raw, sim_time_us));
-                Ok(())
-            }
-        }
+        let frames = self.distort(Direction::ToFirmware, frames, sim_time_us);
+        let mut raw = Vec::new();
+        self.inner.exchange(&frames, kind, sim_time_us, &mut raw)?;
+        answer.extend(self.distort(Direction::ToDrivers, &raw, sim_time_us));
+        Ok(())
     }
 
     fn local_firmware(&mut self) -> Option<&mut FirmwareNode<HostPlanner>> {
@@ -306,23 +368,9 @@ impl<L: FirmwareLink> FirmwareLink for FaultyLink<L> {
     }
 
     fn report(&self) -> Option<String> {
-        let own = format!(
-            "fault {:?} on {} {:?} from {} ms for {} ms: {} frames touched, {} added",
-            self.fault.kind,
-            self.fault
-                .message
-                .map(|m| m.spec().name)
-                .unwrap_or("every message"),
-            self.fault.direction,
-            self.fault.start_us / 1000,
-            self.fault.duration_us / 1000,
-            self.stats.touched,
-            self.stats.added
-        );
-        Some(match self.inner.report() {
-            Some(r) => format!("{r}\n{own}"),
-            None => own,
-        })
+        let mut lines: Vec<String> = self.inner.report().into_iter().collect();
+        lines.extend(self.stages.iter().map(Stage::report));
+        (!lines.is_empty()).then(|| lines.join("\n"))
     }
 }
 
@@ -370,23 +418,78 @@ mod tests {
         let frames: Vec<CanFrame> = (0..3u8)
             .map(|k| Message::Imu(Imu::default()).encode(k))
             .collect();
-        assert_eq!(link.distort(&frames, 0), frames);
-        assert_eq!(link.distort(&frames, 1000), frames);
+        assert_eq!(link.distort(Direction::ToFirmware, &frames, 0), frames);
+        assert_eq!(link.distort(Direction::ToFirmware, &frames, 1000), frames);
     }
 
     #[test]
     fn counters_saturate_instead_of_overflowing() {
         let fault = Fault::parse("duplicate@0+10", Direction::ToFirmware).unwrap();
         let mut link = FaultyLink::new(Mute, fault);
-        link.stats = FaultStats {
+        link.stages[0].stats = FaultStats {
             touched: u32::MAX,
             added: u32::MAX,
         };
         let frame = Message::Imu(Imu::default()).encode(0);
-        let out = link.distort(&[frame], 0);
+        let out = link.distort(Direction::ToFirmware, &[frame], 0);
         assert_eq!(out.len(), 2);
-        assert_eq!(link.stats.touched, u32::MAX);
-        assert_eq!(link.stats.added, u32::MAX);
+        assert_eq!(link.stats()[0].touched, u32::MAX);
+        assert_eq!(link.stats()[0].added, u32::MAX);
+    }
+
+    /// A link that keeps what reached it and answers one MotorCommand a
+    /// tick.
+    #[derive(Default)]
+    struct Echo {
+        received: Vec<(u64, CanFrame)>,
+        counter: u8,
+    }
+
+    impl FirmwareLink for Echo {
+        fn exchange(
+            &mut self,
+            frames: &[CanFrame],
+            _: TickKind,
+            now_us: u64,
+            answer: &mut Vec<CanFrame>,
+        ) -> Result<(), LinkError> {
+            self.received.extend(frames.iter().map(|f| (now_us, *f)));
+            answer.push(
+                Message::MotorCommand(canid_shared::protocol::MotorCommand::default())
+                    .encode(self.counter),
+            );
+            self.counter = self.counter.wrapping_add(1) & 0x0F;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn several_faults_act_together_each_in_its_direction() {
+        let faults = [
+            "drop:Imu@0+2",
+            "duplicate:MotorCommand@1+2:to-drivers",
+            "unknown@3+1",
+        ]
+        .map(|f| Fault::parse(f, Direction::ToFirmware).unwrap());
+        assert_eq!(faults[1].direction, Direction::ToDrivers);
+        let mut link = FaultyLink::with_faults(Echo::default(), faults.to_vec());
+        let mut answers = Vec::new();
+        for k in 0..5u8 {
+            let imu = Message::Imu(Imu::default()).encode(k);
+            let mut answer = Vec::new();
+            link.exchange(&[imu], TickKind::Cycle, u64::from(k) * 1000, &mut answer)
+                .unwrap();
+            answers.push(answer.len());
+        }
+        // Imu dropped at 0 and 1 ms; an unknown frame after it at 3 ms.
+        let received: Vec<u64> = link.inner.received.iter().map(|(t, _)| *t).collect();
+        assert_eq!(received, [2000, 3000, 3000, 4000]);
+        // Commands doubled at 1 and 2 ms.
+        assert_eq!(answers, [1, 2, 2, 1, 1]);
+        let touched: Vec<u32> = link.stats().iter().map(|s| s.touched).collect();
+        assert_eq!(touched, [2, 2, 1]);
+        let report = link.report().unwrap();
+        assert_eq!(report.lines().count(), 3, "{report}");
     }
 
     #[test]
@@ -399,7 +502,7 @@ mod tests {
             .map(|k| Message::Imu(Imu::default()).encode(k))
             .collect();
         for (k, f) in frames.iter().enumerate() {
-            let out = link.distort(&[*f], k as u64 * 1000);
+            let out = link.distort(Direction::ToFirmware, &[*f], k as u64 * 1000);
             let want: Vec<CanFrame> = match k.checked_sub(3) {
                 Some(old) => vec![*f, frames[old]],
                 None => vec![*f],
@@ -407,7 +510,7 @@ mod tests {
             assert_eq!(out, want, "frame {k}");
         }
         assert_eq!(
-            link.stats,
+            link.stats()[0],
             FaultStats {
                 touched: 10,
                 added: 7

@@ -108,7 +108,10 @@ fn bad_arguments_are_refused_with_a_clear_message() {
             vec!["bound", "--fault", "drop:Bogus@1+2"],
             "not a canid message",
         ),
-        (vec!["bound", "--fault", "silence@nan+2"], "must be between"),
+        (
+            vec!["bound", "--fault", "silence@nan+2"],
+            "not a number of ms",
+        ),
         (vec!["bound", "--fault", "silence:Imu@1+2"], "drop:Imu"),
         (
             vec!["bound", "--fault", "drop:MotorCommand@1+2"],
@@ -650,4 +653,81 @@ fn a_start_state_that_is_not_physical_is_refused_with_the_reason() {
         assert!(stderr.contains(expect), "{name}: {stderr}");
         assert!(!stderr.contains("panicked"), "{name}: {stderr}");
     }
+
+fn several_faults_apply_together_in_both_directions() {
+    // Before, --fault could be given once, in one direction.
+    let dir = scratch("faults");
+    let out = bin()
+        .args([
+            "bound",
+            "--steps",
+            "2",
+            "--no-animation",
+            "--fault",
+            "drop:MotorCommand@100+20:to-drivers",
+            "--fault",
+            "drop:Imu@300+5",
+            "--fault",
+            "duplicate:LegSensors@300+4",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for line in [
+        "MotorCommand ToDrivers from 100 ms for 20 ms: 20 frames touched, 0 added",
+        "Imu ToFirmware from 300 ms for 5 ms: 5 frames touched, 0 added",
+        "LegSensors ToFirmware from 300 ms for 4 ms: 4 frames touched, 4 added",
+    ] {
+        assert!(stdout.contains(line), "no '{line}' in\n{stdout}");
+    }
+    // A message named against its direction is still refused.
+    let out = bin()
+        .args(["bound", "--fault", "drop:Imu@1+2:to-drivers"])
+        .output()
+        .expect("runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("to-firmware"), "{stderr}");
+}
+
+#[test]
+fn fault_times_are_read_exactly_and_echoed_as_given() {
+    // Before, times were read as floats: u64::MAX ms was echoed as
+    // 18446744073709552000.
+    for (fault, expect) in [
+        ("silence@18446744073709551615+1", "'18446744073709551615'"),
+        ("silence@1+99999999999999999999", "'99999999999999999999'"),
+        ("delay=3600001@1+1", "'3600001'"),
+        ("silence@1e3+1", "'1e3'"),
+        ("silence@0.0001+1", "'0.0001'"),
+    ] {
+        let out = bin()
+            .args(["bound", "--fault", fault])
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{fault}: {stderr}");
+        assert!(stderr.contains(expect), "{fault}: {stderr}");
+        assert!(
+            !stderr.contains("18446744073709552000"),
+            "{fault}: {stderr}"
+        );
+    }
+    let dir = scratch("fault-exact");
+    let out = bin()
+        .args(["bound", "--steps", "1", "--no-animation"])
+        .args(["--fault", "drop:Imu@100.5+2.25", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(stdout.contains("from 100.5 ms for 2.25 ms"), "{stdout}");
 }

@@ -79,16 +79,19 @@ pub struct BoundArgs {
     /// such as the emulated CPU of scripts/vm-test.
     #[arg(long, default_value_t = 1.0, value_parser = parse_time_scale)]
     time_scale: f64,
-    /// Inject a link fault: KIND[:MESSAGE]@START_MS+DURATION_MS, KIND one
-    /// of drop, delay=MS, duplicate, corrupt, replay (the frame 100 ms
-    /// old), replay=N (the frame N = 1..15 of its periods old), unknown, silence
-    /// (e.g. silence@1000+20). In-process, the firmware then runs on the
-    /// simulated clock with its real-time watchdog timer; over CAN only
-    /// with --timing realtime (the lockstep firmware's clock is the count
-    /// of sensor cycles, which a fault stops or skews).
+    /// Inject a link fault: KIND[:MESSAGE]@START_MS+DURATION_MS[:DIRECTION],
+    /// KIND one of drop, delay=MS, duplicate, corrupt, replay (the frame
+    /// 100 ms old), replay=N (the frame N = 1..15 of its periods old),
+    /// unknown, silence; times in ms, up to three decimals (e.g.
+    /// silence@1000+20, delay=3:MotorCommand@500+20:to-drivers). Repeatable:
+    /// the faults act together, in series in the order given. In-process,
+    /// the firmware then runs on the simulated clock with its real-time
+    /// watchdog timer; over CAN only with --timing realtime (the lockstep
+    /// firmware's clock is the count of sensor cycles, which a fault stops
+    /// or skews).
     #[arg(long, value_parser = parse_fault_syntax)]
-    fault: Option<String>,
-    /// Which way the fault acts.
+    fault: Vec<String>,
+    /// Which way the faults that name no DIRECTION act.
     #[arg(long, value_enum, default_value_t = Direction::ToFirmware, requires = "fault")]
     fault_direction: Direction,
     /// Press the board's emergency stop during START_MS+DURATION_MS of
@@ -156,7 +159,7 @@ fn print_row(model: &Model, index: usize, s: &StepRecord) {
 
 /// Runs `bound`.
 pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
-    let fault = checked_fault(&a);
+    let faults = checked_faults(&a);
     let start = cycles::load_fixed_point(&a.limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
@@ -170,7 +173,7 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
             })
             .collect(),
     );
-    let link = firmware_link(&a, fault)?;
+    let link = firmware_link(&a, faults)?;
     let mut files = RunFiles::create(&a.out, a.can.as_deref().unwrap_or("loopback"))?;
     if !a.no_animation {
         files = files.with_animation()?;
@@ -239,15 +242,18 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
     }
 }
 
-/// The `--fault` of `a` parsed for its direction, after the checks that
+/// The `--fault`s of `a` parsed for their directions, after the checks that
 /// need more than one argument (usage errors exit here).
-fn checked_fault(a: &BoundArgs) -> Option<Fault> {
-    let fault = match a.fault.as_ref().map(|f| Fault::parse(f, a.fault_direction)) {
-        Some(Err(e)) => usage_error(format!("--fault {e}")),
-        Some(Ok(f)) => Some(f),
-        None => None,
-    };
-    if fault.is_some() && a.can.is_some() && a.timing == Timing::Lockstep {
+fn checked_faults(a: &BoundArgs) -> Vec<Fault> {
+    let faults: Vec<Fault> = a
+        .fault
+        .iter()
+        .map(|f| match Fault::parse(f, a.fault_direction) {
+            Ok(f) => f,
+            Err(e) => usage_error(format!("--fault {e}")),
+        })
+        .collect();
+    if !faults.is_empty() && a.can.is_some() && a.timing == Timing::Lockstep {
         usage_error(
             "--fault over --can needs --timing realtime: the lockstep firmware's clock is the count of sensor cycles, which a fault stops or skews",
         );
@@ -259,13 +265,13 @@ fn checked_fault(a: &BoundArgs) -> Option<Fault> {
             SCHEDULE_CAPACITY + 1
         ));
     }
-    fault
+    faults
 }
 
 /// The firmware the run talks to: another process over `--can`, or the
 /// firmware in this process (with the navigator when there is a gap to
-/// plan for), behind the fault if one is given.
-fn firmware_link(a: &BoundArgs, fault: Option<Fault>) -> Result<Box<dyn FirmwareLink>, SimError> {
+/// plan for), behind the faults if any are given.
+fn firmware_link(a: &BoundArgs, faults: Vec<Fault>) -> Result<Box<dyn FirmwareLink>, SimError> {
     if let Some(interface) = &a.can {
         canid_host_sim::say!(
             "firmware over CAN on {interface}, {} timing (canid-firmware-host runs there with its own --plan, --mesh and --open-loop)",
@@ -280,9 +286,10 @@ fn firmware_link(a: &BoundArgs, fault: Option<Fault>) -> Result<Box<dyn Firmware
             std::time::Duration::from_millis(a.answer_timeout_ms),
             a.time_scale,
         )?;
-        return Ok(match fault {
-            Some(f) => Box::new(FaultyLink::new(link, f)),
-            None => Box::new(link),
+        return Ok(if faults.is_empty() {
+            Box::new(link)
+        } else {
+            Box::new(FaultyLink::with_faults(link, faults))
         });
     }
     let navigator = if a.gap.is_empty() {
@@ -317,12 +324,13 @@ fn firmware_link(a: &BoundArgs, fault: Option<Fault>) -> Result<Box<dyn Firmware
         Err(e) => usage_error(format!("--plan: {} controllers: {e}", a.plan.len())),
     };
     let panel = host_panel(a.estop.clone());
-    Ok(match fault {
-        Some(f) => Box::new(FaultyLink::new(
+    Ok(if faults.is_empty() {
+        Box::new(InProcess::new(firmware).with_panel(panel))
+    } else {
+        Box::new(FaultyLink::with_faults(
             InProcess::with_clock(firmware, FirmwareClock::Simulated).with_panel(panel),
-            f,
-        )),
-        None => Box::new(InProcess::new(firmware).with_panel(panel)),
+            faults,
+        ))
     })
 }
 
