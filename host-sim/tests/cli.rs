@@ -654,6 +654,39 @@ fn a_start_state_that_is_not_physical_is_refused_with_the_reason() {
         assert!(!stderr.contains("panicked"), "{name}: {stderr}");
     }
 
+
+fn a_mesh_table_is_read_and_checked_without_a_gap() {
+    // Before, --mesh was read only with a --gap: a missing or corrupt table
+    // ran (exit 0) until a gap came.
+    let dir = scratch("mesh-no-gap");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let good = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../mesh-tables/tables/canid8.mesh"
+    ))
+    .expect("table");
+    let mut bad = good.clone();
+    bad[1000] ^= 0x40;
+    let corrupt = dir.join("corrupt.mesh");
+    std::fs::write(&corrupt, &bad).expect("write");
+    for (file, expect) in [
+        (dir.join("missing.mesh"), "cannot read"),
+        (corrupt, "checksum"),
+    ] {
+        let out = bin()
+            .args(["bound", "--steps", "1", "--no-animation", "--mesh"])
+            .arg(&file)
+            .arg("--out")
+            .arg(dir.join("run"))
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{}: {stderr}", file.display());
+        assert!(stderr.contains(expect), "{stderr}");
+    }
+}
+
+#[test]
 fn several_faults_apply_together_in_both_directions() {
     // Before, --fault could be given once, in one direction.
     let dir = scratch("faults");

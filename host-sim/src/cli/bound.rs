@@ -292,32 +292,40 @@ fn firmware_link(a: &BoundArgs, faults: Vec<Fault>) -> Result<Box<dyn FirmwareLi
             Box::new(FaultyLink::with_faults(link, faults))
         });
     }
-    let navigator = if a.gap.is_empty() {
-        None
-    } else if !a.plan.is_empty() {
-        // A plan of the user's own over the terrain: the navigator
-        // would replace it at the first apex with a gap in range.
-        canid_host_sim::say!("running --plan over the terrain (no planning)");
-        None
+    // The table is read and checked with or without a gap: a table that is
+    // given and refused is refused now, not first when a gap comes.
+    let table = if a.plan.is_empty() {
+        Some(load_table(&a.mesh)?)
     } else {
-        let table = load_table(&a.mesh)?;
-        canid_host_sim::say!(
-            "planning with {} ({} nodes, {} controllers), {}",
-            a.mesh.display(),
-            table.node_count(),
-            table.controller_set().name(),
-            if a.open_loop {
-                "open loop (plan once)"
-            } else {
-                "replanning at the apexes"
-            }
-        );
-        Some(navigator_with(
-            table,
-            canid_firmware::NavigatorPolicy::default(),
-            plan_mode(a.open_loop),
-            a.planner_nodes,
-        ))
+        None
+    };
+    let navigator = match table {
+        _ if a.gap.is_empty() => None,
+        None => {
+            // A plan of the user's own over the terrain: the navigator
+            // would replace it at the first apex with a gap in range.
+            canid_host_sim::say!("running --plan over the terrain (no planning)");
+            None
+        }
+        Some(table) => {
+            canid_host_sim::say!(
+                "planning with {} ({} nodes, {} controllers), {}",
+                a.mesh.display(),
+                table.node_count(),
+                table.controller_set().name(),
+                if a.open_loop {
+                    "open loop (plan once)"
+                } else {
+                    "replanning at the apexes"
+                }
+            );
+            Some(navigator_with(
+                table,
+                canid_firmware::NavigatorPolicy::default(),
+                plan_mode(a.open_loop),
+                a.planner_nodes,
+            ))
+        }
     };
     let firmware = match configured_firmware(&FirmwareConfig::default(), &a.plan, navigator) {
         Ok(f) => f,
