@@ -28,6 +28,18 @@ pub enum SimError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// An output folder is in use by another run (its lock is held).
+    #[error(
+        "{} is in use by another run (it holds {}): wait for it to end, or give another --out",
+        dir.display(),
+        lock.display()
+    )]
+    InUse {
+        /// The folder.
+        dir: PathBuf,
+        /// Its lock file.
+        lock: PathBuf,
+    },
     /// A file was read but its contents are not what they should be.
     #[error("{}: {message}", path.display())]
     Format {

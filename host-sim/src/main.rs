@@ -15,7 +15,8 @@ const EXIT_STATUS: &str = "\
 Exit status:
   0  every step completed (bound); identical frames (replay); done
   1  an input file could not be read or is not valid, an output could not
-     be written, or the link to the firmware failed
+     be written, the --out folder is in use by another run, or the link to
+     the firmware failed
   2  bad arguments
   3  the robot fell (bound; the reason is printed)
   4  the replayed firmware's frames differ from the log's (replay)

@@ -3,6 +3,16 @@
 //! trajectory CSV and the bus log as the run goes (so their size is bounded
 //! by the disk, not the memory).
 //!
+//! One run at a time writes a folder: [`RunFiles::create`] takes an
+//! exclusive `flock(2)` on `bound.lock` in it before it creates or
+//! truncates anything, and a second run on the folder is refused while the
+//! first holds it ([`SimError::InUse`]). The OS releases the lock when the
+//! process ends, however it ends (a crash, `kill -9`), so a lock is never
+//! left behind; the empty file stays, and means nothing unlocked. (Writing
+//! to temporary names and renaming at the end was the other way: two runs
+//! would then both finish and the folder would hold a mix of the two
+//! runs' files, which is the silent mix-up this prevents.)
+//!
 //! The two streams are formatted and written on a thread of their own: the
 //! CSV's float formatting and the candump lines were a third of `bound`'s
 //! wall time, and on a machine with a second core they now overlap the
@@ -29,6 +39,38 @@ fn create_empty(path: &Path) -> Result<(), SimError> {
             path: path.into(),
             source,
         })
+}
+
+/// The lock file of a run's folder.
+pub const LOCK_FILE: &str = "bound.lock";
+
+/// Takes the exclusive lock of `dir` (without waiting): held until the
+/// returned value is dropped or the process ends.
+fn lock(dir: &Path) -> Result<nix::fcntl::Flock<std::fs::File>, SimError> {
+    use nix::fcntl::{Flock, FlockArg};
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|source| SimError::Write {
+            path: path.clone(),
+            source,
+        })?;
+    Flock::lock(file, FlockArg::LockExclusiveNonblock).map_err(|(_, errno)| {
+        if errno == nix::errno::Errno::EWOULDBLOCK {
+            SimError::InUse {
+                dir: dir.into(),
+                lock: path,
+            }
+        } else {
+            SimError::Write {
+                path,
+                source: std::io::Error::from_raw_os_error(errno as i32),
+            }
+        }
+    })
 }
 
 /// One output file, written as the run goes.
@@ -89,16 +131,23 @@ pub struct RunFiles {
     pub png: PathBuf,
     /// Where the animation goes, when there is one.
     pub gif: Option<PathBuf>,
+    /// The folder's lock, held while the files are written.
+    _lock: nix::fcntl::Flock<std::fs::File>,
 }
 
 impl RunFiles {
-    /// Creates `dir` (and its parents) and the three files; the CSV gets
-    /// its header. `interface` names the bus in the log.
+    /// Creates `dir` (and its parents), takes its lock (refused with
+    /// [`SimError::InUse`] while another run holds it) and creates the
+    /// three files; the CSV gets its header. `interface` names the bus in
+    /// the log.
     pub fn create(dir: &Path, interface: &str) -> Result<RunFiles, SimError> {
         std::fs::create_dir_all(dir).map_err(|source| SimError::Write {
             path: dir.into(),
             source,
         })?;
+        // Before anything is created or truncated: the other run's files
+        // stay as they are.
+        let lock = lock(dir)?;
         let mut csv = Stream::create(dir.join("trajectory.csv"))?;
         csv.write(CSV_HEADER)?;
         csv.write("\n")?;
@@ -134,6 +183,7 @@ impl RunFiles {
             writer: Some(writer),
             png,
             gif: None,
+            _lock: lock,
         })
     }
 

@@ -764,3 +764,78 @@ fn fault_times_are_read_exactly_and_echoed_as_given() {
     assert!(out.status.success(), "{stdout}");
     assert!(stdout.contains("from 100.5 ms for 2.25 ms"), "{stdout}");
 }
+
+/// Waits (at most 120 s) until `dir`'s trajectory.csv is over `bytes` long
+/// while `child` runs; false if it ended first.
+fn wait_for_csv(child: &mut std::process::Child, dir: &std::path::Path, bytes: u64) -> bool {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    loop {
+        let size = std::fs::metadata(dir.join("trajectory.csv")).map_or(0, |m| m.len());
+        if size > bytes {
+            return true;
+        }
+        if child.try_wait().expect("waits").is_some() || std::time::Instant::now() > deadline {
+            return false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Sends `signal` (a name `kill` knows: INT, TERM, KILL) to `child`.
+fn signal(child: &std::process::Child, signal: &str) {
+    let status = Command::new("kill")
+        .arg(format!("-{signal}"))
+        .arg(child.id().to_string())
+        .status()
+        .expect("kill runs");
+    assert!(status.success(), "kill -{signal}");
+}
+
+#[test]
+fn a_second_run_on_the_same_folder_is_refused_while_the_first_runs() {
+    // Before, both ran and interleaved their rows and lines in the same
+    // files, each exiting 0.
+    let dir = scratch("shared-out");
+    let mut first = bin()
+        .args(["bound", "--steps", "4000", "--no-animation", "--out"])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("runs");
+    assert!(
+        wait_for_csv(&mut first, &dir, 1_000_000),
+        "the first run did not start"
+    );
+    let size = |name: &str| std::fs::metadata(dir.join(name)).map_or(0, |m| m.len());
+    let before = size("trajectory.csv");
+    let second = bin()
+        .args(["bound", "--steps", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stderr = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("in use by another run"), "{stderr}");
+    // The second run touched none of the first run's files.
+    assert!(
+        size("trajectory.csv") >= before,
+        "the second run truncated the CSV"
+    );
+    assert!(
+        first.try_wait().expect("waits").is_none(),
+        "the first run stopped"
+    );
+    // A run that dies leaves no lock: the OS drops it with the process.
+    signal(&first, "KILL");
+    let _ = first.wait();
+    let third = bin()
+        .args(["bound", "--steps", "1", "--no-animation", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    assert!(
+        third.status.success(),
+        "{}",
+        String::from_utf8_lossy(&third.stderr)
+    );
+}
