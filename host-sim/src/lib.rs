@@ -16,6 +16,7 @@
 //! * [`replay`]: a recorded bus log through the firmware, diffed against its commands.
 //! * [`animation`]: the animated side view (`bound.gif`).
 //! * [`gif_writer`]: its fixed-palette, changed-area GIF encoder.
+//! * [`interrupt`]: SIGINT and SIGTERM, polled between a run's steps.
 
 pub mod animation;
 pub mod arguments;
@@ -27,6 +28,7 @@ pub mod error;
 pub mod faults;
 pub mod files;
 pub mod gif_writer;
+pub mod interrupt;
 pub mod link;
 pub mod loopback;
 pub mod nodes;

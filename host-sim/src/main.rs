@@ -20,7 +20,9 @@ Exit status:
   2  bad arguments
   3  the robot fell (bound; the reason is printed)
   4  the replayed firmware's frames differ from the log's (replay)
-  5  no firmware frames in the log: nothing to compare (replay)";
+  5  no firmware frames in the log: nothing to compare (replay)
+  130 interrupted by SIGINT, 143 by SIGTERM (bound stops between steps and
+     writes the partial run; a second signal ends it at once)";
 
 #[derive(Parser)]
 #[command(
@@ -76,6 +78,12 @@ fn main() -> ExitCode {
         }
         Ok(Outcome::Differs) => ExitCode::from(4),
         Ok(Outcome::NothingCompared) => ExitCode::from(5),
+        Ok(Outcome::Interrupted(signal, write_error)) => {
+            if let Some(e) = write_error {
+                eprintln!("error: {e}");
+            }
+            ExitCode::from(signal.exit_status())
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

@@ -540,6 +540,8 @@ fn every_binary_tells_its_version_and_its_exit_codes() {
             "3  the robot fell",
             "4  the replayed",
             "5  no firmware frames",
+            "130 ",
+            "143 ",
         ] {
             assert!(help.contains(code), "{args:?}: no '{code}' in\n{help}");
         }
@@ -838,4 +840,41 @@ fn a_second_run_on_the_same_folder_is_refused_while_the_first_runs() {
         "{}",
         String::from_utf8_lossy(&third.stderr)
     );
+}
+
+#[test]
+fn an_interrupted_run_writes_its_partial_files_and_exits_128_plus_the_signal() {
+    // Before, SIGINT and SIGTERM killed the run with no message, leaving
+    // 0-byte bound.png and bound.gif.
+    for (name, status) in [("INT", 130), ("TERM", 143)] {
+        let dir = scratch(&format!("signal-{name}"));
+        let mut child = bin()
+            .args(["bound", "--steps", "4000", "--out"])
+            .arg(&dir)
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .expect("runs");
+        assert!(
+            wait_for_csv(&mut child, &dir, 1_000_000),
+            "SIG{name}: no run"
+        );
+        signal(&child, name);
+        let out = child.wait_with_output().expect("waits");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(status), "SIG{name}: {stdout}");
+        assert!(
+            stdout.contains(&format!("interrupted by SIG{name}")),
+            "SIG{name}: {stdout}"
+        );
+        // The plot and the animation of the partial run, whole.
+        let png = std::fs::read(dir.join("bound.png")).expect("png");
+        assert_eq!(&png[1..4], b"PNG", "SIG{name}");
+        let (_, delays) = decode_gif(&dir.join("bound.gif"));
+        assert!(delays.len() > 10, "SIG{name}: {} frames", delays.len());
+        // The CSV ends on a whole row, as far as the run went.
+        let csv = std::fs::read_to_string(dir.join("trajectory.csv")).expect("csv");
+        assert!(csv.ends_with('\n'), "SIG{name}");
+        let end = last_tick_time(&dir);
+        assert!(end > 1.0 && end < 999.0, "SIG{name}: ended at {end} s");
+    }
 }

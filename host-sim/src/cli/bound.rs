@@ -14,6 +14,7 @@ use canid_host_sim::closed_loop::TickSample;
 use canid_host_sim::closed_loop::{com_position, com_velocity, ClosedLoop, StepRecord};
 use canid_host_sim::faults::{Direction, Fault, FaultyLink};
 use canid_host_sim::files::load_table;
+use canid_host_sim::interrupt::{Interrupt, Signal};
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::plot_run;
 use canid_host_sim::panel::host_panel;
@@ -160,6 +161,9 @@ fn print_row(model: &Model, index: usize, s: &StepRecord) {
 /// Runs `bound`.
 pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
     let faults = checked_faults(&a);
+    // SIGINT and SIGTERM stop the run between steps, the partial run
+    // written (without the handlers they would kill it as before).
+    let interrupt = Interrupt::install().ok();
     let start = cycles::load_fixed_point(&a.limit_cycles, "u1")?;
     let model = Model::new(ModelParams::CANID);
     let start_state = start.to_state(0.0);
@@ -205,7 +209,7 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
         );
     }
     let wall = std::time::Instant::now();
-    let stepped = run_steps(&mut cl, &model, a.steps, &mut files)?;
+    let stepped = run_steps(&mut cl, &model, a.steps, &mut files, interrupt.as_ref())?;
     // The wall time includes the writer's: the files are complete here.
     let streamed = match stepped.write_error {
         Some(e) => Err(e),
@@ -236,9 +240,20 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
             a.animation_speed,
         )
     });
-    match (stepped.fell.is_some(), written) {
-        (true, written) => Ok(Outcome::Fell(written.err())),
-        (false, written) => written.map(|_| Outcome::Completed),
+    // A signal while the outputs were drawn: they are complete, and the
+    // status still says the run was interrupted.
+    let signal = stepped
+        .interrupted
+        .or_else(|| interrupt.as_ref().and_then(Interrupt::received));
+    match (stepped.fell.is_some(), signal, written) {
+        (true, _, written) => Ok(Outcome::Fell(written.err())),
+        (false, Some(signal), written) => {
+            if stepped.interrupted.is_none() {
+                canid_host_sim::say!("interrupted by {} while writing the outputs", signal.name);
+            }
+            Ok(Outcome::Interrupted(signal, written.err()))
+        }
+        (false, None, written) => written.map(|_| Outcome::Completed),
     }
 }
 
@@ -343,21 +358,24 @@ fn firmware_link(a: &BoundArgs, faults: Vec<Fault>) -> Result<Box<dyn FirmwareLi
 }
 
 /// What the steps of a run left: their records, the ticks for the plot,
-/// the fall that ended it and the first failed write.
+/// the fall or the signal that ended it and the first failed write.
 struct Stepped {
     records: Vec<StepRecord>,
     plotted: Vec<TickSample>,
     fell: Option<Fall>,
+    interrupted: Option<Signal>,
     write_error: Option<SimError>,
 }
 
 /// Runs up to `steps` steps, printing a row each and streaming what each
-/// logged to `files`, until the robot falls. A lost link is an error.
+/// logged to `files`, until the robot falls or `interrupt` has seen a
+/// signal (checked before each step). A lost link is an error.
 fn run_steps(
     cl: &mut ClosedLoop,
     model: &Model,
     steps: u32,
     files: &mut RunFiles,
+    interrupt: Option<&Interrupt>,
 ) -> Result<Stepped, SimError> {
     canid_host_sim::say!(
         "{:>4} {:>8} {:>6} {:>9} {:>8} {:>8} {:>9} {:>9} {:>6}",
@@ -375,9 +393,20 @@ fn run_steps(
         records: Vec::new(),
         plotted: Vec::new(),
         fell: None,
+        interrupted: None,
         write_error: None,
     };
     for k in 0..steps as usize {
+        if let Some(signal) = interrupt.and_then(Interrupt::received) {
+            canid_host_sim::say!(
+                "step {}: interrupted by {} at t = {:.4} s: writing the partial run (a second signal ends it at once)",
+                k + 1,
+                signal.name,
+                cl.sim.state.time
+            );
+            out.interrupted = Some(signal);
+            break;
+        }
         let step = cl.run_step();
         // What the step logged goes to the files now (until a write
         // fails: the run goes on, its result is still the exit status), and

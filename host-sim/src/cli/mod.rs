@@ -21,6 +21,9 @@ pub enum Outcome {
     Differs,
     /// A replay's log has no firmware frame to compare with.
     NothingCompared,
+    /// A signal stopped the run; the outputs could not be written if there
+    /// is an error (the signal still decides the exit status).
+    Interrupted(canid_host_sim::interrupt::Signal, Option<SimError>),
 }
 
 /// Exits with clap's usage error (status 2) for `message`.
