@@ -15,11 +15,14 @@
 //! the fallback timer's ticks that come due between frames. That is exact
 //! for the simulated clock; for a real-time capture the stamps are the
 //! capture's, not the firmware's, so watchdog decisions near a bound may
-//! differ. On that clock the stamps must not go back, nor jump forward by
-//! more than [`MAX_STAMP_GAP_US`] from one line to the next: the timer's
-//! ticks through a gap are work (and frames) in proportion to its length,
-//! so a line stamped years ahead would run for ever. Such a line is
-//! refused ([`StampError`]) before the node sees it.
+//! differ. On that clock the stamps must not go back, nor come more than
+//! [`MAX_STAMP_GAP_US`] after the last frame the node was given: the
+//! timer's ticks through a silence are work (and frames) in proportion to
+//! its length, so a line stamped years ahead would run for ever. (The
+//! firmware's own frames in the log are compared, not given to the node,
+//! and run no ticks: many of them 59 s apart would otherwise add up to a
+//! silence of any length.) Such a line is refused ([`StampError`]) before
+//! the node sees it.
 
 use crate::bus::{FirmwareNode, Trigger};
 use crate::navigator::ApexPlanner;
@@ -38,9 +41,10 @@ pub enum ReplayClock {
     Log,
 }
 
-/// The longest silence, µs, between two lines of a log replayed on the log
-/// clock: 60 s, 60 000 fallback-timer ticks (a few milliseconds of replay
-/// and about 2.5 MB of commands). A live firmware sends a MotorCommand
+/// The longest silence, µs, a log replayed on the log clock may have: from
+/// the last frame given to the node to the next line, 60 s, 60 000
+/// fallback-timer ticks (a few milliseconds of replay and about 2.5 MB of
+/// commands). A live firmware sends a MotorCommand
 /// every control period, so a log of one has no gap longer than a few
 /// periods; a minute without a frame is a capture that was stopped, or a
 /// stamp that is wrong.
@@ -51,16 +55,19 @@ pub const MAX_STAMP_GAP_US: u64 = 60_000_000;
 pub enum StampErrorKind {
     /// Earlier than the line before: the firmware's clock cannot go back.
     Backward,
-    /// More than [`MAX_STAMP_GAP_US`] after the line before.
+    /// More than [`MAX_STAMP_GAP_US`] after the last frame given to the
+    /// node (the log's first line before any).
     Jump,
 }
 
-/// A line refused on the log clock: its stamp and the line before's.
+/// A line refused on the log clock: its stamp and the one it was checked
+/// against (the line before's for [`StampErrorKind::Backward`], the last
+/// frame given to the node's for [`StampErrorKind::Jump`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StampError {
     /// What is wrong.
     pub kind: StampErrorKind,
-    /// The line before's stamp, µs.
+    /// The stamp it was checked against, µs.
     pub previous_us: u64,
     /// This line's stamp, µs.
     pub time_us: u64,
@@ -85,7 +92,7 @@ impl core::fmt::Display for StampError {
             ),
             StampErrorKind::Jump => write!(
                 f,
-                "stamp {now} is {} after the line before's ({before}): more than the log clock's bound of {} s between lines",
+                "stamp {now} is {} after the last frame given to the firmware ({before}): more than the log clock's bound of {} s of silence",
                 Stamp(self.time_us - self.previous_us),
                 MAX_STAMP_GAP_US / 1_000_000
             ),
@@ -203,6 +210,9 @@ pub struct Replay<P> {
     summary: ReplaySummary,
     /// The last line's stamp (log clock).
     last_stamp_us: Option<u64>,
+    /// The stamp of the last frame given to the node, or the first line's
+    /// before any (log clock).
+    last_fed_us: Option<u64>,
 }
 
 impl<P: ApexPlanner> Replay<P> {
@@ -218,6 +228,7 @@ impl<P: ApexPlanner> Replay<P> {
                 ..ReplaySummary::default()
             },
             last_stamp_us: None,
+            last_fed_us: None,
         }
     }
 
@@ -275,8 +286,9 @@ impl<P: ApexPlanner> Replay<P> {
     /// compared with the next one the replay sent; any other frame goes to
     /// the node, and `sink` sees every frame the node sends. Returns the
     /// ticks the line ran. On the log clock a stamp earlier than the line
-    /// before's, or more than [`MAX_STAMP_GAP_US`] after it, is refused
-    /// and the line is not replayed (the lockstep clock takes no stamps).
+    /// before's, or more than [`MAX_STAMP_GAP_US`] after the last frame
+    /// given to the node, is refused and the line is not replayed (the
+    /// lockstep clock takes no stamps).
     pub fn line(
         &mut self,
         number: u32,
@@ -284,25 +296,31 @@ impl<P: ApexPlanner> Replay<P> {
         sink: &mut impl FnMut(&Produced),
     ) -> Result<u32, StampError> {
         if self.clock == ReplayClock::Log {
-            if let Some(previous_us) = self.last_stamp_us {
-                let kind = if line.time_us < previous_us {
-                    Some(StampErrorKind::Backward)
-                } else if line.time_us - previous_us > MAX_STAMP_GAP_US {
-                    Some(StampErrorKind::Jump)
-                } else {
-                    None
-                };
-                if let Some(kind) = kind {
-                    return Err(StampError {
-                        kind,
-                        previous_us,
-                        time_us: line.time_us,
-                    });
+            let t = line.time_us;
+            let refused = |kind, previous_us| StampError {
+                kind,
+                previous_us,
+                time_us: t,
+            };
+            match (self.last_stamp_us, self.last_fed_us) {
+                (Some(p), _) if t < p => return Err(refused(StampErrorKind::Backward, p)),
+                (_, Some(f)) if t.saturating_sub(f) > MAX_STAMP_GAP_US => {
+                    return Err(refused(StampErrorKind::Jump, f))
                 }
+                _ => {}
             }
-            self.last_stamp_us = Some(line.time_us);
+            self.last_stamp_us = Some(t);
+            if self.last_fed_us.is_none() || !Self::compared(line) {
+                self.last_fed_us = Some(t);
+            }
         }
         Ok(self.replay_line(number, line, sink))
+    }
+
+    /// True for a line of the firmware's own: compared, not given to the
+    /// node.
+    fn compared(line: &LogLine<'_>) -> bool {
+        line.classic && sent_by_firmware(&line.frame)
     }
 
     fn replay_line(
@@ -312,7 +330,7 @@ impl<P: ApexPlanner> Replay<P> {
         sink: &mut impl FnMut(&Produced),
     ) -> u32 {
         self.summary.lines = self.summary.lines.saturating_add(1);
-        if line.classic && sent_by_firmware(&line.frame) {
+        if Self::compared(line) {
             let expected = Produced {
                 time_us: line.time_us,
                 frame: line.frame,
@@ -473,6 +491,31 @@ mod tests {
         let (line, e) = replay_log_clock(&lines, at, 0).unwrap();
         assert_eq!((line, e.kind), (at as u32 + 1, StampErrorKind::Backward));
         assert!(std::format!("{e}").contains("earlier"), "{e}");
+        // The firmware's own frames give the node nothing: ten of them 40 s
+        // apart are a silence of 400 s, refused at the one past 60 s.
+        let mut r = Replay::new(
+            FirmwareNode::new(Firmware::new(&FirmwareConfig::default())),
+            ReplayClock::Log,
+        );
+        let mut refused = None;
+        for (i, l) in lines.iter().take(40).enumerate() {
+            r.line(i as u32 + 1, &parse_line(l).unwrap(), &mut |_| {})
+                .unwrap();
+        }
+        let last = parse_line(&lines[39]).unwrap().time_us;
+        let command =
+            Message::MotorCommand(canid_shared::protocol::MotorCommand::default()).encode(0);
+        let mut text = String::new();
+        canid_shared::protocol::candump::write_line(&mut text, 0, "loopback", &command).unwrap();
+        for k in 1..=10u64 {
+            let mut line = parse_line(&text).unwrap();
+            line.time_us = last + k * 40_000_000;
+            if let Err(e) = r.line(40 + k as u32, &line, &mut |_| {}) {
+                refused = Some((k, e.kind));
+                break;
+            }
+        }
+        assert_eq!(refused, Some((2, StampErrorKind::Jump)));
     }
 
     fn replay(lines: &[String]) -> (ReplaySummary, usize) {

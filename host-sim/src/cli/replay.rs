@@ -39,8 +39,8 @@ pub struct ReplayArgs {
     /// The firmware's clock: lockstep (sensor cycles served: `bound`
     /// in-process or `--timing lockstep`) or log (the log's stamps with the
     /// fallback timer between frames: `--fault` runs, real-time captures;
-    /// a stamp earlier than the line before's, or more than 60 s after it,
-    /// is refused with its line number).
+    /// a stamp earlier than the line before's, or more than 60 s after the
+    /// last frame given to the firmware, is refused with its line number).
     #[arg(long, value_enum, default_value_t = ReplayClockArg::Lockstep)]
     clock: ReplayClockArg,
 }
