@@ -17,6 +17,10 @@
 //!   safe state.
 //! * [`table`]: `MeshTable::parse` of the bytes, with their CRC made valid
 //!   (else nothing gets past the checksum), then reads and a plan.
+//! * [`replay_log`]: a `candump -l` log made of the bytes (random stamps
+//!   with jumps forward and back, ids and lengths) through the firmware's
+//!   replay on either clock: refused stamps exactly where they must be,
+//!   the work of a line bounded, the counters consistent.
 
 // A harness reports a broken invariant by panicking: that is what a fuzzer
 // (and a test) catches.
@@ -26,8 +30,10 @@ pub mod input;
 
 mod codec;
 mod node;
+mod replay_log;
 mod table;
 
 pub use codec::codec;
 pub use node::{firmware_node, NodeRun};
+pub use replay_log::{replay_log, ReplayRun};
 pub use table::table;

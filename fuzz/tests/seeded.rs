@@ -133,3 +133,24 @@ fn the_table_parser_holds_on_mutated_tables() {
     }
     assert!(corpus("table", canid_fuzz::table) > 0);
 }
+
+#[test]
+fn the_replay_holds_on_random_logs() {
+    // Random stamps (small steps, jumps forward and back, far beyond the
+    // log clock's bound), lengths and ids through both clocks: no panic,
+    // the work of a line bounded, the counters consistent.
+    let mut rng = Rng(0x2E91_A710_0000_0031);
+    let mut refused = 0;
+    for _ in 0..400 {
+        let len = rng.below(2000);
+        refused += canid_fuzz::replay_log(&rng.bytes(len)).refused;
+    }
+    assert!(refused > 0, "no stamp was refused");
+    assert!(corpus("replay_log", canid_fuzz::replay_log) > 0);
+    // The seed from a real bus log replays its own commands.
+    let seed =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("corpus/replay_log/bound-start"))
+            .unwrap_or_else(|e| panic!("seed: {e}"));
+    let run = canid_fuzz::replay_log(&seed);
+    assert!(run.matched > 100, "{run:?}");
+}
