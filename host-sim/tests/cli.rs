@@ -655,8 +655,9 @@ fn a_start_state_that_is_not_physical_is_refused_with_the_reason() {
         assert!(stderr.contains(expect), "{name}: {stderr}");
         assert!(!stderr.contains("panicked"), "{name}: {stderr}");
     }
+}
 
-
+#[test]
 fn a_mesh_table_is_read_and_checked_without_a_gap() {
     // Before, --mesh was read only with a --gap: a missing or corrupt table
     // ran (exit 0) until a gap came.
