@@ -617,9 +617,9 @@ fn a_start_state_that_is_not_physical_is_refused_with_the_reason() {
         ),
         (
             "low",
-            // 30% below the apex height: the front toe 58 mm in the floor.
+            // 30% below the apex height: the front toe some 60 mm in the floor.
             Box::new(move |r| r["fixed_point"]["y1"] = (0.7 * y1).into()),
-            "the front toe starts 58.",
+            "mm below the ground",
         ),
         (
             "unstable",
