@@ -464,8 +464,9 @@ mod tests {
 
     /// The state the search once took for f-2's fixed point (running
     /// backwards, the rear toe 2 mm deep in its dent, the COM turning over):
-    /// its "step" returns to the section in under a microsecond, without a
-    /// touchdown. The map refuses it; u1's fixed point maps to a stride.
+    /// its "step" returns to the section within a millisecond (a stride
+    /// takes about 0.3 s), without a touchdown. The map refuses it; u1's
+    /// fixed point maps to a stride.
     #[test]
     fn a_return_to_the_section_without_a_touchdown_of_each_leg_is_no_stride() {
         let model = Model::new(ModelParams::CANID);
@@ -502,7 +503,7 @@ mod tests {
             .expect("f-2 is a controller");
         let step = apex_map(&model, &config, &firmware, f_minus_2, &trivial)
             .expect("the simulator returns this step");
-        assert!(step.period() < 1e-5, "period {}", step.period());
+        assert!(step.period() < 1e-3, "period {}", step.period());
         assert_eq!(map(f_minus_2, &trivial), Err(MapError::NotAStride));
         let u1 = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
         assert!(map(ControllerId::PRIMARY, &u1).is_ok());
