@@ -75,7 +75,7 @@ impl SequenceRule {
 /// ground) saw the robot fall, leaving out those with a shorter such
 /// sequence among their first or their last steps (made by `cargo run
 /// --release -p canid-mesh-tables --example basin_sequences -- 4`: the
-/// one pair, 2 more of the 511 triples, 23 more of the 4095 four-step
+/// one pair, 2 more of the 511 triples, 12 more of the 4095 four-step
 /// sequences), as mesh-table indices of the extended set (on a table of
 /// the paper's set, whose indices are the same seven, the sequences with
 /// `fl+10` never match). The default planner does not complete one of
@@ -95,31 +95,20 @@ impl SequenceRule {
 /// [`PlannerConfig::forbidden_sequences`]: crate::planner::PlannerConfig::forbidden_sequences
 pub const BASIN_FALLS: &[&[u8]] = &[
     &[7, 4],       // fl+10, fl-5
-    &[7, 3, 4],    // fl+10, fl+5, fl-5
+    &[4, 7, 7],    // fl-5, fl+10, fl+10
     &[1, 3, 4],    // rl+5, fl+5, fl-5
-    &[5, 7, 6, 4], // f+2, fl+10, f-2, fl-5
-    &[6, 3, 6, 7], // f-2, fl+5, f-2, fl+10
-    &[6, 1, 3, 7], // f-2, rl+5, fl+5, fl+10
-    &[6, 2, 7, 7], // f-2, rl-5, fl+10, fl+10
-    &[7, 5, 3, 4], // fl+10, f+2, fl+5, fl-5
     &[7, 6, 3, 4], // fl+10, f-2, fl+5, fl-5
-    &[7, 7, 1, 4], // fl+10, fl+10, rl+5, fl-5
+    &[7, 6, 2, 7], // fl+10, f-2, rl-5, fl+10
     &[7, 1, 1, 4], // fl+10, rl+5, rl+5, fl-5
-    &[7, 2, 3, 4], // fl+10, rl-5, fl+5, fl-5
     &[7, 0, 3, 4], // fl+10, u1, fl+5, fl-5
-    &[3, 6, 4, 7], // fl+5, f-2, fl-5, fl+10
-    &[4, 6, 6, 7], // fl-5, f-2, f-2, fl+10
-    &[4, 6, 1, 4], // fl-5, f-2, rl+5, fl-5
-    &[4, 3, 1, 4], // fl-5, fl+5, rl+5, fl-5
-    &[4, 4, 7, 7], // fl-5, fl-5, fl+10, fl+10
-    &[4, 1, 1, 4], // fl-5, rl+5, rl+5, fl-5
-    &[1, 6, 1, 4], // rl+5, f-2, rl+5, fl-5
+    &[3, 5, 1, 4], // fl+5, f+2, rl+5, fl-5
+    &[3, 1, 7, 7], // fl+5, rl+5, fl+10, fl+10
+    &[4, 0, 7, 7], // fl-5, u1, fl+10, fl+10
     &[1, 7, 6, 4], // rl+5, fl+10, f-2, fl-5
-    &[1, 7, 0, 4], // rl+5, fl+10, u1, fl-5
+    &[1, 4, 3, 4], // rl+5, fl-5, fl+5, fl-5
     &[1, 4, 1, 4], // rl+5, fl-5, rl+5, fl-5
-    &[2, 3, 6, 7], // rl-5, fl+5, f-2, fl+10
-    &[2, 4, 3, 4], // rl-5, fl-5, fl+5, fl-5
-    &[2, 2, 7, 7], // rl-5, rl-5, fl+10, fl+10
+    &[2, 6, 7, 7], // rl-5, f-2, fl+10, fl+10
+    &[2, 1, 3, 7], // rl-5, rl+5, fl+5, fl+10
 ];
 
 // Each BASIN_FALLS entry is 2 to RECENT_STEPS + 1 steps long: a longer one
