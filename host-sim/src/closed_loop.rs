@@ -13,6 +13,7 @@
 //! apex map would jump whenever an event crossed a tick, and Newton's method
 //! could not settle on a fixed point.
 
+use crate::effects::{add_noise, follow, LoopEffects, MOTOR_UPDATE};
 use crate::link::{FirmwareLink, InProcess, LinkError, TickKind};
 use crate::nodes::{Applied, MotorDrivers, SensorNodes};
 pub use crate::planner_state::PlannerSnapshot;
@@ -26,7 +27,9 @@ use canid_plant::simulation::{Advance, ContactEvent, Failure, SimConfig, Simulat
 use canid_plant::terrain::Terrain;
 use canid_shared::kinematics::Pose;
 use canid_shared::protocol::{CanFrame, CONTROL_PERIOD_US};
+use canid_shared::random::Random;
 use canid_shared::{CommandFrame, ControllerId, SensorFrame, DOF};
+use std::collections::VecDeque;
 
 /// The control period, s (the bus's 1 kHz cycle).
 pub const CONTROL_PERIOD: f64 = CONTROL_PERIOD_US as f64 * 1e-6;
@@ -127,6 +130,25 @@ pub struct ClosedLoop {
     pub bus_log: Option<Vec<LoggedFrame>>,
     /// Whether sample and command cross the CAN codec.
     codec: Codec,
+    /// Latency, noise and motors ([`ClosedLoop::with_effects`]).
+    effects: Option<Effects>,
+}
+
+/// The loop's effects and their state.
+#[derive(Debug, Clone)]
+struct Effects {
+    spec: LoopEffects,
+    /// The noise draws.
+    draws: Random,
+    /// The firmware's frames on their way to the drivers: when they
+    /// arrive, µs, in order.
+    in_flight: VecDeque<(u64, Vec<CanFrame>)>,
+    /// The torques the motors give now, [rear hip, front hip, spine].
+    torques: [f64; 3],
+    /// When the motors' torques were last brought up to date, s.
+    torques_at: f64,
+    /// Whether the linkages were settled at the first command to arrive.
+    settled: bool,
 }
 
 /// Whether the loop's sample and command cross the CAN codec.
@@ -186,7 +208,29 @@ impl ClosedLoop {
             trajectory: None,
             bus_log: None,
             codec: Codec::OnTheBus,
+            effects: None,
         }
+    }
+
+    /// The same loop on a robot with `effects`: its sensor frames reach the
+    /// bus `sensor_latency_us` after the state they report (with noise and
+    /// bias on each signal), the drivers get the firmware's frames
+    /// `command_latency_us` after it sent them, and the motors give their
+    /// commands within their torque limits and bandwidths. The firmware is
+    /// the same: it keeps its nominal model. With no effect at all the
+    /// loop is this one, bit for bit.
+    pub fn with_effects(mut self, effects: LoopEffects) -> ClosedLoop {
+        if effects != LoopEffects::default() {
+            self.effects = Some(Effects {
+                draws: Random::new(effects.noise.seed),
+                spec: effects,
+                in_flight: VecDeque::new(),
+                torques: [0.0; 3],
+                torques_at: self.sim.state.time,
+                settled: false,
+            });
+        }
+        self
     }
 
     /// The same loop with the firmware ticked directly, with the sample in
@@ -256,6 +300,9 @@ impl ClosedLoop {
 
     /// One control tick at the current time; `periodic` ticks advance the grid.
     fn tick(&mut self, periodic: bool) -> Result<(), Failure> {
+        if self.effects.is_some() {
+            return self.tick_with_effects(periodic);
+        }
         let sample = sense(&self.sim);
         let now_us = whole_microseconds(self.sim.state.time);
         self.frames.clear();
@@ -325,6 +372,142 @@ impl ClosedLoop {
         Ok(())
     }
 
+    /// A tick of a loop [`ClosedLoop::with_effects`]: the sample (with its
+    /// noise) goes out `sensor_latency_us` later, the firmware's answer is
+    /// put in flight to the drivers; the drivers apply what has arrived.
+    fn tick_with_effects(&mut self, periodic: bool) -> Result<(), Failure> {
+        let Some(fx) = self.effects.as_mut() else {
+            return Ok(());
+        };
+        let mut sample = sense(&self.sim);
+        if fx.spec.noise.is_active() {
+            add_noise(&fx.spec.noise, &mut fx.draws, &mut sample);
+        }
+        let now_us = whole_microseconds(self.sim.state.time);
+        let sent_us = now_us + fx.spec.sensor_latency_us;
+        self.frames.clear();
+        let kind = if periodic {
+            self.nodes
+                .cycle_frames(&sample, self.next_tick, &mut self.frames);
+            TickKind::Cycle
+        } else {
+            if !self
+                .nodes
+                .contact_event(&sample, self.next_tick, &mut self.frames)
+            {
+                return Ok(());
+            }
+            TickKind::ContactEvent
+        };
+        self.answer.clear();
+        if let Err(e) = self
+            .link
+            .exchange(&self.frames, kind, sent_us, &mut self.answer)
+        {
+            self.link_error = Some(e);
+            return Err(Failure::LinkLost);
+        }
+        if let Some(log) = self.bus_log.as_mut() {
+            for frame in self.frames.iter().chain(&self.answer) {
+                log.push(LoggedFrame {
+                    time_us: sent_us,
+                    frame: *frame,
+                });
+            }
+        }
+        if let Some(fx) = self.effects.as_mut() {
+            let arrives = sent_us + fx.spec.command_latency_us;
+            fx.in_flight.push_back((arrives, self.answer.clone()));
+        }
+        self.deliver(now_us);
+        if let Some(log) = self.trajectory.as_mut() {
+            let planner = self
+                .link
+                .local_firmware()
+                .map(|node| PlannerSnapshot::of(&mut node.firmware));
+            let applied = self.applied.unwrap_or(Applied {
+                actuation: Actuation::default(),
+                command: CommandFrame::default(),
+                controller: ControllerId::PRIMARY,
+                phase: canid_shared::protocol::SAFE_STATE_PHASE,
+            });
+            log.push(TickSample {
+                time: self.sim.state.time,
+                x: self.sim.state.x,
+                command: applied.command,
+                contact: self.sim.state.legs.map(|m| m.in_contact()),
+                ground_forces: self.sim.ground_forces(),
+                controller: applied.controller,
+                phase: applied.phase,
+                planner,
+            });
+        }
+        if periodic {
+            self.next_tick += 1;
+        }
+        Ok(())
+    }
+
+    /// The frames in flight that have arrived by `now_us` go to the
+    /// drivers, which then apply the newest fresh command (or zero torque,
+    /// when none is fresh).
+    fn deliver(&mut self, now_us: u64) {
+        let Some(fx) = self.effects.as_mut() else {
+            return;
+        };
+        while let Some((arrives, frames)) = fx.in_flight.front() {
+            if *arrives > now_us {
+                break;
+            }
+            for frame in frames {
+                self.drivers.receive(frame, *arrives);
+            }
+            fx.in_flight.pop_front();
+        }
+        let applied = self.drivers.applied(now_us);
+        self.held = applied.actuation;
+        self.applied = Some(applied);
+        if !fx.settled && applied.command.rear_leg_target != 0.0 {
+            // The start apex's linkages are at rest where the first
+            // command's touchdown targets put them.
+            fx.settled = true;
+            self.sim.settle_linkages(&self.held);
+        }
+    }
+
+    /// When the loop must stop next for its effects: a frame's arrival at
+    /// the drivers, or a lagging motor's update; `None` without effects.
+    fn next_effect_time(&self) -> Option<f64> {
+        let fx = self.effects.as_ref()?;
+        let arrival = fx.in_flight.front().map(|(t, _)| *t as f64 * 1e-6);
+        let motors = fx.spec.motors_lag().then_some(fx.torques_at + MOTOR_UPDATE);
+        match (arrival, motors) {
+            (Some(a), Some(m)) => Some(a.min(m)),
+            (a, m) => a.or(m),
+        }
+    }
+
+    /// What the joints get: the drivers' torques through the motors
+    /// (limit, lag), brought up to the current time.
+    fn actuation(&mut self) -> Actuation {
+        let now = self.sim.state.time;
+        let Some(fx) = self.effects.as_mut() else {
+            return self.held;
+        };
+        let commanded = [self.held.rear_hip, self.held.front_hip, self.held.spine];
+        let dt = now - fx.torques_at;
+        for j in 0..3 {
+            fx.torques[j] = follow(&fx.spec.motors[j], fx.torques[j], commanded[j], dt);
+        }
+        fx.torques_at = now;
+        Actuation {
+            rear_hip: fx.torques[0],
+            front_hip: fx.torques[1],
+            spine: fx.torques[2],
+            leg_targets: self.held.leg_targets,
+        }
+    }
+
     /// A tick of [`ClosedLoop::without_codec`]: the firmware's command for
     /// `sample`, applied as computed until the next tick.
     fn tick_without_codec(&mut self, sample: &SensorFrame, periodic: bool) -> Result<(), Failure> {
@@ -390,9 +573,20 @@ impl ClosedLoop {
                     }
                 }
             }
-            let until = self.tick_time(self.next_tick);
-            match self.sim.advance(until, &self.held)? {
-                Advance::Reached => {}
+            let tick = self.tick_time(self.next_tick);
+            let until = self.next_effect_time().map_or(tick, |t| t.min(tick));
+            let actuation = if self.effects.is_some() {
+                self.actuation()
+            } else {
+                self.held
+            };
+            match self.sim.advance(until, &actuation)? {
+                Advance::Reached => {
+                    if until < tick {
+                        // An arrival or a motor update, not a tick.
+                        self.deliver(whole_microseconds(self.sim.state.time));
+                    }
+                }
                 // The simulator bounds how many of these come at one instant.
                 Advance::ContactChange => {
                     self.tick(false)?;

@@ -2,6 +2,8 @@
 //! closed loop, the bus between them, and the files a run writes.
 //!
 //! * [`arguments`]: command-line value parsers (gaps).
+//! * [`plant_spec`]: a plant unlike the firmware's model, from a TOML file and settings.
+//! * [`effects`]: latency, sensor noise and motors of a robot unlike the model.
 //! * [`closed_loop`]: the firmware in the loop at the 1 kHz control rate.
 //! * [`planner_state`]: the in-process planner's state logged at each tick.
 //! * [`nodes`]: the sensor nodes and motor drivers on the bus.
@@ -24,6 +26,7 @@ pub mod can;
 pub mod closed_loop;
 pub mod cycles;
 pub mod decimal;
+pub mod effects;
 pub mod error;
 pub mod faults;
 pub mod files;
@@ -34,6 +37,7 @@ pub mod loopback;
 pub mod nodes;
 pub mod output;
 pub mod panel;
+pub mod plant_spec;
 pub mod planner_state;
 pub mod replay;
 pub mod run_files;
