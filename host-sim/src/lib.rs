@@ -37,8 +37,8 @@ pub mod loopback;
 pub mod nodes;
 pub mod output;
 pub mod panel;
-pub mod plant_spec;
 pub mod planner_state;
+pub mod plant_spec;
 pub mod replay;
 pub mod run_files;
 

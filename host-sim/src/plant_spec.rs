@@ -94,7 +94,11 @@ fn split_setting(setting: &str) -> Result<(&str, f64), PlantSpecError> {
 }
 
 /// The table at `path` in `doc`, made if absent.
-fn table_at<'a>(doc: &'a mut Table, path: &[&str], key: &str) -> Result<&'a mut Table, PlantSpecError> {
+fn table_at<'a>(
+    doc: &'a mut Table,
+    path: &[&str],
+    key: &str,
+) -> Result<&'a mut Table, PlantSpecError> {
     let mut t = doc;
     for part in path {
         let entry = t
@@ -204,25 +208,32 @@ pub fn interpret(doc: &Table) -> Result<PlantSpec, PlantSpecError> {
                 }
             }
             "noise" => {
-                let table = value.as_table().ok_or_else(|| refuse(key, "must be a table"))?;
+                let table = value
+                    .as_table()
+                    .ok_or_else(|| refuse(key, "must be a table"))?;
                 for (signal, v) in table {
                     let name = format!("noise.{signal}");
-                    let i = SIGNALS
-                        .iter()
-                        .position(|s| s == signal)
-                        .ok_or_else(|| refuse(&name, format!("not a sensor signal (one of {})", SIGNALS.join(", "))))?;
+                    let i = SIGNALS.iter().position(|s| s == signal).ok_or_else(|| {
+                        refuse(
+                            &name,
+                            format!("not a sensor signal (one of {})", SIGNALS.join(", ")),
+                        )
+                    })?;
                     spec.effects.noise.signals[i] = signal_noise(v, &name)?;
                 }
             }
             "motor" => {
-                let table = value.as_table().ok_or_else(|| refuse(key, "must be a table"))?;
+                let table = value
+                    .as_table()
+                    .ok_or_else(|| refuse(key, "must be a table"))?;
                 for (joint, v) in table {
                     let name = format!("motor.{joint}");
-                    let i = JOINTS
-                        .iter()
-                        .position(|j| j == joint)
-                        .ok_or_else(|| refuse(&name, format!("not a joint (one of {})", JOINTS.join(", "))))?;
-                    let t = v.as_table().ok_or_else(|| refuse(&name, "must be a table"))?;
+                    let i = JOINTS.iter().position(|j| j == joint).ok_or_else(|| {
+                        refuse(&name, format!("not a joint (one of {})", JOINTS.join(", ")))
+                    })?;
+                    let t = v
+                        .as_table()
+                        .ok_or_else(|| refuse(&name, "must be a table"))?;
                     for (field, v) in t {
                         let name = format!("{name}.{field}");
                         match field.as_str() {
@@ -295,7 +306,10 @@ pub fn check_params(p: &ModelParams) -> Result<(), PlantSpecError> {
     ];
     for (name, v) in positive {
         if !(v.is_finite() && v > 0.0) {
-            return Err(refuse(format!("params.{name}"), format!("{v} must be above 0")));
+            return Err(refuse(
+                format!("params.{name}"),
+                format!("{v} must be above 0"),
+            ));
         }
     }
     let non_negative = [
@@ -306,7 +320,10 @@ pub fn check_params(p: &ModelParams) -> Result<(), PlantSpecError> {
     ];
     for (name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(refuse(format!("params.{name}"), format!("{v} must not be negative")));
+            return Err(refuse(
+                format!("params.{name}"),
+                format!("{v} must not be negative"),
+            ));
         }
     }
     for (name, v) in [("d2", p.d2), ("d3", p.d3)] {
@@ -320,7 +337,10 @@ pub fn check_params(p: &ModelParams) -> Result<(), PlantSpecError> {
     {
         return Err(refuse(
             "params.swing_retraction",
-            format!("{} must be from 0 to below the leg's rest length", p.swing_retraction),
+            format!(
+                "{} must be from 0 to below the leg's rest length",
+                p.swing_retraction
+            ),
         ));
     }
     Ok(())
@@ -361,8 +381,12 @@ mod tests {
             [motor]
             rear_hip = { torque_limit = 40.0, bandwidth_hz = 100.0 }
         "#;
-        let s = spec(text, &["latency_ms=3", "k4=3000", "noise.hip_height.std=0.004"], &["m3=0.9"])
-            .expect("valid");
+        let s = spec(
+            text,
+            &["latency_ms=3", "k4=3000", "noise.hip_height.std=0.004"],
+            &["m3=0.9"],
+        )
+        .expect("valid");
         assert_eq!(s.effects.sensor_latency_us, 3000);
         assert_eq!(s.friction_mu, Some(0.8));
         assert_eq!(s.effects.noise.seed, 7);

@@ -160,6 +160,30 @@ fn bad_arguments_are_refused_with_a_clear_message() {
         (vec!["bound", "--can", "vcan0", "--plan", "u1"], "--plan"),
         (vec!["bound", "--plan", "u1", "--open-loop"], "--open-loop"),
         (vec!["bound", "--plan", "u1", "--mesh", "x.mesh"], "--mesh"),
+        (vec!["bound", "--plant-set", "bogus=1"], "bogus"),
+        (vec!["bound", "--plant-set", "latency_ms"], "latency_ms"),
+        (vec!["bound", "--plant-set", "latency_ms=-1"], "latency_ms"),
+        (vec!["bound", "--plant-set", "latency_ms=nan"], "latency_ms"),
+        (vec!["bound", "--plant-set", "latency_ms=100"], "latency_ms"),
+        (vec!["bound", "--plant-set", "k1=stiff"], "k1"),
+        (vec!["bound", "--plant-scale", "m9=1.1"], "m9"),
+        (vec!["bound", "--plant-scale", "k1=0"], "k1"),
+        (
+            vec!["bound", "--plant-set", "noise.hip_height.std=-1"],
+            "hip_height",
+        ),
+        (
+            vec!["bound", "--plant-set", "noise.hip_heigth.std=1"],
+            "hip_heigth",
+        ),
+        (
+            vec!["bound", "--plant-set", "motor.knee.torque_limit=1"],
+            "knee",
+        ),
+        (
+            vec!["bound", "--plant-set", "friction_mu=0.6"],
+            "friction_mu",
+        ),
         (
             vec!["bound", "--can", "vcan0", "--mesh", "x.mesh"],
             "--mesh",
@@ -878,4 +902,73 @@ fn an_interrupted_run_writes_its_partial_files_and_exits_128_plus_the_signal() {
         let end = last_tick_time(&dir);
         assert!(end > 1.0 && end < 999.0, "SIG{name}: ended at {end} s");
     }
+}
+
+#[test]
+fn a_plant_file_and_settings_over_it_run_and_are_named() {
+    let dir = scratch("plant");
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let file = dir.join("plant.toml");
+    std::fs::write(
+        &file,
+        "latency_ms = 1.0\nseed = 3\n[scale]\nm0 = 1.05\n[noise]\nhip_height = { std = 0.001 }\n",
+    )
+    .expect("write");
+    let out = bin()
+        .args(["bound", "--steps", "2", "--no-animation", "--plant"])
+        .arg(&file)
+        .args(["--plant-set", "command_latency_ms=0.5", "--out"])
+        .arg(dir.join("run"))
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("plant unlike the firmware's model: "))
+        .expect("the plant's line");
+    for part in [
+        "m0 ",
+        "(x1.050)",
+        "latency 1 ms",
+        "0.5 ms",
+        "sensor noise (seed 3)",
+    ] {
+        assert!(line.contains(part), "{part:?} not in {line}");
+    }
+    // The nominal plant says nothing of one.
+    let nominal = bin()
+        .args(["bound", "--steps", "1", "--no-animation", "--out"])
+        .arg(dir.join("nominal"))
+        .output()
+        .expect("runs");
+    assert!(!String::from_utf8_lossy(&nominal.stdout).contains("plant unlike"));
+}
+
+#[test]
+fn a_plant_file_that_is_not_toml_or_not_there_is_refused() {
+    let dir = scratch("bad-plant");
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let file = dir.join("plant.toml");
+    std::fs::write(&file, "latency_ms = = 2\n").expect("write");
+    let out = bin()
+        .args(["bound", "--plant"])
+        .arg(&file)
+        .output()
+        .expect("runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--plant"), "{stderr}");
+    let out = bin()
+        .args(["bound", "--plant"])
+        .arg(dir.join("missing.toml"))
+        .output()
+        .expect("runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("missing.toml"), "{stderr}");
 }

@@ -18,10 +18,11 @@ use canid_host_sim::interrupt::{Interrupt, Signal};
 use canid_host_sim::link::{FirmwareClock, FirmwareLink, InProcess, LinkError};
 use canid_host_sim::output::plot_run;
 use canid_host_sim::panel::host_panel;
+use canid_host_sim::plant_spec::{self, PlantSpec};
 use canid_host_sim::run_files::RunFiles;
 use canid_host_sim::{cycles, SimError};
 use canid_plant::{Failure, Gap, Leg, Model, SimConfig, Terrain};
-use canid_shared::{ControllerId, ModelParams};
+use canid_shared::ControllerId;
 use std::path::PathBuf;
 
 /// The `bound` command's arguments.
@@ -101,6 +102,21 @@ pub struct BoundArgs {
     /// after. In-process only.
     #[arg(long, value_name = "START_MS+DURATION_MS", value_parser = parse_window, conflicts_with = "can")]
     estop: Vec<(u64, u64)>,
+    /// A plant that differs from the firmware's model (TOML: latency_ms,
+    /// command_latency_ms, friction_mu, seed; tables [params] (ModelParams
+    /// fields, absolute), [scale] (factors on them), [noise] (per sensor
+    /// signal: std, bias), [motor] (per joint: torque_limit, bandwidth_hz);
+    /// docs/robustness.md). The firmware keeps its nominal model.
+    #[arg(long, value_name = "FILE")]
+    plant: Option<PathBuf>,
+    /// A plant key set over the file (repeatable): latency_ms=2,
+    /// friction_mu=0.6, k1=3000 (a ModelParams field), noise.hip_height.std=0.002,
+    /// motor.spine.bandwidth_hz=80.
+    #[arg(long, value_name = "KEY=VALUE")]
+    plant_set: Vec<String>,
+    /// A factor on a ModelParams field of the plant (repeatable): m2=1.1.
+    #[arg(long, value_name = "KEY=FACTOR")]
+    plant_scale: Vec<String>,
     /// Do not write the animation bound.gif.
     #[arg(long)]
     no_animation: bool,
@@ -161,11 +177,12 @@ fn print_row(model: &Model, index: usize, s: &StepRecord) {
 /// Runs `bound`.
 pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
     let faults = checked_faults(&a);
+    let plant = plant_of(&a)?;
     // SIGINT and SIGTERM stop the run between steps, the partial run
     // written (without the handlers they would kill it as before).
     let interrupt = Interrupt::install().ok();
     let start = cycles::load_fixed_point(&a.limit_cycles, "u1")?;
-    let model = Model::new(ModelParams::CANID);
+    let model = Model::new(plant.params);
     let start_state = start.to_state(0.0);
     let front_toe_x = model.toe_position(Leg::Front, &canid_plant::model::split(&start_state).0)[0];
     let terrain = Terrain::with_gaps(
@@ -192,9 +209,13 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
         &start,
         link,
     )
+    .with_effects(plant.effects.clone())
     .with_trajectory()
     .with_bus_log()
     .with_ledger();
+    if plant != PlantSpec::default() {
+        canid_host_sim::say!("{}", describe_plant(&plant));
+    }
     for g in terrain.gaps() {
         canid_host_sim::say!(
             "gap from x = {:.3} m to {:.3} m (front toe starts at {front_toe_x:.3} m)",
@@ -255,6 +276,101 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
         }
         (false, None, written) => written.map(|_| Outcome::Completed),
     }
+}
+
+/// The plant of `--plant`, `--plant-set` and `--plant-scale` (a bad key
+/// or value is a usage error, naming the key).
+fn plant_of(a: &BoundArgs) -> Result<PlantSpec, SimError> {
+    let mut doc = match &a.plant_file_text()? {
+        Some(text) => plant_spec::parse_document(text),
+        None => Ok(toml::Table::new()),
+    }
+    .unwrap_or_else(|e| usage_error(format!("--plant: {e}")));
+    for s in &a.plant_set {
+        plant_spec::apply_setting(&mut doc, s)
+            .unwrap_or_else(|e| usage_error(format!("--plant-set {e}")));
+    }
+    for s in &a.plant_scale {
+        plant_spec::apply_scale(&mut doc, s)
+            .unwrap_or_else(|e| usage_error(format!("--plant-scale {e}")));
+    }
+    let plant = plant_spec::interpret(&doc).unwrap_or_else(|e| usage_error(format!("plant: {e}")));
+    if plant.friction_mu.is_some() {
+        // Refused rather than ignored: a run that looked like it had a
+        // friction limit and did not would be a silent lie.
+        usage_error("plant: friction_mu: Coulomb friction is not in the simulator yet (issue 32)");
+    }
+    Ok(plant)
+}
+
+impl BoundArgs {
+    /// The `--plant` file's text, if one is given (at most 1 MB).
+    fn plant_file_text(&self) -> Result<Option<String>, SimError> {
+        let Some(path) = &self.plant else {
+            return Ok(None);
+        };
+        let read = |source| SimError::Read {
+            path: path.clone(),
+            source,
+            hint: "",
+        };
+        let bytes = canid_firmware_host::read_bounded(path, 1 << 20).map_err(read)?;
+        String::from_utf8(bytes)
+            .map(Some)
+            .map_err(|_| SimError::Format {
+                path: path.clone(),
+                message: "not a plant file: not UTF-8 text".into(),
+            })
+    }
+}
+
+/// One line on how the plant differs from the firmware's model.
+fn describe_plant(plant: &PlantSpec) -> String {
+    let nominal = canid_shared::ModelParams::CANID;
+    let mut parts = Vec::new();
+    if let (Ok(a), Ok(b)) = (
+        toml::Table::try_from(plant.params),
+        toml::Table::try_from(nominal),
+    ) {
+        for (key, value) in &a {
+            if b.get(key) != Some(value) {
+                let (x, y) = (value.as_float(), b.get(key).and_then(|v| v.as_float()));
+                if let (Some(x), Some(y)) = (x, y) {
+                    let ratio = if y != 0.0 {
+                        format!(" (x{:.3})", x / y)
+                    } else {
+                        String::new()
+                    };
+                    parts.push(format!("{key} {x}{ratio}"));
+                }
+            }
+        }
+    }
+    let fx = &plant.effects;
+    if fx.sensor_latency_us > 0 || fx.command_latency_us > 0 {
+        parts.push(format!(
+            "latency {} ms to the firmware, {} ms to the joints",
+            fx.sensor_latency_us as f64 / 1000.0,
+            fx.command_latency_us as f64 / 1000.0
+        ));
+    }
+    if let Some(mu) = plant.friction_mu {
+        parts.push(format!("friction mu {mu}"));
+    }
+    if fx.noise.is_active() {
+        parts.push(format!("sensor noise (seed {})", fx.noise.seed));
+    }
+    for (joint, m) in canid_host_sim::effects::JOINTS.iter().zip(&fx.motors) {
+        if m.torque_limit.is_finite() || m.bandwidth_hz.is_some() {
+            parts.push(format!(
+                "{joint} motor {} N m, {}",
+                m.torque_limit,
+                m.bandwidth_hz
+                    .map_or("at once".into(), |f| format!("{f} Hz"))
+            ));
+        }
+    }
+    format!("plant unlike the firmware's model: {}", parts.join("; "))
 }
 
 /// The `--fault`s of `a` parsed for their directions, after the checks that
