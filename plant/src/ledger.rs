@@ -4,7 +4,7 @@
 //! leg, spine and ground springs: [`Model::energy`]) is the work the
 //! actuators did less what was dissipated:
 //!
-//! `E(t1) - E(t0) = W_motors + W_retraction - D_dampers - R_ground`
+//! `E(t1) - E(t0) = W_motors + W_retraction - D_dampers - R_ground - D_friction`
 //!
 //! * `W_motors`: the three motors, `tau * d(relative joint angle)` with the
 //!   torque held between control ticks, summed exactly over each piece of
@@ -13,11 +13,14 @@
 //!   length `l`: the leg force `f = -k (r - l) - c (r' - l')` (eq. 15 about
 //!   the moving rest length) times `l'`;
 //! * `D_dampers`: the leg dampers `c (r' - l')^2`, the spine's `c3 (th3' -
-//!   th2')^2` (eq. 14) and the ground's `c_gnd |v_toe|^2` on each toe in
-//!   stance (eqs. 16-17);
+//!   th2')^2` (eq. 14) and the ground's `c_gnd |v_surface|^2` on each toe in
+//!   stance (eqs. 16-17; the surface moves with a toe that sticks);
 //! * `R_ground`: what the ground spring holds at a liftoff, left in the
 //!   relaxing surface (and burnt by its damper), less what a toe landing on
-//!   the still relaxing dent takes back.
+//!   the still relaxing dent takes back;
+//! * `D_friction`: with Coulomb friction on, what it takes from a sliding
+//!   toe, `-f_x (v_toe - v_surface) = mu f_y |v_toe - v_surface|`
+//!   ([`crate::model::Slip`]), never negative.
 //!
 //! The powers are integrated on each accepted integrator step's continuous
 //! extension by 3-point Gauss-Legendre quadrature (order 6, exact for
@@ -45,6 +48,8 @@ pub struct Ledger {
     /// Ground-spring energy left in the surface at liftoffs, less what
     /// toes meeting a relaxing dent took back.
     pub released: f64,
+    /// Energy Coulomb friction took from sliding toes.
+    pub friction: f64,
 }
 
 impl Ledger {
@@ -56,10 +61,10 @@ impl Ledger {
         }
     }
 
-    /// Everything that left the mechanical energy: the dampers' share and
-    /// the ground's.
+    /// Everything that left the mechanical energy: the dampers' share, the
+    /// ground's and friction's.
     pub fn dissipated(&self) -> f64 {
-        self.damped + self.released
+        self.damped + self.released + self.friction
     }
 
     /// The actuators' work less the dissipation: what the energy should
@@ -76,7 +81,11 @@ impl Ledger {
 
     /// The size of the flows: the scale a residual is relative to, J.
     pub fn flows(&self) -> f64 {
-        self.motors.abs() + self.retraction.abs() + self.damped + self.released.abs()
+        self.motors.abs()
+            + self.retraction.abs()
+            + self.damped
+            + self.released.abs()
+            + self.friction.abs()
     }
 
     /// The flows between `earlier` (the same ledger, before) and this one,
@@ -88,23 +97,26 @@ impl Ledger {
             retraction: self.retraction - earlier.retraction,
             damped: self.damped - earlier.damped,
             released: self.released - earlier.released,
+            friction: self.friction - earlier.friction,
         }
     }
 }
 
-/// The power the linkages put into the model and the power its dampers take
-/// out at one state, W.
+/// The power the linkages put into the model and the power its dampers and
+/// friction take out at one state, W.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Powers {
     /// `sum f_i l_i'` over the legs.
     pub retraction: f64,
     /// The leg, spine and ground dampers' dissipation.
     pub damped: f64,
+    /// Coulomb friction's dissipation on the sliding toes.
+    pub friction: f64,
 }
 
 impl Model {
-    /// The linkages' and dampers' powers at `x` with the contact modes and
-    /// rest lengths of `discrete`.
+    /// The linkages', dampers' and friction's powers at `x` with the
+    /// contact modes and rest lengths of `discrete`.
     pub fn powers(&self, x: &State, discrete: &DiscreteState) -> Powers {
         use crate::model::{split, Leg};
         let (q, qd) = split(x);
@@ -123,9 +135,22 @@ impl Model {
         if discrete.anchors.iter().any(Option::is_some) {
             let pose = canid_shared::kinematics::Pose::new(&q);
             for leg in Leg::BOTH {
-                if discrete.anchors[leg.index()].is_some() {
-                    let v = self.kinematics.toes[leg.index()].velocity(&pose, &qd);
-                    out.damped += p.c_ground * (v[0] * v[0] + v[1] * v[1]);
+                let i = leg.index();
+                let Some(anchor) = discrete.anchors[i] else {
+                    continue;
+                };
+                let v = self.kinematics.toes[i].velocity(&pose, &qd);
+                match &discrete.slips[i] {
+                    None => out.damped += p.c_ground * (v[0] * v[0] + v[1] * v[1]),
+                    Some(slip) => {
+                        // The surface moves at the shear's rate under the
+                        // toe, which slides over it.
+                        let surface = slip.shear_rate(v[1]);
+                        out.damped += p.c_ground * (surface * surface + v[1] * v[1]);
+                        let position = self.kinematics.toes[i].position(&pose);
+                        let f = self.contact_force(position, v, anchor, Some(slip));
+                        out.friction -= f[0] * (v[0] - surface);
+                    }
                 }
             }
         }
@@ -172,6 +197,7 @@ impl StepObserver<{ 2 * DOF }> for PowerQuadrature<'_> {
                 .powers(&dense.at(t), &self.discrete.at(self.ramps, t));
             self.sum.retraction += half * weight * powers.retraction;
             self.sum.damped += half * weight * powers.damped;
+            self.sum.friction += half * weight * powers.friction;
         }
     }
 }
@@ -204,15 +230,17 @@ mod tests {
         l.retraction = 1.5;
         l.damped = 8.0;
         l.released = 0.5;
-        assert_eq!(l.net(), 2.0);
-        assert_eq!(l.residual(52.0), 0.0);
-        assert_eq!(l.flows(), 19.0);
+        l.friction = 0.25;
+        assert_eq!(l.net(), 1.75);
+        assert_eq!(l.residual(51.75), 0.0);
+        assert_eq!(l.flows(), 19.25);
         let earlier = Ledger {
             motors: 4.0,
             ..Ledger::opened_at(50.0)
         };
         let step = l.since(&earlier, 51.0);
         assert_eq!(step.motors, 5.0);
-        assert_eq!(step.residual(52.0), 3.0);
+        assert_eq!(step.friction, 0.25);
+        assert_eq!(step.residual(51.75), 3.0);
     }
 }

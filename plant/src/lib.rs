@@ -8,7 +8,7 @@
 //! * [`ledger`]: where the energy goes: the motors' and linkages' work and
 //!   the dissipation.
 //! * [`simulation`]: the hybrid system: touchdown, liftoff, swing clearance,
-//!   apex, failures.
+//!   Coulomb friction's stick and slip (off by default), apex, failures.
 //! * [`apex`]: the Poincare section coordinates.
 //! * [`sensing`]: state to sensor frame.
 //! * [`terrain`]: flat ground with gaps.

@@ -5,7 +5,8 @@
 //! `M = sum_i m_i J_i^T J_i + diag(J2 on th2, J3 on th3)`, and the
 //! velocity-product and gravity terms are `-sum_i m_i J_i^T (Jdot_i qdot + g y^)`.
 //! Passive leg and spine forces, actuator torques and the Kelvin-Voigt ground
-//! (eqs. 15-17) enter Q.
+//! (eqs. 15-17; on a sliding toe, Coulomb friction instead of eq. 16: [`Slip`])
+//! enter Q.
 
 use crate::equations::{self, ArrowFactor, ChainConstants, Trig, TrigMemo};
 use crate::rosenbrock::StiffMechanics;
@@ -83,6 +84,80 @@ pub type Matrix8 = [[f64; DOF]; DOF];
 /// Ground anchors of the toes in contact: where each touched down.
 pub type Anchors = [Option<[f64; 2]>; 2];
 
+/// A toe in stance sliding on the ground under Coulomb friction
+/// ([`crate::SimConfig::friction_mu`]). The Kelvin-Voigt ground of eqs.
+/// (16-17) is a massless surface on a spring and damper: while the toe
+/// sticks it moves with the toe; while the toe slides the surface carries
+/// the friction force, `fx = coefficient * fy`, and its horizontal
+/// deflection `d` from the anchor obeys `c d' + k d = -fx`. With `fy =
+/// -k e - c e'` (`e` the toe's vertical deflection) that is `(c D + k) (d -
+/// coefficient e) = 0`: the surface's shear is
+/// `d = coefficient * e + offset`, the offset decaying with the ground's
+/// time constant `c_gnd / k_gnd`. No state is added to the integration: the
+/// force does not depend on `d`, and `d` is known in closed form.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Slip {
+    /// The horizontal ground force over the vertical one: `s * mu` while
+    /// the ground pushes (`s` the force's sign), 0 while it pulls (a
+    /// Coulomb contact transmits no friction in tension).
+    pub coefficient: f64,
+    /// When the offset was `offset_since` (the slip began, or its
+    /// coefficient changed), s.
+    pub since: f64,
+    /// The surface's shear less `coefficient` times the toe's vertical
+    /// deflection at `since`, m.
+    pub offset_since: f64,
+    /// How fast the offset decays, `k_gnd / c_gnd`, 1/s (infinite on an
+    /// undamped ground: no offset survives).
+    pub relaxation_rate: f64,
+    /// The offset at the time the [`DiscreteState`] holding this slip is
+    /// for ([`DiscreteState::at`]), m.
+    pub offset: f64,
+}
+
+impl Slip {
+    /// The offset at time `t`, m.
+    pub fn offset_at(&self, t: f64) -> f64 {
+        let dt = t - self.since;
+        if dt == 0.0 {
+            self.offset_since
+        } else if self.relaxation_rate.is_finite() {
+            self.offset_since * (-self.relaxation_rate * dt).exp()
+        } else {
+            0.0
+        }
+    }
+
+    /// This slip with its offset taken at time `t`.
+    pub fn at(&self, t: f64) -> Slip {
+        Slip {
+            offset: self.offset_at(t),
+            ..*self
+        }
+    }
+
+    /// The surface's horizontal deflection from the anchor (its shear),
+    /// for the toe's vertical deflection `vertical`, m.
+    pub fn shear(&self, vertical: f64) -> f64 {
+        self.coefficient * vertical + self.offset
+    }
+
+    /// The shear's rate for the toe's vertical velocity `vertical_rate`:
+    /// the surface's horizontal velocity under the toe, m/s.
+    pub fn shear_rate(&self, vertical_rate: f64) -> f64 {
+        let relaxing = if self.offset == 0.0 {
+            0.0
+        } else {
+            self.relaxation_rate * self.offset
+        };
+        self.coefficient * vertical_rate - relaxing
+    }
+}
+
+/// The slips of the toes in stance, [rear, front] (`None`: the toe sticks,
+/// or is in the air).
+pub type Slips = [Option<Slip>; 2];
+
 /// What the hybrid (discrete) state fixes for the continuous dynamics at
 /// one instant: each toe's ground anchor while it is in stance, and each leg
 /// spring's rest length and how fast it moves, which the 4-bar linkage
@@ -98,6 +173,9 @@ pub struct DiscreteState {
     /// linkage is moving it. The leg damper acts on the spring's own rate
     /// `r' - l'`.
     pub rest_rates: [f64; 2],
+    /// Which toes in stance slide, and how ([`Slip`]); only with friction
+    /// on (without it no toe ever slides: the paper's ground).
+    pub slips: Slips,
 }
 
 impl DiscreteState {
@@ -107,17 +185,21 @@ impl DiscreteState {
             anchors: [None; 2],
             rest_lengths: [params.leg_rest_length; 2],
             rest_rates: [0.0; 2],
+            slips: [None; 2],
         }
     }
 
-    /// This state with the rest lengths and rates of the ramps under way
-    /// taken at time `t`.
+    /// This state with the rest lengths and rates of the ramps under way,
+    /// and the offsets of the sliding toes' surfaces, taken at time `t`.
     pub fn at(&self, ramps: &Ramps, t: f64) -> DiscreteState {
         let mut d = *self;
         for (i, ramp) in ramps.iter().enumerate() {
             if let Some(r) = ramp {
                 (d.rest_lengths[i], d.rest_rates[i]) = r.at(t);
             }
+        }
+        for slip in d.slips.iter_mut().flatten() {
+            *slip = slip.at(t);
         }
         d
     }
@@ -231,6 +313,40 @@ impl Model {
         ]
     }
 
+    /// The ground force on a toe in stance anchored at `anchor`: eqs.
+    /// (16-17) while it sticks; while it slides (`slip`) the vertical force
+    /// of eq. (17) and the friction force `slip.coefficient` times it.
+    pub fn contact_force(
+        &self,
+        position: [f64; 2],
+        velocity: [f64; 2],
+        anchor: [f64; 2],
+        slip: Option<&Slip>,
+    ) -> [f64; 2] {
+        let mut f = self.ground_force(position, velocity, anchor);
+        if let Some(s) = slip {
+            f[0] = s.coefficient * f[1];
+        }
+        f
+    }
+
+    /// The ground surface's deflection under a toe in stance at `position`
+    /// anchored at `anchor`, m: the toe's own while it sticks, the
+    /// surface's shear ([`Slip::shear`]) and the toe's vertical deflection
+    /// while it slides.
+    pub fn surface_deflection(
+        &self,
+        position: [f64; 2],
+        anchor: [f64; 2],
+        slip: Option<&Slip>,
+    ) -> [f64; 2] {
+        let vertical = position[1] - anchor[1];
+        match slip {
+            Some(s) => [s.shear(vertical), vertical],
+            None => [position[0] - anchor[0], vertical],
+        }
+    }
+
     /// Radial leg force (eq. 15) on r_i about the spring's rest length
     /// `rest_length`, which the linkage moves at `rest_rate`: `-k (r - l) -
     /// c (r' - l')`, positive in compression. The damper sits between the
@@ -303,7 +419,12 @@ impl Model {
             for leg in Leg::BOTH {
                 let i = leg.index();
                 if let Some(anchor) = discrete.anchors[i] {
-                    ground_forces[i] = self.ground_force(toes[i].0, toes[i].1, anchor);
+                    ground_forces[i] = self.contact_force(
+                        toes[i].0,
+                        toes[i].1,
+                        anchor,
+                        discrete.slips[i].as_ref(),
+                    );
                 }
             }
             equations::add_toe_forces(&self.chain, q, trig, &ground_forces, &mut h);
@@ -345,13 +466,14 @@ impl Model {
         dx
     }
 
-    /// Energy stored in the ground springs of the toes in contact, J.
-    pub fn ground_spring_energy(&self, q: &[f64; DOF], anchors: &Anchors) -> f64 {
+    /// Energy stored in the ground springs of the toes in contact, J: of
+    /// the surface's deflection under each ([`Model::surface_deflection`]).
+    pub fn ground_spring_energy(&self, q: &[f64; DOF], anchors: &Anchors, slips: &Slips) -> f64 {
         let mut e = 0.0;
         for leg in Leg::BOTH {
             if let Some(a) = anchors[leg.index()] {
                 let p = self.toe_position(leg, q);
-                let (dx, dy) = (p[0] - a[0], p[1] - a[1]);
+                let [dx, dy] = self.surface_deflection(p, a, slips[leg.index()].as_ref());
                 e += 0.5 * self.params.k_ground * (dx * dx + dy * dy);
             }
         }
@@ -369,7 +491,7 @@ impl Model {
             + self.kinematics.gravitational_energy(&q, p.gravity)
             + self.leg_spring_energy(&q, &discrete.rest_lengths)
             + 0.5 * p.k3 * spine * spine
-            + self.ground_spring_energy(&q, &discrete.anchors)
+            + self.ground_spring_energy(&q, &discrete.anchors, &discrete.slips)
     }
 }
 
@@ -377,7 +499,9 @@ impl Model {
 /// implicit integrator sees it ([`crate::rosenbrock::StiffMechanics`]): the
 /// stiff forces are the leg springs and dampers (on r1, r4) and the
 /// Kelvin-Voigt ground on each toe in stance, `K = k_gnd J^T J` and
-/// `C = c_gnd J^T J` with the toe's Jacobian J. What this leaves out (the
+/// `C = c_gnd J^T J` with the toe's Jacobian J (of a sliding toe, its
+/// vertical row only: the friction's coupling `coefficient J_x^T J_y` is
+/// not symmetric, and the factorization is). What this leaves out (the
 /// change of J and M along the motion, gravity, the spine's soft spring) is
 /// about 1% of these terms, and a W-method keeps its order with any
 /// approximation.
@@ -494,9 +618,15 @@ impl StiffMechanics for Mechanics<'_> {
                 Leg::Rear => &[0, 4, 6, 7],
                 Leg::Front => &[1, 2, 3, 5, 6, 7],
             };
+            // A sliding toe has no horizontal spring or damper.
+            let horizontal = if self.discrete.slips[leg.index()].is_some() {
+                0.0
+            } else {
+                1.0
+            };
             for &r in columns {
                 for &col in columns {
-                    let jtj = j[0][r] * j[0][col] + j[1][r] * j[1][col];
+                    let jtj = horizontal * j[0][r] * j[0][col] + j[1][r] * j[1][col];
                     k[r][col] += p.k_ground * jtj;
                     c[r][col] += p.c_ground * jtj;
                 }
@@ -569,6 +699,42 @@ mod tests {
         assert_eq!(l2, l);
         assert!((v2 - v).abs() < 1e-15);
         assert_eq!(back.at(back.end()), (0.3, 0.0));
+    }
+
+    #[test]
+    fn a_sliding_surface_carries_the_friction_force() {
+        // The closed-form shear is the massless surface's: `c d' + k d =
+        // -f_x` with `f_x = coefficient f_y`, `f_y = -k e - c e'`, for any
+        // motion `e(t)` of the toe; its rate is its derivative.
+        let p = ModelParams::CANID;
+        let (k, c) = (p.k_ground, p.c_ground);
+        let slip = Slip {
+            coefficient: -0.6,
+            since: 0.1,
+            offset_since: 2e-4,
+            relaxation_rate: k / c,
+            offset: 2e-4,
+        };
+        let e = |t: f64| -1e-3 * (1.0 + (40.0 * t).sin());
+        let de = |t: f64| -4e-2 * (40.0 * t).cos();
+        let shear = |t: f64| slip.at(t).shear(e(t));
+        for j in 0..20 {
+            let t = 0.1 + 1e-4 * f64::from(j);
+            let now = slip.at(t);
+            let rate = now.shear_rate(de(t));
+            let h = 1e-7;
+            let numeric = (shear(t + h) - shear(t - h)) / (2.0 * h);
+            assert!((numeric - rate).abs() < 1e-6, "{t}: {numeric} vs {rate}");
+            let fy = -k * e(t) - c * de(t);
+            let balance = c * rate + k * now.shear(e(t)) + slip.coefficient * fy;
+            assert!(balance.abs() < 1e-9 * fy.abs(), "{t}: {balance}");
+        }
+        assert_eq!(slip.at(0.1).offset, 2e-4);
+        // The sliding toe's force: friction times the vertical one.
+        let model = Model::new(p);
+        let f = model.contact_force([1.0, -1e-3], [0.5, -0.2], [0.99, 0.0], Some(&slip));
+        assert_eq!(f[1], k * 1e-3 + c * 0.2);
+        assert_eq!(f[0], -0.6 * f[1]);
     }
 
     #[test]

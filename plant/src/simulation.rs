@@ -36,6 +36,19 @@
 //! rate, is the ledger's ([`crate::ledger`]), and no energy appears that no
 //! actuator supplied.
 //!
+//! Coulomb friction is off by default: the paper's ground (eqs. 16-17)
+//! holds any horizontal force. With [`SimConfig::friction_mu`] a toe in
+//! stance sticks while the spring-damper force is within the cone, `|f_x|
+//! <= mu f_y`, and slides where it would leave it ([`Sliding`]): the
+//! horizontal force is then `s mu f_y`, `s` the sign it had, and the
+//! massless surface under the toe carries it, its shear known in closed
+//! form ([`Slip`]). The toe sticks again where it moves with the surface,
+//! anchored at the surface's rest point then; the force and the energy are
+//! continuous at both changes, and friction's work, `mu f_y` times the
+//! sliding speed, is the ledger's. A sliding toe whose vertical force falls
+//! below zero carries no friction (until it is back above
+//! [`RELOAD_PUSH`]), and lifts off as any toe.
+//!
 //! Events at one instant that make no progress end the run: more than
 //! [`EVENT_BURST_LIMIT`] contact or clearance events within
 //! [`EVENT_BURST_WINDOW`] is an [`Failure::EventStorm`].
@@ -44,7 +57,9 @@ use crate::equations::TrigMemo;
 use crate::integrator::{Dopri5, Stop, Tolerances};
 use crate::ledger::{motor_work, Ledger, PowerQuadrature, Powers};
 use crate::model::Mechanics;
-use crate::model::{split, Actuation, Anchors, DiscreteState, Leg, Model, Ramps, RestRamp, State};
+use crate::model::{
+    split, Actuation, Anchors, DiscreteState, Leg, Model, Ramps, RestRamp, Slip, State,
+};
 use crate::rosenbrock::Ros34pw2;
 use crate::terrain::Terrain;
 use canid_shared::kinematics::{Pose, BODY_POINT_NAMES};
@@ -152,6 +167,9 @@ pub enum LegMode {
         /// would not leave the surface if the contact ended: see
         /// [`Simulator::separation_acceleration`].
         adhering: bool,
+        /// The toe slides on the ground (Coulomb friction on,
+        /// [`SimConfig::friction_mu`]); `None`: it sticks at `anchor`.
+        slip: Option<Sliding>,
     },
     /// Toe in the air.
     Swing {
@@ -179,6 +197,43 @@ impl LegMode {
             LegMode::Stance { extended, .. } | LegMode::Swing { extended, .. } => extended,
         }
     }
+}
+
+/// A toe in stance sliding on the ground: the hybrid state of its slip
+/// (what the dynamics see of it is [`Sliding::surface`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sliding {
+    /// The sign `s` of the friction force on the toe, `f_x = s mu f_y`: the
+    /// sign of the spring-damper force (eq. 16) the ground could not hold.
+    /// The toe slides the other way over the surface, so friction takes
+    /// energy, never gives it.
+    pub sign: f64,
+    /// The ground pulls (`f_y` fell below zero): friction carries nothing
+    /// until it pushes with [`RELOAD_PUSH`] again.
+    pub unloaded: bool,
+    /// The surface under the toe ([`Slip`]).
+    pub surface: Slip,
+    /// Where the foothold (the surface's rest point) was when the slip
+    /// began, m (world x).
+    pub from: f64,
+    /// When the slip began, s.
+    pub began: f64,
+}
+
+/// One slip of a toe, logged when it ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct SlipEvent {
+    /// Which leg.
+    pub leg: Leg,
+    /// When the slip began, s.
+    pub began: f64,
+    /// When it ended, s.
+    pub ended: f64,
+    /// How far the foothold moved (world x; negative: backwards), m.
+    pub distance: f64,
+    /// It ended at the toe's liftoff (false: the toe stuck again).
+    pub at_liftoff: bool,
 }
 
 /// A touchdown within this horizontal distance of where the toe lifted off,
@@ -298,6 +353,15 @@ pub struct SimConfig {
     /// Check for body points on the ground and the pitch limit (off only for
     /// conservation tests, where an unactuated robot may fold up).
     pub failure_checks: bool,
+    /// Coulomb friction of the floor, the coefficient mu (`None`, the
+    /// default: the paper's ground, eqs. 16-17, which holds any horizontal
+    /// force). With it, the horizontal ground force on a toe is at most mu
+    /// times the vertical one: where the Kelvin-Voigt force would exceed
+    /// that, the toe slides with `|f_x| = mu f_y` until it moves with the
+    /// surface again ([`Sliding`]). A property of the floor: the firmware
+    /// never sees it. A finite number of at least 0
+    /// ([`SimConfig::with_friction_mu`] checks it).
+    pub friction_mu: Option<f64>,
 }
 
 /// The fast path's tolerances (ROS34PW2, relative 1e-4, absolute 1e-6):
@@ -312,6 +376,17 @@ pub const FAST_TOLERANCES: Tolerances = Tolerances {
 };
 
 impl SimConfig {
+    /// These settings on a floor of Coulomb friction `mu`
+    /// ([`SimConfig::friction_mu`]); `None` for a `mu` that is not a finite
+    /// number of at least 0 (0 is a floor without friction: every toe
+    /// slides).
+    pub fn with_friction_mu(self, mu: f64) -> Option<SimConfig> {
+        (mu.is_finite() && mu >= 0.0).then_some(SimConfig {
+            friction_mu: Some(mu),
+            ..self
+        })
+    }
+
     /// The reference: DOPRI5 at relative 1e-10 (the limit-cycle search, and
     /// the oracle the fast path is tested against).
     pub fn reference() -> SimConfig {
@@ -332,6 +407,7 @@ impl Default for SimConfig {
             step_time_limit: 2.0,
             swing_clearance: true,
             failure_checks: true,
+            friction_mu: None,
         }
     }
 }
@@ -369,6 +445,14 @@ pub struct HybridState {
     /// Where the energy went since [`Simulator::open_ledger`], when it was
     /// asked for.
     pub ledger: Option<Ledger>,
+    /// The most contact and clearance events counted in one burst
+    /// ([`EVENT_BURST_WINDOW`]) so far: how close the run came to an
+    /// [`Failure::EventStorm`] ([`EVENT_BURST_LIMIT`]).
+    pub largest_event_burst: u32,
+    /// Slips begun since the start (friction on only).
+    pub slip_count: u64,
+    /// How far the slips that ended moved their footholds, summed, m.
+    pub slip_distance: f64,
 }
 
 /// What [`Simulator::advance`] reached.
@@ -419,20 +503,38 @@ pub const LIFTOFF_PULL: f64 = 1e-2;
 /// [`EVENT_BURST_WINDOW`]: both legs touching down and lifting off and
 /// crossing their clearance windows is eight, and the limit leaves room for
 /// four more (an adhering toe's end among them); beyond it is chattering.
-/// The foot switches, a toe rising clear of its dent and the ramps' ends
-/// happen once each per liftoff or ramp and are not counted.
+/// A toe's slip beginning and ending, and its load's loss and return, count
+/// too. The foot switches, a toe rising clear of its dent and the ramps'
+/// ends happen once each per liftoff or ramp and are not counted.
 pub const EVENT_BURST_LIMIT: u32 = 12;
+
+/// A sliding toe whose vertical ground force fell below zero carries
+/// friction again once the ground pushes with this much, N. Friction is
+/// zero in between, well within `mu f_y`; without the band, noise on a
+/// vertical force that only touches zero would switch the friction on and
+/// off (the same noise as [`LIFTOFF_PULL`]'s).
+pub const RELOAD_PUSH: f64 = 1e-2;
 
 /// The span of an event burst, s.
 pub const EVENT_BURST_WINDOW: f64 = 1e-5;
 
-const GUARDS: usize = 15;
+const GUARDS: usize = 19;
 const GUARD_CLEARANCE: usize = 2;
 const GUARD_SWITCH: usize = 11;
 const GUARD_CLEAR: usize = 13;
 const GUARD_BODY: usize = 4;
 const GUARD_PITCH: usize = 9;
 const GUARD_APEX: usize = 10;
+/// Stick to slip, or slip to stick, [rear, front].
+const GUARD_FRICTION: usize = 15;
+/// A sliding toe's load lost, or back, [rear, front].
+const GUARD_LOAD: usize = 17;
+
+/// How far a sticking toe's spring-damper force `f` (eqs. 16-17) is inside
+/// the friction cone, `mu f_y - |f_x|`, N.
+fn friction_margin(mu: f64, f: [f64; 2]) -> f64 {
+    mu * f[1] - f[0].abs()
+}
 
 /// The integrator in use, with its step-size memory.
 #[derive(Debug, Clone)]
@@ -464,6 +566,13 @@ pub struct Simulator {
     integrator: Stepper,
     /// Contact events since the log was last cleared.
     pub contact_log: Vec<ContactEvent>,
+    /// Slips that ended since the log was last cleared.
+    pub slip_log: Vec<SlipEvent>,
+    /// When each leg's friction mode last changed (its touchdown, a slip's
+    /// start or end, the load's loss or return), s: the friction guard that
+    /// would undo the change cannot fire at that instant, where it is zero
+    /// but for rounding.
+    friction_since: [f64; 2],
     /// The current burst of events: (start time, count).
     burst: (f64, u32),
     /// When the current adhesion began, s.
@@ -527,8 +636,13 @@ impl Simulator {
                 largest_transition_energy_jump: 0.0,
                 switch,
                 ledger: None,
+                largest_event_burst: 0,
+                slip_count: 0,
+                slip_distance: 0.0,
             },
             contact_log: Vec::new(),
+            slip_log: Vec::new(),
+            friction_since: [f64::NAN; 2],
             burst: (f64::NEG_INFINITY, 0),
             adhesion_started: 0.0,
             trig: TrigMemo::default(),
@@ -552,6 +666,18 @@ impl Simulator {
         })
     }
 
+    /// The surfaces under the sliding toes, each with its offset at the
+    /// slip's last change.
+    fn slips(&self) -> crate::model::Slips {
+        self.state.legs.map(|m| match m {
+            LegMode::Stance {
+                slip: Some(sliding),
+                ..
+            } => Some(sliding.surface),
+            _ => None,
+        })
+    }
+
     /// What the leg modes and the linkages fix for the continuous dynamics
     /// now.
     pub fn discrete(&self) -> DiscreteState {
@@ -569,6 +695,7 @@ impl Simulator {
                 .legs
                 .map(|m| self.model.params.spring_rest_length(m.extended())),
             rest_rates: [0.0; 2],
+            slips: self.slips(),
         }
     }
 
@@ -660,16 +787,23 @@ impl Simulator {
             let toe = &kin.toes[i];
             match self.state.legs[i] {
                 LegMode::Stance {
-                    anchor, adhering, ..
+                    anchor,
+                    adhering,
+                    slip,
+                    ..
                 } => {
                     let p = toe.position(&pose);
                     let v = toe.velocity(&pose, &qd);
-                    let pull_margin = self.model.ground_force(p, v, anchor)[1] + LIFTOFF_PULL;
+                    let f = self.model.ground_force(p, v, anchor);
+                    let pull_margin = f[1] + LIFTOFF_PULL;
                     if adhering {
                         g[i] = -self.separation_acceleration(x, actuation, leg);
                         g[GUARD_CLEARANCE + i] = -pull_margin;
                     } else {
                         g[i] = pull_margin;
+                    }
+                    if let Some(mu) = self.config.friction_mu {
+                        self.friction_guards(&mut g, leg, t, mu, f, v, slip.as_ref());
                     }
                 }
                 LegMode::Swing {
@@ -714,6 +848,43 @@ impl Simulator {
             g[GUARD_APEX] = kin.com_velocity_at(&pose, &qd)[1];
         }
         g
+    }
+
+    /// The friction guards of a toe in stance with spring-damper force `f`
+    /// (eqs. 16-17) and velocity `v` at time `t`: while it sticks, how far
+    /// `|f_x|` is below `mu f_y`; while it slides, its velocity over the
+    /// surface in the sliding direction, and its load.
+    #[allow(clippy::too_many_arguments)]
+    fn friction_guards(
+        &self,
+        g: &mut [f64; GUARDS],
+        leg: Leg,
+        t: f64,
+        mu: f64,
+        f: [f64; 2],
+        v: [f64; 2],
+        slip: Option<&Sliding>,
+    ) {
+        let i = leg.index();
+        match slip {
+            None => g[GUARD_FRICTION + i] = friction_margin(mu, f),
+            Some(sliding) if sliding.unloaded => g[GUARD_LOAD + i] = RELOAD_PUSH - f[1],
+            Some(sliding) => {
+                // A floor without friction never holds a toe.
+                if mu > 0.0 {
+                    let surface = sliding.surface.at(t).shear_rate(v[1]);
+                    g[GUARD_FRICTION + i] = -sliding.sign * (v[0] - surface);
+                }
+                g[GUARD_LOAD + i] = f[1];
+            }
+        }
+        if t == self.friction_since[i] {
+            // The instant of the change: the guard is zero here (a slip
+            // starts with the toe moving with the surface, and sticks where
+            // the force is mu f_y), its sign rounding's. It moves away from
+            // zero after it (Sliding).
+            g[GUARD_FRICTION + i] = g[GUARD_FRICTION + i].max(0.0);
+        }
     }
 
     fn contacts(&self) -> (bool, bool) {
@@ -766,6 +937,8 @@ impl Simulator {
             self.burst = (now, 0);
         }
         self.burst.1 += 1;
+        let largest = &mut self.state.largest_event_burst;
+        *largest = (*largest).max(self.burst.1);
         if self.burst.1 > EVENT_BURST_LIMIT {
             return Err(Failure::EventStorm {
                 events: self.burst.1,
@@ -776,18 +949,39 @@ impl Simulator {
     }
 
     /// A liftoff: the ground's deflection stays in the relaxing surface.
-    fn lift_off(&mut self, leg: Leg, anchor: [f64; 2], actuation: &Actuation) {
+    /// A sliding toe leaves the surface where it is now, with the shear the
+    /// surface has there.
+    fn lift_off(
+        &mut self,
+        leg: Leg,
+        anchor: [f64; 2],
+        slip: Option<Sliding>,
+        actuation: &Actuation,
+    ) {
         let (q, _) = split(&self.state.x);
         // The guards' pose, so that the dent's clearance starts at 0 exactly.
         let toe = self.model.kinematics.toes[leg.index()].position(&self.pose());
         let mut only = [None; 2];
         only[leg.index()] = Some(anchor);
-        let released = self.model.ground_spring_energy(&q, &only);
+        let mut only_slip = [None; 2];
+        only_slip[leg.index()] = slip.map(|s| s.surface.at(self.state.time));
+        let released = self.model.ground_spring_energy(&q, &only, &only_slip);
         self.state.released_ground_energy += released;
         if let Some(ledger) = &mut self.state.ledger {
             ledger.released += released;
         }
-        let deflection = [toe[0] - anchor[0], toe[1] - anchor[1]];
+        let (anchor, deflection) = match only_slip[leg.index()] {
+            None => (anchor, [toe[0] - anchor[0], toe[1] - anchor[1]]),
+            Some(surface) => {
+                let vertical = toe[1] - anchor[1];
+                let shear = surface.shear(vertical);
+                let foothold = [toe[0] - shear, anchor[1]];
+                if let Some(sliding) = slip {
+                    self.end_slip(leg, &sliding, foothold[0], true);
+                }
+                (foothold, [shear, vertical])
+            }
+        };
         let dent = (self.ground_time_constant() > 0.0).then_some(GroundDent {
             liftoff_time: self.state.time,
             anchor,
@@ -855,9 +1049,172 @@ impl Simulator {
                 anchor,
                 extended,
                 adhering: false,
+                slip: None,
             },
         );
+        // The damper's force at the instant of contact may already be
+        // beyond what friction holds: the toe slides from the start.
+        if let Some(mu) = self.config.friction_mu {
+            self.friction_since[leg.index()] = self.state.time;
+            let (q, qd) = split(&self.state.x);
+            let p = self.model.toe_position(leg, &q);
+            let v = self.model.toe_velocity(leg, &q, &qd);
+            if friction_margin(mu, self.model.ground_force(p, v, anchor)) < 0.0 {
+                self.count_event()?;
+                self.start_slip(leg);
+            }
+        }
         Ok(())
+    }
+
+    /// A toe that sticks starts to slide, with the friction force in the
+    /// direction of the spring-damper force it had (continuous: the
+    /// surface starts with the toe's deflection, and moves with the toe).
+    fn start_slip(&mut self, leg: Leg) {
+        let i = leg.index();
+        let LegMode::Stance {
+            anchor,
+            extended,
+            adhering,
+            slip: None,
+        } = self.state.legs[i]
+        else {
+            return;
+        };
+        let mu = self.config.friction_mu.unwrap_or(0.0);
+        let (q, qd) = split(&self.state.x);
+        let p = self.model.toe_position(leg, &q);
+        let v = self.model.toe_velocity(leg, &q, &qd);
+        let f = self.model.ground_force(p, v, anchor);
+        let sign = if f[0] < 0.0 { -1.0 } else { 1.0 };
+        let unloaded = f[1] <= 0.0;
+        let coefficient = if unloaded { 0.0 } else { sign * mu };
+        let surface = self.surface(coefficient, p[0] - anchor[0], p[1] - anchor[1]);
+        self.state.legs[i] = LegMode::Stance {
+            anchor,
+            extended,
+            adhering,
+            slip: Some(Sliding {
+                sign,
+                unloaded,
+                surface,
+                from: anchor[0],
+                began: self.state.time,
+            }),
+        };
+        self.state.slip_count += 1;
+        self.friction_since[i] = self.state.time;
+    }
+
+    /// The surface under a sliding toe from now on: friction `coefficient`
+    /// times the vertical force, the surface's shear `shear` now and the
+    /// toe's vertical deflection `vertical` now.
+    fn surface(&self, coefficient: f64, shear: f64, vertical: f64) -> Slip {
+        let p = &self.model.params;
+        // An undamped surface keeps no offset: its shear is the friction
+        // force's over k_gnd at once (and was that to rounding where a slip
+        // begins at mu f_y).
+        let (offset, relaxation_rate) = if p.c_ground > 0.0 {
+            (shear - coefficient * vertical, p.k_ground / p.c_ground)
+        } else {
+            (0.0, f64::INFINITY)
+        };
+        Slip {
+            coefficient,
+            since: self.state.time,
+            offset_since: offset,
+            relaxation_rate,
+            offset,
+        }
+    }
+
+    /// A sliding toe moves with the surface again: it sticks, anchored
+    /// where the surface's rest point is now, so that the ground spring
+    /// holds the surface's shear and the force is continuous.
+    fn stick(&mut self, leg: Leg) {
+        let i = leg.index();
+        let LegMode::Stance {
+            anchor,
+            extended,
+            adhering,
+            slip: Some(sliding),
+        } = self.state.legs[i]
+        else {
+            return;
+        };
+        let (q, _) = split(&self.state.x);
+        let p = self.model.toe_position(leg, &q);
+        let shear = sliding.surface.at(self.state.time).shear(p[1] - anchor[1]);
+        let foothold = [p[0] - shear, anchor[1]];
+        self.end_slip(leg, &sliding, foothold[0], false);
+        self.state.legs[i] = LegMode::Stance {
+            anchor: foothold,
+            extended,
+            adhering,
+            slip: None,
+        };
+        self.friction_since[i] = self.state.time;
+    }
+
+    /// Logs the end of a slip whose foothold has moved to `foothold_x`.
+    fn end_slip(&mut self, leg: Leg, sliding: &Sliding, foothold_x: f64, at_liftoff: bool) {
+        let distance = foothold_x - sliding.from;
+        self.state.slip_distance += distance.abs();
+        self.slip_log.push(SlipEvent {
+            leg,
+            began: sliding.began,
+            ended: self.state.time,
+            distance,
+            at_liftoff,
+        });
+    }
+
+    /// A sliding toe's vertical force crossed zero: downwards, the
+    /// friction stops (the ground pulls); upwards past [`RELOAD_PUSH`], it
+    /// carries friction again, against the toe's motion over the surface.
+    /// The surface's shear is continuous either way.
+    fn change_load(&mut self, leg: Leg) {
+        let i = leg.index();
+        let LegMode::Stance {
+            anchor,
+            extended,
+            adhering,
+            slip: Some(sliding),
+        } = self.state.legs[i]
+        else {
+            return;
+        };
+        let mu = self.config.friction_mu.unwrap_or(0.0);
+        let (q, qd) = split(&self.state.x);
+        let p = self.model.toe_position(leg, &q);
+        let v = self.model.toe_velocity(leg, &q, &qd);
+        let now = sliding.surface.at(self.state.time);
+        let vertical = p[1] - anchor[1];
+        let shear = now.shear(vertical);
+        let mut sign = sliding.sign;
+        if sliding.unloaded {
+            let over_surface = v[0] - now.shear_rate(v[1]);
+            if over_surface == 0.0 {
+                // Moving with the surface as the load returns: it sticks.
+                self.stick(leg);
+                return;
+            }
+            sign = -over_surface.signum();
+        }
+        let unloaded = !sliding.unloaded;
+        let coefficient = if unloaded { 0.0 } else { sign * mu };
+        self.state.legs[i] = LegMode::Stance {
+            anchor,
+            extended,
+            adhering,
+            slip: Some(Sliding {
+                sign,
+                unloaded,
+                surface: self.surface(coefficient, shear, vertical),
+                ..sliding
+            }),
+        };
+        self.friction_since[i] = self.state.time;
     }
 
     /// The vertical acceleration with which a toe now in stance would leave
@@ -880,6 +1237,7 @@ impl Simulator {
         };
         let mut freed = self.discrete();
         freed.anchors[i] = None;
+        freed.slips[i] = None;
         let qdd = self.model.dynamics(x, actuation, &freed).qdd;
         let pose = Pose::new(&q);
         let toe = &self.model.kinematics.toes[i];
@@ -907,6 +1265,7 @@ impl Simulator {
                         anchor,
                         extended,
                         adhering,
+                        slip,
                     } => {
                         if !adhering
                             && self.separation_acceleration(&self.state.x, actuation, leg) <= 0.0
@@ -915,6 +1274,7 @@ impl Simulator {
                                 anchor,
                                 extended,
                                 adhering: true,
+                                slip,
                             };
                             self.adhesion_started = self.state.time;
                             return Ok(None);
@@ -922,7 +1282,7 @@ impl Simulator {
                         if adhering {
                             self.end_adhesion();
                         }
-                        self.lift_off(leg, anchor, actuation);
+                        self.lift_off(leg, anchor, slip, actuation);
                     }
                     LegMode::Swing {
                         extended,
@@ -974,16 +1334,36 @@ impl Simulator {
                     // In stance this guard watches an adhering toe: the
                     // ground pushes again.
                     LegMode::Stance {
-                        anchor, extended, ..
+                        anchor,
+                        extended,
+                        slip,
+                        ..
                     } => {
                         self.end_adhesion();
                         self.state.legs[leg.index()] = LegMode::Stance {
                             anchor,
                             extended,
                             adhering: false,
+                            slip,
                         };
                     }
                 }
+                Ok(None)
+            }
+            GUARD_FRICTION | 16 => {
+                self.count_event()?;
+                let leg = Leg::BOTH[index - GUARD_FRICTION];
+                match self.state.legs[leg.index()] {
+                    LegMode::Stance { slip: None, .. } => self.start_slip(leg),
+                    LegMode::Stance { slip: Some(_), .. } => self.stick(leg),
+                    LegMode::Swing { .. } => {}
+                }
+                Ok(None)
+            }
+            GUARD_LOAD | 18 => {
+                self.count_event()?;
+                let leg = Leg::BOTH[index - GUARD_LOAD];
+                self.change_load(leg);
                 Ok(None)
             }
             GUARD_PITCH => {
@@ -1100,6 +1480,7 @@ impl Simulator {
                 }
                 ledger.retraction += sum.retraction;
                 ledger.damped += sum.damped;
+                ledger.friction += sum.friction;
             }
             match stop {
                 Stop::Reached => {
@@ -1157,18 +1538,22 @@ impl Simulator {
         Pose::from_trigonometry(&q, trig.c, trig.s)
     }
 
-    /// The ground force on each toe now (eqs. 16-17), N.
+    /// The ground force on each toe now (eqs. 16-17; on a sliding toe, the
+    /// friction force instead of eq. 16: [`Model::contact_force`]), N.
     pub fn ground_forces(&self) -> [[f64; 2]; 2] {
         let (_, qd) = split(&self.state.x);
         let pose = self.pose();
         let anchors = self.anchors();
+        let slips = self.slips();
         let mut forces = [[0.0; 2]; 2];
         for leg in Leg::BOTH {
             if let Some(anchor) = anchors[leg.index()] {
                 let toe = &self.model.kinematics.toes[leg.index()];
                 let p = toe.position(&pose);
                 let v = toe.velocity(&pose, &qd);
-                forces[leg.index()] = self.model.ground_force(p, v, anchor);
+                forces[leg.index()] =
+                    self.model
+                        .contact_force(p, v, anchor, slips[leg.index()].as_ref());
             }
         }
         forces
