@@ -550,6 +550,7 @@ impl ClosedLoop {
         let start_time = self.sim.state.time;
         let start = self.sim.state.x;
         self.sim.contact_log.clear();
+        self.sim.slip_log.clear();
         // The controller the firmware reported at the step's first
         // touchdown: the one that runs its stances. The firmware switches
         // on its own apex detection from quantized sensors, which can come

@@ -604,6 +604,7 @@ fn report(cl: &mut ClosedLoop, wall_s: f64) {
         );
     }
     report_energy(cl);
+    report_friction(cl);
     let sim_s = cl.sim.state.time;
     let (accepted, rejected, evaluations) = cl.sim.integrator_stats();
     canid_host_sim::say!(
@@ -631,6 +632,22 @@ fn report_energy(cl: &ClosedLoop) {
         ledger.damped,
         ledger.released,
         residual.abs() / ledger.flows().max(f64::MIN_POSITIVE)
+    );
+}
+
+/// With Coulomb friction on, how much the toes slid: the slips begun, how
+/// far the footholds moved in those that ended, and what friction took.
+fn report_friction(cl: &ClosedLoop) {
+    let Some(mu) = cl.sim.config.friction_mu else {
+        return;
+    };
+    let state = &cl.sim.state;
+    canid_host_sim::say!(
+        "friction: mu = {mu}: {} slips, footholds moved {:.4} m in all; friction took {:.3} J; largest event burst {}",
+        state.slip_count,
+        state.slip_distance,
+        state.ledger.map_or(0.0, |l| l.friction),
+        state.largest_event_burst
     );
 }
 
