@@ -1,15 +1,17 @@
 //! The physics is proven, not assumed: energy conservation through contact,
 //! momentum conservation in flight, the equations of motion against a
-//! finite-difference Lagrangian, the sign conventions of eq. (27), and an
-//! energy ledger that closes on every step of the closed loop.
+//! finite-difference Lagrangian, the sign conventions of eq. (27), an
+//! energy ledger that closes on every step of the closed loop, and Coulomb
+//! friction that holds a toe below mu, lets it slide above and only ever
+//! takes energy.
 
 mod scenarios;
 
 use canid_plant::integrator::Tolerances;
 use canid_plant::ledger::Ledger;
 use canid_plant::model::{split, Actuation, DiscreteState, State};
-use canid_plant::simulation::Advance;
-use canid_plant::{IntegratorKind, Model, SimConfig, Simulator, Terrain};
+use canid_plant::simulation::{Advance, LegMode};
+use canid_plant::{IntegratorKind, Leg, Model, SimConfig, Simulator, Terrain};
 use canid_shared::{ModelParams, DOF};
 
 fn conservative_params() -> ModelParams {
@@ -426,7 +428,8 @@ fn toe_forces_do_the_virtual_work_of_the_toe_velocities() {
 /// The worst relative residual of the energy ledger over the steps of
 /// `runs` simulated with `config` (each step's residual against the size of
 /// its flows, [`Ledger::flows`]), and the steps seen, with the per-step sums
-/// of dE, motors, 4-bar, dampers and ground added to `totals`; panics at a
+/// of dE, motors, 4-bar, dampers, ground and friction added to `totals`;
+/// panics at a step where friction gave energy, or at a
 /// step whose residual is beyond `bound` or that gained energy no actuator
 /// supplied.
 #[allow(clippy::expect_used)]
@@ -434,7 +437,7 @@ fn ledger_over(
     runs: &[scenarios::Scenario],
     config: SimConfig,
     bound: f64,
-    totals: &mut [f64; 5],
+    totals: &mut [f64; 6],
 ) -> (f64, usize) {
     let (mut worst, mut steps) = (0.0f64, 0usize);
     for scenario in runs {
@@ -464,9 +467,16 @@ fn ledger_over(
                 this.retraction,
                 this.damped,
                 this.released,
+                this.friction,
             ]) {
                 *sum += v;
             }
+            assert!(
+                this.friction >= 0.0,
+                "{} step {k}: friction gave {:.3e} J",
+                scenario.name,
+                -this.friction
+            );
             // What the energy gained beyond the actuators' work is what
             // the dissipation gave back: nothing, beyond the residual.
             let gained = energy - this.start_energy - this.motors - this.retraction;
@@ -505,7 +515,7 @@ fn the_energy_ledger_closes_on_every_step() {
         (SimConfig::default(), 1e-4, "fast path"),
     ] {
         for (name, runs) in &groups {
-            let mut totals = [0.0; 5];
+            let mut totals = [0.0; 6];
             let (worst, steps) = ledger_over(runs, config, bound, &mut totals);
             let n = steps as f64;
             eprintln!(
@@ -544,5 +554,261 @@ fn the_ledger_changes_no_trajectory() {
                 .collect::<Vec<_>>()
         };
         assert_eq!(run(false), run(true));
+    }
+}
+
+/// Both legs straight down on flat ground, 0.5 mm above it at the start.
+fn standing_state() -> State {
+    let mut x = [0.0; 2 * DOF];
+    x[0] = (-90.0f64).to_radians();
+    x[3] = (-90.0f64).to_radians();
+    x[4] = 0.3;
+    x[5] = 0.3;
+    x[7] = 0.3005;
+    x
+}
+
+/// One control tick of the pushed stand: time, state, ground forces and
+/// leg modes.
+struct StandTick {
+    time: f64,
+    x: State,
+    forces: [[f64; 2]; 2],
+    legs: [LegMode; 2],
+}
+
+/// The robot standing on both legs, a PD at 1 kHz holding the front leg
+/// vertical (100 N m/rad, 2 N m s/rad on th4) and the spine straight (200,
+/// 4), while the rear hip pushes its leg forward with a torque that grows
+/// at 10 N m/s from 0.5 s to 1 s, then holds 5 N m, for 1.5 s. With the rear
+/// leg vertical, the rear toe's horizontal ground force is that torque over
+/// the leg's length, backwards (-5/0.28 N at the end), the front toe's the
+/// opposite; each carries about half the weight. The 4-bar and the failure
+/// checks are off. An error says why the stand failed.
+fn pushed_stand(friction_mu: Option<f64>) -> Result<(Simulator, Vec<StandTick>), String> {
+    let config = SimConfig {
+        swing_clearance: false,
+        failure_checks: false,
+        friction_mu,
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(
+        Model::new(ModelParams::CANID),
+        Terrain::flat(),
+        config,
+        0.0,
+        standing_state(),
+    );
+    sim.open_ledger();
+    let mut log = Vec::new();
+    for k in 1..=1500 {
+        let t = f64::from(k) * 1e-3;
+        let x = sim.state.x;
+        let push = 10.0 * (t - 0.5).clamp(0.0, 0.5);
+        let actuation = Actuation {
+            rear_hip: push,
+            front_hip: 100.0 * ((-90.0f64).to_radians() - x[3]) - 2.0 * x[DOF + 3],
+            spine: -200.0 * (x[2] - x[1]) - 4.0 * (x[DOF + 2] - x[DOF + 1]),
+            leg_targets: [x[0], x[3]],
+        };
+        loop {
+            match sim.advance(t, &actuation) {
+                Ok(Advance::Reached) => break,
+                Ok(_) => continue,
+                Err(e) => return Err(format!("the stand failed at t = {}: {e}", sim.state.time)),
+            }
+        }
+        log.push(StandTick {
+            time: sim.state.time,
+            x: sim.state.x,
+            forces: sim.ground_forces(),
+            legs: sim.state.legs,
+        });
+    }
+    Ok((sim, log))
+}
+
+fn sliding(mode: &LegMode) -> bool {
+    matches!(mode, LegMode::Stance { slip: Some(_), .. })
+}
+
+#[test]
+fn a_toe_on_a_ramp_of_forces_sticks_below_mu_and_slides_above() {
+    let (_, frictionless) = pushed_stand(None).expect("the frictionless stand");
+    let ratio = |t: &StandTick, i: usize| t.forces[i][0].abs() / t.forces[i][1];
+    let peak = frictionless
+        .iter()
+        .flat_map(|t| [ratio(t, 0), ratio(t, 1)])
+        .fold(0.0, f64::max);
+    // Above the ramp's peak the floor holds: nothing changes, to the bit
+    // (the friction guards watch and never fire).
+    let (held, log) = pushed_stand(Some(1.5 * peak)).expect("the held stand");
+    assert_eq!(held.state.slip_count, 0);
+    assert!(log.iter().zip(&frictionless).all(|(a, b)| a.x == b.x));
+    // Below it: the run is the frictionless one until a toe's |fx| / fy
+    // reaches mu, and that toe starts to slide there.
+    let mu = 0.3;
+    let (slid, log) = pushed_stand(Some(mu)).expect("the stand on mu = 0.3");
+    let reached = frictionless
+        .iter()
+        .position(|t| ratio(t, 0) >= mu || ratio(t, 1) >= mu)
+        .expect("the ramp reaches mu");
+    let leg = usize::from(ratio(&frictionless[reached], 1) >= mu);
+    let first_slip = log
+        .iter()
+        .position(|t| t.legs.iter().any(sliding))
+        .expect("a slip");
+    assert!(
+        log[..reached]
+            .iter()
+            .zip(&frictionless)
+            .all(|(a, b)| a.x == b.x),
+        "the runs part before the friction limit"
+    );
+    assert_eq!(
+        first_slip, reached,
+        "the slip begins where |fx| reaches mu fy"
+    );
+    let LegMode::Stance {
+        slip: Some(s),
+        anchor,
+        ..
+    } = log[first_slip].legs[leg]
+    else {
+        panic!("the {leg} toe reached mu first but does not slide");
+    };
+    let before = &frictionless[reached - 1];
+    assert!(ratio(before, leg) < mu && s.began > before.time && s.began <= log[reached].time);
+    // The force keeps its direction, and the toe slides against it, the
+    // foothold moving with it; while it slides |fx| = mu fy.
+    assert_eq!(s.sign, frictionless[reached].forces[leg][0].signum());
+    let slide_end = log[first_slip..]
+        .iter()
+        .position(|t| !sliding(&t.legs[leg]))
+        .map_or(log.len(), |k| first_slip + k);
+    // The foothold is the surface's rest point: the toe less the surface's
+    // shear under it.
+    let last = &log[slide_end - 1];
+    let moved = match last.legs[leg] {
+        LegMode::Stance {
+            slip: Some(now), ..
+        } => {
+            let toe = slid.model.toe_position(Leg::BOTH[leg], &split(&last.x).0);
+            let shear = now.surface.at(last.time).shear(toe[1] - anchor[1]);
+            toe[0] - shear - now.from
+        }
+        _ => 0.0,
+    };
+    assert!(
+        -s.sign * moved > 1e-3,
+        "the toe slid {moved:.2e} m against a force of sign {}",
+        s.sign
+    );
+    for t in &log[first_slip..slide_end] {
+        let [fx, fy] = t.forces[leg];
+        assert!(
+            (fx.abs() - mu * fy).abs() <= 1e-12 * fy || fx == 0.0,
+            "t = {}: fx {fx}, fy {fy}",
+            t.time
+        );
+    }
+    let lead = &frictionless[reached];
+    eprintln!(
+        "pushed stand: frictionless peak |fx|/fy {peak:.3}; at mu = {mu} the {} toe slides from t = {:.4} s (|fx|/fy {:.3} at the tick before, {:.3} at the tick after), {:.1} mm in {:.0} ms; {} slips in all",
+        Leg::BOTH[leg].name(),
+        s.began,
+        ratio(before, leg),
+        ratio(lead, leg),
+        -s.sign * moved * 1e3,
+        (log[slide_end - 1].time - s.began) * 1e3,
+        slid.state.slip_count
+    );
+}
+
+#[test]
+fn friction_only_takes_energy_and_the_balance_still_closes() {
+    // The passive drop with every damper off, the ground's too, on a floor
+    // of mu = 0.3: the unactuated legs splay as the body folds over them,
+    // the toes slide, and friction is the only way out for the energy. The
+    // ledger's friction term is what went: never negative, never falling,
+    // and the balance closes as tightly as without friction.
+    let model = Model::new(conservative_params());
+    let config = SimConfig {
+        friction_mu: Some(0.3),
+        ..tight()
+    };
+    let mut sim = Simulator::new(model, Terrain::flat(), config, 0.0, drop_state());
+    sim.open_ledger();
+    let e0 = sim.energy_with_released();
+    let (mut worst, mut last_friction) = (0.0f64, 0.0);
+    for k in 1..=2000 {
+        let t = f64::from(k) * 1e-3;
+        loop {
+            match sim.advance(t, &Actuation::default()) {
+                Ok(Advance::Reached) => break,
+                Ok(_) => continue,
+                Err(e) => panic!("the drop failed at t = {}: {e}", sim.state.time),
+            }
+        }
+        let ledger = sim.state.ledger.expect("opened");
+        assert!(
+            ledger.friction >= last_friction,
+            "t = {t}: friction gave {:.3e} J back",
+            last_friction - ledger.friction
+        );
+        last_friction = ledger.friction;
+        worst = worst.max((sim.ledger_residual().unwrap_or(f64::NAN) / e0).abs());
+    }
+    let ledger = sim.state.ledger.expect("opened");
+    eprintln!(
+        "friction, undamped: {} slips over {:.3} m, friction took {:.3} J of {e0:.3} J, worst relative residual {worst:.2e}, largest transition jump {:.2e} J",
+        sim.state.slip_count,
+        sim.state.slip_distance,
+        ledger.friction,
+        sim.state.largest_transition_energy_jump
+    );
+    assert!(sim.state.slip_count > 10, "{} slips", sim.state.slip_count);
+    assert!(ledger.friction > 1.0, "friction took {} J", ledger.friction);
+    assert_eq!(ledger.damped, 0.0);
+    // Measured 3.0e-10, as without friction (2.6e-10); the bound about ten
+    // times that.
+    assert!(worst < 3e-9, "relative residual {worst:e}");
+}
+
+#[test]
+fn the_energy_ledger_closes_with_friction() {
+    // u1 and the maneuver plans on floors of mu = 1.0 and 0.6, the
+    // reference and the fast path: friction's share is booked, never
+    // negative, and every step closes as tightly as without friction.
+    let groups = [
+        ("u1", vec![scenarios::u1(30)]),
+        ("maneuvers", scenarios::maneuvers(15)),
+    ];
+    for mu in [1.0, 0.6] {
+        for (config, bound, label) in [
+            (SimConfig::reference(), 1e-9, "reference"),
+            (SimConfig::default(), 1e-4, "fast path"),
+        ] {
+            let config = SimConfig {
+                friction_mu: Some(mu),
+                ..config
+            };
+            for (name, runs) in &groups {
+                let mut totals = [0.0; 6];
+                let (worst, steps) = ledger_over(runs, config, bound, &mut totals);
+                let n = steps as f64;
+                eprintln!(
+                    "mu {mu}, {label}, {name}: {steps} steps; per step dE {:+.3} J, motors {:.3} J, 4-bar {:.3} J, dampers {:.3} J, ground {:.4} J, friction {:.3} J; worst relative residual {worst:.1e}",
+                    totals[0] / n,
+                    totals[1] / n,
+                    totals[2] / n,
+                    totals[3] / n,
+                    totals[4] / n,
+                    totals[5] / n
+                );
+                assert!(steps >= runs.len() * 5, "{name}: only {steps} steps");
+                assert!(totals[5] > 0.0, "{name}: no friction at mu {mu}");
+            }
+        }
     }
 }
