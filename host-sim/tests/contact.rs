@@ -10,12 +10,15 @@
 //! * no run ends in an event storm;
 //! * no liftoff is undone by rounding: a toe that touches down again within
 //!   1 ms of its liftoff really came back down (the test says what that
-//!   means).
+//!   means);
+//! * with Coulomb friction on, the ground force at every contact tick is
+//!   within the friction cone, and the invariants above still hold.
 
 mod scenarios;
 
 use canid_firmware::FirmwareConfig;
 use canid_host_sim::closed_loop::{ClosedLoop, TickSample};
+use canid_host_sim::output::trajectory_csv;
 use canid_plant::{Leg, Model, SimConfig, Terrain};
 use canid_shared::{ControllerId, ModelParams, DOF};
 
@@ -385,4 +388,144 @@ fn no_liftoff_is_undone_by_rounding() {
             r.delay
         );
     }
+}
+
+/// The worst excess of `|fx|` over `mu fy` at the contact ticks of `log`,
+/// N, read from the trajectory.csv the run writes (its text, parsed back),
+/// and how many contact ticks there were and how many of them had the
+/// ground pulling (`fy < 0`: a toe about to lift off, within `LIFTOFF_PULL`;
+/// friction carries nothing there, and `|fx| <= mu fy` could not hold).
+#[allow(clippy::expect_used)]
+fn friction_excess(log: &[TickSample], mu: f64) -> (f64, usize, usize) {
+    let csv = trajectory_csv(log);
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    let column = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .expect("a trajectory.csv column")
+    };
+    let legs = [
+        (
+            column("contact_rear"),
+            column("ground_rear_x_N"),
+            column("ground_rear_y_N"),
+        ),
+        (
+            column("contact_front"),
+            column("ground_front_x_N"),
+            column("ground_front_y_N"),
+        ),
+    ];
+    let (mut worst, mut ticks, mut pulling) = (f64::NEG_INFINITY, 0, 0);
+    for line in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        let number = |k: usize| fields[k].parse::<f64>().expect("a number");
+        for (contact, x, y) in legs {
+            if fields[contact] == "1" {
+                let (fx, fy) = (number(x), number(y));
+                ticks += 1;
+                pulling += usize::from(fy < 0.0);
+                worst = worst.max(fx.abs() - mu * fy);
+            }
+        }
+    }
+    assert_eq!(
+        ticks,
+        log.iter().flat_map(|s| s.contact).filter(|c| *c).count()
+    );
+    (worst, ticks, pulling)
+}
+
+#[test]
+fn friction_limits_the_ground_force_and_keeps_the_contact_invariants() {
+    // u1 for 50 steps on floors of mu = 1.0, 0.6 and 0.5, and random
+    // maneuver sequences at 0.6: at every contact tick the reported ground
+    // force is within the friction cone, out of contact no toe is below the
+    // surface, no transition moves the energy balance, and no run ends in
+    // an event storm. Whether the robot keeps bounding is the firmware's
+    // matter, and reported, not asserted.
+    let start = canid_host_sim::cycles::committed_u1().expect("committed limit cycle");
+    let model = Model::new(ModelParams::CANID);
+    let mut cases = Cases(0xF41C_7103);
+    let mut runs: Vec<(f64, Vec<ControllerId>, usize)> = [1.0, 0.6, 0.5]
+        .iter()
+        .map(|&mu| (mu, vec![ControllerId::PRIMARY], 50))
+        .collect();
+    for _ in 0..30 {
+        let sequence = cases.sequence();
+        let steps = sequence.len() + 12;
+        runs.push((0.6, sequence, steps));
+    }
+    let (mut largest_jump, mut largest_burst, mut total_steps) = (0.0f64, 0u32, 0usize);
+    for (case, (mu, sequence, steps)) in runs.iter().enumerate() {
+        let config = SimConfig {
+            friction_mu: Some(*mu),
+            ..SimConfig::default()
+        };
+        let mut cl = ClosedLoop::new(
+            model.clone(),
+            Terrain::flat(),
+            config,
+            &FirmwareConfig::default(),
+            &start,
+            sequence[0],
+        )
+        .with_trajectory();
+        if let Some(fw) = cl.firmware() {
+            for c in &sequence[1..] {
+                fw.schedule_mut().push(*c).expect("short schedule");
+            }
+        }
+        let (mut bounded, mut fell, mut peak) = (0, None, 0.0f64);
+        for _ in 0..*steps {
+            match cl.run_step() {
+                Ok(step) => {
+                    bounded += 1;
+                    peak = peak.max(step.max_friction_ratio);
+                }
+                Err(e) => {
+                    assert_ne!(e.code(), "event_storm", "case {case} {sequence:?}: {e}");
+                    fell = Some(e);
+                    break;
+                }
+            }
+        }
+        total_steps += bounded;
+        let log = cl.trajectory.take().expect("logged");
+        let (excess, ticks, pulling) = friction_excess(&log, *mu);
+        assert!(
+            excess <= 1e-9,
+            "case {case} mu {mu}: |fx| beyond mu fy by {excess:e} N ({pulling} ticks pulling)"
+        );
+        let (violations, lowest) = toe_violations(&model, &log);
+        assert!(
+            violations.is_empty(),
+            "case {case} mu {mu}: {} ticks with a toe below the surface out of contact",
+            violations.len()
+        );
+        largest_jump = largest_jump.max(cl.sim.state.largest_transition_energy_jump);
+        largest_burst = largest_burst.max(cl.sim.state.largest_event_burst);
+        if case < 3 {
+            eprintln!(
+                "u1 at mu {mu}: {bounded} of {steps} steps{}; {} slips over {:.3} m, peak |fx/fy| {peak:.3}, {ticks} contact ticks ({pulling} pulling), worst |fx| - mu fy {excess:.1e} N, lowest toe out of contact {lowest:.5} m",
+                fell.map(|e| format!(" (fell: {e})")).unwrap_or_default(),
+                cl.sim.state.slip_count,
+                cl.sim.state.slip_distance,
+            );
+        }
+    }
+    eprintln!(
+        "{} runs, {total_steps} steps with friction: largest event burst {largest_burst}, largest energy change at a transition {largest_jump:.2e} J",
+        runs.len()
+    );
+    assert!(total_steps > 400, "only {total_steps} steps");
+    // Measured 1.1e-13 J: a toe that sticks again is anchored at the
+    // surface's rest point, the toe less the shear, which rounds at the
+    // toe's world x (some metres here) to about 1e-15 m.
+    assert!(
+        largest_jump < 1e-12,
+        "a transition changed the energy balance by {largest_jump:e} J"
+    );
 }
