@@ -180,8 +180,9 @@ fn bad_arguments_are_refused_with_a_clear_message() {
             vec!["bound", "--plant-set", "motor.knee.torque_limit=1"],
             "knee",
         ),
+        (vec!["bound", "--plant-set", "friction_mu=0"], "friction_mu"),
         (
-            vec!["bound", "--plant-set", "friction_mu=0.6"],
+            vec!["bound", "--plant-set", "friction_mu=-0.5"],
             "friction_mu",
         ),
         (
@@ -917,7 +918,8 @@ fn a_plant_file_and_settings_over_it_run_and_are_named() {
     let out = bin()
         .args(["bound", "--steps", "2", "--no-animation", "--plant"])
         .arg(&file)
-        .args(["--plant-set", "command_latency_ms=0.5", "--out"])
+        .args(["--plant-set", "command_latency_ms=0.5"])
+        .args(["--plant-set", "friction_mu=0.8", "--out"])
         .arg(dir.join("run"))
         .output()
         .expect("runs");
@@ -936,10 +938,18 @@ fn a_plant_file_and_settings_over_it_run_and_are_named() {
         "(x1.050)",
         "latency 1 ms",
         "0.5 ms",
+        "friction mu 0.8",
         "sensor noise (seed 3)",
     ] {
         assert!(line.contains(part), "{part:?} not in {line}");
     }
+    // The floor has the friction limit: the run says how the toes slid.
+    assert!(
+        stdout
+            .lines()
+            .any(|l| l.starts_with("friction: mu = 0.8: ")),
+        "{stdout}"
+    );
     // The nominal plant says nothing of one.
     let nominal = bin()
         .args(["bound", "--steps", "1", "--no-animation", "--out"])

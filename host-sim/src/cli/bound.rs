@@ -202,17 +202,21 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
     // The planner's mode is named only where this process plans.
     let plans_here = a.can.is_none() && a.plan.is_empty();
     let title = run_title(&a.gap, a.open_loop, plans_here);
-    let mut cl = ClosedLoop::with_link(
-        model.clone(),
-        terrain.clone(),
-        SimConfig::default(),
-        &start,
-        link,
-    )
-    .with_effects(plant.effects.clone())
-    .with_trajectory()
-    .with_bus_log()
-    .with_ledger();
+    // The plant's floor: the paper's (no friction limit) unless the plant
+    // gives a Coulomb coefficient (plant_spec keeps it within [0.01, 10]).
+    let config = match plant.friction_mu {
+        Some(mu) => SimConfig::default()
+            .with_friction_mu(mu)
+            .unwrap_or_else(|| {
+                usage_error(format!("plant: friction_mu: {mu} is not a coefficient"))
+            }),
+        None => SimConfig::default(),
+    };
+    let mut cl = ClosedLoop::with_link(model.clone(), terrain.clone(), config, &start, link)
+        .with_effects(plant.effects.clone())
+        .with_trajectory()
+        .with_bus_log()
+        .with_ledger();
     if plant != PlantSpec::default() {
         canid_host_sim::say!("{}", describe_plant(&plant));
     }
@@ -295,11 +299,6 @@ fn plant_of(a: &BoundArgs) -> Result<PlantSpec, SimError> {
             .unwrap_or_else(|e| usage_error(format!("--plant-scale {e}")));
     }
     let plant = plant_spec::interpret(&doc).unwrap_or_else(|e| usage_error(format!("plant: {e}")));
-    if plant.friction_mu.is_some() {
-        // Refused rather than ignored: a run that looked like it had a
-        // friction limit and did not would be a silent lie.
-        usage_error("plant: friction_mu: Coulomb friction is not in the simulator yet (issue 32)");
-    }
     Ok(plant)
 }
 
