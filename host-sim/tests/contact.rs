@@ -394,7 +394,7 @@ fn no_liftoff_is_undone_by_rounding() {
 /// N, read from the trajectory.csv the run writes (its text, parsed back),
 /// and how many contact ticks there were and how many of them had the
 /// ground pulling (`fy < 0`: a toe about to lift off, within `LIFTOFF_PULL`;
-/// friction carries nothing there, and `|fx| <= mu fy` could not hold).
+/// friction carries nothing there, so those ticks count `|fx|` itself).
 #[allow(clippy::expect_used)]
 fn friction_excess(log: &[TickSample], mu: f64) -> (f64, usize, usize) {
     let csv = trajectory_csv(log);
@@ -426,8 +426,20 @@ fn friction_excess(log: &[TickSample], mu: f64) -> (f64, usize, usize) {
             if fields[contact] == "1" {
                 let (fx, fy) = (number(x), number(y));
                 ticks += 1;
-                pulling += usize::from(fy < 0.0);
-                worst = worst.max(fx.abs() - mu * fy);
+                if fy < 0.0 {
+                    // The ground pulls, within LIFTOFF_PULL: Coulomb
+                    // friction carries no horizontal force in tension, so
+                    // the cone is `|fx| <= mu max(fy, 0)` there (the
+                    // issue's `mu fy` would ask |fx| < 0).
+                    pulling += 1;
+                    assert!(
+                        fy >= -canid_plant::simulation::LIFTOFF_PULL,
+                        "the ground pulled {fy} N, beyond LIFTOFF_PULL"
+                    );
+                    worst = worst.max(fx.abs());
+                } else {
+                    worst = worst.max(fx.abs() - mu * fy);
+                }
             }
         }
     }
