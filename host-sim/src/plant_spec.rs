@@ -142,6 +142,23 @@ pub fn apply_scale(doc: &mut Table, setting: &str) -> Result<(), PlantSpecError>
     Ok(())
 }
 
+/// The factors a plant's parameter may be off the model's by, [params]
+/// values and [scale] factors alike: a robot a hundred times heavier than
+/// its model is a typing error, not a plant.
+pub const FACTOR_RANGE: core::ops::RangeInclusive<f64> = 0.01..=100.0;
+
+/// The model's value of a `ModelParams` field.
+fn nominal_param(field: &str) -> Option<f64> {
+    Table::try_from(ModelParams::CANID)
+        .ok()?
+        .get(field)
+        .and_then(|v| match v {
+            Value::Float(f) => Some(*f),
+            Value::Integer(i) => Some(*i as f64),
+            _ => None,
+        })
+}
+
 /// The top-level keys.
 const TOP_LEVEL: [&str; 4] = ["latency_ms", "command_latency_ms", "friction_mu", "seed"];
 
@@ -202,8 +219,22 @@ pub fn interpret(doc: &Table) -> Result<PlantSpec, PlantSpecError> {
                         .get(field)
                         .ok_or_else(|| refuse(&name, "not a ModelParams field"))?;
                     let current = number(current, &name)?;
-                    let v = number(v, &name)?;
-                    let new = if key == "params" { v } else { current * v };
+                    let new = if key == "params" {
+                        let v = number(v, &name)?;
+                        let nominal = nominal_param(field).unwrap_or(current);
+                        if nominal != 0.0 && !(FACTOR_RANGE.contains(&(v / nominal))) {
+                            return Err(refuse(
+                                &name,
+                                format!(
+                                    "{v} is more than {}x from the model's {nominal}",
+                                    FACTOR_RANGE.end()
+                                ),
+                            ));
+                        }
+                        v
+                    } else {
+                        current * ranged(v, &name, *FACTOR_RANGE.start(), *FACTOR_RANGE.end())?
+                    };
                     params.insert(field.clone(), Value::Float(new));
                 }
             }
@@ -402,14 +433,16 @@ mod tests {
 
     #[test]
     fn bad_keys_and_values_are_refused_naming_the_key() {
-        let cases: [(&str, &[&str], &[&str], &str); 10] = [
+        let cases: [(&str, &[&str], &[&str], &str); 12] = [
             ("laterncy_ms = 1", &[], &[], "laterncy_ms"),
             ("", &["k9=1"], &[], "params.k9"),
             ("", &[], &["nope=2"], "scale.nope"),
             ("", &["latency_ms=-1"], &[], "latency_ms"),
             ("", &["latency_ms=nan"], &[], "latency_ms"),
             ("", &["m2=-4"], &[], "params.m2"),
-            ("", &[], &["c1=-1"], "params.c1"),
+            ("", &[], &["c1=-1"], "scale.c1"),
+            ("", &[], &["m1=1000"], "scale.m1"),
+            ("", &["m1=1e-9"], &[], "params.m1"),
             ("", &["noise.tail.std=1"], &[], "noise.tail"),
             ("", &["motor.knee.torque_limit=1"], &[], "motor.knee"),
             ("latency_ms = 'two'", &[], &[], "latency_ms"),

@@ -168,6 +168,8 @@ fn bad_arguments_are_refused_with_a_clear_message() {
         (vec!["bound", "--plant-set", "k1=stiff"], "k1"),
         (vec!["bound", "--plant-scale", "m9=1.1"], "m9"),
         (vec!["bound", "--plant-scale", "k1=0"], "k1"),
+        (vec!["bound", "--plant-scale", "m1=1e308"], "m1"),
+        (vec!["bound", "--plant-set", "m1=1e-9"], "m1"),
         (
             vec!["bound", "--plant-set", "noise.hip_height.std=-1"],
             "hip_height",
