@@ -7,6 +7,7 @@ use canid_firmware::capacity::PlannerCapacity;
 use canid_firmware::PlanMode;
 use canid_host_sim::{cycles, files::load_table};
 use canid_mesh_tables::sweep::{case_ground, verify_logged, Recovery, SweepPlanner, Verification};
+use canid_plant::ApexState;
 
 fn verify(mode: PlanMode, x_near: f64, width: f64) -> Verification {
     verify_with(Recovery::Policy, mode, x_near, width)
@@ -14,35 +15,61 @@ fn verify(mode: PlanMode, x_near: f64, width: f64) -> Verification {
 
 /// The same, steering back after the gap as `recovery` says.
 fn verify_with(recovery: Recovery, mode: PlanMode, x_near: f64, width: f64) -> Verification {
+    let start = cycles::committed_u1().expect("committed limit cycle");
+    verify_from(&start, recovery, mode, x_near, width)
+}
+
+/// The same, from the apex `start` instead of u1's fixed point.
+fn verify_from(
+    start: &ApexState,
+    recovery: Recovery,
+    mode: PlanMode,
+    x_near: f64,
+    width: f64,
+) -> Verification {
     let table = load_table(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/canid8.mesh").as_ref())
         .expect("committed table");
-    let start = cycles::committed_u1().expect("committed limit cycle");
-    let (_, _, far, terrain) = case_ground(&start, &[(x_near, width)]);
+    let (_, _, far, terrain) = case_ground(start, &[(x_near, width)]);
     let planner = SweepPlanner::new(false, recovery, PlannerCapacity::N16384);
-    verify_logged(table, &start, &terrain, far, mode, &planner, false).0
+    verify_logged(table, start, &terrain, far, mode, &planner, false).0
 }
 
 #[test]
 fn a_fall_past_the_far_edge_counts_as_after_the_gap_and_one_short_of_it_does_not() {
-    // Replanning that runs u1 once its plan has run out (`--recovery
-    // open-loop`, the default's rule before it steered back in both modes)
-    // crosses 1.1 m / 0.45 m and falls eleven steps later; open loop's
-    // 0.65 m / 0.50 m puts the front toe in the gap, the hip short of the
-    // far edge; 1.2 m / 0.4 m crosses.
-    let after = verify_with(Recovery::OpenLoop, PlanMode::Replan, 1.1, 0.45);
+    // From u1's fixed point no run falls after the gap on the committed
+    // tables: the committed sweeps count none, and neither did the grid
+    // and off-grid cases with the other recoveries and the paper's
+    // planner when the tables were regenerated for the linkage ramps (the
+    // fall this test used, replanning with u1 once its plan has run out
+    // at 1.1 m / 0.45 m, went with them). So the fall after the gap
+    // starts slow: u1's fixed point with the hip 1.6 m/s slower
+    // (0.52 m/s), a 0.05 m gap 0.3 m ahead. Replanning that runs
+    // u1 once its plan has run out (`--recovery open-loop`) runs rl-5,
+    // fl-5, f-2, rl+5, f-2*2, u1*15, the rear hip past the far edge, and
+    // the rear body reaches the ground; steering back (the default)
+    // crosses. Open loop's 1.6 m / 0.50 m puts the front toe in the gap
+    // in its third step, the hip short of the far edge; 1.15 m / 0.4 m
+    // crosses.
+    let mut slow = cycles::committed_u1().expect("committed limit cycle");
+    slow.x1_dot -= 1.6;
+    let after = verify_from(&slow, Recovery::OpenLoop, PlanMode::Replan, 0.3, 0.05);
     assert_eq!(after.fell_after_gap, Some(true), "{after:?}");
-    let at = verify(PlanMode::OpenLoop, 0.65, 0.5);
+    assert!(after.steps >= 20, "{after:?}");
+    let steered = verify_from(&slow, Recovery::Policy, PlanMode::Replan, 0.3, 0.05);
+    assert!(steered.success, "{steered:?}");
+    let at = verify(PlanMode::OpenLoop, 1.6, 0.5);
     assert_eq!(at.fell_after_gap, Some(false), "{at:?}");
-    let crossed = verify(PlanMode::Replan, 1.2, 0.4);
+    let in_gap = at.failure.as_deref().expect("a failure");
+    assert!(in_gap.contains("front toe touched down in a gap"), "{at:?}");
+    let crossed = verify(PlanMode::Replan, 1.15, 0.4);
     assert!(crossed.success, "{crossed:?}");
     assert_eq!(crossed.fell_after_gap, None);
 }
 
 #[test]
 fn a_verification_lists_its_steps_controllers_with_the_failing_one_last() {
-    // 1.1 m / 0.45 m replanning, u1 once the plan has run out: rl+5,
-    // fl+5, fl+10, fl+10, rl-5, then u1 until the rear body pitches past
-    // 60 deg.
+    // Open loop at 1.1 m / 0.45 m: rl-5, rl-5, fl+10, fl+10, rl+5, then
+    // the front body reaches the ground in f+2's step.
     let count = |listed: &str| -> usize {
         listed
             .split(' ')
@@ -52,13 +79,15 @@ fn a_verification_lists_its_steps_controllers_with_the_failing_one_last() {
             })
             .sum()
     };
-    let fell = verify_with(Recovery::OpenLoop, PlanMode::Replan, 1.1, 0.45);
+    let fell = verify(PlanMode::OpenLoop, 1.1, 0.45);
+    assert!(!fell.success, "{fell:?}");
     let listed = fell.controllers.as_deref().expect("8-DOF runs list them");
     // One entry per completed step and one for the step that fell.
     assert_eq!(count(listed), fell.steps + 1, "{listed}");
-    assert!(listed.starts_with("rl+5 fl+5 fl+10*2 rl-5 u1*"), "{listed}");
-    // A crossing: its plan, then u1 for the 20 steps past the far edge.
-    let crossed = verify(PlanMode::Replan, 1.2, 0.4);
+    assert_eq!(listed, "rl-5*2 fl+10*2 rl+5 f+2");
+    // A crossing: its plan, then u1 for the 20 steps past the far edge
+    // (1.15 m / 0.4 m: rl+5, fl+10, fl+5, u1*20).
+    let crossed = verify(PlanMode::Replan, 1.15, 0.4);
     let listed = crossed.controllers.as_deref().expect("listed");
     assert_eq!(count(listed), crossed.steps, "{listed}");
     let (plan, tail) = listed.rsplit_once(' ').expect("more than one entry");

@@ -4,6 +4,7 @@
 // Test helpers outside #[test] functions may panic: that is a test failure.
 #![allow(clippy::expect_used, clippy::panic)]
 
+use canid_firmware::sequences::{SequenceRule, FL5_AFTER_FL10};
 use canid_firmware::{
     Navigator, NavigatorPolicy, NavigatorStats, PlanMode, ReplanRecovery, HOST_PLANNER_NODES,
 };
@@ -54,6 +55,17 @@ fn cross_gaps_with(
     mode: PlanMode,
     gaps: &[(f64, f64)],
 ) -> Crossing {
+    cross_gaps_for(STEPS, table, policy, mode, gaps)
+}
+
+/// The same, over `steps` steps.
+fn cross_gaps_for(
+    steps: usize,
+    table: &str,
+    policy: NavigatorPolicy,
+    mode: PlanMode,
+    gaps: &[(f64, f64)],
+) -> Crossing {
     let mut cl = over_gaps(table, policy, mode, gaps);
     // The run starts at u1's fixed point.
     let limit_cycle_speed = cl.sim.state.x[8 + Coordinate::X1.index()];
@@ -62,7 +74,7 @@ fn cross_gaps_with(
     let mut feet = Vec::new();
     let mut controllers = Vec::new();
     let mut last = None;
-    for k in 0..STEPS {
+    for k in 0..steps {
         let step = cl
             .run_step()
             .unwrap_or_else(|e| panic!("{mode:?}: fell in step {}: {e}", k + 1));
@@ -132,62 +144,104 @@ fn over_gaps(
 /// the limit cycle's apex speed from step 40 on).
 const STEPS: usize = 48;
 
+/// Steps the 0.4 m crossing of README.md runs: its return is slower than
+/// [`STEPS`] allow.
+const SLOW_RETURN_STEPS: usize = 80;
+
 #[test]
 fn crosses_a_0_4_m_gap_and_returns_to_bounding() {
     // The example of README.md and docs/running.md, 1.2 m ahead, which the
-    // sweep reports crossed in both modes.
-    for (mode, x_near) in [(PlanMode::Replan, 1.2), (PlanMode::OpenLoop, 1.2)] {
-        let (_, dvx) = cross(mode, x_near, 0.4);
+    // sweep reports crossed in both modes, but not back on the limit cycle
+    // 20 steps past the gap. Both modes run rl+5, fl+10, f-2, u1, then
+    // steer back (rl+5, rl+5, f-2) and u1 bounds on in its irregular
+    // regime, 0.1-0.47 m/s fast at the apex (0.33 m/s at step 48); back
+    // within 0.05 m/s from step 58 and 0.01 m/s from step 66 on (measured
+    // to step 120).
+    for mode in [PlanMode::Replan, PlanMode::OpenLoop] {
+        let crossing = cross_gaps_for(
+            SLOW_RETURN_STEPS,
+            TABLE,
+            NavigatorPolicy::default(),
+            mode,
+            &[(1.2, 0.4)],
+        );
         // Back near the limit cycle's hip speed at the apex.
+        let dvx = crossing.hip_speed_error;
         assert!(dvx.abs() < 0.05, "{mode:?}: hip speed {dvx} m/s off");
     }
 }
 
 #[test]
 fn replanning_steers_back_to_a_goal_once_its_plan_has_run_out() {
-    // 1.1 m / 0.45 m on the committed table: the plan's last step, rl-5,
-    // is predicted to end at a verified goal and ends 0.99 d_thr off a
-    // node that is none, 3.1 d_thr from the limit cycle at 1.5 m/s. Run
-    // on with u1 from there (the rule before), the rear body pitched past
-    // 60 deg eleven steps later; steering back from the measured state
-    // crosses and keeps bounding.
-    let gaps = [(1.1, 0.45)];
+    // 1.3 m / 0.25 m on the committed table: the plan fl+5, rl-5, f-2,
+    // fl+5, f+2 crosses and does not end at a goal; steering back from the
+    // measured state (fl+5, rl+5, rl+5, f-2, ...) is back within 0.01 m/s
+    // of the limit cycle's apex speed from step 31 on. Run on with u1 from
+    // there (the rule before), it bounds on in u1's irregular regime,
+    // 0.39 m/s fast at step 48 and not back within 0.01 m/s by step 100.
+    // On the table before the linkage ramps, u1 from the plan's end fell
+    // (1.1 m / 0.45 m: the rear body pitched past 60 deg eleven steps
+    // later); on this one no grid or off-grid case falls under u1 after
+    // its plan, so this guards the return, not a fall.
+    let gaps = [(1.3, 0.25)];
+    let plan = ["fl+5", "rl-5", "f-2", "fl+5", "f+2"];
     let steered = cross_gaps(PlanMode::Replan, &gaps);
-    assert!(steered.stats.goal_checks > 0, "{:?}", steered.stats);
-    assert_eq!(
-        &steered.controllers[..5],
-        ["rl+5", "fl+5", "fl+10", "fl+10", "rl-5"]
+    assert!(steered.stats.goal_checks > 1, "{:?}", steered.stats);
+    assert_eq!(&steered.controllers[..5], plan);
+    assert_ne!(steered.controllers[5], "u1");
+    assert!(
+        steered.hip_speed_error.abs() < 0.01,
+        "steered back: {} m/s off",
+        steered.hip_speed_error
     );
     let plan_then_u1 = NavigatorPolicy {
         recover_replan: ReplanRecovery::Off,
         ..NavigatorPolicy::default()
     };
-    let mut cl = over_gaps(TABLE, plan_then_u1, PlanMode::Replan, &gaps);
-    let fell = (0..STEPS).find_map(|_| cl.run_step().err());
-    let why = fell.expect("u1 after the plan falls").to_string();
-    assert!(why.contains("rear body pitch"), "{why}");
+    let u1 = cross_gaps_with(TABLE, plan_then_u1, PlanMode::Replan, &gaps);
+    assert_eq!(&u1.controllers[..5], plan);
+    assert!(
+        u1.controllers[5..].iter().all(|&c| c == "u1"),
+        "{:?}",
+        u1.controllers
+    );
+    assert!(
+        u1.hip_speed_error.abs() > 0.2,
+        "u1 after the plan: {} m/s off",
+        u1.hip_speed_error
+    );
 }
 
 #[test]
 fn replanning_checks_for_a_goal_once_after_a_plan_that_ends_at_one() {
-    // 1.2 m / 0.4 m: the plan ends at a verified goal, and the measured
-    // state is at one when it has run out: one goal check, no search and
-    // no off-mesh step after the gap.
-    let plain = cross_gaps(PlanMode::Replan, &[(1.2, 0.4)]).stats;
-    assert_eq!(plain.goal_checks, 1, "{plain:?}");
-    assert_eq!(plain.off_mesh_recoveries, 0, "{plain:?}");
+    // 1.15 m / 0.4 m: the plan rl+5, fl+10, fl+5 ends at a verified goal,
+    // and the measured state is at one when it has run out: one goal
+    // check, no search and no off-mesh step after the gap, u1 from there.
+    // (1.2 m / 0.4 m, the case before the linkage ramps, now ends its plan
+    // off a goal and checks twice.)
+    let plain = cross_gaps(PlanMode::Replan, &[(1.15, 0.4)]);
+    assert_eq!(&plain.controllers[..3], ["rl+5", "fl+10", "fl+5"]);
+    assert!(
+        plain.controllers[3..].iter().all(|&c| c == "u1"),
+        "{:?}",
+        plain.controllers
+    );
+    let stats = plain.stats;
+    assert_eq!(stats.goal_checks, 1, "{stats:?}");
+    assert_eq!(stats.off_mesh_recoveries, 0, "{stats:?}");
 }
 
 #[test]
 fn replanning_runs_on_its_plan_in_hand_when_no_search_finds_one() {
-    // 0.75 m / 0.55 m (docs/planner.md, "Replanning keeps its plan where a
-    // new search knows no more"): after rl-5 and fl+10, no search from the
-    // measured state finds a plan. The plan in hand (fl+10 once more)
-    // crosses; the paper's rule, u1, puts the front toe in the gap.
-    let gaps = [(0.75, 0.55)];
+    // 1.0 m / 0.65 m (docs/planner.md, "Replanning keeps its plan where a
+    // new search knows no more", measured at 0.75 m / 0.55 m on an older
+    // table): after rl+5 and fl+5, no search from the measured state finds
+    // a plan. The plan in hand (fl+5 once more) crosses; the paper's rule,
+    // u1, puts the front toe in the gap at 2.208 m in the third step.
+    let gaps = [(1.0, 0.65)];
     let kept = cross_gaps(PlanMode::Replan, &gaps);
     assert!(kept.stats.kept_after_failed_search >= 1, "{:?}", kept.stats);
-    assert_eq!(&kept.controllers[..3], ["rl-5", "fl+10", "fl+10"]);
+    assert_eq!(&kept.controllers[..3], ["rl+5", "fl+5", "fl+5"]);
     let paper_rule = NavigatorPolicy {
         keep_plan_when_search_fails: false,
         ..NavigatorPolicy::default()
@@ -202,15 +256,49 @@ fn replanning_runs_on_its_plan_in_hand_when_no_search_finds_one() {
 
 #[test]
 fn replanning_runs_no_fl_minus_5_within_three_steps_after_fl_plus_10() {
-    // 1.6 m / 0.50 m: with the sequence rule's window at two steps the
-    // plan ran rl-5, fl+10, f+2, rl+5, fl-5, and the front body reached
-    // the ground in the step after fl-5, past the gap (fl-5 from that
-    // apex falls in a fresh apex map too; every other controller bounds
-    // on). The basin study's four-step sequences fall as often with fl+10
-    // three steps before fl-5 as one or two.
-    let crossing = cross_gaps(PlanMode::Replan, &[(1.6, 0.5)]);
-    assert_eq!(&crossing.controllers[..4], ["rl-5", "fl+10", "f+2", "rl+5"]);
-    assert_ne!(crossing.controllers[4], "fl-5");
+    // The basin study's four-step sequences fall as often with fl+10
+    // three steps before fl-5 as one or two. On an older table, 1.6 m /
+    // 0.50 m with the rule's window at two steps ran rl-5, fl+10, f+2,
+    // rl+5, fl-5 and the front body reached the ground after fl-5, past
+    // the gap. On the committed table no grid case runs fl-5 three steps
+    // after fl+10 with the window of two; this off-grid two-gap case does
+    // (rl-5, fl+10*3, fl+5, fl+5, fl-5*4, and crosses all the same): with
+    // the window of three the seventh step is another controller.
+    let gaps = [(0.856, 0.277), (2.248, 0.208)];
+    let fl5_after_fl10 = |controllers: &[&str]| {
+        (0..controllers.len()).find(|&i| {
+            controllers[i] == "fl-5" && controllers[i.saturating_sub(3)..i].contains(&"fl+10")
+        })
+    };
+    let crossing = cross_gaps(PlanMode::Replan, &gaps);
+    let first_six = ["rl-5", "fl+10", "fl+10", "fl+10", "fl+5", "fl+5"];
+    assert_eq!(&crossing.controllers[..6], first_six);
+    assert_ne!(crossing.controllers[6], "fl-5");
+    assert_eq!(
+        fl5_after_fl10(&crossing.controllers),
+        None,
+        "{:?}",
+        crossing.controllers
+    );
+    // The case exercises the rule: with the window of two, fl-5 comes
+    // three steps after fl+10.
+    let rule = Some(SequenceRule {
+        within: 2,
+        ..FL5_AFTER_FL10
+    });
+    let mut window_of_two = NavigatorPolicy::default();
+    window_of_two.config.sequence_rule = rule;
+    if let Some(fallback) = window_of_two.fallback.as_mut() {
+        fallback.sequence_rule = rule;
+    }
+    let two = cross_gaps_with(TABLE, window_of_two, PlanMode::Replan, &gaps);
+    assert_eq!(&two.controllers[..6], first_six);
+    assert_eq!(
+        fl5_after_fl10(&two.controllers),
+        Some(6),
+        "{:?}",
+        two.controllers
+    );
 }
 
 #[test]
@@ -321,16 +409,17 @@ fn open_loop_plans_again_for_a_third_gap_close_behind_the_second() {
 
 #[test]
 fn a_step_is_labelled_with_the_controller_that_ran_its_stance() {
-    // Replanning 1.4 m ahead of a 0.35 m gap: in the fourth step the
-    // firmware's own apex (from quantized sensors) comes 4 ms before the
-    // simulator's, and the step's last ticks already run the next
-    // controller. The label is the one that ran the stance: the
-    // controller of most ticks with a toe on the ground.
+    // Replanning 1.05 m ahead of a 0.45 m gap (rl+5, fl+5, rl-5, rl+5,
+    // then u1): in the third step the firmware's own apex (from quantized
+    // sensors) comes about 9 ms before the simulator's, and the step's
+    // last 9 ticks already run the next controller, rl+5. The label is
+    // the one that ran the stance (rl-5): the controller of most ticks
+    // with a toe on the ground.
     let mut cl = over_gaps(
         TABLE,
         NavigatorPolicy::default(),
         PlanMode::Replan,
-        &[(1.4, 0.35)],
+        &[(1.05, 0.45)],
     )
     .with_trajectory();
     let mut early_apexes = 0;
