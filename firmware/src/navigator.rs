@@ -336,9 +336,11 @@ impl Default for NavigatorPolicy {
     ///
     /// Why replanning steers back once its plan has run out, like open
     /// loop: the plan's last step is predicted to end at a verified goal,
-    /// and need not (at 1.1 m / 0.45 m it ended off the mesh, far from the
-    /// limit cycle, at a node that is no goal, and u1 from there pitched
-    /// the rear body past 60 deg eleven steps later: tests/tests/gap.rs).
+    /// and need not (on the earlier model's table, at 1.1 m / 0.45 m it
+    /// ended off the mesh, far from the limit cycle, at a node that is no
+    /// goal, and u1 from there pitched the rear body past 60 deg eleven
+    /// steps later; on the committed table u1 after a plan stays in its
+    /// fast irregular bound instead: tests/tests/gap.rs).
     /// With the sequence rule's window of three steps, that rule took
     /// replanning's falls after the gap to none on the window study's five
     /// tables; with the window of two it chose fl-5 three steps after
