@@ -142,8 +142,8 @@ pub fn apply_scale(doc: &mut Table, setting: &str) -> Result<(), PlantSpecError>
     Ok(())
 }
 
-/// The factors a plant's parameter may be off the model's by, [params]
-/// values and [scale] factors alike: a robot a hundred times heavier than
+/// The factors a plant's parameter may be off the model's by, `[params]`
+/// values and `[scale]` factors alike: a robot a hundred times heavier than
 /// its model is a typing error, not a plant.
 pub const FACTOR_RANGE: core::ops::RangeInclusive<f64> = 0.01..=100.0;
 
