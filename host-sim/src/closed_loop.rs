@@ -299,12 +299,20 @@ impl ClosedLoop {
     }
 
     /// One control tick at the current time; `periodic` ticks advance the grid.
+    /// On a loop [`ClosedLoop::with_effects`] the sample (with its noise)
+    /// goes out `sensor_latency_us` later and the firmware's answer is put
+    /// in flight to the drivers; otherwise the drivers get it at once.
     fn tick(&mut self, periodic: bool) -> Result<(), Failure> {
-        if self.effects.is_some() {
-            return self.tick_with_effects(periodic);
+        let mut sample = sense(&self.sim);
+        let mut sensor_latency_us = 0;
+        if let Some(fx) = self.effects.as_mut() {
+            if fx.spec.noise.is_active() {
+                add_noise(&fx.spec.noise, &mut fx.draws, &mut sample);
+            }
+            sensor_latency_us = fx.spec.sensor_latency_us;
         }
-        let sample = sense(&self.sim);
         let now_us = whole_microseconds(self.sim.state.time);
+        let sent_us = now_us + sensor_latency_us;
         self.frames.clear();
         let kind = if periodic {
             self.nodes
@@ -320,85 +328,11 @@ impl ClosedLoop {
             }
             TickKind::ContactEvent
         };
-        if self.codec == Codec::Bypassed {
+        // A loop with effects always crosses the codec: its latency is the
+        // bus's.
+        if self.codec == Codec::Bypassed && self.effects.is_none() {
             return self.tick_without_codec(&sample, periodic);
         }
-        self.answer.clear();
-        if let Err(e) = self
-            .link
-            .exchange(&self.frames, kind, now_us, &mut self.answer)
-        {
-            self.link_error = Some(e);
-            return Err(Failure::LinkLost);
-        }
-        for frame in &self.answer {
-            self.drivers.receive(frame, now_us);
-        }
-        if let Some(log) = self.bus_log.as_mut() {
-            for frame in self.frames.iter().chain(&self.answer) {
-                log.push(LoggedFrame {
-                    time_us: now_us,
-                    frame: *frame,
-                });
-            }
-        }
-        let applied = self.drivers.applied(now_us);
-        self.held = applied.actuation;
-        self.applied = Some(applied);
-        if periodic && self.next_tick == 0 {
-            // The start apex's linkages are at rest where the first
-            // command's touchdown targets put them.
-            self.sim.settle_linkages(&self.held);
-        }
-        if let Some(log) = self.trajectory.as_mut() {
-            let planner = self
-                .link
-                .local_firmware()
-                .map(|node| PlannerSnapshot::of(&mut node.firmware));
-            log.push(TickSample {
-                time: self.sim.state.time,
-                x: self.sim.state.x,
-                command: applied.command,
-                contact: self.sim.state.legs.map(|m| m.in_contact()),
-                ground_forces: self.sim.ground_forces(),
-                controller: applied.controller,
-                phase: applied.phase,
-                planner,
-            });
-        }
-        if periodic {
-            self.next_tick += 1;
-        }
-        Ok(())
-    }
-
-    /// A tick of a loop [`ClosedLoop::with_effects`]: the sample (with its
-    /// noise) goes out `sensor_latency_us` later, the firmware's answer is
-    /// put in flight to the drivers; the drivers apply what has arrived.
-    fn tick_with_effects(&mut self, periodic: bool) -> Result<(), Failure> {
-        let Some(fx) = self.effects.as_mut() else {
-            return Ok(());
-        };
-        let mut sample = sense(&self.sim);
-        if fx.spec.noise.is_active() {
-            add_noise(&fx.spec.noise, &mut fx.draws, &mut sample);
-        }
-        let now_us = whole_microseconds(self.sim.state.time);
-        let sent_us = now_us + fx.spec.sensor_latency_us;
-        self.frames.clear();
-        let kind = if periodic {
-            self.nodes
-                .cycle_frames(&sample, self.next_tick, &mut self.frames);
-            TickKind::Cycle
-        } else {
-            if !self
-                .nodes
-                .contact_event(&sample, self.next_tick, &mut self.frames)
-            {
-                return Ok(());
-            }
-            TickKind::ContactEvent
-        };
         self.answer.clear();
         if let Err(e) = self
             .link
@@ -418,13 +352,25 @@ impl ClosedLoop {
         if let Some(fx) = self.effects.as_mut() {
             let arrives = sent_us + fx.spec.command_latency_us;
             fx.in_flight.push_back((arrives, self.answer.clone()));
+            self.deliver(now_us);
+        } else {
+            for frame in &self.answer {
+                self.drivers.receive(frame, now_us);
+            }
+            self.apply_drivers(now_us);
+            if periodic && self.next_tick == 0 {
+                // The start apex's linkages are at rest where the first
+                // command's touchdown targets put them.
+                self.sim.settle_linkages(&self.held);
+            }
         }
-        self.deliver(now_us);
         if let Some(log) = self.trajectory.as_mut() {
             let planner = self
                 .link
                 .local_firmware()
                 .map(|node| PlannerSnapshot::of(&mut node.firmware));
+            // Before a delayed first command arrives, the drivers have
+            // applied nothing: zero torque, the safe state's phase.
             let applied = self.applied.unwrap_or(Applied {
                 actuation: Actuation::default(),
                 command: CommandFrame::default(),
@@ -448,6 +394,14 @@ impl ClosedLoop {
         Ok(())
     }
 
+    /// The drivers' command at `now_us` becomes the one the joints hold.
+    fn apply_drivers(&mut self, now_us: u64) -> Applied {
+        let applied = self.drivers.applied(now_us);
+        self.held = applied.actuation;
+        self.applied = Some(applied);
+        applied
+    }
+
     /// The frames in flight that have arrived by `now_us` go to the
     /// drivers, which then apply the newest fresh command (or zero torque,
     /// when none is fresh).
@@ -464,14 +418,14 @@ impl ClosedLoop {
             }
             fx.in_flight.pop_front();
         }
-        let applied = self.drivers.applied(now_us);
-        self.held = applied.actuation;
-        self.applied = Some(applied);
-        if !fx.settled && applied.command.rear_leg_target != 0.0 {
-            // The start apex's linkages are at rest where the first
-            // command's touchdown targets put them.
-            fx.settled = true;
-            self.sim.settle_linkages(&self.held);
+        let applied = self.apply_drivers(now_us);
+        if let Some(fx) = self.effects.as_mut() {
+            if !fx.settled && applied.command.rear_leg_target != 0.0 {
+                // The start apex's linkages are at rest where the first
+                // command to arrive puts them.
+                fx.settled = true;
+                self.sim.settle_linkages(&self.held);
+            }
         }
     }
 
