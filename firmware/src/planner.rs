@@ -278,25 +278,34 @@ struct Interval {
     high: f32,
 }
 
-/// The footholds of transition `t` taken from hip position `hip` (each toe's
-/// first touchdown and, where it touched down again, its last), each
-/// widened by its spread (when used) and the margin.
-fn foothold_intervals(t: &Transition, hip: f32, config: &PlannerConfig) -> [Option<Interval>; 4] {
+/// Where the toes of transition `t` may touch down, taken from hip position
+/// `hip`: one interval per toe, widened by its spread (when used) and the
+/// margin.
+///
+/// A toe that touched down more than once in the step gets the hull of its
+/// first and its last touchdown. The table keeps only those two
+/// ([`Transition::rear_last_foothold`]), and a toe may touch down three or
+/// more times in one step (a long step of u1's fast irregular bound, or a
+/// maneuver that skips an apex, has up to three front touchdowns): the
+/// ones between lie between them, as the toes only move forward from one
+/// touchdown to the next, and the planner must not take the ground between
+/// as clear. Measured on the sweep: the small gaps the extended set lost
+/// were such middle touchdowns (docs/sweep.md, "What is still lost").
+fn foothold_intervals(t: &Transition, hip: f32, config: &PlannerConfig) -> [Option<Interval>; 2] {
     let spread = |s: f32| if config.use_spread { s } else { 0.0 };
-    let widen = |x: Option<f32>, s: f32| {
-        x.map(|x| {
+    let hull = |first: Option<f32>, last: Option<f32>, s: f32| {
+        first.map(|first| {
+            let last = last.unwrap_or(first);
             let w = spread(s) + config.margin;
             Interval {
-                low: x + hip - w,
-                high: x + hip + w,
+                low: first.min(last) + hip - w,
+                high: first.max(last) + hip + w,
             }
         })
     };
     [
-        widen(t.rear_foothold, t.rear_spread),
-        widen(t.front_foothold, t.front_spread),
-        widen(t.rear_last_foothold, t.rear_spread),
-        widen(t.front_last_foothold, t.front_spread),
+        hull(t.rear_foothold, t.rear_last_foothold, t.rear_spread),
+        hull(t.front_foothold, t.front_last_foothold, t.front_spread),
     ]
 }
 

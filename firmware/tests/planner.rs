@@ -127,14 +127,21 @@ fn reference_cost(t: &MeshTable<'_>, gap: &GapTask, config: &PlannerConfig) -> O
                 continue;
             }
             let spread = |s: f32| if config.use_spread { s as f64 } else { 0.0 };
+            // Each toe is the hull of its first and last touchdown, as
+            // (centre, half width).
             let feet: Vec<(f64, f64)> = [
-                (tr.rear_foothold, tr.rear_spread),
-                (tr.front_foothold, tr.front_spread),
-                (tr.rear_last_foothold, tr.rear_spread),
-                (tr.front_last_foothold, tr.front_spread),
+                (tr.rear_foothold, tr.rear_last_foothold, tr.rear_spread),
+                (tr.front_foothold, tr.front_last_foothold, tr.front_spread),
             ]
             .iter()
-            .filter_map(|(x, s)| x.map(|x| (hip + x as f64, spread(*s) + config.margin as f64)))
+            .filter_map(|&(first, last, s)| {
+                let first = first? as f64;
+                let last = last.map_or(first, |l| l as f64);
+                Some((
+                    hip + 0.5 * (first + last),
+                    0.5 * (last - first).abs() + spread(s) + config.margin as f64,
+                ))
+            })
             .collect();
             let edges: Vec<(f64, f64)> = gap
                 .gaps()
@@ -264,6 +271,11 @@ fn the_risk_aware_planner_finds_the_same_optimum_as_an_independent_dijkstra() {
 /// One node whose one step (u = 0) advances 0.5 m with its front toe
 /// down 0.5 m ahead, spread by `front_spread`; its other steps fail.
 fn one_step_mesh(front_spread: f32) -> Vec<u8> {
+    encode(&one_step_contents(front_spread)).expect("encodes")
+}
+
+/// [`one_step_mesh`]'s contents.
+fn one_step_contents(front_spread: f32) -> TableContents {
     let mut c = random_mesh(3, 1);
     for (u, t) in c.transitions.iter_mut().enumerate() {
         *t = Transition {
@@ -283,7 +295,36 @@ fn one_step_mesh(front_spread: f32) -> Vec<u8> {
             hip_spread: 0.0,
         };
     }
-    encode(&c).expect("encodes")
+    c
+}
+
+#[test]
+fn a_toe_that_touches_down_again_may_touch_down_anywhere_between() {
+    // The table keeps a toe's first and last touchdown of a step; a third
+    // one between them is not in it. A gap between the two must prune
+    // the step, in the paper's planner as in the risk-aware one.
+    let gap = GapTask::new(0.6, 0.7);
+    let mut planner: Box<Planner<1024>> = Box::new(Planner::new());
+    let once = one_step_mesh(0.0);
+    let table = MeshTable::parse(&once).expect("parses");
+    let plan = planner
+        .plan(&table, 0, &gap, &PlannerConfig::paper())
+        .expect("one front touchdown at 0.5 m clears the gap");
+    assert!(
+        (plan.min_clearance - 0.05).abs() < 1e-6,
+        "{}",
+        plan.min_clearance
+    );
+    let mut c = one_step_contents(0.0);
+    c.transitions[0].front_last_foothold = Some(0.9);
+    let twice = encode(&c).expect("encodes");
+    let table = MeshTable::parse(&twice).expect("parses");
+    for config in [PlannerConfig::paper(), PlannerConfig::default()] {
+        assert_eq!(
+            planner.plan(&table, 0, &gap, &config).err(),
+            Some(NoPlan::Infeasible)
+        );
+    }
 }
 
 #[test]
