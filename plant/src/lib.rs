@@ -30,5 +30,5 @@ pub mod terrain;
 
 pub use apex::ApexState;
 pub use model::{Actuation, Leg, Model, State};
-pub use simulation::{Failure, IntegratorKind, SimConfig, Simulator};
+pub use simulation::{Failure, IntegratorKind, Linkages, SimConfig, Simulator};
 pub use terrain::{Gap, Terrain};

@@ -328,6 +328,42 @@ impl ContactEvent {
     }
 }
 
+/// The state of the two 4-bar linkages, which the apex state (the
+/// Poincare section, [`crate::ApexState`]) does not hold: per leg, where
+/// its mode puts the linkage and the ramp under way to there, if any.
+///
+/// A retraction starts at a liftoff and an extension where the swinging toe
+/// enters its clearance window, each taking
+/// [`ModelParams::retraction_time`] (20 ms): an apex can come while one is
+/// under way (measured: at 44 % of the apexes of random runs), and a run
+/// restarted from the apex state alone, its linkages settled
+/// ([`Simulator::settle_linkages`]), is not the run that continues from
+/// there (its first foothold 15 mm off at p90). Read at an apex with
+/// [`Simulator::linkages`] and given to the restart with
+/// [`Simulator::restore_linkages`], the restart continues the run.
+///
+/// The ramps' start times are relative to the time the linkages were read
+/// (so at or before 0): a restart begins at its own clock (the closed loop
+/// starts each step at t = 0).
+///
+/// [`ModelParams::retraction_time`]: canid_shared::ModelParams::retraction_time
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Linkages {
+    /// Whether each leg's mode has its linkage extended (full rest length)
+    /// or retracted, [rear, front]: where a ramp under way ends.
+    pub extended: [bool; 2],
+    /// The ramps under way, [rear, front], with [`RestRamp::t0`] relative to
+    /// the time the linkages were read (`None`: the linkage is at rest).
+    pub ramps: Ramps,
+}
+
+impl Linkages {
+    /// Whether a ramp is under way on either leg.
+    pub fn moving(&self) -> bool {
+        self.ramps.iter().any(Option::is_some)
+    }
+}
+
 /// The integration method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntegratorKind {
@@ -581,6 +617,9 @@ pub struct Simulator {
     trig: TrigMemo,
     /// The integration has begun ([`Simulator::settle_linkages`]).
     started: bool,
+    /// The linkages were restored ([`Simulator::restore_linkages`]): they
+    /// are the run's own and [`Simulator::settle_linkages`] leaves them.
+    restored: bool,
 }
 
 impl Simulator {
@@ -647,6 +686,7 @@ impl Simulator {
             adhesion_started: 0.0,
             trig: TrigMemo::default(),
             started: false,
+            restored: false,
         }
     }
 
@@ -736,9 +776,15 @@ impl Simulator {
     /// the stance's length and starts its ramp from there, as the run the
     /// state came from had it. The energy ledger, if open, opens again.
     ///
+    /// That an apex has its linkages settled holds for the starts the
+    /// tools make up, not for an apex a run reached: a retraction or an
+    /// extension can be under way there ([`Linkages`]). A restart that
+    /// continues a run takes the run's ([`Simulator::restore_linkages`]),
+    /// and this then does nothing.
+    ///
     /// [`ModelParams::retraction_time`]: canid_shared::ModelParams::retraction_time
     pub fn settle_linkages(&mut self, actuation: &Actuation) {
-        if self.started {
+        if self.started || self.restored {
             return;
         }
         let (q, _) = split(&self.state.x);
@@ -753,6 +799,56 @@ impl Simulator {
                 self.state.ramps[leg.index()] = None;
             }
         }
+        if self.state.ledger.is_some() {
+            self.open_ledger();
+        }
+    }
+
+    /// The linkages now ([`Linkages`]): each leg's mode's position and the
+    /// ramps under way, their start times relative to now. A ramp that has
+    /// ended (the integration stops at a ramp's end and drops it there, so
+    /// only one ending exactly now) is left out: the rest length it leaves
+    /// is its mode's.
+    pub fn linkages(&self) -> Linkages {
+        let now = self.state.time;
+        Linkages {
+            extended: self.state.legs.map(|m| m.extended()),
+            ramps: self.state.ramps.map(|r| {
+                r.filter(|r| r.end() > now).map(|r| RestRamp {
+                    t0: r.t0 - now,
+                    ..r
+                })
+            }),
+        }
+    }
+
+    /// Starts the run with `linkages` (read with [`Simulator::linkages`] at
+    /// the state this run starts from) instead of settling them: each leg's
+    /// mode takes its linkage's position and the ramps under way go on,
+    /// their start times taken relative to the current time. A toe that
+    /// starts on its dent keeps it. [`Simulator::settle_linkages`] then
+    /// leaves them. At the start only (before the first
+    /// [`Simulator::advance`]; later it does nothing, as a linkage cannot
+    /// jump). The energy ledger, if open, opens again.
+    pub fn restore_linkages(&mut self, linkages: &Linkages) {
+        if self.started {
+            return;
+        }
+        let now = self.state.time;
+        for leg in Leg::BOTH {
+            let i = leg.index();
+            let extended = linkages.extended[i];
+            match &mut self.state.legs[i] {
+                LegMode::Stance { extended: e, .. } | LegMode::Swing { extended: e, .. } => {
+                    *e = extended
+                }
+            }
+            self.state.ramps[i] = linkages.ramps[i].map(|r| RestRamp {
+                t0: r.t0 + now,
+                ..r
+            });
+        }
+        self.restored = true;
         if self.state.ledger.is_some() {
             self.open_ledger();
         }
@@ -1596,6 +1692,116 @@ mod tests {
         // A new burst after the window is counted afresh.
         sim.state.time += 2.0 * EVENT_BURST_WINDOW;
         assert!(sim.count_event().is_ok());
+    }
+
+    /// The actuation of the linkage tests: no torque, the touchdown targets
+    /// `target` rad (the legs hang at 0: within the 2 deg clearance window
+    /// of 0, outside that of 0.2).
+    fn targets(target: f64) -> Actuation {
+        Actuation {
+            leg_targets: [target; 2],
+            ..Actuation::default()
+        }
+    }
+
+    /// A run in flight that retracts both legs at the start (targets out of
+    /// the window), holds them until 10 ms and then extends them (targets
+    /// at the legs), read at 18 ms: both extensions under way.
+    fn mid_ramp() -> Simulator {
+        let mut sim = Simulator::new(
+            Model::new(ModelParams::CANID),
+            Terrain::flat(),
+            SimConfig::reference(),
+            0.0,
+            simulator().state.x,
+        );
+        sim.settle_linkages(&targets(0.2));
+        assert_eq!(sim.linkages().extended, [false; 2]);
+        assert!(sim.advance(0.010, &targets(0.2)).is_ok());
+        assert!(sim.advance(0.018, &targets(0.0)).is_ok());
+        sim
+    }
+
+    fn largest_difference(a: &State, b: &State) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn a_restart_with_the_linkages_read_continues_the_run() {
+        let mut run = mid_ramp();
+        let linkages = run.linkages();
+        assert_eq!(linkages.extended, [true; 2]);
+        assert!(linkages.moving());
+        for ramp in linkages.ramps.iter().flatten() {
+            // Started at 10 ms, read at 18 ms: 8 ms ago.
+            assert!((ramp.t0 + 0.008).abs() < 1e-15, "{}", ramp.t0);
+        }
+        let (t, x) = (run.state.time, run.state.x);
+        let restart = |restore: bool| {
+            let mut sim = Simulator::new(run.model.clone(), Terrain::flat(), run.config, 0.0, x);
+            if restore {
+                sim.restore_linkages(&linkages);
+            }
+            // The first command settles the linkages of a restart that
+            // restored none, and leaves those restored.
+            sim.settle_linkages(&targets(0.0));
+            assert!(sim.advance(0.050 - t, &targets(0.0)).is_ok());
+            sim
+        };
+        let (restored, settled) = (restart(true), restart(false));
+        assert!(run.advance(0.050, &targets(0.0)).is_ok());
+        // Past the ramps' end: at rest, extended, in all three.
+        assert_eq!(run.state.ramps, [None; 2]);
+        assert_eq!(restored.linkages(), run.linkages());
+        // Not bit-identical: the restart's integrator begins its step-size
+        // control afresh (and the ramps' times are shifted by t): the two
+        // runs are two integrations of the same trajectory at the
+        // reference's relative tolerance 1e-10 (measured: 1.4e-14 apart).
+        let restored_error = largest_difference(&restored.state.x, &run.state.x);
+        assert!(restored_error < 1e-10, "restored: {restored_error:e}");
+        // Settled, the linkages jump to full length at the restart.
+        let settled_error = largest_difference(&settled.state.x, &run.state.x);
+        assert!(settled_error > 1e-4, "settled: {settled_error:e}");
+    }
+
+    #[test]
+    fn restoring_the_linkages_settling_gives_changes_nothing() {
+        let x = mid_ramp().state.x;
+        let start = |restore: Option<Linkages>| {
+            let mut sim = Simulator::new(
+                Model::new(ModelParams::CANID),
+                Terrain::flat(),
+                SimConfig::default(),
+                0.0,
+                x,
+            );
+            if let Some(l) = restore {
+                sim.restore_linkages(&l);
+            }
+            sim.settle_linkages(&targets(0.2));
+            sim
+        };
+        let mut settled = start(None);
+        let at_rest = settled.linkages();
+        assert_eq!(at_rest.extended, [false; 2]);
+        assert!(!at_rest.moving());
+        let mut restored = start(Some(at_rest));
+        for t_end in [0.01, 0.03] {
+            assert!(settled.advance(t_end, &targets(0.2)).is_ok());
+            assert!(restored.advance(t_end, &targets(0.2)).is_ok());
+            assert_eq!(restored.state, settled.state);
+        }
+        // Once the run has begun, neither changes the linkages.
+        let before = restored.linkages();
+        restored.restore_linkages(&Linkages {
+            extended: [true; 2],
+            ramps: [None; 2],
+        });
+        restored.settle_linkages(&targets(0.0));
+        assert_eq!(restored.linkages(), before);
     }
 
     #[test]
