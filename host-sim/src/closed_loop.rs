@@ -23,7 +23,7 @@ pub use canid_firmware_host::{HostNavigator, HostPlanner};
 use canid_plant::apex::ApexState;
 use canid_plant::model::{split, Actuation, Leg, Model, State};
 use canid_plant::sensing::sense;
-use canid_plant::simulation::{Advance, ContactEvent, Failure, SimConfig, Simulator};
+use canid_plant::simulation::{Advance, ContactEvent, Failure, Linkages, SimConfig, Simulator};
 use canid_plant::terrain::Terrain;
 use canid_shared::kinematics::Pose;
 use canid_shared::protocol::{CanFrame, CONTROL_PERIOD_US};
@@ -77,6 +77,10 @@ pub struct StepRecord {
     pub footholds: Vec<ContactEvent>,
     /// Largest |f_x| / f_y seen at a tick in stance.
     pub max_friction_ratio: f64,
+    /// The linkages at the end apex, which its section state does not
+    /// hold: a restart from [`StepRecord::end_apex`] that continues this
+    /// run takes them ([`apex_map_with_linkages`]).
+    pub end_linkages: Linkages,
 }
 
 impl StepRecord {
@@ -261,6 +265,15 @@ impl ClosedLoop {
         if let Some(fw) = self.firmware() {
             fw.planner_mut().0 = Some(navigator);
         }
+        self
+    }
+
+    /// The same loop starting with the linkages of the run its apex state
+    /// came from ([`StepRecord::end_linkages`]) instead of settling them
+    /// at the first command ([`Simulator::restore_linkages`]). Before the
+    /// first step only.
+    pub fn with_linkages(mut self, linkages: &Linkages) -> ClosedLoop {
+        self.sim.restore_linkages(linkages);
         self
     }
 
@@ -580,6 +593,7 @@ impl ClosedLoop {
             end: self.sim.state.x,
             footholds,
             max_friction_ratio,
+            end_linkages: self.sim.linkages(),
         })
     }
 }
@@ -592,12 +606,31 @@ fn whole_microseconds(time: f64) -> u64 {
 /// The apex-to-apex map P(x; u): one step from the apex `start` under
 /// `controller`, ticks starting at the apex, the firmware in-process over
 /// the loopback bus.
+///
+/// The linkages start settled where the first command puts them
+/// ([`Simulator::settle_linkages`]): right for an apex no ramp reaches, not
+/// for one a retraction or an extension is still under way at; a restart
+/// that continues a run takes its linkages ([`apex_map_with_linkages`]).
 pub fn apex_map(
     model: &Model,
     config: &SimConfig,
     firmware: &FirmwareConfig,
     controller: ControllerId,
     start: &ApexState,
+) -> Result<StepRecord, Failure> {
+    apex_map_with_linkages(model, config, firmware, controller, start, None)
+}
+
+/// [`apex_map`] from an apex with the linkages the run that reached it had
+/// there ([`StepRecord::end_linkages`]); `None` settles them, as
+/// [`apex_map`] does.
+pub fn apex_map_with_linkages(
+    model: &Model,
+    config: &SimConfig,
+    firmware: &FirmwareConfig,
+    controller: ControllerId,
+    start: &ApexState,
+    linkages: Option<&Linkages>,
 ) -> Result<StepRecord, Failure> {
     if !start.is_finite() {
         return Err(Failure::NonFinite);
@@ -610,6 +643,9 @@ pub fn apex_map(
         start,
         controller,
     );
+    if let Some(linkages) = linkages {
+        cl = cl.with_linkages(linkages);
+    }
     cl.run_step()
 }
 
