@@ -38,12 +38,12 @@ fn planning(c: &mut Criterion) {
     let Ok(seed) = cycles::committed_u1() else {
         return;
     };
-    let ctx = StepContext {
-        model: Model::new(ModelParams::CANID),
-        config: SimConfig::default(),
-        firmware: canid_firmware::FirmwareConfig::default(),
-        controllers: canid_shared::ControllerSet::Paper,
-    };
+    let ctx = StepContext::new(
+        Model::new(ModelParams::CANID),
+        SimConfig::default(),
+        canid_firmware::FirmwareConfig::default(),
+        canid_shared::ControllerSet::Paper,
+    );
     let (mean, sigma) = reachable_scaling(&ctx, &seed);
     let seed = seed.to_vector();
     let mut group = c.benchmark_group("mesh");

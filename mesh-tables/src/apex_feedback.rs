@@ -167,12 +167,12 @@ pub fn design(
 /// mesh's scaling (the paper set's controllers) under the plain firmware,
 /// as in the committed tables' headers.
 pub fn design_sigma(fixed_point: &ApexState) -> [f64; APEX_DIM] {
-    let ctx = crate::mesh::canid8::StepContext {
-        model: Model::new(ModelParams::CANID),
-        config: SimConfig::default(),
-        firmware: FirmwareConfig::default(),
-        controllers: canid_shared::ControllerSet::Paper,
-    };
+    let ctx = crate::mesh::canid8::StepContext::new(
+        Model::new(ModelParams::CANID),
+        SimConfig::default(),
+        FirmwareConfig::default(),
+        canid_shared::ControllerSet::Paper,
+    );
     crate::mesh::canid8::reachable_scaling(&ctx, fixed_point).1
 }
 

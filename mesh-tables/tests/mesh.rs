@@ -4,18 +4,18 @@ use canid_firmware::FirmwareConfig;
 use canid_host_sim::cycles;
 use canid_mesh_tables::mesh::canid8::{reachable_scaling, table_contents, StepContext};
 use canid_mesh_tables::mesh::samples::{sample_transitions, verify_goals, GoalCheck};
-use canid_mesh_tables::mesh::{generate, MAX_NODES};
-use canid_plant::{Model, SimConfig};
+use canid_mesh_tables::mesh::{generate, SectionMap, MAX_NODES};
+use canid_plant::{ApexState, Model, SimConfig};
 use canid_shared::mesh_table::{encode, MeshTable, Successor};
-use canid_shared::{ControllerSet, ModelParams};
+use canid_shared::{ControllerId, ControllerSet, ModelParams};
 
 fn ctx() -> StepContext {
-    StepContext {
-        model: Model::new(ModelParams::CANID),
-        config: SimConfig::default(),
-        firmware: FirmwareConfig::default(),
-        controllers: ControllerSet::Paper,
-    }
+    StepContext::new(
+        Model::new(ModelParams::CANID),
+        SimConfig::default(),
+        FirmwareConfig::default(),
+        ControllerSet::Paper,
+    )
 }
 
 #[test]
@@ -24,21 +24,24 @@ fn two_mesh_runs_give_identical_bytes_and_know_their_error() {
     let c = ctx();
     let (mean, sigma) = reachable_scaling(&c, &seed);
     let seed = seed.to_vector();
-    let run = || {
-        let mut mesh = generate(&c, &seed, 3.0, mean, sigma, MAX_NODES, 3, &()).expect("meshes");
-        sample_transitions(&c, &mut mesh, 4).expect("samples");
+    let run = |c: &StepContext| {
+        let mut mesh = generate(c, &seed, 3.0, mean, sigma, MAX_NODES, 3, &()).expect("meshes");
+        sample_transitions(c, &mut mesh, 4).expect("samples");
         let check = GoalCheck {
             radius: 1.0,
             steps: 3,
             back_radius: 1.0,
             back_steps: 1,
         };
-        let (candidates, goals) = verify_goals(&c, &mut mesh, 4, &check).expect("goals");
+        let (candidates, goals) = verify_goals(c, &mut mesh, 4, &check).expect("goals");
         assert!(candidates >= 1 && goals <= candidates);
         assert!(mesh.goal[0], "the limit-cycle node is a goal");
         (encode(&table_contents(&mesh, 3)).expect("encodes"), mesh)
     };
-    let ((a, mesh), (b, _)) = (run(), run());
+    // The second run with a context that has taken no step: what the
+    // first remembered (the walks' and its own steps' linkages) changes
+    // nothing, as every state stepped from is remembered before.
+    let ((a, mesh), (b, _)) = (run(&c), run(&ctx()));
     assert_eq!(a, b);
     let t = MeshTable::parse(&a).expect("parses");
     assert!(t.node_count() > 3, "{} nodes", t.node_count());
@@ -115,4 +118,54 @@ fn the_extended_set_meshes_eight_transitions_a_node_with_the_paper_sets_sigma() 
     let t = encode(&table_contents(&mesh, 3)).expect("encodes");
     let t = MeshTable::parse(&t).expect("parses");
     assert_eq!(t.controller_set(), ControllerSet::Extended);
+}
+
+#[test]
+fn a_step_from_the_end_of_a_step_takes_that_steps_linkages() {
+    let seed = cycles::committed_u1().expect("committed limit cycle");
+    let c = StepContext {
+        controllers: ControllerSet::Extended,
+        ..ctx()
+    };
+    let plain = |start: &ApexState, u: ControllerId| {
+        canid_host_sim::apex_map(&c.model, &c.config, &c.firmware, u, start)
+    };
+    let with = |start: &ApexState, u: ControllerId, l| {
+        canid_host_sim::apex_map_with_linkages(&c.model, &c.config, &c.firmware, u, start, Some(l))
+    };
+    // From a start no step ended at: the apex map as it was, bit for bit.
+    let mut moving = None;
+    for u in ControllerSet::Extended.ids() {
+        let step = c.step(&seed, u).expect("bounds");
+        assert_eq!(Ok(&step), plain(&seed, u).as_ref());
+        let end = step.end_apex();
+        assert_eq!(c.linkages.get(&end.to_vector()), Some(step.end_linkages));
+        // A ramp that began at the apex itself (a liftoff there) is the
+        // one a restart on the toe's dent begins too: one that began
+        // before it is what a restart that settles the linkages misses.
+        let begun = |l: &canid_plant::Linkages| l.ramps.iter().flatten().any(|r| r.t0 < 0.0);
+        if moving.is_none() && begun(&step.end_linkages) {
+            moving = Some(step);
+        }
+    }
+    // A ramp under way at the end of some step from the limit cycle.
+    let step = moving.expect("a step that ends with a ramp under way");
+    let (end, linkages) = (step.end_apex(), step.end_linkages);
+    let u1 = ControllerId::PRIMARY;
+    let next = c.step(&end, u1);
+    assert_eq!(next, with(&end, u1, &linkages));
+    assert_ne!(next, plain(&end, u1));
+    // Through the section map, and for a start in the cell of that end
+    // (no step ended there): with the end's linkages.
+    let section = SectionMap::step(&c, &end.to_vector(), 0)
+        .expect("a controller of the set")
+        .expect("bounds");
+    assert_eq!(section.end, next.expect("bounds").end_apex().to_vector());
+    let mut moved = end.to_vector();
+    moved[0] += 1e-4;
+    let near = SectionMap::step_near(&c, &moved, &end.to_vector(), 0)
+        .expect("a controller of the set")
+        .expect("bounds");
+    let expected = with(&ApexState::from_vector(&moved), u1, &linkages).expect("bounds");
+    assert_eq!(near.end, expected.end_apex().to_vector());
 }

@@ -89,12 +89,12 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
         Some(effort) => feedback_firmware(&seed, effort, FEEDBACK_LIMIT_DEG)?.0,
         None => FirmwareConfig::default(),
     };
-    let ctx = StepContext {
-        model: Model::new(ModelParams::CANID),
-        config: SimConfig::default(),
+    let ctx = StepContext::new(
+        Model::new(ModelParams::CANID),
+        SimConfig::default(),
         firmware,
         controllers,
-    };
+    );
     let start = std::time::Instant::now();
     let (mean, sigma) = reachable_scaling(&ctx, &seed);
     let scaling_s = start.elapsed().as_secs_f64();

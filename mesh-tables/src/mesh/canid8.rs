@@ -13,13 +13,15 @@
 use super::{Mesh, SectionMap, Step};
 use crate::MeshToolError;
 use canid_firmware::FirmwareConfig;
-use canid_host_sim::{apex_map, StepRecord};
+use canid_host_sim::{apex_map_with_linkages, StepRecord};
 use canid_plant::apex::APEX_DIM;
-use canid_plant::{ApexState, Failure, Leg, Model, SimConfig};
+use canid_plant::{ApexState, Failure, Leg, Linkages, Model, SimConfig};
 use canid_shared::mesh_table::{FailureCode, TableContents};
 use canid_shared::random::Random;
 use canid_shared::{ControllerId, ControllerSet};
 use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::{Mutex, PoisonError};
 
 /// Random walks that fix sigma: this many walks of [`SCALING_WALK_STEPS`] steps.
 pub const SCALING_WALKS: usize = 200;
@@ -40,6 +42,68 @@ pub fn failure_code(f: &Failure) -> Result<FailureCode, MeshToolError> {
     })
 }
 
+/// The exact bits of an apex state: the key a step's end is remembered by.
+type ApexBits = [u64; APEX_DIM];
+
+fn bits(apex: &[f64; APEX_DIM]) -> ApexBits {
+    apex.map(f64::to_bits)
+}
+
+/// The linkages at the end apexes of the steps taken so far
+/// ([`StepRecord::end_linkages`]), by the exact bits of the apex state.
+///
+/// The apex state does not hold the linkages, and at nearly half the
+/// apexes of a run a retraction or an extension is still under way
+/// ([`Linkages`]). Every start the mesh steps from but the seed is the
+/// end of a step it took (a node, a state mapped to one, the next apex of
+/// a goal check or a random walk) or stands for a node (the samples in a
+/// node's cell): remembered, a step from there continues the run that
+/// reached it, with its linkages, instead of settling them at the apex.
+/// (The extended mesh remembers about 110 000 ends.)
+///
+/// Equal bits come from the same computation (the same start, linkages
+/// and controller): two different steps do not end on the same 15 doubles,
+/// so an entry is the same whichever thread inserts it first, and the
+/// mesh asks only for ends whose step has finished
+/// ([`super`]'s determinism).
+#[derive(Debug, Default)]
+pub struct LinkageMemory(Mutex<HashMap<ApexBits, Linkages>>);
+
+impl LinkageMemory {
+    fn map(&self) -> std::sync::MutexGuard<'_, HashMap<ApexBits, Linkages>> {
+        // A panic elsewhere cannot leave the map half-written: an insert
+        // is one call.
+        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// The linkages at `apex`, if a step ended exactly there.
+    pub fn get(&self, apex: &[f64; APEX_DIM]) -> Option<Linkages> {
+        self.map().get(&bits(apex)).copied()
+    }
+
+    /// Remembers the linkages a step ended at `apex` with (the first kept).
+    pub fn remember(&self, apex: &[f64; APEX_DIM], linkages: Linkages) {
+        self.map().entry(bits(apex)).or_insert(linkages);
+    }
+
+    /// How many end apexes are remembered.
+    pub fn len(&self) -> usize {
+        self.map().len()
+    }
+
+    /// Whether none is.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl Clone for LinkageMemory {
+    /// A copy of what is remembered now (not shared with the original).
+    fn clone(&self) -> Self {
+        LinkageMemory(Mutex::new(self.map().clone()))
+    }
+}
+
 /// What the simulator needs to take one mesh step.
 #[derive(Debug, Clone)]
 pub struct StepContext {
@@ -51,12 +115,78 @@ pub struct StepContext {
     pub firmware: FirmwareConfig,
     /// The controllers the mesh is built over.
     pub controllers: ControllerSet,
+    /// The linkages at the end of every step taken so far, which the steps
+    /// from those ends restart with.
+    pub linkages: LinkageMemory,
 }
 
 impl StepContext {
-    /// One apex-to-apex step from `start` (rear hip at x = 0).
+    /// A context that has taken no step yet.
+    pub fn new(
+        model: Model,
+        config: SimConfig,
+        firmware: FirmwareConfig,
+        controllers: ControllerSet,
+    ) -> StepContext {
+        StepContext {
+            model,
+            config,
+            firmware,
+            controllers,
+            linkages: LinkageMemory::default(),
+        }
+    }
+
+    /// One apex-to-apex step from `start` (rear hip at x = 0): with the
+    /// linkages of the step that ended there, if this context took it,
+    /// else with those settled at the apex ([`canid_host_sim::apex_map`]).
     pub fn step(&self, start: &ApexState, controller: ControllerId) -> Result<StepRecord, Failure> {
-        apex_map(&self.model, &self.config, &self.firmware, controller, start)
+        let own = self.linkages.get(&start.to_vector());
+        self.step_with(start, own.as_ref(), controller)
+    }
+
+    /// One step from `start`, which stands for the state `near` (a start
+    /// in a node's cell): with `start`'s own linkages if a step ended
+    /// there, else with `near`'s, else settled.
+    pub fn step_near(
+        &self,
+        start: &ApexState,
+        near: &ApexState,
+        controller: ControllerId,
+    ) -> Result<StepRecord, Failure> {
+        let linkages = self
+            .linkages
+            .get(&start.to_vector())
+            .or_else(|| self.linkages.get(&near.to_vector()));
+        self.step_with(start, linkages.as_ref(), controller)
+    }
+
+    fn step_with(
+        &self,
+        start: &ApexState,
+        linkages: Option<&Linkages>,
+        controller: ControllerId,
+    ) -> Result<StepRecord, Failure> {
+        let step = apex_map_with_linkages(
+            &self.model,
+            &self.config,
+            &self.firmware,
+            controller,
+            start,
+            linkages,
+        );
+        if let Ok(s) = &step {
+            self.linkages
+                .remember(&s.end_apex().to_vector(), s.end_linkages);
+        }
+        step
+    }
+
+    fn controller(&self, controller: usize) -> Result<ControllerId, MeshToolError> {
+        ControllerId::new(controller as u8)
+            .ok()
+            .filter(|u| self.controllers.contains(*u))
+            .ok_or(MeshToolError::Internal("a controller index beyond the set"))
     }
 }
 
@@ -87,25 +217,38 @@ impl SectionMap<APEX_DIM> for StepContext {
         start: &[f64; APEX_DIM],
         controller: usize,
     ) -> Result<Result<Step<APEX_DIM>, FailureCode>, MeshToolError> {
-        let u = ControllerId::new(controller as u8)
-            .ok()
-            .filter(|u| self.controllers.contains(*u))
-            .ok_or(MeshToolError::Internal("a controller index beyond the set"))?;
-        Ok(
-            match StepContext::step(self, &ApexState::from_vector(start), u) {
-                Ok(s) => Ok(Step {
-                    end: s.end_apex().to_vector(),
-                    hip_advance: s.hip_advance(),
-                    footholds: [
-                        first_foothold(&s, Leg::Rear),
-                        first_foothold(&s, Leg::Front),
-                    ],
-                    last_footholds: [last_foothold(&s, Leg::Rear), last_foothold(&s, Leg::Front)],
-                }),
-                Err(f) => Err(failure_code(&f)?),
-            },
-        )
+        let u = self.controller(controller)?;
+        section_step(StepContext::step(self, &ApexState::from_vector(start), u))
     }
+
+    fn step_near(
+        &self,
+        start: &[f64; APEX_DIM],
+        near: &[f64; APEX_DIM],
+        controller: usize,
+    ) -> Result<Result<Step<APEX_DIM>, FailureCode>, MeshToolError> {
+        let u = self.controller(controller)?;
+        let (start, near) = (ApexState::from_vector(start), ApexState::from_vector(near));
+        section_step(StepContext::step_near(self, &start, &near, u))
+    }
+}
+
+/// What the mesh keeps of a step.
+fn section_step(
+    step: Result<StepRecord, Failure>,
+) -> Result<Result<Step<APEX_DIM>, FailureCode>, MeshToolError> {
+    Ok(match step {
+        Ok(s) => Ok(Step {
+            end: s.end_apex().to_vector(),
+            hip_advance: s.hip_advance(),
+            footholds: [
+                first_foothold(&s, Leg::Rear),
+                first_foothold(&s, Leg::Front),
+            ],
+            last_footholds: [last_foothold(&s, Leg::Rear), last_foothold(&s, Leg::Front)],
+        }),
+        Err(f) => Err(failure_code(&f)?),
+    })
 }
 
 /// sigma and mean of eq. (1): the spread of the states the paper's
@@ -114,7 +257,9 @@ impl SectionMap<APEX_DIM> for StepContext {
 /// seven drawn uniformly (a walk ends where it fails). For the extended set
 /// too: one sigma for both tables, so d_thr means the same in both (the
 /// extended table's 2.2 is a coarser mesh than the paper set's 2.0). See
-/// the module doc for why not the mesh's own spread.
+/// the module doc for why not the mesh's own spread. Each step of a walk
+/// goes on with the linkages the last one ended with (`ctx` remembers
+/// them), as the robot's run does.
 pub fn reachable_scaling(
     ctx: &StepContext,
     seed: &ApexState,

@@ -16,7 +16,12 @@
 //!
 //! Determinism: the simulations of a layer run in parallel, but results are
 //! inserted one by one in (node, controller) order, so the mesh does not
-//! depend on thread timing.
+//! depend on thread timing. A map that remembers something of the steps it
+//! took (the 8-DOF map, the linkages at each end apex:
+//! [`canid8::StepContext`]) is asked only from states whose step has
+//! finished: a layer steps from the nodes the layer before made, the
+//! samples from the nodes and mapped states of the finished mesh, a goal
+//! check or a walk from the apex its own last step reached.
 
 pub mod canid8;
 pub mod samples;
@@ -56,6 +61,19 @@ pub trait SectionMap<const N: usize>: Sync {
         start: &[f64; N],
         controller: usize,
     ) -> Result<Result<Step<N>, FailureCode>, MeshToolError>;
+    /// One step from `start`, a state that stands for the state `near`
+    /// (a start in the cell of the node `near`): a map whose section does
+    /// not hold all of its state (the 8-DOF map's linkages) may take the
+    /// rest from `near`'s. By default the step from `start`.
+    fn step_near(
+        &self,
+        start: &[f64; N],
+        near: &[f64; N],
+        controller: usize,
+    ) -> Result<Result<Step<N>, FailureCode>, MeshToolError> {
+        let _ = near;
+        self.step(start, controller)
+    }
 }
 
 /// The mesh: nodes, transitions, the scaling they were made with, and the

@@ -7,7 +7,10 @@
 //! node's nominal transition. The starts of a node are its own state, the
 //! states that were mapped to it while meshing (real end states of mesh
 //! steps), and, where those are fewer than needed, states on the sphere of
-//! radius d_thr / 2 around it (seeded, so reproducible). From each start
+//! radius d_thr / 2 around it (seeded, so reproducible); each restarts
+//! with what the section does not hold of the state it stands for
+//! ([`SectionMap::step_near`]: the 8-DOF map's linkages, a mapped state's
+//! own, a ball state's its node's). From each start
 //! every controller is simulated once more; the table keeps how many
 //! starts failed and the largest deviation of each foothold and of the hip
 //! advance from the nominal, which the planner uses as its risk and its
@@ -100,7 +103,7 @@ pub fn sample_transitions<const N: usize, M: SectionMap<N>>(
             let mut across = 0u64;
             for start in &all_starts[node][1..] {
                 steps += 1;
-                match map.step(start, u)? {
+                match map.step_near(start, &mesh_ref.nodes[node], u)? {
                     Err(_) => failed += 1,
                     Ok(s) => {
                         let predicted = [
@@ -179,7 +182,14 @@ pub fn verify_goals<const N: usize, M: SectionMap<N>>(
                 let mut x = start;
                 for k in 0..check.steps {
                     simulated += 1;
-                    match map.step(&x, 0)? {
+                    // The first step from a start in the node's cell; the
+                    // others from the apex the last one reached.
+                    let step = if k == 0 {
+                        map.step_near(&x, &mesh_ref.nodes[i], 0)?
+                    } else {
+                        map.step(&x, 0)?
+                    };
+                    match step {
                         Ok(s) => x = s.end,
                         Err(_) => return Ok((false, simulated)),
                     }
