@@ -11,7 +11,7 @@ use crate::{FirmwareError, RobotLink};
 use canid_shared::kinematics::{Kinematics, Pose};
 use canid_shared::params::within_clearance_window;
 use canid_shared::phase::{GaitPhase, PhaseMachine};
-use canid_shared::protocol::MAX_TORQUE;
+use canid_shared::protocol::{CONTROL_PERIOD_US, MAX_TORQUE};
 use canid_shared::{
     ApexState, CommandFrame, ControlGains, ControllerId, ModelParams, SensorFrame, TerrainAhead,
     APEX_DIM, DOF,
@@ -28,7 +28,20 @@ pub struct FirmwareConfig {
     /// Step-to-step feedback at each apex; `None` runs the paper's
     /// controllers as they are.
     pub feedback: Option<ApexFeedback>,
+    /// The loop's delay the firmware is told, s: from the sensors' state to
+    /// the firmware's frame plus from its command to the torque at the
+    /// joint. 0 (the default) runs the paper's gains exactly. Above 0 the
+    /// spine law (eq. 24) is evaluated with [`SpineControl::for_delay`]'s
+    /// inertia and the swing legs' natural frequency (eq. 26) is kept
+    /// under [`SWING_DELAY_PHASE`] over the delay.
+    pub loop_latency: f64,
 }
+
+/// The swing legs' natural frequency times the loop delay (with the tick's
+/// hold) at most, rad, for a configured [`FirmwareConfig::loop_latency`]:
+/// at the damping ratio of 1 the PD crosses over near 2 wn, so this keeps
+/// about 30 deg of its 76 deg phase margin.
+pub const SWING_DELAY_PHASE: f64 = 0.41;
 
 /// Telemetry: what the firmware is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -195,7 +208,17 @@ impl<P: ApexPlanner> Firmware<P> {
     pub fn with_planner(config: &FirmwareConfig, planner: P) -> Firmware<P> {
         let p = &config.params;
         let (spine_kp, spine_kd) = config.gains.spine_pd();
-        let (leg_kp, leg_kd) = config.gains.leg_pd();
+        let (mut leg_kp, mut leg_kd) = config.gains.leg_pd();
+        let mut spine_inertia = p.spine_effective_inertia();
+        if config.loop_latency > 0.0 {
+            // The delay the loop sees: the latency and half a tick's hold.
+            let delay = config.loop_latency + 0.5e-6 * f64::from(CONTROL_PERIOD_US);
+            spine_inertia = SpineControl::for_delay(p, spine_kd, delay);
+            let g = &config.gains;
+            let wn = g.leg_natural_frequency.min(SWING_DELAY_PHASE / delay);
+            leg_kp = wn * wn;
+            leg_kd = 2.0 * g.leg_damping_ratio * wn;
+        }
         let swing = |leg_mass: f64, offset: f64, toe_mass: f64| SwingControl {
             leg_mass: leg_mass as f32,
             leg_mass_offset: offset as f32,
@@ -217,7 +240,7 @@ impl<P: ApexPlanner> Firmware<P> {
             spine: SpineControl {
                 k3: p.k3 as f32,
                 c3: p.c3 as f32,
-                effective_inertia: p.spine_effective_inertia() as f32,
+                effective_inertia: spine_inertia as f32,
                 kp: spine_kp as f32,
                 kd: spine_kd as f32,
             },

@@ -41,7 +41,7 @@ enum Command {
     /// Bound in closed loop from the u1 limit cycle; print a table per step and
     /// write trajectory.csv, bus.log, bound.png and the animation bound.gif.
     #[command(after_help = EXIT_STATUS)]
-    Bound(cli::bound::BoundArgs),
+    Bound(Box<cli::bound::BoundArgs>),
     /// Print the bus budget: every message's worst-case frame length with
     /// bit stuffing, frames per control cycle, and the utilisation of a
     /// 1 Mbit/s bus at the 1 kHz control rate.
@@ -60,7 +60,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Bound(args) => cli::bound::run(args),
+        Command::Bound(args) => cli::bound::run(*args),
         Command::BusLoad => {
             cli::bus::print_bus_load();
             Ok(Outcome::Completed)

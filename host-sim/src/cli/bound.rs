@@ -117,6 +117,12 @@ pub struct BoundArgs {
     /// A factor on a ModelParams field of the plant (repeatable): m2=1.1.
     #[arg(long, value_name = "KEY=FACTOR")]
     plant_scale: Vec<String>,
+    /// The loop delay the firmware is told, ms (0 to 50; FirmwareConfig's
+    /// loop_latency): above 0 it lowers its spine and swing-leg gains for
+    /// it. Usually the plant's latency_ms plus command_latency_ms. 0 (the
+    /// default) runs the paper's gains. In-process only.
+    #[arg(long, value_name = "MS", default_value_t = 0.0, value_parser = parse_firmware_latency, conflicts_with = "can")]
+    firmware_latency_ms: f64,
     /// Do not write the animation bound.gif.
     #[arg(long)]
     no_animation: bool,
@@ -457,7 +463,11 @@ fn firmware_link(a: &BoundArgs, faults: Vec<Fault>) -> Result<Box<dyn FirmwareLi
             ))
         }
     };
-    let firmware = match configured_firmware(&FirmwareConfig::default(), &a.plan, navigator) {
+    let config = FirmwareConfig {
+        loop_latency: a.firmware_latency_ms * 1e-3,
+        ..FirmwareConfig::default()
+    };
+    let firmware = match configured_firmware(&config, &a.plan, navigator) {
         Ok(f) => f,
         Err(e) => usage_error(format!("--plan: {} controllers: {e}", a.plan.len())),
     };
@@ -755,5 +765,13 @@ fn report_link(cl: &mut ClosedLoop) {
             node.firmware.status().bad_terrain,
             node.firmware.status().unpaired_terrain
         );
+    }
+}
+
+/// `--firmware-latency-ms`: a number of ms from 0 to 50.
+fn parse_firmware_latency(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=50.0).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?} is not a latency from 0 to 50 ms")),
     }
 }
