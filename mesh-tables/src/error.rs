@@ -66,6 +66,10 @@ pub enum MeshToolError {
     /// An argument out of its range.
     #[error("{0}")]
     Argument(String),
+    /// A robustness distribution (a file's key or value) is not what it
+    /// should be, or a draw is no plant.
+    #[error("distribution: {0}")]
+    Distribution(String),
     /// The 4-DOF study could not start (its nominal controller fell).
     #[error("4-DOF study: {0}")]
     FourDof(String),

@@ -282,3 +282,93 @@ fn lines_plot(
     draw_legend(path, &legend, &keys, 2)?;
     root.present().map_err(|e| err(path, e))
 }
+
+/// One panel of the robustness figure: success against one drawn value,
+/// per bin (bin centre, successes, draws) for replanning and open loop.
+pub struct SuccessPanel<'a> {
+    /// What the x axis is (`latency (ms)`, `k1 factor`).
+    pub x_desc: &'a str,
+    /// The value's range.
+    pub range: [f64; 2],
+    /// Replanning's bins.
+    pub replan: &'a [(f64, usize, usize)],
+    /// Open loop's bins.
+    pub open_loop: &'a [(f64, usize, usize)],
+}
+
+/// The robustness figure: success (share crossed, %) against each drawn
+/// value, one panel each, in rows of `columns`, both modes, with
+/// `title` over them. A bin's point is its share of the draws in it.
+pub fn success_panels(
+    path: &Path,
+    title: &str,
+    panels: &[SuccessPanel],
+    columns: usize,
+) -> Result<(), MeshToolError> {
+    canid_host_sim::output::register_font(path)?;
+    let columns = columns.max(1);
+    let rows = panels.len().div_ceil(columns).max(1);
+    let (panel_w, panel_h) = (300u32, 220u32);
+    let replan_colour = RGBColor(30, 100, 200);
+    let open_colour = RGBColor(220, 110, 20);
+    let keys = [
+        ("replanning", Key::Line(replan_colour, false)),
+        ("open loop", Key::Line(open_colour, true)),
+    ];
+    let key_height = legend_height(keys.len(), 2);
+    let width = panel_w * columns as u32;
+    let height = 40 + panel_h * rows as u32;
+    let root = BitMapBackend::new(path, (width, height + key_height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path, e))?;
+    let (body, legend) = root.split_vertically(height);
+    let (caption, grid) = body.split_vertically(40);
+    caption
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(path, e))?;
+    let cells = grid.split_evenly((rows, columns));
+    for (panel, cell) in panels.iter().zip(cells.iter()) {
+        let [low, high] = panel.range;
+        let pad = ((high - low) * 0.05).max(1e-3);
+        let mut chart = ChartBuilder::on(cell)
+            .margin(8)
+            .x_label_area_size(34)
+            .y_label_area_size(40)
+            .build_cartesian_2d((low - pad)..(high + pad), 0.0..105.0)
+            .map_err(|e| err(path, e))?;
+        chart
+            .configure_mesh()
+            .light_line_style(GRID_FINE)
+            .bold_line_style(GRID_BOLD)
+            .x_desc(panel.x_desc)
+            .y_desc("crossed (%)")
+            .x_labels(5)
+            .y_labels(6)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| err(path, e))?;
+        for (bins, colour, dashed) in [
+            (panel.replan, replan_colour, false),
+            (panel.open_loop, open_colour, true),
+        ] {
+            let points: Vec<(f64, f64)> = bins
+                .iter()
+                .map(|&(x, s, n)| (x, 100.0 * s as f64 / n.max(1) as f64))
+                .collect();
+            let style = colour.stroke_width(2);
+            if dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(points.clone(), 8, 5, style))
+                    .map_err(|e| err(path, e))?;
+            } else {
+                chart
+                    .draw_series(LineSeries::new(points.clone(), style))
+                    .map_err(|e| err(path, e))?;
+            }
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                .map_err(|e| err(path, e))?;
+        }
+    }
+    draw_legend(path, &legend, &keys, 2)?;
+    root.present().map_err(|e| err(path, e))
+}

@@ -6,6 +6,8 @@
 //!   clouds of perturbations, with their spread over the clouds' radii.
 //! * [`mesh`]: the reachable apex states (paper Alg. 1).
 //! * [`sweep`]: the gap feasibility sweep (paper Fig. 9), open loop and replanning.
+//! * [`robustness`]: Monte Carlo over robots unlike the model (latency,
+//!   parameters, friction, noise) crossing small gaps.
 //! * [`reach`]: what a controller set can cross at all (exhaustive search in
 //!   exact simulation, no mesh).
 //! * [`basin`]: what the primary gait recovers from (perturbed apexes,
@@ -24,6 +26,7 @@ pub mod four_dof;
 pub mod limit_cycle;
 pub mod mesh;
 pub mod reach;
+pub mod robustness;
 pub mod stability;
 pub mod sweep;
 pub mod watch;

@@ -15,7 +15,8 @@ Exit status:
   1    an input file could not be read or is not what it should be, an
        output could not be written (checked before the work), or the work
        failed: limit-cycle and mesh when u1 did not come out stable, a mesh
-       past --max-nodes, a 4-DOF search or a feedback design that fell
+       past --max-nodes, a 4-DOF search or a feedback design that fell, a
+       robustness distribution file that is not one
   2    bad arguments (a usage error), before any work
   101  a bug (a panic)
   141  the standard output was closed (as by `| head`)";
@@ -39,6 +40,7 @@ enum Command {
     Reach(cli::reach::ReachArgs),
     Basin(cli::basin::BasinArgs),
     Sweep(cli::sweep::SweepArgs),
+    Robustness(cli::robustness::RobustnessArgs),
     /// The 4-DOF model of paper Sec. III: its controllers, the sample
     /// its nominal bound came from, its mesh and its gap sweep.
     #[command(subcommand)]
@@ -52,6 +54,7 @@ fn run(cli: Cli) -> Result<(), MeshToolError> {
         Command::Reach(args) => cli::reach::run(args),
         Command::Basin(args) => cli::basin::run(args),
         Command::Sweep(args) => cli::sweep::run(args),
+        Command::Robustness(args) => cli::robustness::run(args),
         Command::FourDof(command) => cli::four_dof::run(command),
     }
 }

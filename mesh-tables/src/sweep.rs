@@ -10,6 +10,7 @@ use canid_firmware::FirmwareConfig;
 use canid_firmware::{NavigatorPolicy, PlanMode, ReplanRecovery};
 use canid_firmware_host::{navigator_with, plan_with};
 use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
+use canid_host_sim::plant_spec::PlantSpec;
 use canid_plant::model::split;
 use canid_plant::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
 use canid_shared::mesh_table::MeshTable;
@@ -217,6 +218,32 @@ pub fn verify_logged(
     planner: &SweepPlanner,
     log: bool,
 ) -> (Verification, Option<VerifiedRun>) {
+    verify_on_plant(
+        table,
+        start,
+        terrain,
+        far,
+        mode,
+        planner,
+        &PlantSpec::default(),
+        log,
+    )
+}
+
+/// [`verify_logged`] on a robot unlike the firmware's model: `plant`'s
+/// parameters, floor, latency, noise and motors (the firmware keeps its
+/// nominal model). The default plant is the sweep's own run, bit for bit.
+#[allow(clippy::too_many_arguments)]
+pub fn verify_on_plant(
+    table: MeshTable<'static>,
+    start: &ApexState,
+    terrain: &Terrain,
+    far: f64,
+    mode: PlanMode,
+    planner: &SweepPlanner,
+    plant: &PlantSpec,
+    log: bool,
+) -> (Verification, Option<VerifiedRun>) {
     // The limit cycle in the table's metric, to tell a return to it from
     // u1's irregular regime.
     let limit_cycle = table.scaled_state(table.header().limit_cycle_node as usize);
@@ -232,14 +259,20 @@ pub fn verify_logged(
         d2.sqrt() / d_thr
     };
     let navigator = navigator_with(table, planner.policy, mode, planner.capacity);
+    // plant_spec keeps friction_mu within [0.01, 10], a coefficient.
+    let config = plant
+        .friction_mu
+        .and_then(|mu| SimConfig::default().with_friction_mu(mu))
+        .unwrap_or_default();
     let mut cl = ClosedLoop::new(
-        Model::new(ModelParams::CANID),
+        Model::new(plant.params),
         terrain.clone(),
-        SimConfig::default(),
+        config,
         &planner.firmware,
         start,
         ControllerId::PRIMARY,
     )
+    .with_effects(plant.effects.clone())
     .with_navigator(navigator);
     if log {
         cl = cl.with_trajectory();

@@ -2,7 +2,9 @@
 //! (clap's usage error) and an unwritable output with status 1, both before
 //! any work; the 4-DOF commands under `four-dof`; `--version` and the exit
 //! statuses in `--help`; the committed inputs read from any folder; `sweep
-//! --animate` writes a case's animation, the same bytes every time.
+//! --animate` writes a case's animation, the same bytes every time;
+//! `robustness` writes the same bytes every time and names a bad
+//! distribution's key.
 
 use std::process::Command;
 
@@ -23,6 +25,8 @@ fn bad_arguments_exit_with_status_2() {
         &["four-dof", "controllers", "--continuation-cm", "6"],
         &["four-dof", "controllers", "--continuation-cm", "NaN"],
         &["four-dof", "basin"],
+        &["robustness", "--draws", "0"],
+        &["robustness", "--seed", "-1"],
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
             .args(args)
@@ -279,6 +283,7 @@ fn unwritable_outputs_fail_at_once_with_status_1() {
             "/proc/x.json",
         ),
         (&["four-dof", "sweep", "--out", "/proc/x"], "/proc/x"),
+        (&["robustness", "--out", "/proc/x"], "/proc/x"),
     ] {
         let start = std::time::Instant::now();
         let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
@@ -294,5 +299,74 @@ fn unwritable_outputs_fail_at_once_with_status_1() {
             "{args:?}: {stderr}"
         );
         assert!(elapsed.as_secs_f64() < 1.0, "{args:?}: {elapsed:?}");
+    }
+}
+
+/// The Monte Carlo writes every draw, the same bytes from the same seed.
+#[test]
+fn robustness_writes_every_draw_the_same_bytes_every_time() {
+    let root = std::env::temp_dir().join(format!("canid-robustness-{}", std::process::id()));
+    let scratch = Scratch(root.clone());
+    let mut files = Vec::new();
+    for run in ["a", "b"] {
+        let dir = scratch.0.join(run);
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
+            .args(["robustness", "--distribution", "harsh", "--draws", "3"])
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .expect("runs");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{stdout}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(stdout.contains("harsh plants, 3 draws"), "{stdout}");
+        assert!(dir.join("robustness.png").is_file());
+        files.push(std::fs::read(dir.join("robustness.json")).expect("written"));
+    }
+    assert!(files[0] == files[1], "two runs wrote different bytes");
+    let json: serde_json::Value = serde_json::from_slice(&files[0]).expect("JSON");
+    let draws = json["draws"].as_array().expect("draws");
+    assert_eq!(draws.len(), 3);
+    let crossed = draws
+        .iter()
+        .filter(|d| d["replan"]["success"] == true)
+        .count();
+    assert_eq!(json["summary"]["replan"]["crossed"], crossed);
+    for d in draws {
+        let latency = d["plant"]["latency_ms"].as_f64().expect("a latency");
+        assert!((0.0..=4.0).contains(&latency), "{d}");
+        // A run that did not cross says why.
+        assert!(d["replan"]["success"] == true || d["replan"]["failure"].is_string());
+    }
+}
+
+/// A distribution file with a bad key, or one that is not there, is
+/// refused with status 1 and the reason, before any work.
+#[test]
+fn a_bad_distribution_is_refused_naming_it() {
+    let root = std::env::temp_dir().join(format!("canid-distribution-{}", std::process::id()));
+    std::fs::create_dir_all(&root).expect("a scratch folder");
+    let scratch = Scratch(root);
+    let file = scratch.0.join("lab.toml");
+    std::fs::write(&file, "latency_ms = [0, 1]\nlatency = 2\n").expect("written");
+    let missing = scratch.0.join("missing.toml");
+    for (distribution, says) in [
+        (file.to_str().expect("UTF-8"), "latency:"),
+        (
+            missing.to_str().expect("UTF-8"),
+            "neither realistic, harsh nor a readable file",
+        ),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_canid-mesh-tables"))
+            .args(["robustness", "--distribution", distribution, "--out"])
+            .arg(scratch.0.join("out"))
+            .output()
+            .expect("runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{distribution}: {stderr}");
+        assert!(stderr.contains(says), "{distribution}: {stderr}");
     }
 }

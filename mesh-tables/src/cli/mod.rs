@@ -7,6 +7,7 @@ pub mod four_dof;
 pub mod limit_cycle;
 pub mod mesh;
 pub mod reach;
+pub mod robustness;
 pub mod sweep;
 
 use canid_firmware::FirmwareConfig;
