@@ -77,6 +77,12 @@ pub struct Distribution {
     pub friction_mu: Option<[f64; 2]>,
     /// The sensor noise, times [`DATASHEET_NOISE`].
     pub noise_factor: f64,
+    /// The loop delay the firmware is told, ms
+    /// (`FirmwareConfig::loop_latency`): by default the largest the
+    /// distribution draws (latency plus command latency), as a robot's
+    /// firmware would be told the worst it measured; telling it more than
+    /// there is costs speed, telling it less can make it fall.
+    pub firmware_latency_ms: f64,
     /// Small gaps: near edge ahead of the front toe at the start, m.
     pub x_near: [f64; 2],
     /// Small gaps: width, m.
@@ -96,6 +102,7 @@ impl Distribution {
             scale: [0.9, 1.1],
             friction_mu: Some([0.6, 1.0]),
             noise_factor: 1.0,
+            firmware_latency_ms: 2.0,
             x_near: [0.5, 2.2],
             w_gap: [0.03, 0.30],
         }
@@ -110,14 +117,17 @@ impl Distribution {
             scale: [0.8, 1.2],
             friction_mu: Some([0.5, 0.8]),
             noise_factor: 2.0,
+            firmware_latency_ms: 4.0,
             ..Distribution::realistic()
         }
     }
 
     /// A distribution file (TOML), over `realistic`: `latency_ms`,
     /// `command_latency_ms`, `scale`, `friction_mu`, `x_near`, `w_gap` as
-    /// `[low, high]` (or one number), `noise_factor` a number; `friction_mu
-    /// = "none"` is the paper's floor. An unknown key, a value that is not
+    /// `[low, high]` (or one number), `noise_factor` and
+    /// `firmware_latency_ms` numbers (the latter by default the largest
+    /// latency plus command latency drawn); `friction_mu = "none"` is the
+    /// paper's floor. An unknown key, a value that is not
     /// a number or out of its range is refused naming the key.
     pub fn from_toml(name: &str, text: &str) -> Result<Distribution, MeshToolError> {
         let refuse = |key: &str, why: String| MeshToolError::Distribution(format!("{key}: {why}"));
@@ -128,6 +138,7 @@ impl Distribution {
             name: name.into(),
             ..Distribution::realistic()
         };
+        let mut told = None;
         for (key, value) in &doc {
             let range = |low: f64, high: f64| -> Result<[f64; 2], MeshToolError> {
                 let ends = match value {
@@ -161,19 +172,31 @@ impl Distribution {
                 "friction_mu" if value.as_str() == Some("none") => d.friction_mu = None,
                 "friction_mu" => d.friction_mu = Some(range(0.01, 10.0)?),
                 "noise_factor" => d.noise_factor = range(0.0, 100.0)?[0],
+                "firmware_latency_ms" => told = Some(range(0.0, plant_spec::MAX_LATENCY_MS)?[0]),
                 "x_near" => d.x_near = range(0.0, 10.0)?,
                 "w_gap" => d.w_gap = range(0.001, 2.0)?,
                 _ => {
                     return Err(refuse(
                         key,
                         "not a distribution key (latency_ms, command_latency_ms, scale, \
-                         friction_mu, noise_factor, x_near, w_gap)"
+                         friction_mu, noise_factor, firmware_latency_ms, x_near, w_gap)"
                             .into(),
                     ))
                 }
             }
         }
+        d.firmware_latency_ms =
+            told.unwrap_or(d.latency_ms[1] + d.command_latency_ms[1]);
         Ok(d)
+    }
+
+    /// The firmware the draws run: the default, told
+    /// [`Distribution::firmware_latency_ms`].
+    pub fn firmware(&self) -> canid_firmware::FirmwareConfig {
+        canid_firmware::FirmwareConfig {
+            loop_latency: self.firmware_latency_ms * 1e-3,
+            ..canid_firmware::FirmwareConfig::default()
+        }
     }
 }
 
@@ -422,6 +445,7 @@ mod tests {
         let d = Distribution::from_toml("lab", "latency_ms = [0.5, 1.5]\nfriction_mu = \"none\"\n")
             .expect("a distribution");
         assert_eq!(d.latency_ms, [0.5, 1.5]);
+        assert_eq!(d.firmware_latency_ms, 1.5);
         assert_eq!(d.friction_mu, None);
         assert_eq!(d.scale, Distribution::realistic().scale);
         for (text, key) in [

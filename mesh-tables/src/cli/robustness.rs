@@ -130,11 +130,12 @@ pub fn run(args: RobustnessArgs) -> Result<(), MeshToolError> {
     super::check_output_dir(&out, &FILES)?;
     let table = canid_host_sim::files::load_table(&args.mesh)?;
     let start = canid_host_sim::cycles::load_fixed_point(&args.limit_cycles, "u1")?;
-    let planner = SweepPlanner::new(
+    let mut planner = SweepPlanner::new(
         false,
         Recovery::Policy,
         canid_firmware::capacity::PlannerCapacity::default(),
     );
+    planner.firmware = d.firmware();
     let all = draws(&d, args.seed, args.draws as usize);
     // Each plant is checked before the work, so a bad file fails at once.
     for draw in &all {
@@ -168,10 +169,11 @@ pub fn run(args: RobustnessArgs) -> Result<(), MeshToolError> {
         open_loop,
     };
     canid_host_sim::say!(
-        "{} plants, {} draws (seed {}) in {wall:.1} s: crossed replanning {} ({:.1}%), open loop {} ({:.1}%); replanning only {}, open loop only {}",
+        "{} plants, {} draws (seed {}), the firmware told {} ms of loop delay, in {wall:.1} s: crossed replanning {} ({:.1}%), open loop {} ({:.1}%); replanning only {}, open loop only {}",
         d.name,
         summary.draws,
         summary.seed,
+        d.firmware_latency_ms,
         summary.replan.crossed,
         100.0 * summary.replan.rate,
         summary.open_loop.crossed,
