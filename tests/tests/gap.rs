@@ -173,22 +173,24 @@ fn crosses_a_0_4_m_gap_and_returns_to_bounding() {
 
 #[test]
 fn replanning_steers_back_to_a_goal_once_its_plan_has_run_out() {
-    // 1.3 m / 0.25 m on the committed table: the plan fl+5, rl-5, f-2,
-    // fl+5, f+2 crosses and does not end at a goal; steering back from the
-    // measured state (fl+5, rl+5, rl+5, f-2, ...) is back within 0.01 m/s
-    // of the limit cycle's apex speed from step 31 on. Run on with u1 from
-    // there (the rule before), it bounds on in u1's irregular regime,
-    // 0.39 m/s fast at step 48 and not back within 0.01 m/s by step 100.
-    // On the table before the linkage ramps, u1 from the plan's end fell
-    // (1.1 m / 0.45 m: the rear body pitched past 60 deg eleven steps
-    // later); on this one no grid or off-grid case falls under u1 after
-    // its plan, so this guards the return, not a fall.
-    let gaps = [(1.3, 0.25)];
-    let plan = ["fl+5", "rl-5", "f-2", "fl+5", "f+2"];
+    // 0.8 m / 0.1 m, found again on the tables meshed with the linkages
+    // carried: the plan rl-5, fl+5, rl-5, u1 crosses and does not end at a
+    // goal; steering back from the measured state (rl+5, fl+10, u1, fl+5,
+    // f-2, three goal checks) is back within 0.01 m/s of the limit cycle's
+    // apex speed from step 16 on. Run on with u1 from there (the rule
+    // before), it bounds on in u1's irregular regime, 0.28 m/s fast at
+    // step 48 and not back within 0.01 m/s by step 100. (1.3 m / 0.25 m,
+    // the case on the table before, now returns under either rule.) On
+    // these tables u1 after its plan falls in a few grid cases where
+    // steering back crosses (1.05 m / 0.1 m: the front body on the ground;
+    // 1.3 m / 0.6 m: the rear body pitched past 60 deg); this one guards
+    // the return.
+    let gaps = [(0.8, 0.1)];
+    let plan = ["rl-5", "fl+5", "rl-5", "u1"];
     let steered = cross_gaps(PlanMode::Replan, &gaps);
     assert!(steered.stats.goal_checks > 1, "{:?}", steered.stats);
-    assert_eq!(&steered.controllers[..5], plan);
-    assert_ne!(steered.controllers[5], "u1");
+    assert_eq!(&steered.controllers[..4], plan);
+    assert_ne!(steered.controllers[4], "u1");
     assert!(
         steered.hip_speed_error.abs() < 0.01,
         "steered back: {} m/s off",
@@ -199,9 +201,9 @@ fn replanning_steers_back_to_a_goal_once_its_plan_has_run_out() {
         ..NavigatorPolicy::default()
     };
     let u1 = cross_gaps_with(TABLE, plan_then_u1, PlanMode::Replan, &gaps);
-    assert_eq!(&u1.controllers[..5], plan);
+    assert_eq!(&u1.controllers[..4], plan);
     assert!(
-        u1.controllers[5..].iter().all(|&c| c == "u1"),
+        u1.controllers[4..].iter().all(|&c| c == "u1"),
         "{:?}",
         u1.controllers
     );
@@ -214,13 +216,16 @@ fn replanning_steers_back_to_a_goal_once_its_plan_has_run_out() {
 
 #[test]
 fn replanning_checks_for_a_goal_once_after_a_plan_that_ends_at_one() {
-    // 1.15 m / 0.4 m: the plan rl+5, fl+10, fl+5 ends at a verified goal,
-    // and the measured state is at one when it has run out: one goal
+    // 1.15 m / 0.4 m, found again on the tables meshed with the linkages
+    // carried: replanning runs rl+5, fl+5, fl+5 (the last search, after
+    // the second fl+5, a plan of one u1 step) and ends at a verified goal,
+    // and the measured state is at one when the plan has run out: one goal
     // check, no search and no off-mesh step after the gap, u1 from there.
-    // (1.2 m / 0.4 m, the case before the linkage ramps, now ends its plan
-    // off a goal and checks twice.)
+    // (On the table before, the plan here was rl+5, fl+10, fl+5; 1.2 m /
+    // 0.4 m, the case before the linkage ramps, still ends its plan off a
+    // goal and checks twice.)
     let plain = cross_gaps(PlanMode::Replan, &[(1.15, 0.4)]);
-    assert_eq!(&plain.controllers[..3], ["rl+5", "fl+10", "fl+5"]);
+    assert_eq!(&plain.controllers[..3], ["rl+5", "fl+5", "fl+5"]);
     assert!(
         plain.controllers[3..].iter().all(|&c| c == "u1"),
         "{:?}",
@@ -233,15 +238,18 @@ fn replanning_checks_for_a_goal_once_after_a_plan_that_ends_at_one() {
 
 #[test]
 fn replanning_runs_on_its_plan_in_hand_when_no_search_finds_one() {
-    // 1.0 m / 0.65 m (docs/planner.md, "Replanning keeps its plan where a
-    // new search knows no more", measured at 0.75 m / 0.55 m on an older
-    // table): after rl+5 and fl+5, no search from the measured state finds
-    // a plan. The plan in hand (fl+5 once more) crosses; the paper's rule,
-    // u1, puts the front toe in the gap at 2.208 m in the third step.
-    let gaps = [(1.0, 0.65)];
+    // 0.65 m / 0.4 m, found again on the tables meshed with the linkages
+    // carried (docs/planner.md, "Replanning keeps its plan where a new
+    // search knows no more", measured at 0.75 m / 0.55 m on an older
+    // table): after rl-5 and f-2, no search from the measured state finds
+    // a plan. The plan in hand (fl+10, then rl+5) crosses; the paper's
+    // rule, u1, puts the front toe in the gap at 1.570 m in the third
+    // step. (1.0 m / 0.65 m, the case on the table before: every search
+    // now finds a plan.)
+    let gaps = [(0.65, 0.4)];
     let kept = cross_gaps(PlanMode::Replan, &gaps);
     assert!(kept.stats.kept_after_failed_search >= 1, "{:?}", kept.stats);
-    assert_eq!(&kept.controllers[..3], ["rl+5", "fl+5", "fl+5"]);
+    assert_eq!(&kept.controllers[..3], ["rl-5", "f-2", "fl+10"]);
     let paper_rule = NavigatorPolicy {
         keep_plan_when_search_fails: false,
         ..NavigatorPolicy::default()
@@ -260,20 +268,22 @@ fn replanning_runs_no_fl_minus_5_within_three_steps_after_fl_plus_10() {
     // three steps before fl-5 as one or two. On an older table, 1.6 m /
     // 0.50 m with the rule's window at two steps ran rl-5, fl+10, f+2,
     // rl+5, fl-5 and the front body reached the ground after fl-5, past
-    // the gap. On the committed table no grid case runs fl-5 three steps
-    // after fl+10 with the window of two; this off-grid two-gap case does
-    // (rl-5, fl+10*3, fl+5, fl+5, fl-5*4, and crosses all the same): with
-    // the window of three the seventh step is another controller.
-    let gaps = [(0.856, 0.277), (2.248, 0.208)];
+    // the gap. On the tables meshed with the linkages carried, 1.25 m /
+    // 0.3 m (found again; the off-grid two-gap case of the table before no
+    // longer runs fl-5): with the window of two the first apex's plan is
+    // fl+10, fl+5, fl+5, fl-5, which crosses all the same (as every grid
+    // case that runs fl-5 three steps after fl+10 does); with the window
+    // of three its fourth step is f+2.
+    let gaps = [(1.25, 0.3)];
     let fl5_after_fl10 = |controllers: &[&str]| {
         (0..controllers.len()).find(|&i| {
             controllers[i] == "fl-5" && controllers[i.saturating_sub(3)..i].contains(&"fl+10")
         })
     };
     let crossing = cross_gaps(PlanMode::Replan, &gaps);
-    let first_six = ["rl-5", "fl+10", "fl+10", "fl+10", "fl+5", "fl+5"];
-    assert_eq!(&crossing.controllers[..6], first_six);
-    assert_ne!(crossing.controllers[6], "fl-5");
+    let first_three = ["fl+10", "fl+5", "fl+5"];
+    assert_eq!(&crossing.controllers[..3], first_three);
+    assert_ne!(crossing.controllers[3], "fl-5");
     assert_eq!(
         fl5_after_fl10(&crossing.controllers),
         None,
@@ -292,10 +302,10 @@ fn replanning_runs_no_fl_minus_5_within_three_steps_after_fl_plus_10() {
         fallback.sequence_rule = rule;
     }
     let two = cross_gaps_with(TABLE, window_of_two, PlanMode::Replan, &gaps);
-    assert_eq!(&two.controllers[..6], first_six);
+    assert_eq!(&two.controllers[..3], first_three);
     assert_eq!(
         fl5_after_fl10(&two.controllers),
-        Some(6),
+        Some(3),
         "{:?}",
         two.controllers
     );
@@ -409,17 +419,20 @@ fn open_loop_plans_again_for_a_third_gap_close_behind_the_second() {
 
 #[test]
 fn a_step_is_labelled_with_the_controller_that_ran_its_stance() {
-    // Replanning 1.05 m ahead of a 0.45 m gap (rl+5, fl+5, rl-5, rl+5,
-    // then u1): in the third step the firmware's own apex (from quantized
-    // sensors) comes about 9 ms before the simulator's, and the step's
-    // last 9 ticks already run the next controller, rl+5. The label is
-    // the one that ran the stance (rl-5): the controller of most ticks
-    // with a toe on the ground.
+    // Replanning 0.85 m ahead of a 0.65 m gap (u1, fl+10, f-2, rl+5,
+    // fl+5, ...), found again on the tables meshed with the linkages
+    // carried: in the third step the firmware's own apex (from quantized
+    // sensors) comes about 13 ms before the simulator's, and the step's
+    // last 13 ticks already run the next controller, rl+5, two of them
+    // with a toe still on the ground. The label is the one that ran the
+    // stance (f-2, 203 ticks): the controller of most ticks with a toe on
+    // the ground. (1.05 m / 0.45 m, the case on the table before, now
+    // ends no step early in its first ten.)
     let mut cl = over_gaps(
         TABLE,
         NavigatorPolicy::default(),
         PlanMode::Replan,
-        &[(1.05, 0.45)],
+        &[(0.85, 0.65)],
     )
     .with_trajectory();
     let mut early_apexes = 0;
