@@ -632,6 +632,30 @@ pub fn apex_map_with_linkages(
     start: &ApexState,
     linkages: Option<&Linkages>,
 ) -> Result<StepRecord, Failure> {
+    apex_map_on(
+        model,
+        config,
+        firmware,
+        controller,
+        start,
+        linkages,
+        &LoopEffects::default(),
+    )
+}
+
+/// [`apex_map_with_linkages`] on a loop with `effects` (latency, noise,
+/// motors): a robot unlike the firmware's model, for the mesh's sampled
+/// starts under plant draws. The latency starts empty at the apex: the
+/// first command reaches the joints that long after it.
+pub fn apex_map_on(
+    model: &Model,
+    config: &SimConfig,
+    firmware: &FirmwareConfig,
+    controller: ControllerId,
+    start: &ApexState,
+    linkages: Option<&Linkages>,
+    effects: &LoopEffects,
+) -> Result<StepRecord, Failure> {
     if !start.is_finite() {
         return Err(Failure::NonFinite);
     }
@@ -642,7 +666,8 @@ pub fn apex_map_with_linkages(
         firmware,
         start,
         controller,
-    );
+    )
+    .with_effects(effects.clone());
     if let Some(linkages) = linkages {
         cl = cl.with_linkages(linkages);
     }

@@ -42,7 +42,7 @@ pub mod plant_spec;
 pub mod replay;
 pub mod run_files;
 
-pub use closed_loop::{apex_map, apex_map_with_linkages, ClosedLoop, StepRecord};
+pub use closed_loop::{apex_map, apex_map_on, apex_map_with_linkages, ClosedLoop, StepRecord};
 pub use error::SimError;
 
 /// Prints a line to stdout for the command-line tools; a closed stdout

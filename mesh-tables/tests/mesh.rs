@@ -169,3 +169,47 @@ fn a_step_from_the_end_of_a_step_takes_that_steps_linkages() {
     let expected = with(&ApexState::from_vector(&moved), u1, &linkages).expect("bounds");
     assert_eq!(near.end, expected.end_apex().to_vector());
 }
+
+#[test]
+fn a_robust_mesh_steps_its_samples_on_its_plants() {
+    // The same mesh sampled on the nominal robot and on one whose sensors
+    // are 10 ms late (u1 falls there within a few steps, the maneuvers
+    // sooner): the nodes and nominal transitions are the same, and the
+    // late robot's samples fail where the nominal's do not.
+    use canid_host_sim::effects::LoopEffects;
+    use canid_mesh_tables::mesh::canid8::SamplePlant;
+    let seed = cycles::committed_u1().expect("committed limit cycle");
+    let c = ctx();
+    let (mean, sigma) = reachable_scaling(&c, &seed);
+    let seed = seed.to_vector();
+    let mesh = generate(&c, &seed, 3.0, mean, sigma, MAX_NODES, 3, &()).expect("meshes");
+    let (mut nominal, mut late) = (mesh.clone(), mesh);
+    sample_transitions(&c, &mut nominal, 4).expect("samples");
+    let robust = StepContext {
+        sample_plants: vec![SamplePlant {
+            model: c.model.clone(),
+            config: c.config,
+            effects: LoopEffects {
+                sensor_latency_us: 10_000,
+                ..LoopEffects::default()
+            },
+            firmware: FirmwareConfig::default(),
+        }],
+        ..ctx()
+    };
+    sample_transitions(&robust, &mut late, 4).expect("samples");
+    assert_eq!(nominal.nodes, late.nodes);
+    let failed = |m: &canid_mesh_tables::mesh::Mesh<15>| {
+        m.transitions
+            .iter()
+            .filter(|t| matches!(t.successor, Successor::Node(_)))
+            .map(|t| u32::from(t.failed_samples))
+            .sum::<u32>()
+    };
+    assert!(
+        failed(&late) > failed(&nominal),
+        "late {} nominal {}",
+        failed(&late),
+        failed(&nominal)
+    );
+}

@@ -46,7 +46,24 @@ pub struct MeshArgs {
     /// Needs --out (the committed tables are the plain firmware's).
     #[arg(long, value_parser = parse_effort, requires = "out")]
     feedback_effort: Option<f64>,
+    /// A robust table (beyond the paper): each transition's sampled starts
+    /// are stepped on robots drawn from this distribution (`realistic`,
+    /// `harsh` or a file, as `robustness --distribution`), with the
+    /// firmware told its loop delay, so the table's risk and spreads cover
+    /// them. The nodes, their nominal transitions and the goals stay
+    /// nominal. Needs --out.
+    #[arg(
+        long,
+        value_name = "DISTRIBUTION",
+        requires = "out",
+        conflicts_with = "feedback_effort"
+    )]
+    robust: Option<String>,
 }
+
+/// Plants a robust table's samples are drawn from, cycled over the
+/// samples of every transition.
+const ROBUST_PLANTS: usize = 64;
 
 /// The mesh's default d_thr for a controller set: 2 for the paper's seven;
 /// 2.2 for the extended set, whose table at 2 (4330 nodes, 672 KiB) is
@@ -80,6 +97,7 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
         limit_cycles,
         controller_set: controllers,
         feedback_effort,
+        robust,
     } = args;
     let dthr = dthr.unwrap_or(default_dthr(controllers));
     let out = out.unwrap_or_else(|| default_table(controllers).into());
@@ -89,12 +107,37 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
         Some(effort) => feedback_firmware(&seed, effort, FEEDBACK_LIMIT_DEG)?.0,
         None => FirmwareConfig::default(),
     };
-    let ctx = StepContext::new(
+    let mut ctx = StepContext::new(
         Model::new(ModelParams::CANID),
         SimConfig::default(),
         firmware,
         controllers,
     );
+    if let Some(name) = &robust {
+        let d = super::robustness::distribution(name)?;
+        ctx.sample_plants =
+            canid_mesh_tables::robustness::draws(&d, super::robustness::SEED, ROBUST_PLANTS)
+                .iter()
+                .map(|draw| {
+                    let spec = draw.plant.spec()?;
+                    Ok(canid_mesh_tables::mesh::canid8::SamplePlant {
+                        model: Model::new(spec.params),
+                        config: spec
+                            .friction_mu
+                            .and_then(|mu| SimConfig::default().with_friction_mu(mu))
+                            .unwrap_or_default(),
+                        effects: spec.effects,
+                        firmware: d.firmware(),
+                    })
+                })
+                .collect::<Result<_, MeshToolError>>()?;
+        canid_host_sim::say!(
+            "robust table: samples stepped on {ROBUST_PLANTS} {} plants (seed {}), the firmware told {} ms",
+            d.name,
+            super::robustness::SEED,
+            d.firmware_latency_ms
+        );
+    }
     let start = std::time::Instant::now();
     let (mean, sigma) = reachable_scaling(&ctx, &seed);
     let scaling_s = start.elapsed().as_secs_f64();

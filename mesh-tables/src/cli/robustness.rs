@@ -79,7 +79,7 @@ struct RobustnessFile {
 }
 
 /// The distribution `--distribution` names.
-fn distribution(arg: &str) -> Result<Distribution, MeshToolError> {
+pub fn distribution(arg: &str) -> Result<Distribution, MeshToolError> {
     match arg {
         "realistic" => Ok(Distribution::realistic()),
         "harsh" => Ok(Distribution::harsh()),

@@ -118,6 +118,26 @@ pub struct StepContext {
     /// The linkages at the end of every step taken so far, which the steps
     /// from those ends restart with.
     pub linkages: LinkageMemory,
+    /// Robots unlike the model the sampled starts are stepped on, the
+    /// `k`-th sample on plant `k % len` (empty: every sample on the
+    /// nominal one). The nodes, their nominal transitions and the goal
+    /// check stay nominal; the samples' failures and spreads then cover
+    /// the plants too (`mesh --robust`).
+    pub sample_plants: Vec<SamplePlant>,
+}
+
+/// A robot a mesh's samples may be stepped on: its model, floor, loop
+/// effects, and the firmware that runs it.
+#[derive(Debug, Clone)]
+pub struct SamplePlant {
+    /// The plant's model.
+    pub model: Model,
+    /// Its floor (friction).
+    pub config: SimConfig,
+    /// Its latency, noise and motors.
+    pub effects: canid_host_sim::effects::LoopEffects,
+    /// The firmware (told the loop delay it is told on such robots).
+    pub firmware: FirmwareConfig,
 }
 
 impl StepContext {
@@ -134,6 +154,7 @@ impl StepContext {
             firmware,
             controllers,
             linkages: LinkageMemory::default(),
+            sample_plants: Vec::new(),
         }
     }
 
@@ -230,6 +251,31 @@ impl SectionMap<APEX_DIM> for StepContext {
         let u = self.controller(controller)?;
         let (start, near) = (ApexState::from_vector(start), ApexState::from_vector(near));
         section_step(StepContext::step_near(self, &start, &near, u))
+    }
+
+    fn step_sample(
+        &self,
+        start: &[f64; APEX_DIM],
+        near: &[f64; APEX_DIM],
+        controller: usize,
+        sample: usize,
+    ) -> Result<Result<Step<APEX_DIM>, FailureCode>, MeshToolError> {
+        if self.sample_plants.is_empty() {
+            return SectionMap::step_near(self, start, near, controller);
+        }
+        let u = self.controller(controller)?;
+        let plant = &self.sample_plants[sample % self.sample_plants.len()];
+        let linkages = self.linkages.get(start).or_else(|| self.linkages.get(near));
+        // Not remembered: no step starts from a sample's end.
+        section_step(canid_host_sim::apex_map_on(
+            &plant.model,
+            &plant.config,
+            &plant.firmware,
+            u,
+            &ApexState::from_vector(start),
+            linkages.as_ref(),
+            &plant.effects,
+        ))
     }
 }
 

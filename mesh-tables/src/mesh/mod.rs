@@ -74,6 +74,20 @@ pub trait SectionMap<const N: usize>: Sync {
         let _ = near;
         self.step(start, controller)
     }
+    /// [`SectionMap::step_near`] for the `sample`-th sampled start of the
+    /// mesh (numbered over all transitions): a map that samples its
+    /// transitions on plants unlike the nominal one picks the sample's
+    /// plant from it. By default the nominal step.
+    fn step_sample(
+        &self,
+        start: &[f64; N],
+        near: &[f64; N],
+        controller: usize,
+        sample: usize,
+    ) -> Result<Result<Step<N>, FailureCode>, MeshToolError> {
+        let _ = sample;
+        self.step_near(start, near, controller)
+    }
 }
 
 /// The mesh: nodes, transitions, the scaling they were made with, and the

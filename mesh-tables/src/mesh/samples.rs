@@ -101,9 +101,10 @@ pub fn sample_transitions<const N: usize, M: SectionMap<N>>(
             let mut spread = [0.0f32; 3];
             let mut steps = 0u64;
             let mut across = 0u64;
-            for start in &all_starts[node][1..] {
+            for (j, start) in all_starts[node][1..].iter().enumerate() {
                 steps += 1;
-                match map.step_near(start, &mesh_ref.nodes[node], u)? {
+                let sample = k * samples + j;
+                match map.step_sample(start, &mesh_ref.nodes[node], u, sample)? {
                     Err(_) => failed += 1,
                     Ok(s) => {
                         let predicted = [
