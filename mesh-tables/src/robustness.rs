@@ -185,8 +185,7 @@ impl Distribution {
                 }
             }
         }
-        d.firmware_latency_ms =
-            told.unwrap_or(d.latency_ms[1] + d.command_latency_ms[1]);
+        d.firmware_latency_ms = told.unwrap_or(d.latency_ms[1] + d.command_latency_ms[1]);
         Ok(d)
     }
 
