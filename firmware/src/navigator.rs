@@ -340,7 +340,8 @@ impl Default for NavigatorPolicy {
     /// ended off the mesh, far from the limit cycle, at a node that is no
     /// goal, and u1 from there pitched the rear body past 60 deg eleven
     /// steps later; on the committed table u1 after a plan stays in its
-    /// fast irregular bound instead: tests/tests/gap.rs).
+    /// fast irregular bound (tests/tests/gap.rs), and falls in a few grid
+    /// cases where steering back crosses, such as 1.05 m / 0.1 m).
     /// With the sequence rule's window of three steps, that rule took
     /// replanning's falls after the gap to none on the window study's five
     /// tables; with the window of two it chose fl-5 three steps after
