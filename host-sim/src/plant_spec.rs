@@ -42,6 +42,17 @@ pub struct PlantSpec {
     pub effects: LoopEffects,
 }
 
+impl PlantSpec {
+    /// The simulator's settings for this plant's floor: the paper's (no
+    /// friction limit) unless it gives a Coulomb coefficient, which
+    /// [`interpret`] keeps within [0.01, 10].
+    pub fn sim_config(&self) -> canid_plant::SimConfig {
+        self.friction_mu
+            .and_then(|mu| canid_plant::SimConfig::default().with_friction_mu(mu))
+            .unwrap_or_default()
+    }
+}
+
 impl Default for PlantSpec {
     /// The firmware's own model: the nominal robot on the paper's floor.
     fn default() -> Self {

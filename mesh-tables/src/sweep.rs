@@ -12,7 +12,7 @@ use canid_firmware_host::{navigator_with, plan_with};
 use canid_host_sim::closed_loop::{ClosedLoop, StepRecord};
 use canid_host_sim::plant_spec::PlantSpec;
 use canid_plant::model::split;
-use canid_plant::{ApexState, Gap, Leg, Model, SimConfig, Terrain};
+use canid_plant::{ApexState, Gap, Leg, Model, Terrain};
 use canid_shared::mesh_table::MeshTable;
 use canid_shared::random::Random;
 use canid_shared::{ControllerId, ModelParams};
@@ -259,11 +259,7 @@ pub fn verify_on_plant(
         d2.sqrt() / d_thr
     };
     let navigator = navigator_with(table, planner.policy, mode, planner.capacity);
-    // plant_spec keeps friction_mu within [0.01, 10], a coefficient.
-    let config = plant
-        .friction_mu
-        .and_then(|mu| SimConfig::default().with_friction_mu(mu))
-        .unwrap_or_default();
+    let config = plant.sim_config();
     let mut cl = ClosedLoop::new(
         Model::new(plant.params),
         terrain.clone(),

@@ -21,7 +21,7 @@ use canid_host_sim::panel::host_panel;
 use canid_host_sim::plant_spec::{self, PlantSpec};
 use canid_host_sim::run_files::RunFiles;
 use canid_host_sim::{cycles, SimError};
-use canid_plant::{Failure, Gap, Leg, Model, SimConfig, Terrain};
+use canid_plant::{Failure, Gap, Leg, Model, Terrain};
 use canid_shared::ControllerId;
 use std::path::PathBuf;
 
@@ -208,16 +208,7 @@ pub fn run(a: BoundArgs) -> Result<Outcome, SimError> {
     // The planner's mode is named only where this process plans.
     let plans_here = a.can.is_none() && a.plan.is_empty();
     let title = run_title(&a.gap, a.open_loop, plans_here);
-    // The plant's floor: the paper's (no friction limit) unless the plant
-    // gives a Coulomb coefficient (plant_spec keeps it within [0.01, 10]).
-    let config = match plant.friction_mu {
-        Some(mu) => SimConfig::default()
-            .with_friction_mu(mu)
-            .unwrap_or_else(|| {
-                usage_error(format!("plant: friction_mu: {mu} is not a coefficient"))
-            }),
-        None => SimConfig::default(),
-    };
+    let config = plant.sim_config();
     let mut cl = ClosedLoop::with_link(model.clone(), terrain.clone(), config, &start, link)
         .with_effects(plant.effects.clone())
         .with_trajectory()
@@ -771,7 +762,10 @@ fn report_link(cl: &mut ClosedLoop) {
 /// `--firmware-latency-ms`: a number of ms from 0 to 50.
 fn parse_firmware_latency(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
-        Ok(v) if (0.0..=50.0).contains(&v) => Ok(v),
-        _ => Err(format!("{s:?} is not a latency from 0 to 50 ms")),
+        Ok(v) if (0.0..=plant_spec::MAX_LATENCY_MS).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "{s:?} is not a latency from 0 to {} ms",
+            plant_spec::MAX_LATENCY_MS
+        )),
     }
 }

@@ -122,10 +122,7 @@ pub fn run(args: MeshArgs) -> Result<(), MeshToolError> {
                     let spec = draw.plant.spec()?;
                     Ok(canid_mesh_tables::mesh::canid8::SamplePlant {
                         model: Model::new(spec.params),
-                        config: spec
-                            .friction_mu
-                            .and_then(|mu| SimConfig::default().with_friction_mu(mu))
-                            .unwrap_or_default(),
+                        config: spec.sim_config(),
                         effects: spec.effects,
                         firmware: d.firmware(),
                     })

@@ -175,11 +175,14 @@ impl StepContext {
         near: &ApexState,
         controller: ControllerId,
     ) -> Result<StepRecord, Failure> {
-        let linkages = self
-            .linkages
-            .get(&start.to_vector())
-            .or_else(|| self.linkages.get(&near.to_vector()));
+        let linkages = self.linkages_near(&start.to_vector(), &near.to_vector());
         self.step_with(start, linkages.as_ref(), controller)
+    }
+
+    /// The linkages a step from `start`, standing for `near`, restarts
+    /// with: `start`'s own if a step ended there, else `near`'s.
+    fn linkages_near(&self, start: &[f64; APEX_DIM], near: &[f64; APEX_DIM]) -> Option<Linkages> {
+        self.linkages.get(start).or_else(|| self.linkages.get(near))
     }
 
     fn step_with(
@@ -265,7 +268,7 @@ impl SectionMap<APEX_DIM> for StepContext {
         }
         let u = self.controller(controller)?;
         let plant = &self.sample_plants[sample % self.sample_plants.len()];
-        let linkages = self.linkages.get(start).or_else(|| self.linkages.get(near));
+        let linkages = self.linkages_near(start, near);
         // Not remembered: no step starts from a sample's end.
         section_step(canid_host_sim::apex_map_on(
             &plant.model,
